@@ -1,0 +1,36 @@
+/* src/cli/cli.h — helpers shared by the `pandas` subcommands (the only code that prints/exits).
+ *
+ * Each subcommand is `int pn_cmd_<name>(int argc, char **argv)` with argv[0] the command name,
+ * listed once in src/cli/commands.def.  It returns the process exit status: 0 success, 1 failure
+ * of the work (message printed by cli_fail), 2 bad usage (cli_usage_error).
+ */
+#ifndef PN_CLI_CLI_H
+#define PN_CLI_CLI_H
+
+#include "core/pn.h"
+
+#include <stdio.h>
+
+#define PN_CMD(name, summary) int pn_cmd_##name(int argc, char **argv);
+#include "cli/commands.def"
+#undef PN_CMD
+
+/* Prints "pandas: <last error>" (and its source location when PANDAS_DEBUG is set); returns 1. */
+int cli_fail(void);
+/* Prints "pandas <cmd>: <message>" and "try 'pandas <cmd> --help'"; returns 2. */
+int cli_usage_error(const char *cmd, const char *fmt, ...) PN_PRINTF(2, 3);
+
+/* Option-value parsing with range checks; on error print a usage error and return false. */
+bool cli_parse_int(const char *cmd, const char *opt, const char *text, long lo, long hi, long *out);
+bool cli_parse_double(const char *cmd, const char *opt, const char *text, double lo, double hi,
+                      double *out);
+/* True when argv[*i] is opt; then *val = argv[*i + 1] (advancing *i) or a usage error when missing
+ * (*val = NULL and *bad = 1). */
+bool cli_opt(int argc, char **argv, int *i, const char *opt, const char **val, int *bad);
+/* True for -h / --help. */
+bool cli_is_help(const char *arg);
+
+/* Writes a JSON string literal (with escapes) to f. */
+void cli_json_string(FILE *f, const char *s);
+
+#endif

@@ -1,0 +1,134 @@
+/* src/cli/main.c — `pandas <command> [options]`: dispatch, help, version, shared helpers. */
+#include "cli/cli.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct { const char *name; int (*fn)(int, char **); const char *summary; } command;
+
+static const command commands[] = {
+#define PN_CMD(name, summary) {#name, pn_cmd_##name, summary},
+#include "cli/commands.def"
+#undef PN_CMD
+};
+static const int n_commands = (int)(sizeof commands / sizeof commands[0]);
+
+static void usage(FILE *f) {
+    fprintf(f,
+            "pandas %s — localized non-rigid deformations of triangle meshes (PaNDaS)\n\n"
+            "usage: pandas <command> [options]\n"
+            "       pandas help <command>     (or pandas <command> --help)\n"
+            "       pandas --version\n\ncommands:\n",
+            PN_VERSION_STRING);
+    for (int i = 0; i < n_commands; i++)
+        fprintf(f, "  %-10s %s\n", commands[i].name, commands[i].summary);
+    fprintf(f, "\nEnvironment: PANDAS_QUIET (no progress output), PANDAS_DEBUG (show the source\n"
+               "location of errors).  Documentation: README.md and docs/ in the source tree.\n");
+}
+
+static const command *find(const char *name) {
+    for (int i = 0; i < n_commands; i++)
+        if (!strcmp(commands[i].name, name)) return &commands[i];
+    return NULL;
+}
+
+int main(int argc, char **argv) {
+    if (argc < 2) { usage(stderr); return 2; }
+    const char *c = argv[1];
+    if (cli_is_help(c)) { usage(stdout); return 0; }
+    if (!strcmp(c, "--version") || !strcmp(c, "version")) {
+        printf("pandas %s\n", PN_VERSION_STRING);
+        return 0;
+    }
+    if (!strcmp(c, "help")) {
+        if (argc < 3) { usage(stdout); return 0; }
+        const command *cmd = find(argv[2]);
+        if (!cmd) return cli_usage_error("help", "unknown command '%s'", argv[2]);
+        char *hargv[] = {argv[2], "--help", NULL};
+        return cmd->fn(2, hargv);
+    }
+    const command *cmd = find(c);
+    if (!cmd) {
+        fprintf(stderr, "pandas: unknown command '%s'\n\n", c);
+        usage(stderr);
+        return 2;
+    }
+    return cmd->fn(argc - 1, argv + 1);
+}
+
+/* ---- helpers ---------------------------------------------------------------------------- */
+
+int cli_fail(void) {
+    fprintf(stderr, "pandas: %s\n", pn_last_error()[0] ? pn_last_error() : "failed");
+    if (getenv("PANDAS_DEBUG")) fprintf(stderr, "  (recorded at %s)\n", pn_last_error_where());
+    return 1;
+}
+
+int cli_usage_error(const char *cmd, const char *fmt, ...) {
+    va_list ap;
+    fprintf(stderr, "pandas %s: ", cmd);
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fprintf(stderr, "\ntry 'pandas %s --help'\n", cmd);
+    return 2;
+}
+
+bool cli_is_help(const char *arg) { return !strcmp(arg, "-h") || !strcmp(arg, "--help"); }
+
+bool cli_opt(int argc, char **argv, int *i, const char *opt, const char **val, int *bad) {
+    if (strcmp(argv[*i], opt) != 0) return false;
+    if (*i + 1 >= argc) {
+        cli_usage_error(argv[0], "option %s needs a value", opt);
+        *val = NULL;
+        *bad = 1;
+        return true;
+    }
+    *val = argv[++*i];
+    return true;
+}
+
+bool cli_parse_int(const char *cmd, const char *opt, const char *text, long lo, long hi,
+                   long *out) {
+    char *end;
+    errno = 0;
+    long v = strtol(text, &end, 10);
+    if (errno || end == text || *end || v < lo || v > hi) {
+        cli_usage_error(cmd, "%s: '%s' is not an integer in [%ld, %ld]", opt, text, lo, hi);
+        return false;
+    }
+    *out = v;
+    return true;
+}
+
+bool cli_parse_double(const char *cmd, const char *opt, const char *text, double lo, double hi,
+                      double *out) {
+    char *end;
+    errno = 0;
+    double v = strtod(text, &end);
+    if (errno || end == text || *end || !isfinite(v) || v < lo || v > hi) {
+        cli_usage_error(cmd, "%s: '%s' is not a number in [%g, %g]", opt, text, lo, hi);
+        return false;
+    }
+    *out = v;
+    return true;
+}
+
+void cli_json_string(FILE *f, const char *s) {
+    fputc('"', f);
+    for (const unsigned char *p = (const unsigned char *)s; *p; p++) {
+        switch (*p) {
+        case '"':  fputs("\\\"", f); break;
+        case '\\': fputs("\\\\", f); break;
+        case '\n': fputs("\\n", f); break;
+        case '\t': fputs("\\t", f); break;
+        default:
+            if (*p < 0x20) fprintf(f, "\\u%04x", *p);
+            else fputc(*p, f);
+        }
+    }
+    fputc('"', f);
+}

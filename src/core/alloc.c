@@ -1,0 +1,89 @@
+/* src/core/alloc.c — counted allocation with failure injection (CSparse's malloc_count idea).
+ * Live-block counting is atomic so threaded code may allocate; injection is for tests only. */
+#include "core/pn.h"
+
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+static long live_blocks;   /* accessed with __atomic builtins */
+static long fail_countdown; /* 0 = disabled */
+
+static bool inject_failure(void) {
+    long c = __atomic_load_n(&fail_countdown, __ATOMIC_RELAXED);
+    if (c <= 0) return false;
+    return __atomic_sub_fetch(&fail_countdown, 1, __ATOMIC_RELAXED) == 0;
+}
+
+static void *counted(void *p, size_t size) {
+    if (!p) {
+        PN_FAIL(PN_ERR_NOMEM, "out of memory (allocating %zu bytes)", size);
+        return NULL;
+    }
+    __atomic_add_fetch(&live_blocks, 1, __ATOMIC_RELAXED);
+    return p;
+}
+
+void *pn_malloc(size_t size) {
+    if (inject_failure()) return counted(NULL, size);
+    return counted(malloc(size ? size : 1), size);
+}
+
+void *pn_calloc(size_t n, size_t size) {
+    if (size && n > SIZE_MAX / size) {
+        PN_FAIL(PN_ERR_NOMEM, "out of memory (allocation of %zu x %zu bytes overflows)", n, size);
+        return NULL;
+    }
+    if (inject_failure()) return counted(NULL, n * size);
+    return counted(calloc(n ? n : 1, size ? size : 1), n * size);
+}
+
+void *pn_malloc_array(size_t n, size_t size) {
+    if (size && n > SIZE_MAX / size) {
+        PN_FAIL(PN_ERR_NOMEM, "out of memory (allocation of %zu x %zu bytes overflows)", n, size);
+        return NULL;
+    }
+    return pn_malloc(n * size);
+}
+
+void *pn_realloc(void *p, size_t size) {
+    if (!p) return pn_malloc(size);
+    if (inject_failure()) {
+        PN_FAIL(PN_ERR_NOMEM, "out of memory (reallocating to %zu bytes)", size);
+        return NULL;
+    }
+    void *q = realloc(p, size ? size : 1);
+    if (!q) PN_FAIL(PN_ERR_NOMEM, "out of memory (reallocating to %zu bytes)", size);
+    return q;   /* on failure p stays valid and counted */
+}
+
+void pn_free(void *p) {
+    if (!p) return;
+    __atomic_sub_fetch(&live_blocks, 1, __ATOMIC_RELAXED);
+    free(p);
+}
+
+char *pn_strdup(const char *s) {
+    size_t n = strlen(s) + 1;
+    char *d = pn_malloc(n);
+    if (d) memcpy(d, s, n);
+    return d;
+}
+
+long pn_alloc_live(void) { return __atomic_load_n(&live_blocks, __ATOMIC_RELAXED); }
+void pn_alloc_fail_after(long n) { __atomic_store_n(&fail_countdown, n, __ATOMIC_RELAXED); }
+
+double pn_now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+uint64_t pn_hash64(uint64_t h, const void *data, size_t n) {
+    const unsigned char *p = data;
+    for (size_t i = 0; i < n; i++) {
+        h ^= p[i];
+        h *= 0x100000001b3ull;
+    }
+    return h;
+}

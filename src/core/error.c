@@ -1,0 +1,61 @@
+/* src/core/error.c — thread-local last-error message, status names, abort for programmer errors. */
+#include "core/pn.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define PN_ERRMSG_MAX 2048
+
+static _Thread_local char err_msg[PN_ERRMSG_MAX];
+static _Thread_local char err_where[256];
+
+const char *pn_status_str(pn_status s) {
+    switch (s) {
+    case PN_OK:          return "ok";
+    case PN_ERR_NOMEM:   return "out of memory";
+    case PN_ERR_IO:      return "i/o error";
+    case PN_ERR_FORMAT:  return "format error";
+    case PN_ERR_INVALID: return "invalid input";
+    case PN_ERR_NUMERIC: return "numerical failure";
+    }
+    return "unknown status";
+}
+
+const char *pn_last_error(void) { return err_msg; }
+const char *pn_last_error_where(void) { return err_where; }
+void pn_error_clear(void) { err_msg[0] = 0; err_where[0] = 0; }
+
+pn_status pn_fail_at(const char *file, int line, pn_status s, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err_msg, sizeof err_msg, fmt, ap);
+    va_end(ap);
+    snprintf(err_where, sizeof err_where, "%s:%d", file, line);
+    return s;
+}
+
+void pn_error_prefix(const char *fmt, ...) {
+    char pre[PN_ERRMSG_MAX];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(pre, sizeof pre, fmt, ap);
+    va_end(ap);
+    size_t a = strlen(pre), b = strlen(err_msg);
+    if (a >= PN_ERRMSG_MAX) a = PN_ERRMSG_MAX - 1;
+    if (a + b >= PN_ERRMSG_MAX) b = PN_ERRMSG_MAX - 1 - a;   /* keep the prefix, cut the tail */
+    memmove(err_msg + a, err_msg, b);
+    memcpy(err_msg, pre, a);
+    err_msg[a + b] = 0;
+}
+
+void pn_abort_at(const char *file, int line, const char *fmt, ...) {
+    va_list ap;
+    fprintf(stderr, "pandas: internal error at %s:%d: ", file, line);
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fputs("\n(this is a bug in pandas; please report it with the command line that caused it)\n",
+          stderr);
+    abort();
+}

@@ -1,0 +1,50 @@
+/* src/core/fileio.h — atomic file writing, whole-file reading, little-endian byte helpers.
+ *
+ * Atomic write: pn_atomic_open creates "<path>.tmp.<pid>.<n>" in the destination's folder;
+ * pn_atomic_commit flushes, fsyncs, closes and renames it over <path> (atomic on POSIX), so
+ * readers see either the old file or the whole new one — never a half file, even if the process
+ * is killed.  pn_atomic_abort closes and removes the temporary.  Two processes writing the same
+ * path each use their own temporary; the last rename wins and both results are complete.
+ */
+#ifndef PN_CORE_FILEIO_H
+#define PN_CORE_FILEIO_H
+
+#include "core/pn.h"
+#include <stdio.h>
+
+typedef struct pn_atomic_file {
+    FILE *f;      /* write here */
+    char *tmp;    /* temporary path (owned) */
+    char *path;   /* final path (owned) */
+} pn_atomic_file;
+
+pn_status pn_atomic_open(pn_atomic_file *a, const char *path);
+/* Checks ferror, flushes, fsyncs, closes, renames.  On failure the temporary is removed.  The
+ * struct is released either way. */
+pn_status pn_atomic_commit(pn_atomic_file *a);
+/* Closes and removes the temporary; safe on a zeroed struct. */
+void pn_atomic_abort(pn_atomic_file *a);
+
+/* Reads a whole file into a new buffer (*data, *size; a NUL is appended after the last byte, not
+ * counted in size).  Files over max_bytes are refused with PN_ERR_FORMAT.  Free with pn_free. */
+pn_status pn_read_file(const char *path, size_t max_bytes, unsigned char **data, size_t *size);
+
+/* Little-endian load/store of fixed-width values (alignment-free). */
+static inline uint32_t pn_le32(const unsigned char *p) {
+    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+static inline uint64_t pn_le64(const unsigned char *p) {
+    return (uint64_t)pn_le32(p) | (uint64_t)pn_le32(p + 4) << 32;
+}
+static inline void pn_put_le32(unsigned char *p, uint32_t v) {
+    p[0] = (unsigned char)v; p[1] = (unsigned char)(v >> 8);
+    p[2] = (unsigned char)(v >> 16); p[3] = (unsigned char)(v >> 24);
+}
+static inline void pn_put_le64(unsigned char *p, uint64_t v) {
+    pn_put_le32(p, (uint32_t)v); pn_put_le32(p + 4, (uint32_t)(v >> 32));
+}
+
+/* Creates a directory and its parents (mkdir -p); existing directories are fine. */
+pn_status pn_mkdir_p(const char *path);
+
+#endif

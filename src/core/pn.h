@@ -1,0 +1,92 @@
+/* src/core/pn.h — status codes, last-error message, asserts and counted allocation.
+ *
+ * Every module includes this header.  Conventions (see docs/STYLE in shared docs, and README):
+ *   - data or environment can cause it  -> return a pn_status and record a message with PN_FAIL;
+ *   - a programmer error (shape mismatch, NULL where forbidden) -> PN_ASSERT, always on
+ *     (define PN_NO_ASSERT to compile asserts out; no build does so today).
+ *   - every allocation goes through pn_malloc / pn_calloc / pn_realloc / pn_free, which count live
+ *     blocks (tests assert zero at their end) and can be told to fail (pn_alloc_fail_after).
+ */
+#ifndef PN_CORE_PN_H
+#define PN_CORE_PN_H
+
+#include <pandas.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#if defined(__GNUC__)
+#define PN_PRINTF(a, b) __attribute__((format(printf, a, b)))
+#define PN_NORETURN     __attribute__((noreturn))
+#else
+#define PN_PRINTF(a, b)
+#define PN_NORETURN
+#endif
+
+/* ---- errors ---------------------------------------------------------------------------------- */
+
+/* Records "message" (and file:line as its location) as this thread's last error; returns s. */
+pn_status pn_fail_at(const char *file, int line, pn_status s, const char *fmt, ...) PN_PRINTF(4, 5);
+#define PN_FAIL(s, ...) pn_fail_at(__FILE__, __LINE__, (s), __VA_ARGS__)
+
+/* Prepends formatted text to the current last-error message (adds context as a failure travels
+ * up: the reader says "face 12: index 907 out of range", the caller prefixes "mesh.ply: "). */
+void pn_error_prefix(const char *fmt, ...) PN_PRINTF(1, 2);
+
+/* Clears the last error of this thread. */
+void pn_error_clear(void);
+
+PN_NORETURN void pn_abort_at(const char *file, int line, const char *fmt, ...) PN_PRINTF(3, 4);
+
+#ifdef PN_NO_ASSERT
+#define PN_ASSERT(x) ((void)0)
+#else
+#define PN_ASSERT(x) ((x) ? (void)0 : pn_abort_at(__FILE__, __LINE__, "assert(%s)", #x))
+#endif
+
+/* Evaluate a status expression and jump to `fail` (with s set) when it is not PN_OK. */
+#define PN_TRY(expr) do { if ((s = (expr)) != PN_OK) goto fail; } while (0)
+
+/* ---- allocation ------------------------------------------------------------------------------ */
+
+/* malloc/calloc/realloc that record a PN_ERR_NOMEM message and count live blocks.
+ * pn_malloc(0) returns a unique non-NULL block (freed as usual).  pn_free(NULL) is a no-op.
+ * pn_malloc_array(n, size) checks n*size for overflow (data-sized allocations use it). */
+void *pn_malloc(size_t size);
+void *pn_calloc(size_t n, size_t size);
+void *pn_malloc_array(size_t n, size_t size);
+void *pn_realloc(void *p, size_t size);   /* p == NULL acts as pn_malloc */
+void  pn_free(void *p);
+char *pn_strdup(const char *s);
+
+/* Number of blocks currently allocated through pn_malloc & co. (all threads). */
+long  pn_alloc_live(void);
+/* Failure injection for tests: the n-th allocation from now fails (n >= 1); n = 0 disables. */
+void  pn_alloc_fail_after(long n);
+
+/* ---- small utilities ------------------------------------------------------------------------- */
+
+/* Monotonic wall clock in seconds. */
+double pn_now(void);
+
+/* 64-bit FNV-1a style hash of bytes, continuing from h (start with PN_HASH_INIT). */
+#define PN_HASH_INIT 0xcbf29ce484222325ull
+uint64_t pn_hash64(uint64_t h, const void *data, size_t n);
+
+
+/* ---- network scalar type (DESIGN D9) --------------------------------------------------------- */
+/* The network computes in pn_real: float in the product, double in the gradient-check build
+ * (compiled with -DPN_REAL_DOUBLE, see the Makefile's f64 objects).  Geometry is always double. */
+#ifndef PN_CORE_REAL_DEFINED
+#define PN_CORE_REAL_DEFINED
+#ifdef PN_REAL_DOUBLE
+typedef double pn_real;
+#define PN_REAL_IS_DOUBLE 1
+#else
+typedef float pn_real;
+#define PN_REAL_IS_DOUBLE 0
+#endif
+#endif
+
+#endif /* PN_CORE_PN_H */

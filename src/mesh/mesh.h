@@ -1,0 +1,84 @@
+/* src/mesh/mesh.h — triangle meshes: allocation, readers/writers, validation, topology, sets.
+ *
+ * The pn_mesh struct and pn_mesh_read/write/alloc/copy/free are declared in include/pandas.h.
+ * Shape legend: nv vertices, nf triangles; V nv x 3 double row-major; F nf x 3 int32.
+ *
+ * Readers (src/mesh/ply.c, src/mesh/obj.c) validate everything they read: every failure names
+ * the file, the element (line for text, element index for binary) and what is wrong, and leaves
+ * the output mesh zeroed.  Memory use is bounded by a small multiple of the file size: a header
+ * that announces more elements than the file can hold is refused before anything is allocated.
+ */
+#ifndef PN_MESH_MESH_H
+#define PN_MESH_MESH_H
+
+#include "core/pn.h"
+
+/* Largest mesh file the readers accept (bytes). */
+#define PN_MESH_MAX_FILE_BYTES ((size_t)4 << 30)
+
+/* Parse from memory; `name` is used in messages.  data[size] must be readable and 0 (as
+ * pn_read_file guarantees) so text parsers can stop at the end. */
+pn_status pn_ply_parse(pn_mesh *m, const char *name, const unsigned char *data, size_t size);
+pn_status pn_obj_parse(pn_mesh *m, const char *name, const unsigned char *data, size_t size);
+/* Chooses PLY when the data starts with "ply\n"/"ply\r\n", OBJ when the name ends in .obj (any
+ * case), otherwise fails with "unknown mesh format". */
+pn_status pn_mesh_parse(pn_mesh *m, const char *name, const unsigned char *data, size_t size);
+
+pn_status pn_ply_write(const pn_mesh *m, const char *path, const uint8_t *vcolor,
+                       const uint8_t *fcolor);
+pn_status pn_obj_write(const pn_mesh *m, const char *path);
+
+/* Checks the invariants every consumer relies on: nv >= 1, nf >= 1, finite coordinates, face
+ * indices in [0, nv).  Names the first offending vertex/face.  `name` prefixes the message. */
+pn_status pn_mesh_validate(const pn_mesh *m, const char *name);
+
+/* ---- topology and diagnostics ------------------------------------------------------------- */
+
+typedef struct pn_mesh_topology {
+    int    nv, nf, ne;               /* ne: distinct undirected edges */
+    int    n_unreferenced;           /* vertices used by no face */
+    int    n_degenerate;             /* faces of zero area (repeated index or collinear) */
+    int    n_duplicate_faces;        /* faces with the same vertex set as an earlier face */
+    int    n_boundary_edges;         /* edges with one incident face */
+    int    n_boundary_loops;         /* closed chains of boundary edges */
+    int    n_nonmanifold_edges;      /* edges with three or more incident faces */
+    int    n_nonmanifold_vertices;   /* vertices whose faces form more than one fan */
+    int    n_inconsistent_edges;     /* interior edges traversed in the same direction twice */
+    int    n_components;             /* connected components of the faces (edge-connected) */
+    int    euler;                    /* V - E + F over referenced vertices */
+    int    manifold;                 /* no non-manifold edge or vertex */
+    int    oriented;                 /* manifold and consistently oriented */
+    int    closed;                   /* manifold without boundary */
+    int    genus;                    /* for an oriented manifold: sum over components of
+                                        (2 - chi_c - b_c) / 2; -1 when not defined */
+    double bbox_min[3], bbox_max[3];
+    double area;                     /* total surface area */
+    double mean_edge;                /* mean undirected edge length */
+} pn_mesh_topology;
+
+/* Computes every field above.  Degenerate faces count as faces for the topology.  Never fails on a
+ * validated mesh except for memory. */
+pn_status pn_mesh_topology_compute(pn_mesh_topology *t, const pn_mesh *m);
+
+/* Area of face f (half the norm of the cross product of two edges). */
+double pn_face_area_of(const pn_mesh *m, int f);
+
+/* ---- registered sets ---------------------------------------------------------------------- */
+
+/* Checks that b has a's connectivity (same nv, nf and identical F).  On mismatch fails with
+ * PN_ERR_INVALID naming name_b and how it differs ("800 vertices, expected 778", "face 12 is
+ * (3 7 9), expected (3 7 8)"). */
+pn_status pn_mesh_same_connectivity(const pn_mesh *a, const pn_mesh *b, const char *name_b);
+
+typedef struct pn_mesh_set {
+    int      n;
+    pn_mesh *meshes;   /* n meshes; every mesh has meshes[0]'s connectivity */
+    char   **paths;    /* n paths (owned copies) */
+} pn_mesh_set;
+
+/* Reads n meshes that must share connectivity; fails naming the first file that cannot be read
+ * or that differs from paths[0], and how.  On failure *set is zeroed. */
+pn_status pn_mesh_set_read(pn_mesh_set *set, const char *const *paths, int n);
+void pn_mesh_set_free(pn_mesh_set *set);
+
+#endif

@@ -1,0 +1,45 @@
+#!/bin/sh
+# tools/setup-deps.sh — installs the Debian packages the build needs, only when missing.
+#
+#   tools/setup-deps.sh [build|bench|fixtures]
+#
+# build    (default) the libraries the product links against and what the tests use;
+# bench    adds python3-torch and libopenblas0-openmp for the PyTorch comparison in `make bench`;
+# fixtures adds python3-torch to regenerate the reference fixtures (tools/make_reference.py).
+# Runs `apt-get update` once, then `apt-get install -y` for the missing packages.  When it cannot
+# install (not root, no apt-get, no network) it prints the exact command to run and exits 1.
+set -eu
+
+BUILD_PKGS="build-essential libopenblas-dev liblapacke-dev libsuitesparse-dev libarpack2-dev \
+libpng-dev libcjson-dev libhdf5-dev"
+BENCH_PKGS="python3 python3-numpy python3-torch libopenblas0-openmp"
+FIXTURE_PKGS="python3 python3-numpy python3-torch"
+
+case "${1:-build}" in
+    build)    want="$BUILD_PKGS" ;;
+    bench)    want="$BUILD_PKGS $BENCH_PKGS" ;;
+    fixtures) want="$BUILD_PKGS $FIXTURE_PKGS" ;;
+    *) echo "usage: $0 [build|bench|fixtures]" >&2; exit 2 ;;
+esac
+
+missing=""
+for p in $want; do
+    if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+        missing="$missing $p"
+    fi
+done
+[ -z "$missing" ] && exit 0
+
+echo "setup: missing Debian packages:$missing" >&2
+if [ "$(id -u)" != 0 ] || ! command -v apt-get >/dev/null 2>&1; then
+    echo "setup: cannot install them here (not root or no apt-get). Run:" >&2
+    echo "    sudo apt-get update && sudo apt-get install -y$missing" >&2
+    exit 1
+fi
+export DEBIAN_FRONTEND=noninteractive
+if ! apt-get update -qq >&2 || ! apt-get install -y -qq --no-install-recommends $missing >&2; then
+    echo "setup: installing failed (no network?). Install by hand:" >&2
+    echo "    apt-get update && apt-get install -y$missing" >&2
+    exit 1
+fi
+echo "setup: installed$missing" >&2
