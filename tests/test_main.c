@@ -163,7 +163,7 @@ const char *pn_test_shared_data(pn_test_ctx *t, const char *rel) {
 /* ---- temporary folders -------------------------------------------------------------------- */
 
 static char tmp_root[1024];
-static char tmp_dir[1200];
+static char tmp_dir[1400];
 
 static void remove_tree(const char *path) {
     DIR *d = opendir(path);
@@ -184,7 +184,7 @@ static void remove_tree(const char *path) {
 
 const char *pn_test_tmpdir(pn_test_ctx *t) {
     if (!tmp_dir[0]) {
-        char clean[256];
+        char clean[128];
         snprintf(clean, sizeof clean, "%s", t->name);
         for (char *c = clean; *c; c++) if (*c == '/') *c = '_';
         snprintf(tmp_dir, sizeof tmp_dir, "%s/%s", tmp_root, clean);
@@ -197,7 +197,7 @@ const char *pn_test_tmpdir(pn_test_ctx *t) {
 }
 
 const char *pn_test_tmp_path(pn_test_ctx *t, const char *name) {
-    static _Thread_local char ring[8][1400];
+    static _Thread_local char ring[8][1700];
     static _Thread_local int k;
     char *b = ring[k++ & 7];
     snprintf(b, sizeof ring[0], "%s/%s", pn_test_tmpdir(t), name);

@@ -14,6 +14,9 @@
 #define PN_CMD(name, summary) int pn_cmd_##name(int argc, char **argv);
 #include "cli/commands.def"
 #undef PN_CMD
+#define PN_INFO(topic, summary) int pn_info_##topic(int argc, char **argv);
+#include "cli/info.def"
+#undef PN_INFO
 
 /* Prints "pandas: <last error>" (and its source location when PANDAS_DEBUG is set); returns 1. */
 int cli_fail(void);

@@ -37,14 +37,14 @@ pn_status pn_mesh_validate(const pn_mesh *m, const char *name);
 typedef struct pn_mesh_topology {
     int    nv, nf, ne;               /* ne: distinct undirected edges */
     int    n_unreferenced;           /* vertices used by no face */
-    int    n_degenerate;             /* faces of zero area (repeated index or collinear) */
+    int    n_degenerate;             /* repeated index, or area <= 1e-12 x (longest edge)^2 */
     int    n_duplicate_faces;        /* faces with the same vertex set as an earlier face */
     int    n_boundary_edges;         /* edges with one incident face */
     int    n_boundary_loops;         /* closed chains of boundary edges */
     int    n_nonmanifold_edges;      /* edges with three or more incident faces */
     int    n_nonmanifold_vertices;   /* vertices whose faces form more than one fan */
     int    n_inconsistent_edges;     /* interior edges traversed in the same direction twice */
-    int    n_components;             /* connected components of the faces (edge-connected) */
+    int    n_components;             /* connected components (faces joined through shared vertices) */
     int    euler;                    /* V - E + F over referenced vertices */
     int    manifold;                 /* no non-manifold edge or vertex */
     int    oriented;                 /* manifold and consistently oriented */
