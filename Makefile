@@ -22,7 +22,7 @@ ifeq ($(WERROR),1)
 WARN   += -Werror
 endif
 CPPFLAGS = -Iinclude -Isrc -Itests -I/usr/include/suitesparse -I/usr/include/hdf5/serial \
-           -D_POSIX_C_SOURCE=200809L -MMD -MP
+           -D_XOPEN_SOURCE=700 -MMD -MP
 CFLAGS  = -std=c11 $(OPT) -g $(MARCH) -fopenmp $(WARN) $(SAN)
 LDFLAGS = -fopenmp $(SAN) -L/usr/lib/$(MULTIARCH)/hdf5/serial
 LDLIBS  = -lcholmod -lamd -lcolamd -lcamd -lccolamd -lsuitesparseconfig -larpack -llapacke \
@@ -80,11 +80,10 @@ $(BUILD)/pn_bench: $(BENCH_OBJ) $(BUILD)/libpandas.a
 	$(CC) $(LDFLAGS) -o $@ $(BENCH_OBJ) $(BUILD)/libpandas.a $(LDLIBS)
 
 # The suite: float build (all tests but the gradient checks), then the double build (gradient
-# checks only).  Both runners print "N passed, N failed" last.  OMP_NUM_THREADS=2 matches CI.
-TEST_ENV = OMP_NUM_THREADS=$${OMP_NUM_THREADS:-2} OPENBLAS_NUM_THREADS=1 PANDAS_QUIET=1
+# checks only); tests/run.sh prints the combined "N passed, N failed" last.  T="prefix ..."
+# selects tests by name prefix.
 test: $(BUILD)/pn_tests $(BUILD)/pn_tests_f64 $(BUILD)/pandas
-	$(TEST_ENV) PN_PANDAS=$(BUILD)/pandas $(BUILD)/pn_tests $(T)
-	$(TEST_ENV) PN_PANDAS=$(BUILD)/pandas $(BUILD)/pn_tests_f64 $(T)
+	sh tests/run.sh $(BUILD) $(T)
 
 asan:
 	ASAN_OPTIONS=$${ASAN_OPTIONS:-detect_leaks=1} $(MAKE) BUILD=build/asan OPT=-O1 \
@@ -100,7 +99,7 @@ demo: $(BUILD)/pandas
 
 fixtures:
 	@sh tools/setup-deps.sh fixtures
-	python3 tools/make_reference.py tests/data
+	/usr/bin/python3 tools/make_reference.py tests/data
 
 clean:
 	rm -rf build

@@ -19,7 +19,7 @@ for py in bench/torch_*.py; do
     [ -e "$py" ] || continue
     echo "== PyTorch reference: $py (BLAS: ${OBLAS_DIR:-default}) =="
     LD_LIBRARY_PATH="${OBLAS_DIR:+$OBLAS_DIR:}${LD_LIBRARY_PATH:-}" \
-        python3 "$py" --threads "$THREADS" | tee -a "$OUT/torch.txt"
+        "${PYTHON:-/usr/bin/python3}" "$py" --threads "$THREADS" | tee -a "$OUT/torch.txt"
 done
 echo "== ratios (PyTorch ms / C ms; > 1 means we are faster) =="
 cat "$OUT/c.txt" "$OUT/torch.txt" | awk '

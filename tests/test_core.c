@@ -146,3 +146,50 @@ PN_TEST(linalg, csr_triplets_transpose_products) {
     pn_csr_free(&At);
     pn_csr_free(&At);   /* idempotent */
 }
+
+#include "core/progress.h"
+
+static void read_back(FILE *f, char *buf, size_t n) {
+    fflush(f);
+    rewind(f);
+    size_t k = fread(buf, 1, n - 1, f);
+    buf[k] = 0;
+}
+
+PN_TEST(core, progress_lines_and_bar) {
+    char buf[4096];
+    pn_progress p;
+    /* not a terminal: a plain line only when PN_PROGRESS_LINE_SECONDS have passed, and at the end */
+    FILE *f = tmpfile();
+    if (!CHECK(t, f != NULL, "tmpfile")) return;
+    pn_progress_init(&p, "train", 100);
+    p.out = f;
+    p.tty = 0;
+    p.quiet = 0;
+    pn_progress_update(&p, 10, NULL);             /* too soon: nothing */
+    p.t_last -= PN_PROGRESS_LINE_SECONDS + 1;
+    p.t_start -= 10;                              /* 10 items in ~10 s: 1/s, 90 s left */
+    pn_progress_update(&p, 10, "loss 0.5");
+    pn_progress_finish(&p, NULL);
+    read_back(f, buf, sizeof buf);
+    fclose(f);
+    CHECK(t, strstr(buf, "train: 10/100") && strstr(buf, "ETA 1m") && strstr(buf, "loss 0.5"),
+          "plain line with count, ETA and extra: %s", buf);
+    int lines = 0;
+    for (char *c = buf; *c; c++) lines += *c == '\n';
+    CHECK(t, lines == 2 && !strchr(buf, '\r'), "two plain lines, no carriage return: %s", buf);
+    /* terminal: a self-overwriting bar */
+    f = tmpfile();
+    if (!CHECK(t, f != NULL, "tmpfile")) return;
+    pn_progress_init(&p, "prepare", 4);
+    p.out = f;
+    p.tty = 1;
+    p.quiet = 0;
+    p.t_last -= 1;
+    pn_progress_update(&p, 2, NULL);
+    pn_progress_finish(&p, NULL);
+    read_back(f, buf, sizeof buf);
+    fclose(f);
+    CHECK(t, buf[0] == '\r' && strstr(buf, "[###############---------------] 2/4"),
+          "bar half full: %s", buf);
+}

@@ -22,6 +22,7 @@ void pn_progress_init(pn_progress *p, const char *label, long total) {
     p->total = total;
     p->t_start = p->t_last = pn_now();
     p->tty = isatty(2);
+    p->out = stderr;
     p->quiet = is_quiet();
 }
 
@@ -54,15 +55,15 @@ static void draw(pn_progress *p, const char *extra, int final) {
             for (int i = 0; i < 30; i++) bar[i] = i < w ? '#' : '-';
             bar[30] = 0;
         }
-        fprintf(stderr, "\r%s [%s] %s  %.3g/s  %s%s%s%s\033[K", p->label, bar, count, rate,
+        fprintf(p->out, "\r%s [%s] %s  %.3g/s  %s%s%s%s\033[K", p->label, bar, count, rate,
                 elapsed, eta, extra ? "  " : "", extra ? extra : "");
         p->drawn = 1;
-        if (final) { fputc('\n', stderr); p->drawn = 0; }
+        if (final) { fputc('\n', p->out); p->drawn = 0; }
     } else {
-        fprintf(stderr, "%s: %s  %.3g/s  %s%s%s%s\n", p->label, count, rate, elapsed, eta,
+        fprintf(p->out, "%s: %s  %.3g/s  %s%s%s%s\n", p->label, count, rate, elapsed, eta,
                 extra ? "  " : "", extra ? extra : "");
     }
-    fflush(stderr);
+    fflush(p->out);
 }
 
 void pn_progress_update(pn_progress *p, long done, const char *extra) {

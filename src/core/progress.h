@@ -9,6 +9,8 @@
 #ifndef PN_CORE_PROGRESS_H
 #define PN_CORE_PROGRESS_H
 
+#include <stdio.h>
+
 #define PN_PROGRESS_LINE_SECONDS 5.0
 
 typedef struct pn_progress {
@@ -19,6 +21,7 @@ typedef struct pn_progress {
     int    tty;
     int    quiet;
     int    drawn;        /* a bar is on screen (needs a newline at the end) */
+    FILE  *out;          /* stderr (tests may point it elsewhere and set tty) */
 } pn_progress;
 
 void pn_progress_set_quiet(int quiet);
