@@ -1,0 +1,568 @@
+/* src/model/model.c — PaNDaS forward, losses and hand-written backward (see model.h).
+ *
+ * Shape legend: nv, nf of the source; l = r = latent; W decoder width; B targets.
+ * The backward of pn_model_step is the forward read in reverse; each line names what it
+ * differentiates.  Derivations: docs/math.md, "PaNDaS model".
+ */
+#include "model/model.h"
+#include "nn/act.h"
+#include "nn/groupnorm.h"
+#include "nn/linear.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#define GN_EPS 1e-5
+
+pn_model_config pn_model_config_default(void) {
+    pn_model_config c;
+    memset(&c, 0, sizeof c);
+    c.input_normals = 1;
+    c.width = 128;
+    c.n_block = 4;
+    c.k_eig = 64;
+    c.latent = 64;
+    c.aggregation = PN_AGG_SPECTRAL;
+    c.spectral_s = 4;
+    c.dec_width = 128;
+    c.dec_layers = 4;
+    c.dec_groups = 4;
+    c.dropout = 0.5;
+    c.normal_loss = 1e-5;
+    c.loss = PN_LOSS_MSE_VERTEX;
+    return c;
+}
+
+pn_model_config pn_model_config_reference_code(void) {
+    pn_model_config c = pn_model_config_default();
+    c.input_normals = 0;
+    c.aggregation = PN_AGG_MEAN;
+    c.normal_loss = 0;
+    c.loss = PN_LOSS_MSE_COORD;
+    return c;
+}
+
+pn_status pn_model_config_check(const pn_model_config *c) {
+#define NEED(cond, ...) if (!(cond)) return PN_FAIL(PN_ERR_INVALID, __VA_ARGS__)
+    NEED(c->width >= 1 && c->width <= 4096, "model: width %d not in [1, 4096]", c->width);
+    NEED(c->n_block >= 1 && c->n_block <= PN_DIFFNET_MAX_BLOCKS, "model: blocks %d not in [1, %d]",
+         c->n_block, PN_DIFFNET_MAX_BLOCKS);
+    NEED(c->latent >= 1 && c->latent <= 4096, "model: latent %d not in [1, 4096]", c->latent);
+    NEED(c->k_eig >= 1, "model: k-eig %d must be >= 1", c->k_eig);
+    NEED(c->aggregation == PN_AGG_SPECTRAL || c->aggregation == PN_AGG_MEAN,
+         "model: unknown aggregation %d", (int)c->aggregation);
+    NEED(c->aggregation != PN_AGG_SPECTRAL || (c->spectral_s >= 1 && c->spectral_s <= c->k_eig),
+         "model: spectral s %d not in [1, k-eig = %d]", c->spectral_s, c->k_eig);
+    NEED(c->dec_layers >= 1 && c->dec_layers < PN_MODEL_MAX_DEC, "model: decoder layers %d not in "
+         "[1, %d]", c->dec_layers, PN_MODEL_MAX_DEC - 1);
+    NEED(c->dec_groups >= 1 && c->dec_width % c->dec_groups == 0, "model: decoder width %d is not "
+         "a multiple of its %d GroupNorm groups", c->dec_width, c->dec_groups);
+    NEED(c->dropout >= 0 && c->dropout < 1, "model: dropout %g not in [0, 1)", c->dropout);
+    NEED(c->normal_loss >= 0 && isfinite(c->normal_loss), "model: normal-loss weight %g must be "
+         ">= 0", c->normal_loss);
+    NEED(c->loss == PN_LOSS_MSE_VERTEX || c->loss == PN_LOSS_MSE_COORD, "model: unknown loss %d",
+         (int)c->loss);
+#undef NEED
+    return PN_OK;
+}
+
+static pn_status add_tensor(pn_params *P, const char *name, int d0, int d1, pn_param_init init,
+                            int fan_in, long *off) {
+    int shape[2] = {d0, d1};
+    return pn_params_add(P, name, d1 > 0 ? 2 : 1, shape, init, fan_in, off);
+}
+
+pn_status pn_model_init(pn_model *M, const pn_model_config *cfg, uint64_t seed) {
+    pn_status s;
+    memset(M, 0, sizeof *M);
+    if ((s = pn_model_config_check(cfg)) != PN_OK) return s;
+    M->cfg = *cfg;
+    const int l = cfg->latent, C_in = cfg->input_normals ? 6 : 3;
+    pn_diffnet_config e = pn_diffnet_config_default(C_in, l);
+    e.C_width = cfg->width;
+    e.n_block = cfg->n_block;
+    e.dropout_p = cfg->dropout;
+    e.outputs_at = PN_OUTPUTS_AT_FACES;
+    PN_TRY(pn_diffnet_init(&M->enc, &e, &M->P, "encoder."));
+    e.outputs_at = cfg->aggregation == PN_AGG_SPECTRAL ? PN_OUTPUTS_AT_SPECTRAL
+                                                        : PN_OUTPUTS_AT_GLOBAL_MEAN;
+    e.spectral_s = cfg->spectral_s;
+    PN_TRY(pn_diffnet_init(&M->enc_def, &e, &M->P, "encoder_def."));
+    M->n_lin = cfg->dec_layers + 1;
+    M->dims[0] = 2 * l;
+    for (int i = 1; i < M->n_lin; i++) M->dims[i] = cfg->dec_width;
+    M->dims[M->n_lin] = 9;
+    char name[64];
+    for (int i = 0; i < M->n_lin; i++) {
+        int last = i == M->n_lin - 1, in = M->dims[i], out = M->dims[i + 1];
+        pn_param_init init = last ? PN_PARAM_INIT_ZEROS : PN_PARAM_INIT_UNIFORM;
+        snprintf(name, sizeof name, "decoder.%d.weight", 3 * i);
+        PN_TRY(add_tensor(&M->P, name, out, in, init, in, &M->dec_w[i]));
+        snprintf(name, sizeof name, "decoder.%d.bias", 3 * i);
+        PN_TRY(add_tensor(&M->P, name, out, 0, init, in, &M->dec_b[i]));
+        if (last) break;
+        snprintf(name, sizeof name, "decoder.%d.weight", 3 * i + 1);
+        PN_TRY(add_tensor(&M->P, name, out, 0, PN_PARAM_INIT_ONES, 0, &M->gn_w[i]));
+        snprintf(name, sizeof name, "decoder.%d.bias", 3 * i + 1);
+        PN_TRY(add_tensor(&M->P, name, out, 0, PN_PARAM_INIT_ZEROS, 0, &M->gn_b[i]));
+    }
+    PN_TRY(pn_params_alloc(&M->P));
+    pn_params_init_values(&M->P, seed);
+    return PN_OK;
+fail:
+    pn_model_free(M);
+    return s;
+}
+
+void pn_model_free(pn_model *M) {
+    if (!M) return;
+    pn_params_free(&M->P);
+    memset(M, 0, sizeof *M);
+}
+
+/* ---- prepared meshes ------------------------------------------------------------------------ */
+
+pn_status pn_model_mesh_init(pn_model_mesh *mm, const pn_model *M, const pn_mesh *mesh,
+                             const pn_operators *op) {
+    memset(mm, 0, sizeof *mm);
+    if (op->nv != mesh->nv || op->nf != mesh->nf)
+        return PN_FAIL(PN_ERR_INVALID, "model: operators of a %d-vertex, %d-face mesh given for a "
+                       "%d-vertex, %d-face mesh", op->nv, op->nf, mesh->nv, mesh->nf);
+    int need = M->cfg.aggregation == PN_AGG_SPECTRAL ? M->cfg.spectral_s : 1;
+    if (op->K < need)
+        return PN_FAIL(PN_ERR_INVALID, "model: needs at least %d eigenpairs, the operators have %d",
+                       need, op->K);
+    pn_status s = pn_nn_ops_init(&mm->nn, op->nv, op->K, op->evals, op->evecs, op->mass,
+                                 &op->gradX, &op->gradY, op->nf, mesh->F, op->face_area);
+    if (s != PN_OK) return s;
+    mm->C_in = M->cfg.input_normals ? 6 : 3;
+    mm->x = pn_malloc_array((size_t)mesh->nv * mm->C_in, sizeof *mm->x);
+    if (!mm->x) { pn_model_mesh_free(mm); return PN_ERR_NOMEM; }
+    for (int v = 0; v < mesh->nv; v++)
+        for (int k = 0; k < mm->C_in; k++)
+            mm->x[(long)v * mm->C_in + k] =
+                (pn_real)(k < 3 ? mesh->V[3 * v + k] : op->vertex_normal[3 * v + k - 3]);
+    mm->mesh = mesh;
+    mm->op = op;
+    return PN_OK;
+}
+
+void pn_model_mesh_free(pn_model_mesh *mm) {
+    if (!mm) return;
+    pn_nn_ops_free(&mm->nn);
+    pn_free(mm->x);
+    memset(mm, 0, sizeof *mm);
+}
+
+int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src, int s) {
+    const int nv = src->op->nv, Kt = tgt->op->K, Ks = src->op->K;
+    if (tgt->op->nv != nv) return 0;
+    int flipped = 0;
+    for (int k = 0; k < s && k < Kt && k < Ks; k++) {
+        double dot = 0;   /* <phi_Y^k, phi_X^k>_{M_X} */
+        for (int v = 0; v < nv; v++)
+            dot += src->op->mass[v] * tgt->op->evecs[(long)v * Kt + k] *
+                   src->op->evecs[(long)v * Ks + k];
+        if (dot >= 0) continue;
+        flipped++;
+        for (int v = 0; v < nv; v++) {
+            tgt->nn.evecs[(long)v * Kt + k] = -tgt->nn.evecs[(long)v * Kt + k];
+            tgt->nn.evecs_m[(long)v * Kt + k] = -tgt->nn.evecs_m[(long)v * Kt + k];
+        }
+    }
+    return flipped;
+}
+
+/* ---- workspace ------------------------------------------------------------------------------ */
+
+void pn_model_ws_free(pn_model_ws *ws) {
+    if (!ws) return;
+    pn_diffnet_ws_free(&ws->wsF);
+    pn_diffnet_ws_free(&ws->wsDX);
+    pn_diffnet_ws_free(&ws->wsDY);
+    pn_free(ws->f); pn_free(ws->df); pn_free(ws->zX); pn_free(ws->zY); pn_free(ws->dz);
+    pn_free(ws->dzX); pn_free(ws->field); pn_free(ws->dfield);
+    for (int i = 0; i < PN_MODEL_MAX_DEC; i++) {
+        pn_free(ws->lin[i]); pn_free(ws->xhat[i]); pn_free(ws->rstd[i]); pn_free(ws->act[i]);
+    }
+    pn_free(ws->ga); pn_free(ws->gb); pn_free(ws->J); pn_free(ws->dJ); pn_free(ws->U);
+    pn_free(ws->dU); pn_free(ws->Yc); pn_free(ws->cacc);
+    memset(ws, 0, sizeof *ws);
+}
+
+static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_mesh *src) {
+    pn_status s;
+    const pn_nn_ops *o = &src->nn;
+    if ((s = pn_diffnet_ws_reserve(&ws->wsF, &M->enc, o->nv, o->nf, o->K)) != PN_OK) return s;
+    if ((s = pn_diffnet_ws_reserve(&ws->wsDX, &M->enc_def, o->nv, o->nf, o->K)) != PN_OK) return s;
+    if (ws->f && o->nv <= ws->nv_cap && o->nf <= ws->nf_cap) return PN_OK;
+    int nv = o->nv > ws->nv_cap ? o->nv : ws->nv_cap, nf = o->nf > ws->nf_cap ? o->nf : ws->nf_cap;
+    pn_diffnet_ws keepF = ws->wsF, keepX = ws->wsDX, keepY = ws->wsDY;
+    memset(&ws->wsF, 0, sizeof ws->wsF);
+    memset(&ws->wsDX, 0, sizeof ws->wsDX);
+    memset(&ws->wsDY, 0, sizeof ws->wsDY);
+    pn_model_ws_free(ws);
+    ws->wsF = keepF; ws->wsDX = keepX; ws->wsDY = keepY;
+    const int l = M->cfg.latent, w = M->cfg.dec_width > 9 ? M->cfg.dec_width : 9;
+    const int G = M->cfg.dec_groups;
+    const size_t R = sizeof(pn_real), D = sizeof(double);
+    int ok = 1;
+#define GET(ptr, n, sz) ok &= ((ptr) = pn_malloc_array((size_t)(n), (sz))) != NULL
+    GET(ws->f, (long)nf * l, R); GET(ws->df, (long)nf * l, R);
+    GET(ws->zX, l, R); GET(ws->zY, l, R); GET(ws->dz, l, R); GET(ws->dzX, l, R);
+    GET(ws->field, (long)nf * 2 * l, R); GET(ws->dfield, (long)nf * 2 * l, R);
+    for (int i = 0; i < M->n_lin; i++) {
+        GET(ws->lin[i], (long)nf * M->dims[i + 1], R);
+        if (i == M->n_lin - 1) break;
+        GET(ws->xhat[i], (long)nf * M->dims[i + 1], R);
+        GET(ws->rstd[i], (long)nf * G, R);
+        GET(ws->act[i], (long)nf * M->dims[i + 1], R);
+    }
+    GET(ws->ga, (long)nf * w, R); GET(ws->gb, (long)nf * w, R);
+    GET(ws->J, (long)nf * 9, D); GET(ws->dJ, (long)nf * 9, D);
+    GET(ws->U, (long)nv * 3, D); GET(ws->dU, (long)nv * 3, D); GET(ws->Yc, (long)nv * 3, D);
+    GET(ws->cacc, (long)nv * 6, D);   /* also the anchor sums (6 ncomp <= 6 nv) */
+#undef GET
+    if (!ok) {
+        pn_model_ws_free(ws);
+        return PN_FAIL(PN_ERR_NOMEM, "model workspace for %d vertices, %d faces", nv, nf);
+    }
+    ws->nv_cap = nv;
+    ws->nf_cap = nf;
+    return PN_OK;
+}
+
+/* ---- decoder -------------------------------------------------------------------------------- */
+
+/* lin[n_lin-1] (nf x 9) = D(field);  J = I + that (double). */
+static void decoder_forward(const pn_model *M, pn_model_ws *ws, int nf) {
+    const pn_real *th = M->P.data;
+    const pn_real *in = ws->field;
+    for (int i = 0; i < M->n_lin; i++) {
+        int a = M->dims[i], b = M->dims[i + 1];
+        pn_linear_forward(ws->lin[i], in, th + M->dec_w[i], th + M->dec_b[i], nf, a, b);
+        if (i == M->n_lin - 1) break;
+        pn_groupnorm_forward(ws->act[i], ws->xhat[i], ws->rstd[i], ws->lin[i], th + M->gn_w[i],
+                             th + M->gn_b[i], nf, b, M->cfg.dec_groups, GN_EPS);
+        pn_relu_forward(ws->act[i], ws->act[i], (long)nf * b);
+        in = ws->act[i];
+    }
+    const pn_real *o = ws->lin[M->n_lin - 1];
+    for (long k = 0; k < 9L * nf; k++) ws->J[k] = (double)o[k] + ((k % 9) % 4 == 0 ? 1.0 : 0.0);
+}
+
+/* Accumulates the decoder's parameter gradients and writes dfield (nf x 2l) from do = dJ. */
+static void decoder_backward(pn_model *M, pn_model_ws *ws, int nf) {
+    const pn_real *th = M->P.data;
+    pn_real *g = M->P.grad;
+    pn_real *cur = ws->ga, *other = ws->gb;
+    for (long k = 0; k < 9L * nf; k++) cur[k] = (pn_real)ws->dJ[k];    /* J = I + o */
+    for (int i = M->n_lin - 1; i >= 0; i--) {
+        int a = M->dims[i], b = M->dims[i + 1];
+        const pn_real *in = i == 0 ? ws->field : ws->act[i - 1];
+        pn_real *dst = i == 0 ? ws->dfield : other;
+        memset(dst, 0, (size_t)nf * a * sizeof *dst);
+        pn_linear_backward(dst, g + M->dec_w[i], g + M->dec_b[i], cur, in, th + M->dec_w[i],
+                           nf, a, b);                                   /* lin_i = in W^T + b */
+        if (i == 0) break;
+        memset(cur, 0, (size_t)nf * a * sizeof *cur);
+        pn_relu_backward(cur, dst, ws->act[i - 1], (long)nf * a);       /* act = relu(gn) */
+        memset(dst, 0, (size_t)nf * a * sizeof *dst);
+        pn_groupnorm_backward(dst, g + M->gn_w[i - 1], g + M->gn_b[i - 1], cur, ws->xhat[i - 1],
+                              ws->rstd[i - 1], th + M->gn_w[i - 1], nf, a,
+                              M->cfg.dec_groups);                       /* gn = GN(lin_{i-1}) */
+        pn_real *t = cur; cur = dst; other = t;
+    }
+}
+
+/* ---- losses --------------------------------------------------------------------------------- */
+
+static void cross(const double *a, const double *b, double *c) {
+    c[0] = a[1] * b[2] - a[2] * b[1];
+    c[1] = a[2] * b[0] - a[0] * b[2];
+    c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* Normal loss (1/nf) sum_t (1 - nY.nJ); adds weight * its gradient to dJ.  Returns the loss. */
+static double normal_loss(const pn_operators *op, const int32_t *F, const double *Y,
+                          const double *J, double *dJ, double weight, int nf) {
+    double sum = 0;
+    for (int t = 0; t < nf; t++) {
+        const double *Jt = J + 9L * t, *b1 = op->face_basis + 9L * t, *b2 = b1 + 3;
+        double a[3], b[3], c[3], e1[3], e2[3], cy[3];
+        for (int i = 0; i < 3; i++) {
+            a[i] = Jt[3 * i] * b1[0] + Jt[3 * i + 1] * b1[1] + Jt[3 * i + 2] * b1[2];   /* J b1 */
+            b[i] = Jt[3 * i] * b2[0] + Jt[3 * i + 1] * b2[1] + Jt[3 * i + 2] * b2[2];   /* J b2 */
+        }
+        cross(a, b, c);
+        double nc = sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) + 1e-12;
+        const double *ya = Y + 3 * F[3 * t], *yb = Y + 3 * F[3 * t + 1], *yc = Y + 3 * F[3 * t + 2];
+        for (int i = 0; i < 3; i++) { e1[i] = yb[i] - ya[i]; e2[i] = yc[i] - ya[i]; }
+        cross(e1, e2, cy);
+        double ny = sqrt(cy[0] * cy[0] + cy[1] * cy[1] + cy[2] * cy[2]) + 1e-12;
+        double n[3] = {c[0] / nc, c[1] / nc, c[2] / nc}, y[3] = {cy[0] / ny, cy[1] / ny, cy[2] / ny};
+        double dot = n[0] * y[0] + n[1] * y[1] + n[2] * y[2];
+        sum += 1 - dot;
+        if (!dJ) continue;
+        /* dL/dc = -(y - (n.y) n) / nc;  dL/da = b x g;  dL/db = g x a;  J b1 = a, J b2 = b */
+        double gc[3], da[3], db[3];
+        for (int i = 0; i < 3; i++) gc[i] = -(y[i] - dot * n[i]) / nc * weight / nf;
+        cross(b, gc, da);
+        cross(gc, a, db);
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) dJ[9L * t + 3 * i + j] += da[i] * b1[j] + db[i] * b2[j];
+    }
+    return sum / nf;
+}
+
+/* Yc = Y minus the mean of Y over each connected component (the Poisson output is centred the
+ * same way).  acc: scratch of 3 x ncomp doubles. */
+static void centre_per_component(const pn_poisson *P, const double *Y, double *Yc, double *acc,
+                                 int nv) {
+    memset(acc, 0, sizeof(double) * 3 * (size_t)P->ncomp);
+    for (int v = 0; v < nv; v++)
+        for (int k = 0; k < 3; k++) acc[3 * P->comp[v] + k] += Y[3 * v + k];
+    for (int v = 0; v < nv; v++)
+        for (int k = 0; k < 3; k++)
+            Yc[3 * v + k] = Y[3 * v + k] - acc[3 * P->comp[v] + k] / P->comp_size[P->comp[v]];
+}
+
+static int all_finite(const pn_real *x, long n) {
+    for (long i = 0; i < n; i++)
+        if (!isfinite((double)x[i])) return 0;
+    return 1;
+}
+
+/* ---- training step -------------------------------------------------------------------------- */
+
+pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src, int B,
+                              pn_rng *rng) {
+    pn_status s;
+    PN_ASSERT(B >= 1);
+    if ((s = ws_reserve(ws, M, src)) != PN_OK) return s;
+    const int nf = src->nn.nf, l = M->cfg.latent;
+    pn_real *th = M->P.data;
+    pn_diffnet_forward(&M->enc, th, &ws->wsF, src->x, &src->nn, rng, ws->f);       /* f = F(X) */
+    pn_diffnet_forward(&M->enc_def, th, &ws->wsDX, src->x, &src->nn, rng, ws->zX); /* zX */
+    memset(ws->df, 0, (size_t)nf * l * sizeof *ws->df);
+    memset(ws->dzX, 0, (size_t)l * sizeof *ws->dzX);
+    ws->src = src;
+    ws->B = B;
+    ws->done = 0;
+    return PN_OK;
+}
+
+/* Forward of one target and its losses; with backward = 1 also its backward (see step_target). */
+static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *Y, pn_rng *rng,
+                             pn_model_losses *loss, int backward) {
+    pn_status s;
+    const pn_model_mesh *src = ws->src;
+    PN_ASSERT(src && ws->done < ws->B);
+    const int nv = src->nn.nv, nf = src->nn.nf, l = M->cfg.latent, B = ws->B, b = ws->done;
+    const pn_poisson *P = &src->op->poisson;
+    pn_real *th = M->P.data, *g = M->P.grad;
+    const double wrec = M->cfg.loss == PN_LOSS_MSE_VERTEX ? 1.0 / nv : 1.0 / (3.0 * nv);
+    if (Y->mesh->nv != nv || Y->mesh->nf != nf)
+        return PN_FAIL(PN_ERR_INVALID, "target %d: %d vertices and %d faces, the source has %d and "
+                       "%d (training targets must be registered to their template)", b,
+                       Y->mesh->nv, Y->mesh->nf, nv, nf);
+    if ((s = pn_diffnet_ws_reserve(&ws->wsDY, &M->enc_def, Y->nn.nv, Y->nn.nf, Y->nn.K)))
+        return s;
+    pn_diffnet_forward(&M->enc_def, th, &ws->wsDY, Y->x, &Y->nn, rng, ws->zY);      /* zY */
+    for (int t = 0; t < nf; t++) {                                      /* field = [f_t, zY - zX] */
+        memcpy(ws->field + (long)t * 2 * l, ws->f + (long)t * l, (size_t)l * sizeof(pn_real));
+        for (int c = 0; c < l; c++) ws->field[(long)t * 2 * l + l + c] = ws->zY[c] - ws->zX[c];
+    }
+    decoder_forward(M, ws, nf);                                         /* J = I + D(field) */
+    if ((s = pn_poisson_solve(P, ws->J, ws->U, 1)) != PN_OK) {          /* U = Poisson(J) */
+        pn_error_prefix("target %d: ", b);
+        return s;
+    }
+    centre_per_component(P, Y->mesh->V, ws->Yc, ws->cacc, nv);
+    double sq = 0;
+    for (long k = 0; k < 3L * nv; k++) {
+        double d = ws->U[k] - ws->Yc[k];
+        sq += d * d;
+        ws->dU[k] = 2.0 * d * wrec / B;                                  /* d rec / dU */
+    }
+    memset(ws->dJ, 0, 9L * nf * sizeof *ws->dJ);
+    double ln = 0;
+    if (M->cfg.normal_loss > 0)
+        ln = normal_loss(src->op, src->mesh->F, Y->mesh->V, ws->J, ws->dJ,
+                         M->cfg.normal_loss / B, nf);
+    double rec = sq * wrec, total = rec + M->cfg.normal_loss * ln;
+    if (!isfinite(total)) return PN_FAIL(PN_ERR_NUMERIC, "target %d: non-finite loss (%g)", b, total);
+    loss->rec += rec / B;
+    loss->normal += ln / B;
+    loss->total += total / B;
+    loss->mse_vertex += sq / nv / B;
+    loss->mse_coord += sq / (3.0 * nv) / B;
+    if (!backward) {
+        ws->done++;
+        return PN_OK;
+    }
+    if ((s = pn_poisson_solve_adjoint(P, ws->dU, ws->dJ, 1)) != PN_OK) {   /* dJ += adjoint */
+        pn_error_prefix("target %d: ", b);
+        return s;
+    }
+    decoder_backward(M, ws, nf);                                        /* dfield, d decoder */
+    memset(ws->dz, 0, (size_t)l * sizeof *ws->dz);
+    for (int t = 0; t < nf; t++) {
+        const pn_real *d = ws->dfield + (long)t * 2 * l;
+        for (int c = 0; c < l; c++) {
+            ws->df[(long)t * l + c] += d[c];                            /* f_t is shared */
+            ws->dz[c] += d[l + c];                                      /* z is on every face */
+        }
+    }
+    for (int c = 0; c < l; c++) ws->dzX[c] -= ws->dz[c];               /* z = zY - zX */
+    pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDY, ws->dz, &Y->nn, NULL);
+    ws->done++;
+    return PN_OK;
+}
+
+pn_status pn_model_step_target(pn_model *M, pn_model_ws *ws, const pn_model_mesh *Y, pn_rng *rng,
+                               pn_model_losses *loss) {
+    return target_pass(M, ws, Y, rng, loss, 1);
+}
+
+pn_status pn_model_eval(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                        const pn_model_mesh *tgt, pn_model_losses *loss) {
+    pn_status s;
+    memset(loss, 0, sizeof *loss);
+    if ((s = pn_model_step_begin(M, ws, src, 1, NULL)) != PN_OK) return s;
+    s = target_pass(M, ws, tgt, NULL, loss, 0);
+    ws->src = NULL;
+    return s;
+}
+
+pn_status pn_model_step_end(pn_model *M, pn_model_ws *ws) {
+    const pn_model_mesh *src = ws->src;
+    PN_ASSERT(src && ws->done == ws->B);
+    pn_real *th = M->P.data, *g = M->P.grad;
+    pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDX, ws->dzX, &src->nn, NULL);
+    pn_diffnet_backward(&M->enc, th, g, &ws->wsF, ws->df, &src->nn, NULL);
+    ws->src = NULL;
+    if (!all_finite(g, M->P.total)) return PN_FAIL(PN_ERR_NUMERIC, "non-finite gradient");
+    return PN_OK;
+}
+
+pn_status pn_model_step(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                        const pn_model_mesh *const *tgt, int B, pn_rng *rng,
+                        pn_model_losses *loss) {
+    pn_status s;
+    memset(loss, 0, sizeof *loss);
+    if ((s = pn_model_step_begin(M, ws, src, B, rng)) != PN_OK) return s;
+    for (int b = 0; b < B; b++)
+        if ((s = pn_model_step_target(M, ws, tgt[b], rng, loss)) != PN_OK) { ws->src = NULL; return s; }
+    return pn_model_step_end(M, ws);
+}
+
+void pn_model_identity_losses(const pn_model *M, const pn_model_mesh *src,
+                              const pn_model_mesh *tgt, pn_model_losses *loss) {
+    const pn_poisson *P = &src->op->poisson;
+    const int nv = src->mesh->nv, nc = P->ncomp;
+    double sq = 0;
+    memset(loss, 0, sizeof *loss);
+    for (int c = 0; c < nc; c++) {   /* per component: sum |(x - mean x) - (y - mean y)|^2 */
+        double mx[3] = {0, 0, 0}, sxy = 0;
+        int n = 0;
+        for (int v = 0; v < nv; v++) {
+            if (P->comp[v] != c) continue;
+            for (int k = 0; k < 3; k++) {
+                double d = src->mesh->V[3 * v + k] - tgt->mesh->V[3 * v + k];
+                mx[k] += d;
+                sxy += d * d;
+            }
+            n++;
+        }
+        /* sum |d - mean d|^2 = sum |d|^2 - n |mean d|^2 */
+        sq += sxy - (mx[0] * mx[0] + mx[1] * mx[1] + mx[2] * mx[2]) / (n ? n : 1);
+    }
+    loss->mse_vertex = sq / nv;
+    loss->mse_coord = sq / (3.0 * nv);
+    loss->rec = loss->total = M->cfg.loss == PN_LOSS_MSE_VERTEX ? loss->mse_vertex : loss->mse_coord;
+}
+
+/* ---- inference ------------------------------------------------------------------------------ */
+
+void pn_model_source_free(pn_model_source *s) {
+    if (!s) return;
+    pn_free(s->f);
+    pn_free(s->zX);
+    memset(s, 0, sizeof *s);
+}
+
+pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                                 pn_model_source *out) {
+    pn_status s;
+    memset(out, 0, sizeof *out);
+    if ((s = ws_reserve(ws, M, src)) != PN_OK) return s;
+    const int nf = src->nn.nf, l = M->cfg.latent;
+    out->nf = nf;
+    out->l = out->r = l;
+    out->f = pn_malloc_array((size_t)nf * l, sizeof *out->f);
+    out->zX = pn_malloc_array((size_t)l, sizeof *out->zX);
+    if (!out->f || !out->zX) { pn_model_source_free(out); return PN_ERR_NOMEM; }
+    pn_diffnet_forward(&M->enc, M->P.data, &ws->wsF, src->x, &src->nn, NULL, out->f);
+    pn_diffnet_forward(&M->enc_def, M->P.data, &ws->wsDX, src->x, &src->nn, NULL, out->zX);
+    if (!all_finite(out->f, (long)nf * l) || !all_finite(out->zX, l)) {
+        pn_model_source_free(out);
+        return PN_FAIL(PN_ERR_NUMERIC, "model: non-finite source encoding");
+    }
+    return PN_OK;
+}
+
+pn_status pn_model_encode_code(pn_model *M, pn_model_ws *ws, const pn_model_source *s,
+                               const pn_model_mesh *tgt, pn_real *z) {
+    pn_status st = pn_diffnet_ws_reserve(&ws->wsDY, &M->enc_def, tgt->nn.nv, tgt->nn.nf,
+                                         tgt->nn.K);
+    if (st != PN_OK) return st;
+    pn_diffnet_forward(&M->enc_def, M->P.data, &ws->wsDY, tgt->x, &tgt->nn, NULL, z);
+    for (int c = 0; c < s->r; c++) z[c] -= s->zX[c];
+    if (!all_finite(z, s->r)) return PN_FAIL(PN_ERR_NUMERIC, "model: non-finite target code");
+    return PN_OK;
+}
+
+pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                          const pn_model_source *s, const pn_real *Z, const double *w, double *V,
+                          double *J_out) {
+    pn_status st;
+    if ((st = ws_reserve(ws, M, src)) != PN_OK) return st;
+    const int nv = src->nn.nv, nf = src->nn.nf, l = s->l;
+    PN_ASSERT(s->nf == nf);
+    for (int t = 0; t < nf; t++) {
+        memcpy(ws->field + (long)t * 2 * l, s->f + (long)t * l, (size_t)l * sizeof(pn_real));
+        memcpy(ws->field + (long)t * 2 * l + l, Z + (long)t * l, (size_t)l * sizeof(pn_real));
+    }
+    decoder_forward(M, ws, nf);
+    if (J_out) memcpy(J_out, ws->J, 9L * nf * sizeof *J_out);
+    const pn_poisson *P = &src->op->poisson;
+    if ((st = pn_poisson_solve(P, ws->J, ws->U, 1)) != PN_OK) return st;
+    /* anchor (D4): per component c, t_c = sum_v w_v (X_v - U_v) / sum_v w_v; a component whose
+     * weights sum to 0 (nothing of it anchored) uses the uniform weights (its centroid). */
+    const double *X = src->mesh->V;
+    const int nc = P->ncomp;
+    double *acc = ws->cacc, *accu = ws->cacc + 3L * nc, *wsum = ws->Yc, *wsu = ws->Yc + nc;
+    memset(ws->cacc, 0, sizeof(double) * 6 * (size_t)nc);
+    memset(ws->Yc, 0, sizeof(double) * 2 * (size_t)nc);
+    for (int v = 0; v < nv; v++) {
+        int c = P->comp[v];
+        double wv = w ? w[v] : 1.0;
+        for (int k = 0; k < 3; k++) {
+            double d = X[3 * v + k] - ws->U[3 * v + k];
+            acc[3 * c + k] += wv * d;
+            accu[3 * c + k] += d;
+        }
+        wsum[c] += wv;
+        wsu[c] += 1;
+    }
+    for (int v = 0; v < nv; v++) {
+        int c = P->comp[v];
+        int weighted = wsum[c] > 0;
+        for (int k = 0; k < 3; k++)
+            V[3 * v + k] = ws->U[3 * v + k] + (weighted ? acc[3 * c + k] / wsum[c]
+                                                        : accu[3 * c + k] / wsu[c]);
+    }
+    return PN_OK;
+}

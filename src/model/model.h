@@ -1,0 +1,176 @@
+/* src/model/model.h — the PaNDaS model: encoders, feature field, per-face decoder, Poisson solve,
+ * losses, and the hand-written backward of all of it (reference-spec §4–§5, DESIGN §3).
+ *
+ * Forward for a source X (template) and a target Y registered to it:
+ *   f  = F(X)                 DiffusionNet "encoder", outputs at faces          nf x l
+ *   zX = Enc_D(X), zY = Enc_D(Y)  DiffusionNet "encoder_def", spectral aggregation (paper, default)
+ *                             or mass-weighted mean (reference code)           r
+ *   z  = zY - zX;  field_t = [f_t, Z_t] with Z_t = z (or any per-face code, inference)   nf x (l+r)
+ *   o  = D(field)             per-face MLP: n_dec x [Linear -> GroupNorm(G) -> ReLU], Linear -> 9
+ *                             (last layer zero-initialised)                     nf x 9
+ *   J  = I + o                (J[f][3i+j], rows = output coordinates; DESIGN D3 "map")
+ *   U  = Poisson(J)           translation-free (centred per component, geom/poisson.h)  nv x 3
+ *   Y^ = U + anchor           D4: + centroid of X for full deformations, or the translation that
+ *                             best fits weighted vertices to X (partial edits)
+ * so an untrained model returns X exactly (up to round-off).
+ * Loss (D5): per-vertex MSE on centred shapes, (1/n) sum_v |U_v - (Y_v - mean Y)|^2 (or the
+ * reference's per-coordinate mean, 3x smaller), + lambda_n * (1/nf) sum_t (1 - n_Y,t . n_J,t) with
+ * n_J,t = normalize((J_t b1_t) x (J_t b2_t)) from the Jacobians before the solve (§5.9).
+ * The backward is derived in docs/math.md ("PaNDaS model").
+ *
+ * Shape legend: nv, nf of the source; l = r = latent; C_in = 3 or 6; B targets per step.
+ * Ownership: pn_model owns its parameters; pn_model_mesh borrows its mesh and operators (they must
+ * outlive it) and owns its pn_real copies; pn_model_ws owns its buffers (grown, never shrunk).
+ */
+#ifndef PN_MODEL_MODEL_H
+#define PN_MODEL_MODEL_H
+
+#include "core/rng.h"
+#include "geom/operators.h"
+#include "mesh/mesh.h"
+#include "model/params.h"
+#include "nn/diffnet.h"
+
+#define PN_MODEL_MAX_DEC 8
+
+typedef enum pn_aggregation { PN_AGG_SPECTRAL = 0, PN_AGG_MEAN = 1 } pn_aggregation;
+typedef enum pn_loss_kind { PN_LOSS_MSE_VERTEX = 0, PN_LOSS_MSE_COORD = 1 } pn_loss_kind;
+
+typedef struct pn_model_config {
+    int            input_normals;  /* 1: xyz + vertex normals (C_in 6, paper); 0: xyz (code) */
+    int            width;          /* DiffusionNet C_width (128) */
+    int            n_block;        /* DiffusionNet blocks (4) */
+    int            k_eig;          /* eigenpairs the operators must have (64) */
+    int            latent;         /* l = r (64) */
+    pn_aggregation aggregation;    /* spectral (paper) or mean (code) */
+    int            spectral_s;     /* eigenvectors of the aggregation (4) */
+    int            dec_width;      /* decoder hidden width (128) */
+    int            dec_layers;     /* decoder hidden layers (4) */
+    int            dec_groups;     /* GroupNorm groups (4) */
+    double         dropout;        /* DiffusionNet MiniMLP dropout in training (0.5, reference) */
+    double         normal_loss;    /* lambda_n (1e-5); 0 disables */
+    pn_loss_kind   loss;
+} pn_model_config;
+
+/* The paper's configuration (DESIGN D2, D5, D6, D10). */
+pn_model_config pn_model_config_default(void);
+/* The public reference code's configuration: xyz input, mean aggregation, per-coordinate MSE,
+ * no normal loss (the Laplacian differs too, which we do not reproduce: reference-spec §0). */
+pn_model_config pn_model_config_reference_code(void);
+/* Checks ranges; fails with PN_ERR_INVALID naming the field. */
+pn_status pn_model_config_check(const pn_model_config *c);
+
+typedef struct pn_model {
+    pn_model_config cfg;
+    pn_params       P;
+    pn_diffnet      enc;        /* F: "encoder.", outputs at faces, C_out = l */
+    pn_diffnet      enc_def;    /* Enc_D: "encoder_def.", spectral / global mean, C_out = r */
+    int             n_lin;      /* decoder linear layers = dec_layers + 1 */
+    int             dims[PN_MODEL_MAX_DEC + 1];   /* decoder widths: l+r, w, ..., w, 9 */
+    long            dec_w[PN_MODEL_MAX_DEC], dec_b[PN_MODEL_MAX_DEC];   /* offsets */
+    long            gn_w[PN_MODEL_MAX_DEC], gn_b[PN_MODEL_MAX_DEC];
+} pn_model;
+
+/* Registers and initialises every parameter (PyTorch defaults from `seed`, last decoder layer
+ * zeroed).  Tensor names: encoder.*, encoder_def.* (diffnet.h), decoder.<3i>.{weight,bias}
+ * (Linear), decoder.<3i+1>.{weight,bias} (GroupNorm), decoder.<3n>.{weight,bias} (last Linear),
+ * the indices of the reference's nn.Sequential.  Free with pn_model_free. */
+pn_status pn_model_init(pn_model *M, const pn_model_config *cfg, uint64_t seed);
+void pn_model_free(pn_model *M);
+
+/* A mesh prepared for the network: its operators in pn_real and its input features. */
+typedef struct pn_model_mesh {
+    const pn_mesh      *mesh;   /* borrowed */
+    const pn_operators *op;     /* borrowed; op->K >= cfg.k_eig is not required, >= spectral_s is */
+    pn_nn_ops           nn;
+    pn_real            *x;      /* nv x C_in: xyz (+ vertex normals) */
+    int                 C_in;
+} pn_model_mesh;
+
+/* Fails with PN_ERR_INVALID when op does not belong to mesh (sizes) or has fewer than spectral_s
+ * eigenpairs ("needs at least 4 eigenpairs, the operators have 2"). */
+pn_status pn_model_mesh_init(pn_model_mesh *mm, const pn_model *M, const pn_mesh *mesh,
+                             const pn_operators *op);
+void pn_model_mesh_free(pn_model_mesh *mm);
+/* Registered target: flips the target's eigenvectors k < s whose M_X-inner product with the
+ * source's is negative, so the spectral code compares like with like (reference-spec §4.3).
+ * Does nothing when the vertex counts differ (unregistered: the bundle's own sign rule stands).
+ * Returns the number of flipped vectors. */
+int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src, int s);
+
+/* Workspace for one source mesh size; grows as needed.  Zero it before first use. */
+typedef struct pn_model_ws {
+    pn_diffnet_ws wsF, wsDX, wsDY;
+    int      nv_cap, nf_cap;
+    pn_real *f, *df;                 /* nf x l */
+    pn_real *zX, *zY, *dz, *dzX;     /* r each */
+    pn_real *field, *dfield;         /* nf x (l + r) */
+    pn_real *lin[PN_MODEL_MAX_DEC];  /* nf x dims[i+1]: linear outputs (pre-GroupNorm) */
+    pn_real *xhat[PN_MODEL_MAX_DEC], *rstd[PN_MODEL_MAX_DEC], *act[PN_MODEL_MAX_DEC];
+    pn_real *ga, *gb;                /* nf x max width: backward scratch */
+    double  *J, *dJ;                 /* nf x 9 */
+    double  *U, *dU, *Yc;            /* nv x 3 */
+    double  *cacc;                   /* 6 nv: per-component sums (Yc doubles as 2 ncomp) */
+    const struct pn_model_mesh *src; /* step in progress: its source (borrowed), B, targets done */
+    int      B, done;
+} pn_model_ws;
+void pn_model_ws_free(pn_model_ws *ws);
+
+/* Losses of one step (means over its targets). */
+typedef struct pn_model_losses {
+    double total, rec, normal;
+    double mse_vertex, mse_coord;    /* (1/n) sum |.|^2 and (1/3n) sum |.|^2, centred */
+} pn_model_losses;
+
+/* One training step on B targets registered to src: forward, losses, and the backward, which
+ * ACCUMULATES the gradient of the mean loss over the B targets into M->P.grad (zero it first).
+ * Each target's eigenvector signs should have been aligned (pn_model_mesh_align_signs).  rng:
+ * dropout stream (NULL = eval mode: no dropout).  Errors: PN_ERR_NUMERIC for a non-finite loss or
+ * gradient (message names the target index), PN_ERR_NOMEM. */
+pn_status pn_model_step(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                        const pn_model_mesh *const *tgt, int B, pn_rng *rng,
+                        pn_model_losses *loss);
+/* The same in three parts, so that targets can be read one at a time (the trainer's loader):
+ * begin (source encoders forward), then B calls of target (forward + backward of one target,
+ * losses ADDED into *loss as means over B; zero *loss before the first), then end (backward
+ * through the source encoders).  Same errors as pn_model_step. */
+pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src, int B,
+                              pn_rng *rng);
+pn_status pn_model_step_target(pn_model *M, pn_model_ws *ws, const pn_model_mesh *tgt,
+                               pn_rng *rng, pn_model_losses *loss);
+pn_status pn_model_step_end(pn_model *M, pn_model_ws *ws);
+/* Losses of one registered target in eval mode (no dropout, no gradient): what validation and
+ * the test metrics use. */
+pn_status pn_model_eval(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                        const pn_model_mesh *tgt, pn_model_losses *loss);
+
+/* The identity baseline y^ = X measured like the model: per-vertex and per-coordinate MSE between
+ * X and Y, both centred per connected component of src (mse_vertex, mse_coord; rec = the
+ * configured loss; normal = 0). */
+void pn_model_identity_losses(const pn_model *M, const pn_model_mesh *src,
+                              const pn_model_mesh *tgt, pn_model_losses *loss);
+
+/* ---- inference (eval mode) ------------------------------------------------------------------ */
+
+/* Source encodings, computed once per source and reused by every decode (f: nf x l, zX: r). */
+typedef struct pn_model_source {
+    int      nf, l, r;
+    pn_real *f;
+    pn_real *zX;
+} pn_model_source;
+pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                                 pn_model_source *out);
+void pn_model_source_free(pn_model_source *s);
+/* z (r, written) = Enc_D(tgt) - zX: the code of a target (any connectivity). */
+pn_status pn_model_encode_code(pn_model *M, pn_model_ws *ws, const pn_model_source *s,
+                               const pn_model_mesh *tgt, pn_real *z);
+/* Decodes the feature field [f_t, Z_t] (Z: nf x r, per-face codes) on the source.
+ * V (nv x 3, written) = U + t with the anchor translation t (per connected component) that
+ * minimises sum_v w_v |U_v + t - X_v|^2: w = NULL gives the centroid of X (full deformation),
+ * a vertex weight (e.g. 1 outside an edited region) keeps that region in place.  J_out (nf x 9,
+ * may be NULL) receives the Jacobians. */
+pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                          const pn_model_source *s, const pn_real *Z, const double *w, double *V,
+                          double *J_out);
+
+#endif

@@ -1,0 +1,104 @@
+/* src/model/model_io.c — pn_model_config <-> checkpoint metadata; load / save a model. */
+#include "model/model_io.h"
+
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef enum { F_INT, F_DBL, F_AGG, F_LOSS } ftype;
+typedef struct { const char *key; ftype type; size_t off; } field;
+#define FLD(name, t) {"config." #name, t, offsetof(pn_model_config, name)}
+static const field fields[] = {
+    FLD(input_normals, F_INT), FLD(width, F_INT),       FLD(n_block, F_INT),
+    FLD(k_eig, F_INT),         FLD(latent, F_INT),      FLD(aggregation, F_AGG),
+    FLD(spectral_s, F_INT),    FLD(dec_width, F_INT),   FLD(dec_layers, F_INT),
+    FLD(dec_groups, F_INT),    FLD(dropout, F_DBL),     FLD(normal_loss, F_DBL),
+    FLD(loss, F_LOSS),
+};
+#undef FLD
+static const int n_fields = (int)(sizeof fields / sizeof fields[0]);
+
+pn_status pn_model_config_to_meta(const pn_model_config *c, pn_ckpt_meta *meta) {
+    pn_status s = PN_OK;
+    for (int i = 0; i < n_fields && s == PN_OK; i++) {
+        const char *p = (const char *)c + fields[i].off;
+        switch (fields[i].type) {
+        case F_INT: s = pn_ckpt_meta_set_int(meta, fields[i].key, *(const int *)p); break;
+        case F_DBL: s = pn_ckpt_meta_set_double(meta, fields[i].key, *(const double *)p); break;
+        case F_AGG:
+            s = pn_ckpt_meta_set(meta, fields[i].key,
+                                 *(const pn_aggregation *)p == PN_AGG_SPECTRAL ? "spectral" : "mean");
+            break;
+        case F_LOSS:
+            s = pn_ckpt_meta_set(meta, fields[i].key,
+                                 *(const pn_loss_kind *)p == PN_LOSS_MSE_VERTEX ? "mse-vertex"
+                                                                                 : "mse-coord");
+            break;
+        }
+    }
+    return s;
+}
+
+pn_status pn_model_config_from_meta(pn_model_config *c, const pn_ckpt_meta *meta,
+                                    const char *path) {
+    *c = pn_model_config_default();
+    for (int i = 0; i < n_fields; i++) {
+        const char *v = pn_ckpt_meta_get(meta, fields[i].key);
+        char *p = (char *)c + fields[i].off, *end;
+        if (!v)
+            return PN_FAIL(PN_ERR_FORMAT, "%s: not a PaNDaS checkpoint (metadata lacks '%s')", path,
+                           fields[i].key);
+        errno = 0;
+        switch (fields[i].type) {
+        case F_INT: {
+            long x = strtol(v, &end, 10);
+            if (errno || *end || end == v || x < -1000000 || x > 1000000) goto bad;
+            *(int *)p = (int)x;
+            break;
+        }
+        case F_DBL: {
+            double x = strtod(v, &end);
+            if (errno || *end || end == v) goto bad;
+            *(double *)p = x;
+            break;
+        }
+        case F_AGG:
+            if (!strcmp(v, "spectral")) *(pn_aggregation *)p = PN_AGG_SPECTRAL;
+            else if (!strcmp(v, "mean")) *(pn_aggregation *)p = PN_AGG_MEAN;
+            else goto bad;
+            break;
+        case F_LOSS:
+            if (!strcmp(v, "mse-vertex")) *(pn_loss_kind *)p = PN_LOSS_MSE_VERTEX;
+            else if (!strcmp(v, "mse-coord")) *(pn_loss_kind *)p = PN_LOSS_MSE_COORD;
+            else goto bad;
+            break;
+        }
+        continue;
+    bad:
+        return PN_FAIL(PN_ERR_FORMAT, "%s: metadata '%s' has the bad value '%s'", path,
+                       fields[i].key, v);
+    }
+    pn_status s = pn_model_config_check(c);
+    if (s != PN_OK) pn_error_prefix("%s: ", path);
+    return s;
+}
+
+pn_status pn_model_load(pn_model *M, const char *path, pn_ckpt_meta *meta_out) {
+    pn_ckpt_meta meta = {0};
+    pn_model_config cfg;
+    pn_status s;
+    memset(M, 0, sizeof *M);
+    if (meta_out) memset(meta_out, 0, sizeof *meta_out);
+    if ((s = pn_checkpoint_read_meta(path, &meta)) != PN_OK) return s;
+    if ((s = pn_model_config_from_meta(&cfg, &meta, path)) != PN_OK) goto done;
+    if ((s = pn_model_init(M, &cfg, 0)) != PN_OK) goto done;
+    if ((s = pn_checkpoint_read(path, &M->P, NULL)) != PN_OK) { pn_model_free(M); goto done; }
+done:
+    if (s == PN_OK && meta_out) *meta_out = meta;
+    else pn_ckpt_meta_free(&meta);
+    return s;
+}
+
+pn_status pn_model_save(const pn_model *M, const char *path, const pn_ckpt_meta *meta) {
+    return pn_checkpoint_write(path, &M->P, meta);
+}

@@ -1,0 +1,543 @@
+/* src/model/train.c — the training loop: batches per subject, Adam/AdamW, validation, exact
+ * resume from an atomic state file, JSONL log, checkpoints (see train.h). */
+#include "model/train.h"
+#include "core/fileio.h"
+#include "core/progress.h"
+#include "data/loader.h"
+#include "model/model_io.h"
+#include "nn/adam.h"
+
+#include <cblas.h>
+#include <math.h>
+#include <omp.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#ifndef PN_GIT_REV
+#define PN_GIT_REV "unknown"
+#endif
+
+#define STATE_MAGIC   "PNTRAIN1"
+#define STATE_VERSION 1u
+
+void pn_train_options_default(pn_train_options *o) {
+    memset(o, 0, sizeof *o);
+    o->lr = 1e-4;
+    o->batch = 1;
+    o->val_every = 1;
+    o->checkpoint_epochs = 1;
+    o->model = pn_model_config_default();
+    o->budget_bytes = (size_t)2 << 30;
+}
+
+/* ---- the plan of one epoch -------------------------------------------------------------- */
+
+typedef struct {
+    int  n_batches;
+    int *start, *len;   /* n_batches: a slice of `pairs` */
+    int *pairs;         /* pair indices grouped by batch */
+} epoch_plan;
+
+static void plan_free(epoch_plan *p) {
+    pn_free(p->start); pn_free(p->len); pn_free(p->pairs);
+    memset(p, 0, sizeof *p);
+}
+
+static uint64_t mix64(uint64_t a, uint64_t b) {
+    uint64_t x = a ^ (b + 0x9e3779b97f4a7c15ull + (a << 6) + (a >> 2));
+    x ^= x >> 31; x *= 0x7fb5d329728ea185ull; x ^= x >> 27;
+    return x;
+}
+
+static pn_status plan_epoch(epoch_plan *p, const pn_loader *L, int B, uint64_t seed, long epoch) {
+    plan_free(p);
+    const int n = L->n_pairs, ns = L->d->n_subjects;
+    p->pairs = pn_malloc_array((size_t)n, sizeof *p->pairs);
+    p->start = pn_malloc_array((size_t)n, sizeof *p->start);
+    p->len = pn_malloc_array((size_t)n, sizeof *p->len);
+    int *sub = pn_malloc_array((size_t)n, sizeof *sub), *bs = pn_malloc_array((size_t)n, sizeof *bs);
+    int *bl = pn_malloc_array((size_t)n, sizeof *bl), *order = pn_malloc_array((size_t)n, sizeof *order);
+    if (!p->pairs || !p->start || !p->len || !sub || !bs || !bl || !order) {
+        pn_free(sub); pn_free(bs); pn_free(bl); pn_free(order);
+        plan_free(p);
+        return PN_ERR_NOMEM;
+    }
+    pn_rng r;
+    pn_rng_init(&r, mix64(seed, (uint64_t)epoch + 1));
+    int pos = 0, nb = 0;
+    for (int s = 0; s < ns; s++) {          /* each subject's pairs, shuffled, cut into batches */
+        int k = 0;
+        for (int i = 0; i < n; i++) if (L->pair_subject[i] == s) sub[k++] = i;
+        pn_rng_shuffle_int(&r, sub, k);
+        for (int a = 0; a < k; a += B) {
+            bs[nb] = pos + a;
+            bl[nb] = k - a < B ? k - a : B;
+            nb++;
+        }
+        memcpy(p->pairs + pos, sub, (size_t)k * sizeof *sub);
+        pos += k;
+    }
+    for (int i = 0; i < nb; i++) order[i] = i;
+    pn_rng_shuffle_int(&r, order, nb);      /* batches of all subjects in random order */
+    for (int i = 0; i < nb; i++) { p->start[i] = bs[order[i]]; p->len[i] = bl[order[i]]; }
+    p->n_batches = nb;
+    pn_free(sub); pn_free(bs); pn_free(bl); pn_free(order);
+    return PN_OK;
+}
+
+/* ---- training state --------------------------------------------------------------------- */
+
+typedef struct {
+    long     step, epoch, batch_pos;   /* next batch to run: batch_pos of epoch */
+    pn_rng   rng;
+    double   best_val;
+    double   seconds;                  /* training wall time before this run */
+} train_state;
+
+static void put_u64(FILE *f, uint64_t v) {
+    unsigned char b[8];
+    pn_put_le64(b, v);
+    fwrite(b, 1, 8, f);
+}
+static void put_f64(FILE *f, double x) { uint64_t u; memcpy(&u, &x, 8); put_u64(f, u); }
+
+static uint64_t hash_reals(uint64_t h, const pn_real *x, long n) {
+    return pn_hash64(h, x, (size_t)n * sizeof *x);
+}
+
+static pn_status state_write(const char *path, const train_state *st, const pn_model *M,
+                             const pn_adam *A, uint64_t seed) {
+    pn_atomic_file a;
+    pn_status s = pn_atomic_open(&a, path);
+    if (s != PN_OK) return s;
+    unsigned char hdr[8];
+    memcpy(hdr, STATE_MAGIC, 8);
+    fwrite(hdr, 1, 8, a.f);
+    uint64_t h = PN_HASH_INIT;
+    uint64_t head[10] = {STATE_VERSION, sizeof(pn_real), seed, (uint64_t)st->step,
+                         (uint64_t)st->epoch, (uint64_t)st->batch_pos, (uint64_t)A->t,
+                         (uint64_t)M->P.total, 0, 0};
+    double dh[2] = {st->best_val, st->seconds};
+    for (int i = 0; i < 8; i++) put_u64(a.f, head[i]);
+    for (int i = 0; i < 4; i++) put_u64(a.f, st->rng.s[i]);
+    for (int i = 0; i < 2; i++) put_f64(a.f, dh[i]);
+    h = pn_hash64(h, head, sizeof head);
+    h = pn_hash64(h, st->rng.s, sizeof st->rng.s);
+    h = pn_hash64(h, dh, sizeof dh);
+    fwrite(M->P.data, sizeof(pn_real), (size_t)M->P.total, a.f);   /* host order: little endian */
+    /* Test hook (tests/test_train.c): die by SIGKILL halfway through the write of the state of
+     * step N, to prove that an interrupted checkpoint never corrupts the previous one. */
+    const char *kill_at = getenv("PANDAS_TEST_KILL_IN_STATE_WRITE");
+    if (kill_at && atol(kill_at) == st->step) {
+        fflush(a.f);
+        raise(SIGKILL);
+    }
+    fwrite(A->m, sizeof(pn_real), (size_t)M->P.total, a.f);
+    fwrite(A->v, sizeof(pn_real), (size_t)M->P.total, a.f);
+    h = hash_reals(h, M->P.data, M->P.total);
+    h = hash_reals(h, A->m, M->P.total);
+    h = hash_reals(h, A->v, M->P.total);
+    put_u64(a.f, h);
+    return pn_atomic_commit(&a);
+}
+
+static pn_status state_read(const char *path, train_state *st, pn_model *M, pn_adam *A,
+                            uint64_t seed) {
+    unsigned char *d;
+    size_t n;
+    pn_status s = pn_read_file(path, (size_t)1 << 36, &d, &n);
+    if (s != PN_OK) {
+        pn_error_prefix("--resume: ");
+        return s;
+    }
+    const long total = M->P.total;
+    const size_t need = 8 + 8 * 8 + 4 * 8 + 2 * 8 + 3 * (size_t)total * sizeof(pn_real) + 8;
+    if (n < 8 || memcmp(d, STATE_MAGIC, 8) != 0) {
+        s = PN_FAIL(PN_ERR_FORMAT, "%s: not a pandas training state", path);
+        goto done;
+    }
+    const unsigned char *p = d + 8;
+    uint64_t head[10] = {0};
+    for (int i = 0; i < 8 && n >= 8 + 8 * (size_t)(i + 1); i++) head[i] = pn_le64(p + 8 * i);
+    if (head[0] != STATE_VERSION) {
+        s = PN_FAIL(PN_ERR_FORMAT, "%s: training state version %llu, this build reads %u", path,
+                    (unsigned long long)head[0], STATE_VERSION);
+        goto done;
+    }
+    if (head[1] != sizeof(pn_real) || head[7] != (uint64_t)total) {
+        s = PN_FAIL(PN_ERR_INVALID, "%s: the state is of a model with %llu parameters (%llu-byte "
+                    "reals); the model options give %ld (%zu-byte): resume with the same options",
+                    path, (unsigned long long)head[7], (unsigned long long)head[1], total,
+                    sizeof(pn_real));
+        goto done;
+    }
+    if (n != need) {
+        s = PN_FAIL(PN_ERR_FORMAT, "%s: %zu bytes, expected %zu (truncated?)", path, n, need);
+        goto done;
+    }
+    if (head[2] != seed) {
+        s = PN_FAIL(PN_ERR_INVALID, "%s: trained with --seed %llu, resumed with %llu", path,
+                    (unsigned long long)head[2], (unsigned long long)seed);
+        goto done;
+    }
+    p += 64;
+    for (int i = 0; i < 4; i++) st->rng.s[i] = pn_le64(p + 8 * i);
+    p += 32;
+    double dh[2];
+    for (int i = 0; i < 2; i++) { uint64_t u = pn_le64(p + 8 * i); memcpy(&dh[i], &u, 8); }
+    p += 16;
+    const size_t bytes = (size_t)total * sizeof(pn_real);
+    memcpy(M->P.data, p, bytes);
+    memcpy(A->m, p + bytes, bytes);
+    memcpy(A->v, p + 2 * bytes, bytes);
+    p += 3 * bytes;
+    uint64_t h = PN_HASH_INIT;
+    h = pn_hash64(h, head, sizeof head);
+    h = pn_hash64(h, st->rng.s, sizeof st->rng.s);
+    h = pn_hash64(h, dh, sizeof dh);
+    h = hash_reals(h, M->P.data, total);
+    h = hash_reals(h, A->m, total);
+    h = hash_reals(h, A->v, total);
+    if (h != pn_le64(p)) {
+        s = PN_FAIL(PN_ERR_FORMAT, "%s: checksum mismatch (corrupt training state)", path);
+        goto done;
+    }
+    st->step = (long)head[3];
+    st->epoch = (long)head[4];
+    st->batch_pos = (long)head[5];
+    A->t = (long)head[6];
+    st->best_val = dh[0];
+    st->seconds = dh[1];
+done:
+    pn_free(d);
+    return s;
+}
+
+/* ---- helpers ------------------------------------------------------------------------------ */
+
+/* Overrides the split of the listed subjects (comma-separated ids). */
+static pn_status apply_subjects(pn_dataset *d, const char *list, pn_split split, int *touched) {
+    if (!list) return PN_OK;
+    if (!*touched) {
+        for (int i = 0; i < d->n_subjects; i++) d->subjects[i].split = PN_SPLIT_NONE;
+        *touched = 1;
+    }
+    const char *p = list;
+    while (*p) {
+        const char *e = strchr(p, ',');
+        size_t n = e ? (size_t)(e - p) : strlen(p);
+        int found = 0;
+        for (int i = 0; i < d->n_subjects; i++)
+            if (strlen(d->subjects[i].id) == n && !strncmp(d->subjects[i].id, p, n)) {
+                d->subjects[i].split = split;
+                found = 1;
+            }
+        if (!found && n)
+            return PN_FAIL(PN_ERR_INVALID, "--%s: no subject '%.*s' in the dataset",
+                           pn_split_name(split), (int)n, p);
+        p += n + (e != NULL);
+    }
+    return PN_OK;
+}
+
+static uint64_t dataset_hash(const pn_dataset *d) {
+    uint64_t h = PN_HASH_INIT;
+    for (int i = 0; i < d->n_subjects; i++) {
+        const pn_dataset_subject *s = &d->subjects[i];
+        h = pn_hash64(h, s->id, strlen(s->id) + 1);
+        h = pn_hash64(h, s->tmpl.path, strlen(s->tmpl.path) + 1);
+        for (int k = 0; k < s->n_targets; k++)
+            h = pn_hash64(h, s->targets[k].path, strlen(s->targets[k].path) + 1);
+        h = pn_hash64(h, &s->split, sizeof s->split);
+    }
+    return h;
+}
+
+static pn_status derived_path(char *buf, size_t n, const char *out, const char *suffix,
+                              int strip_ext) {
+    size_t len = strlen(out);
+    const char *ext = ".safetensors";
+    if (strip_ext && len > strlen(ext) && !strcmp(out + len - strlen(ext), ext))
+        len -= strlen(ext);
+    if (len + strlen(suffix) + 1 > n) return PN_FAIL(PN_ERR_INVALID, "%s: path too long", out);
+    memcpy(buf, out, len);
+    strcpy(buf + len, suffix);
+    return PN_OK;
+}
+
+typedef struct {
+    const pn_train_options *o;
+    pn_dataset      d;
+    pn_loader       Ltr, Lval;
+    int             have_val;
+    pn_model        M;
+    pn_model_ws     ws;
+    pn_adam         A;
+    pn_model_mesh  *mX;       /* per subject (train and val), built once */
+    epoch_plan      plan;
+    train_state     st;
+    FILE           *log;
+    char            state_path[4096], best_path[4096], log_path[4096];
+    uint64_t        data_hash;
+    double          last_epoch_loss;
+    double          t0;       /* start of this run */
+    pn_operators_opts ops_opts;
+} trainer;
+
+static pn_status model_meta(trainer *T, pn_ckpt_meta *m, double loss, double val) {
+    pn_status s;
+    char buf[64];
+    if ((s = pn_model_config_to_meta(&T->M.cfg, m)) != PN_OK) return s;
+    snprintf(buf, sizeof buf, "%016llx", (unsigned long long)T->data_hash);
+    PN_TRY(pn_ckpt_meta_set(m, "pandas.version", PN_VERSION_STRING));
+    PN_TRY(pn_ckpt_meta_set(m, "pandas.git_revision", PN_GIT_REV));
+    PN_TRY(pn_ckpt_meta_set(m, "data.dir", T->o->data_dir));
+    PN_TRY(pn_ckpt_meta_set(m, "data.manifest_hash", buf));
+    PN_TRY(pn_ckpt_meta_set_int(m, "train.steps", T->st.step));
+    PN_TRY(pn_ckpt_meta_set_int(m, "train.epochs", T->st.epoch));
+    PN_TRY(pn_ckpt_meta_set_int(m, "train.batch", T->o->batch));
+    PN_TRY(pn_ckpt_meta_set_int(m, "train.seed", (long)T->o->seed));
+    PN_TRY(pn_ckpt_meta_set_double(m, "train.lr", T->o->lr));
+    PN_TRY(pn_ckpt_meta_set(m, "train.optimizer", T->o->adamw ? "adamw" : "adam"));
+    PN_TRY(pn_ckpt_meta_set_double(m, "train.weight_decay", T->o->weight_decay));
+    PN_TRY(pn_ckpt_meta_set_double(m, "train.loss", loss));
+    PN_TRY(pn_ckpt_meta_set_double(m, "train.seconds", T->st.seconds));
+    if (isfinite(val)) PN_TRY(pn_ckpt_meta_set_double(m, "val.mse_vertex", val));
+    return PN_OK;
+fail:
+    return s;
+}
+
+/* Writes the state, then the model.  The saved wall time is the time before this run plus this
+ * run's so far; T->st.seconds itself keeps the time before this run. */
+static pn_status save_all(trainer *T, double loss) {
+    pn_ckpt_meta m = {0};
+    double before = T->st.seconds;
+    T->st.seconds = before + (pn_now() - T->t0);
+    pn_status s = model_meta(T, &m, loss, T->st.best_val);
+    if (s == PN_OK) s = state_write(T->state_path, &T->st, &T->M, &T->A, T->o->seed);
+    if (s == PN_OK) s = pn_model_save(&T->M, T->o->out, &m);
+    T->st.seconds = before;
+    pn_ckpt_meta_free(&m);
+    return s;
+}
+
+static pn_status validate(trainer *T, double *mse) {
+    pn_status s = PN_OK;
+    double sum = 0;
+    int n = 0;
+    for (int i = 0; i < T->Lval.n_pairs; i++) {
+        pn_pair p;
+        pn_model_mesh mY;
+        pn_model_losses l;
+        if ((s = pn_loader_get(&T->Lval, i, &p)) != PN_OK) return s;
+        if ((s = pn_model_mesh_init(&mY, &T->M, p.Y, p.ops_Y)) != PN_OK) return s;
+        pn_model_mesh *mX = &T->mX[p.subject];
+        pn_model_mesh_align_signs(&mY, mX, T->M.cfg.spectral_s);
+        s = pn_model_eval(&T->M, &T->ws, mX, &mY, &l);
+        pn_model_mesh_free(&mY);
+        if (s != PN_OK) { pn_error_prefix("validation, %s: ", p.name); return s; }
+        sum += l.mse_vertex;
+        n++;
+    }
+    *mse = n ? sum / n : NAN;
+    return PN_OK;
+}
+
+static void trainer_free(trainer *T) {
+    if (T->mX)
+        for (int i = 0; i < T->d.n_subjects; i++) pn_model_mesh_free(&T->mX[i]);
+    pn_free(T->mX);
+    plan_free(&T->plan);
+    pn_adam_free(&T->A);
+    pn_model_ws_free(&T->ws);
+    pn_model_free(&T->M);
+    pn_loader_free(&T->Lval);
+    pn_loader_free(&T->Ltr);
+    pn_dataset_free(&T->d);
+    if (T->log) fclose(T->log);
+}
+
+static pn_status trainer_init(trainer *T, const pn_train_options *o) {
+    pn_status s;
+    memset(T, 0, sizeof *T);
+    T->o = o;
+    T->st.best_val = NAN;
+    if (o->batch < 1) return PN_FAIL(PN_ERR_INVALID, "--batch %d must be >= 1", o->batch);
+    if (!(o->lr > 0)) return PN_FAIL(PN_ERR_INVALID, "--lr %g must be > 0", o->lr);
+    PN_TRY(derived_path(T->state_path, sizeof T->state_path, o->out, ".state", 0));
+    PN_TRY(derived_path(T->best_path, sizeof T->best_path, o->out, ".best.safetensors", 1));
+    PN_TRY(derived_path(T->log_path, sizeof T->log_path, o->out, ".log.jsonl", 0));
+    PN_TRY(pn_dataset_open(&T->d, o->data_dir, NULL));
+    int touched = 0;
+    PN_TRY(apply_subjects(&T->d, o->train_subjects, PN_SPLIT_TRAIN, &touched));
+    PN_TRY(apply_subjects(&T->d, o->val_subjects, PN_SPLIT_VAL, &touched));
+    PN_TRY(apply_subjects(&T->d, o->test_subjects, PN_SPLIT_TEST, &touched));
+    T->data_hash = dataset_hash(&T->d);
+    pn_operators_opts_default(&T->ops_opts);   /* the loaders keep a pointer to it */
+    T->ops_opts.K = o->model.k_eig;
+    pn_loader_options lo = {0};
+    lo.split = PN_SPLIT_TRAIN;
+    lo.seed = o->seed;
+    lo.budget_bytes = o->budget_bytes;
+    lo.with_operators = 1;
+    lo.ops_opts = &T->ops_opts;
+    lo.cache_dir = o->cache_dir;
+    PN_TRY(pn_loader_init(&T->Ltr, &T->d, &lo));
+    int counts[4];
+    pn_dataset_counts(&T->d, counts, NULL);
+    if (o->val_every > 0 && counts[PN_SPLIT_VAL] > 0) {
+        lo.split = PN_SPLIT_VAL;
+        PN_TRY(pn_loader_init(&T->Lval, &T->d, &lo));
+        T->have_val = 1;
+    }
+    PN_TRY(pn_model_init(&T->M, &o->model, o->seed));
+    PN_TRY(pn_adam_init(&T->A, T->M.P.total, o->lr, 0.9, 0.999, 1e-8, o->weight_decay, o->adamw));
+    T->mX = pn_calloc((size_t)T->d.n_subjects, sizeof *T->mX);
+    if (!T->mX) { s = PN_ERR_NOMEM; goto fail; }
+    for (int i = 0; i < T->d.n_subjects; i++) {
+        const pn_loader *L = T->Ltr.X[i].nv ? &T->Ltr : T->have_val && T->Lval.X[i].nv ? &T->Lval
+                                                                                        : NULL;
+        if (!L) continue;
+        if ((s = pn_model_mesh_init(&T->mX[i], &T->M, &L->X[i], &L->ops_X[i])) != PN_OK) {
+            pn_error_prefix("subject %s: ", T->d.subjects[i].id);
+            goto fail;
+        }
+    }
+    pn_rng_init(&T->st.rng, mix64(o->seed, 0xd20f0));
+    if (o->resume) PN_TRY(state_read(T->state_path, &T->st, &T->M, &T->A, o->seed));
+    T->log = fopen(T->log_path, o->resume ? "ab" : "wb");
+    if (!T->log) { s = PN_FAIL(PN_ERR_IO, "%s: cannot open the training log", T->log_path); goto fail; }
+    return PN_OK;
+fail:
+    trainer_free(T);
+    return s;
+}
+
+static pn_status run_batch(trainer *T, int bi, pn_model_losses *l, const char **who) {
+    pn_status s;
+    const int start = T->plan.start[bi], B = T->plan.len[bi];
+    const int subj = T->Ltr.pair_subject[T->plan.pairs[start]];
+    pn_model_mesh *mX = &T->mX[subj];
+    memset(l, 0, sizeof *l);
+    pn_params_zero_grad(&T->M.P);
+    *who = T->d.subjects[subj].id;
+    if ((s = pn_model_step_begin(&T->M, &T->ws, mX, B, &T->st.rng)) != PN_OK) return s;
+    for (int b = 0; b < B; b++) {
+        pn_pair p;
+        pn_model_mesh mY;
+        if ((s = pn_loader_get(&T->Ltr, T->plan.pairs[start + b], &p)) != PN_OK) goto fail;
+        *who = p.name;
+        if ((s = pn_model_mesh_init(&mY, &T->M, p.Y, p.ops_Y)) != PN_OK) goto fail;
+        pn_model_mesh_align_signs(&mY, mX, T->M.cfg.spectral_s);
+        s = pn_model_step_target(&T->M, &T->ws, &mY, &T->st.rng, l);
+        pn_model_mesh_free(&mY);
+        if (s != PN_OK) goto fail;
+    }
+    *who = T->d.subjects[subj].id;
+    if ((s = pn_model_step_end(&T->M, &T->ws)) != PN_OK) return s;
+    if (T->o->clip > 0) pn_params_clip_grad_norm(&T->M.P, T->o->clip);
+    pn_adam_step(&T->A, T->M.P.data, T->M.P.grad);
+    return PN_OK;
+fail:
+    T->ws.src = NULL;
+    return s;
+}
+
+pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
+    pn_status s;
+    trainer T;
+    memset(r, 0, sizeof *r);
+    r->best_val_mse = NAN;
+    if (o->threads > 0) {
+        omp_set_num_threads(o->threads);
+        openblas_set_num_threads(o->threads);
+    }
+    if ((s = trainer_init(&T, o)) != PN_OK) return s;
+    const double t0 = T.t0 = pn_now();
+    long steps_run = 0, samples_run = 0;
+    int stop = 0;
+    long total_steps = 0;
+    if (o->steps > 0) total_steps = o->steps;
+    pn_progress prog;
+    pn_progress_init(&prog, "train", total_steps);
+    r->first_loss = NAN;
+    while (!stop) {
+        if (o->epochs > 0 && T.st.epoch >= o->epochs) break;
+        PN_TRY(plan_epoch(&T.plan, &T.Ltr, o->batch, o->seed, T.st.epoch));
+        double esum = 0;
+        long en = 0;
+        for (long bi = T.st.batch_pos; bi < T.plan.n_batches; bi++) {
+            pn_model_losses l;
+            const char *who = "";
+            if ((s = run_batch(&T, (int)bi, &l, &who)) != PN_OK) {
+                pn_error_prefix("step %ld (%s): ", T.st.step, who);
+                goto fail;
+            }
+            T.st.step++;
+            T.st.batch_pos = bi + 1;
+            steps_run++;
+            samples_run += T.plan.len[bi];
+            esum += l.total;
+            en++;
+            double el = pn_now() - t0;
+            const char *sid = T.d.subjects[T.Ltr.pair_subject[T.plan.pairs[T.plan.start[bi]]]].id;
+            fprintf(T.log, "{\"step\": %ld, \"epoch\": %ld, \"subject\": \"%s\", \"loss\": %.17g, "
+                    "\"rec\": %.17g, \"normal\": %.17g, \"mse_vertex\": %.17g, \"seconds\": %.3f}\n",
+                    T.st.step, T.st.epoch, sid, l.total, l.rec, l.normal, l.mse_vertex,
+                    T.st.seconds + el);
+            fflush(T.log);
+            char extra[96];
+            snprintf(extra, sizeof extra, "epoch %ld  loss %.4g", T.st.epoch, l.total);
+            pn_progress_update(&prog, total_steps ? steps_run : T.st.step, extra);
+            if ((o->steps > 0 && T.st.step >= o->steps) || (o->time_limit > 0 && el >= o->time_limit))
+                stop = 1;
+            if (o->checkpoint_steps > 0 && T.st.step % o->checkpoint_steps == 0)
+                PN_TRY(save_all(&T, l.total));
+            if (stop) break;
+        }
+        if (en) {
+            T.last_epoch_loss = esum / en;
+            if (!isfinite(r->first_loss)) r->first_loss = T.last_epoch_loss;
+            r->last_loss = T.last_epoch_loss;
+        }
+        if (stop && T.st.batch_pos < T.plan.n_batches) break;   /* stopped mid-epoch */
+        T.st.epoch++;
+        T.st.batch_pos = 0;
+        if (T.have_val && o->val_every > 0 && T.st.epoch % o->val_every == 0) {
+            double mse;
+            PN_TRY(validate(&T, &mse));
+            fprintf(T.log, "{\"epoch\": %ld, \"step\": %ld, \"val_mse_vertex\": %.17g}\n",
+                    T.st.epoch, T.st.step, mse);
+            if (!(mse >= T.st.best_val)) {   /* also when best_val is NaN */
+                T.st.best_val = mse;
+                pn_ckpt_meta m = {0};
+                s = model_meta(&T, &m, T.last_epoch_loss, mse);
+                if (s == PN_OK) s = pn_model_save(&T.M, T.best_path, &m);
+                pn_ckpt_meta_free(&m);
+                if (s != PN_OK) goto fail;
+            }
+        }
+        if (o->checkpoint_epochs > 0 && T.st.epoch % o->checkpoint_epochs == 0)
+            PN_TRY(save_all(&T, T.last_epoch_loss));
+    }
+    {
+        char extra[64];
+        snprintf(extra, sizeof extra, "loss %.4g", T.last_epoch_loss);
+        pn_progress_finish(&prog, extra);
+    }
+    double run_s = pn_now() - t0;
+    PN_TRY(save_all(&T, T.last_epoch_loss));
+    r->steps = T.st.step;
+    r->epochs = T.st.epoch;
+    r->seconds = run_s;
+    r->best_val_mse = T.st.best_val;
+    r->samples_per_second = run_s > 0 ? samples_run / run_s : 0;
+    trainer_free(&T);
+    return PN_OK;
+fail:
+    trainer_free(&T);
+    return s;
+}

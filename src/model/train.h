@@ -1,0 +1,66 @@
+/* src/model/train.h — training a PaNDaS model on a dataset (reference-spec §6, DESIGN D5, D7).
+ *
+ * One step = B targets of ONE subject (its template X encoded once, gradients accumulated over
+ * the targets, pn_model_step_*), then one Adam/AdamW update.  Epoch e visits every training pair
+ * once: for each training subject its targets are shuffled and cut into batches of B (the last
+ * may be smaller), and the batches of all subjects are shuffled; the order depends only on
+ * (seed, e).  Dropout draws from one pn_rng seeded by seed and saved in the training state.
+ *
+ * Files written, each atomically (temporary + rename):
+ *   OUT                  the last model (safetensors, config and provenance in __metadata__)
+ *   OUT minus ".safetensors" + ".best.safetensors"   the model with the lowest validation MSE
+ *   OUT + ".state"       the training state (parameters, Adam moments, step, epoch, position in
+ *                        the epoch, RNG, best validation): `--resume` continues from it EXACTLY
+ *                        (bit-identical losses with one thread), and since it is one atomic file
+ *                        a kill -9 at any moment leaves the previous complete state
+ *   OUT + ".log.jsonl"   one JSON object per step {"step","epoch","subject","loss","rec",
+ *                        "normal","mse_vertex","seconds"} and per validation {"val_mse",...}
+ * The state and the model are written every `checkpoint_epochs` epochs, every `checkpoint_steps`
+ * steps (0 = off) and at the end.  A non-finite loss or gradient stops training with an error
+ * naming the subject and the target; the last good checkpoint stays and nothing is written.
+ */
+#ifndef PN_MODEL_TRAIN_H
+#define PN_MODEL_TRAIN_H
+
+#include "model/model.h"
+
+typedef struct pn_train_options {
+    const char     *data_dir;          /* dataset folder (data/dataset.h layouts) */
+    const char     *out;               /* model path (*.safetensors) */
+    long            epochs;            /* stop after this many epochs (0 = no limit) */
+    long            steps;             /* stop after this many steps in all (0 = no limit) */
+    double          time_limit;        /* stop after this many seconds of this run (0 = none) */
+    double          lr;                /* 1e-4 */
+    int             batch;             /* targets per step (1) */
+    uint64_t        seed;              /* initialisation, order and dropout (0) */
+    int             threads;           /* OpenMP/OpenBLAS threads (0 = leave as is) */
+    int             val_every;         /* validate every N epochs (1; 0 = never) */
+    int             checkpoint_epochs; /* 1 */
+    long            checkpoint_steps;  /* 0 */
+    int             resume;            /* continue from OUT.state */
+    int             adamw;             /* 0: Adam (paper), 1: AdamW (reference code) */
+    double          weight_decay;      /* 0 (Adam) ; the reference code uses AdamW with 1e-4 */
+    double          clip;              /* gradient-norm clipping (0 = off) */
+    pn_model_config model;
+    const char     *cache_dir;         /* operator cache (NULL = default, "" = none) */
+    size_t          budget_bytes;      /* RAM for targets and their operators */
+    const char     *train_subjects;    /* comma-separated subject ids overriding the splits */
+    const char     *val_subjects;
+    const char     *test_subjects;
+} pn_train_options;
+
+void pn_train_options_default(pn_train_options *o);
+
+typedef struct pn_train_result {
+    long   steps, epochs;          /* totals, resumed runs included */
+    double seconds;                /* wall time of this run */
+    double first_loss, last_loss;  /* mean training loss of the first and the last epoch run */
+    double best_val_mse;           /* lowest validation per-vertex MSE (NaN if none) */
+    double samples_per_second;
+} pn_train_result;
+
+/* Trains (or resumes) as described above.  Progress goes to stderr (core/progress.h).  Errors
+ * name the file, subject or option at fault. */
+pn_status pn_train(const pn_train_options *o, pn_train_result *r);
+
+#endif

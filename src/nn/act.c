@@ -1,0 +1,51 @@
+/* src/nn/act.c — ReLU, tanh and dropout, forward and backward (see act.h for the math).
+ *
+ * Shape legend: n elements.
+ */
+#include "nn/act.h"
+
+#include <math.h>
+
+void pn_relu_forward(pn_real *y, const pn_real *x, long n) {
+    for (long i = 0; i < n; i++) y[i] = x[i] > 0 ? x[i] : 0;
+}
+
+void pn_relu_backward(pn_real *dx, const pn_real *dy, const pn_real *y, long n) {
+    for (long i = 0; i < n; i++)
+        if (y[i] > 0) dx[i] += dy[i];
+}
+
+void pn_tanh_forward(pn_real *y, const pn_real *x, long n) {
+#pragma omp simd
+    for (long i = 0; i < n; i++) y[i] = pn_tanh_real(x[i]);
+}
+
+void pn_tanh_forward_naive(pn_real *y, const pn_real *x, long n) {
+    for (long i = 0; i < n; i++) y[i] = (pn_real)tanh((double)x[i]);
+}
+
+void pn_tanh_backward(pn_real *dx, const pn_real *dy, const pn_real *y, long n) {
+    for (long i = 0; i < n; i++) dx[i] += dy[i] * (1 - y[i] * y[i]);
+}
+
+void pn_dropout_forward(pn_real *y, uint8_t *keep, const pn_real *x, long n, double p,
+                        pn_rng *rng) {
+    PN_ASSERT(p >= 0 && p < 1);
+    if (!rng || p == 0) {
+        for (long i = 0; i < n; i++) {
+            y[i] = x[i];
+            keep[i] = 1;
+        }
+        return;
+    }
+    const pn_real scale = (pn_real)(1.0 / (1.0 - p));
+    const uint64_t thr = (uint64_t)(p * 4294967296.0); /* keep when u32 >= p 2^32 */
+    for (long i = 0; i < n; i++) keep[i] = (uint64_t)pn_rng_u32(rng) >= thr;
+    for (long i = 0; i < n; i++) y[i] = keep[i] ? x[i] * scale : 0;
+}
+
+void pn_dropout_backward(pn_real *dx, const pn_real *dy, const uint8_t *keep, long n, double p) {
+    const pn_real scale = (pn_real)(1.0 / (1.0 - p));
+    for (long i = 0; i < n; i++)
+        if (keep[i]) dx[i] += dy[i] * scale;
+}

@@ -1,0 +1,462 @@
+/* src/nn/diffnet.c — DiffusionNet block and network: layout, workspace, forward, backward.
+ *
+ * Shape legend: nv vertices, nf faces, K eigenpairs, C = C_width, Co = C_out, s = spectral_s,
+ * N = n_block.  The math is in diffnet.h; each backward step is commented with the forward line
+ * it differentiates.
+ */
+#include "nn/diffnet.h"
+#include "nn/diffusion.h"
+#include "nn/gradfeat.h"
+#include "nn/linear.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+pn_diffnet_config pn_diffnet_config_default(int C_in, int C_out) {
+    pn_diffnet_config c = {0};
+    c.C_in = C_in;
+    c.C_width = 128;
+    c.C_out = C_out;
+    c.n_block = 4;
+    c.with_gradient_rotations = 1;
+    c.dropout_p = 0.5;
+    c.outputs_at = PN_OUTPUTS_AT_VERTICES;
+    c.spectral_s = 4;
+    return c;
+}
+
+static pn_status add(pn_params *P, const char *prefix, const char *name, int d0, int d1,
+                     pn_param_init init, int fan_in, long *off) {
+    char full[256];
+    snprintf(full, sizeof full, "%s%s", prefix, name);
+    int shape[2] = {d0, d1};
+    return pn_params_add(P, full, d1 > 0 ? 2 : 1, shape, init, fan_in, off);
+}
+
+/* nn.Linear(in -> out) with bias: weight out x in, bias out, both U(+-1/sqrt(in)). */
+static pn_status add_linear(pn_params *P, const char *prefix, const char *name, int in, int out,
+                            int bias, long *w, long *b) {
+    char nm[200];
+    pn_status s;
+    snprintf(nm, sizeof nm, "%s.weight", name);
+    if ((s = add(P, prefix, nm, out, in, PN_PARAM_INIT_UNIFORM, in, w)) != PN_OK) return s;
+    if (!bias) return PN_OK;
+    snprintf(nm, sizeof nm, "%s.bias", name);
+    return add(P, prefix, nm, out, 0, PN_PARAM_INIT_UNIFORM, in, b);
+}
+
+pn_status pn_diffnet_init(pn_diffnet *net, const pn_diffnet_config *cfg, pn_params *P,
+                          const char *prefix) {
+    pn_status s;
+    memset(net, 0, sizeof *net);
+    net->cfg = *cfg;
+    net->agg_w = net->agg_b = -1;
+    if (cfg->C_in < 1 || cfg->C_width < 1 || cfg->C_out < 1)
+        return PN_FAIL(PN_ERR_INVALID, "diffusionnet: C_in %d, C_width %d, C_out %d must be >= 1",
+                       cfg->C_in, cfg->C_width, cfg->C_out);
+    if (cfg->n_block < 1 || cfg->n_block > PN_DIFFNET_MAX_BLOCKS)
+        return PN_FAIL(PN_ERR_INVALID, "diffusionnet: n_block %d not in [1, %d]", cfg->n_block,
+                       PN_DIFFNET_MAX_BLOCKS);
+    if (!(cfg->dropout_p >= 0 && cfg->dropout_p < 1))
+        return PN_FAIL(PN_ERR_INVALID, "diffusionnet: dropout %g not in [0, 1)", cfg->dropout_p);
+    if (cfg->outputs_at < PN_OUTPUTS_AT_VERTICES || cfg->outputs_at > PN_OUTPUTS_AT_SPECTRAL)
+        return PN_FAIL(PN_ERR_INVALID, "diffusionnet: unknown outputs_at %d", (int)cfg->outputs_at);
+    if (cfg->outputs_at == PN_OUTPUTS_AT_SPECTRAL && cfg->spectral_s < 1)
+        return PN_FAIL(PN_ERR_INVALID, "diffusionnet: spectral_s %d must be >= 1", cfg->spectral_s);
+    const int C = cfg->C_width;
+    const long before = P->total;
+    if (!prefix) prefix = "";
+    PN_TRY(add_linear(P, prefix, "first_lin", cfg->C_in, C, 1, &net->first_w, &net->first_b));
+    for (int b = 0; b < cfg->n_block; b++) {
+        pn_diffnet_block_layout *L = &net->blk[b];
+        char nm[128];
+        snprintf(nm, sizeof nm, "block_%d.diffusion.diffusion_time", b);
+        PN_TRY(add(P, prefix, nm, C, 0, PN_PARAM_INIT_ZEROS, 0, &L->t));
+        if (cfg->with_gradient_rotations) {
+            snprintf(nm, sizeof nm, "block_%d.gradient_features.A_re", b);
+            PN_TRY(add_linear(P, prefix, nm, C, C, 0, &L->Are, NULL));
+            snprintf(nm, sizeof nm, "block_%d.gradient_features.A_im", b);
+            PN_TRY(add_linear(P, prefix, nm, C, C, 0, &L->Aim, NULL));
+        } else {
+            snprintf(nm, sizeof nm, "block_%d.gradient_features.A", b);
+            PN_TRY(add_linear(P, prefix, nm, C, C, 0, &L->Are, NULL));
+            L->Aim = -1;
+        }
+        const int dims[4] = {3 * C, C, C, C};
+        for (int j = 0; j < 3; j++) {
+            snprintf(nm, sizeof nm, "block_%d.mlp.miniMLP_mlp_layer_%03d", b, j);
+            PN_TRY(add_linear(P, prefix, nm, dims[j], dims[j + 1], 1, &L->W[j], &L->b[j]));
+        }
+    }
+    PN_TRY(add_linear(P, prefix, "last_lin", C, cfg->C_out, 1, &net->last_w, &net->last_b));
+    if (cfg->outputs_at == PN_OUTPUTS_AT_SPECTRAL)
+        PN_TRY(add_linear(P, prefix, "spectral_agg", cfg->spectral_s * cfg->C_out, cfg->C_out, 1,
+                          &net->agg_w, &net->agg_b));
+    net->n_params = P->total - before;
+    return PN_OK;
+fail:
+    return s;
+}
+
+long pn_diffnet_out_size(const pn_diffnet *net, int nv, int nf) {
+    switch (net->cfg.outputs_at) {
+    case PN_OUTPUTS_AT_VERTICES:
+        return (long)nv * net->cfg.C_out;
+    case PN_OUTPUTS_AT_FACES:
+        return (long)nf * net->cfg.C_out;
+    default:
+        return net->cfg.C_out;
+    }
+}
+
+/* ---- workspace ------------------------------------------------------------------------------ */
+
+/* Assigns the workspace pointers from base (or only counts when base == NULL); returns the number
+ * of pn_real used.  keep arrays are counted in *nkeep bytes. */
+static long ws_layout(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, int K,
+                      pn_real *base, uint8_t *kbase, long *nkeep) {
+    const int C = net->cfg.C_width, Co = net->cfg.C_out, N = net->cfg.n_block;
+    const int s = net->cfg.outputs_at == PN_OUTPUTS_AT_SPECTRAL ? net->cfg.spectral_s : 0;
+    const long vc = (long)nv * C;
+    long at = 0, kat = 0;
+#define TAKE(ptr, count)                                                                           \
+    do {                                                                                           \
+        if (base) (ptr) = base + at;                                                               \
+        at += (count);                                                                             \
+    } while (0)
+#define TAKEK(ptr, count)                                                                          \
+    do {                                                                                           \
+        if (kbase) (ptr) = kbase + kat;                                                            \
+        kat += (count);                                                                            \
+    } while (0)
+    TAKE(ws->X, (N + 1) * vc);
+    for (int b = 0; b < N; b++) {
+        pn_diffnet_block_cache *c = &ws->blk[b];
+        TAKE(c->spec, 2L * K * C);
+        TAKE(c->xd, vc);
+        TAKE(c->u, vc);
+        TAKE(c->v, vc);
+        TAKE(c->bre, vc);
+        TAKE(c->bim, vc);
+        TAKE(c->g, vc);
+        TAKE(c->h, 3 * vc);
+        for (int j = 0; j < 2; j++) {
+            TAKE(c->mlp.act[j], vc);
+            TAKE(c->mlp.drop[j], vc);
+            TAKEK(c->mlp.keep[j], vc);
+        }
+    }
+    TAKE(ws->yv, (long)nv * Co);
+    TAKE(ws->yf, (long)nf * Co);
+    TAKE(ws->ef, (long)nf * s);
+    TAKE(ws->P, (long)s * Co);
+    TAKE(ws->dP, (long)s * Co);
+    TAKE(ws->dyv, (long)nv * Co);
+    TAKE(ws->dyf, (long)nf * Co);
+    TAKE(ws->dXa, vc);
+    TAKE(ws->dXb, vc);
+    TAKE(ws->scratch, 9 * vc + (long)K * C);
+#undef TAKE
+#undef TAKEK
+    *nkeep = kat;
+    return at;
+}
+
+pn_status pn_diffnet_ws_reserve(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, int K) {
+    if (ws->arena && ws->net == net && nv <= ws->nv_cap && nf <= ws->nf_cap && K <= ws->K_cap)
+        return PN_OK;
+    int nvc = nv > ws->nv_cap ? nv : ws->nv_cap;
+    int nfc = nf > ws->nf_cap ? nf : ws->nf_cap;
+    int Kc = K > ws->K_cap ? K : ws->K_cap;
+    pn_diffnet_ws_free(ws);
+    long nk, n = ws_layout(ws, net, nvc, nfc, Kc, NULL, NULL, &nk);
+    ws->arena = pn_malloc_array((size_t)n + 1, sizeof *ws->arena);
+    ws->keep_arena = pn_malloc_array((size_t)nk + 1, 1);
+    if (!ws->arena || !ws->keep_arena) {
+        pn_diffnet_ws_free(ws);
+        return PN_FAIL(PN_ERR_NOMEM, "diffusionnet workspace: %ld values for %d vertices", n, nv);
+    }
+    ws->nv_cap = nvc;
+    ws->nf_cap = nfc;
+    ws->K_cap = Kc;
+    ws->net = net;
+    ws_layout(ws, net, nvc, nfc, Kc, ws->arena, ws->keep_arena, &nk);
+    return PN_OK;
+}
+
+void pn_diffnet_ws_free(pn_diffnet_ws *ws) {
+    if (!ws) return;
+    pn_free(ws->arena);
+    pn_free(ws->keep_arena);
+    memset(ws, 0, sizeof *ws);
+}
+
+/* ---- block ---------------------------------------------------------------------------------- */
+
+void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_real *x_in,
+                              const pn_real *theta, const pn_diffnet_block_layout *L,
+                              const pn_nn_ops *ops, int C, double p, pn_rng *rng) {
+    const int nv = ops->nv;
+    const long vc = (long)nv * C;
+    PN_ASSERT(out != x_in);
+    pn_diffusion_forward(c->xd, c->spec, x_in, theta + L->t, ops, C); /* x_d */
+    pn_nn_spmm(&ops->gx, c->xd, c->u, C, 0);                          /* u = gradX x_d */
+    pn_nn_spmm(&ops->gy, c->xd, c->v, C, 0);                          /* v = gradY x_d */
+    pn_gradfeat_forward(c->g, c->bre, c->bim, c->u, c->v, theta + L->Are,
+                        L->Aim >= 0 ? theta + L->Aim : NULL, nv, C); /* g */
+    for (int i = 0; i < nv; i++) {                                   /* h = [x|x_d|g] */
+        memcpy(c->h + (long)i * 3 * C, x_in + (long)i * C, (size_t)C * sizeof *out);
+        memcpy(c->h + (long)i * 3 * C + C, c->xd + (long)i * C, (size_t)C * sizeof *out);
+        memcpy(c->h + (long)i * 3 * C + 2 * C, c->g + (long)i * C, (size_t)C * sizeof *out);
+    }
+    const int dims[4] = {3 * C, C, C, C};
+    const pn_real *W[3] = {theta + L->W[0], theta + L->W[1], theta + L->W[2]};
+    const pn_real *b[3] = {theta + L->b[0], theta + L->b[1], theta + L->b[2]};
+    pn_mlp_forward(out, &c->mlp, c->h, W, b, dims, 3, nv, p, rng); /* MLP(h) */
+    for (long i = 0; i < vc; i++) out[i] += x_in[i];               /* + x_in */
+}
+
+void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *dout,
+                               const pn_diffnet_block_cache *c, const pn_real *x_in,
+                               const pn_real *theta, const pn_diffnet_block_layout *L,
+                               const pn_nn_ops *ops, int C, pn_real *scratch) {
+    const int nv = ops->nv;
+    const long vc = (long)nv * C;
+    pn_real *dh = scratch, *dxd = scratch + 3 * vc, *dg = dxd + vc, *du = dg + vc, *dv = du + vc,
+            *tmp = dv + vc; /* tmp: 2 vc (+ K C) */
+    memset(dh, 0, (size_t)(3 * vc) * sizeof *dh);
+    const int dims[4] = {3 * C, C, C, C};
+    const pn_real *W[3] = {theta + L->W[0], theta + L->W[1], theta + L->W[2]};
+    pn_real *dW[3] = {dtheta + L->W[0], dtheta + L->W[1], dtheta + L->W[2]};
+    pn_real *db[3] = {dtheta + L->b[0], dtheta + L->b[1], dtheta + L->b[2]};
+    pn_mlp_backward(dh, dW, db, dout, &c->mlp, c->h, W, dims, 3, nv, tmp); /* MLP(h) */
+    for (int i = 0; i < nv; i++) { /* h = [x|x_d|g]; out += x_in */
+        const pn_real *r = dh + (long)i * 3 * C;
+        pn_real *dx = dx_in + (long)i * C;
+        const pn_real *dy = dout + (long)i * C;
+        for (int k = 0; k < C; k++) dx[k] += r[k] + dy[k];
+        memcpy(dxd + (long)i * C, r + C, (size_t)C * sizeof *r);
+        memcpy(dg + (long)i * C, r + 2 * C, (size_t)C * sizeof *r);
+    }
+    memset(du, 0, (size_t)(2 * vc) * sizeof *du); /* du, dv are adjacent */
+    pn_gradfeat_backward(du, dv, dtheta + L->Are, L->Aim >= 0 ? dtheta + L->Aim : NULL, dg, c->g,
+                         c->bre, c->bim, c->u, c->v, theta + L->Are,
+                         L->Aim >= 0 ? theta + L->Aim : NULL, nv, C, tmp); /* g */
+    pn_nn_spmm(&ops->gxT, du, dxd, C, 1);                                  /* dx_d += gradX^T du */
+    pn_nn_spmm(&ops->gyT, dv, dxd, C, 1);                                  /* dx_d += gradY^T dv */
+    pn_diffusion_backward(dx_in, dtheta + L->t, dxd, c->spec, theta + L->t, ops, C, tmp);
+}
+
+/* ---- network -------------------------------------------------------------------------------- */
+
+void pn_diffnet_forward(const pn_diffnet *net, pn_real *theta, pn_diffnet_ws *ws, const pn_real *x,
+                        const pn_nn_ops *ops, pn_rng *rng, pn_real *out) {
+    const pn_diffnet_config *cf = &net->cfg;
+    const int nv = ops->nv, nf = ops->nf, C = cf->C_width, Co = cf->C_out, N = cf->n_block;
+    const long vc = (long)nv * C;
+    PN_ASSERT(ws->arena && ws->net == net && nv <= ws->nv_cap && nf <= ws->nf_cap &&
+              ops->K <= ws->K_cap);
+    ws->nv = nv;
+    ws->nf = nf;
+    ws->K = ops->K;
+    ws->x_in = x;
+    for (int b = 0; b < N; b++) pn_diffusion_clamp_times(theta + net->blk[b].t, C);
+
+    pn_linear_forward(ws->X, x, theta + net->first_w, theta + net->first_b, nv, cf->C_in, C);
+    for (int b = 0; b < N; b++)
+        pn_diffnet_block_forward(ws->X + (b + 1) * vc, &ws->blk[b], ws->X + b * vc, theta,
+                                 &net->blk[b], ops, C, cf->dropout_p, rng);
+    pn_linear_forward(ws->yv, ws->X + N * vc, theta + net->last_w, theta + net->last_b, nv, C, Co);
+
+    switch (cf->outputs_at) {
+    case PN_OUTPUTS_AT_VERTICES:
+        memcpy(out, ws->yv, (size_t)nv * Co * sizeof *out);
+        return;
+    case PN_OUTPUTS_AT_GLOBAL_MEAN:
+        for (int c = 0; c < Co; c++) {
+            double acc = 0;
+            for (int v = 0; v < nv; v++) acc += (double)ops->mass[v] * ws->yv[(long)v * Co + c];
+            out[c] = (pn_real)(acc / ops->mass_sum); /* sum m y / sum m */
+        }
+        return;
+    case PN_OUTPUTS_AT_FACES:
+    case PN_OUTPUTS_AT_SPECTRAL:
+        break;
+    }
+    PN_ASSERT(nf > 0 && ops->F);
+    pn_real *yf = cf->outputs_at == PN_OUTPUTS_AT_FACES ? out : ws->yf;
+    for (int f = 0; f < nf; f++) { /* mean of the 3 corners */
+        const pn_real *a = ws->yv + (long)ops->F[3 * f] * Co,
+                      *b = ws->yv + (long)ops->F[3 * f + 1] * Co,
+                      *c = ws->yv + (long)ops->F[3 * f + 2] * Co;
+        for (int k = 0; k < Co; k++) yf[(long)f * Co + k] = (a[k] + b[k] + c[k]) / 3;
+    }
+    if (cf->outputs_at == PN_OUTPUTS_AT_FACES) return;
+
+    const int s = cf->spectral_s, K = ops->K;
+    PN_ASSERT(ops->farea && K >= s);
+    const double scale = sqrt(ops->mass_sum); /* e~ = sqrt(sum m) Phi */
+    for (int f = 0; f < nf; f++)
+        for (int k = 0; k < s; k++) {
+            double e = (double)ops->evecs[(long)ops->F[3 * f] * K + k] +
+                       ops->evecs[(long)ops->F[3 * f + 1] * K + k] +
+                       ops->evecs[(long)ops->F[3 * f + 2] * K + k];
+            ws->ef[(long)f * s + k] = (pn_real)(scale * e / 3); /* e^k_t */
+        }
+    for (int k = 0; k < s; k++) /* p_k = sum A g e^k / Area */
+        for (int c = 0; c < Co; c++) {
+            double acc = 0;
+            for (int f = 0; f < nf; f++)
+                acc += (double)ops->farea[f] * ws->yf[(long)f * Co + c] * ws->ef[(long)f * s + k];
+            ws->P[(long)k * Co + c] = (pn_real)(acc / ops->area_sum);
+        }
+    pn_linear_forward(out, ws->P, theta + net->agg_w, theta + net->agg_b, 1, s * Co, Co);
+}
+
+void pn_diffnet_backward(const pn_diffnet *net, const pn_real *theta, pn_real *dtheta,
+                         pn_diffnet_ws *ws, const pn_real *dout, const pn_nn_ops *ops,
+                         pn_real *dx) {
+    const pn_diffnet_config *cf = &net->cfg;
+    const int nv = ops->nv, nf = ops->nf, C = cf->C_width, Co = cf->C_out, N = cf->n_block;
+    const long vc = (long)nv * C;
+    PN_ASSERT(ws->nv == nv && ws->nf == nf && ws->K == ops->K);
+    pn_real *dyv = ws->dyv;
+    switch (cf->outputs_at) {
+    case PN_OUTPUTS_AT_VERTICES:
+        memcpy(dyv, dout, (size_t)nv * Co * sizeof *dyv);
+        break;
+    case PN_OUTPUTS_AT_GLOBAL_MEAN:
+        for (int v = 0; v < nv; v++) /* out = sum m y / sum m */
+            for (int c = 0; c < Co; c++)
+                dyv[(long)v * Co + c] = (pn_real)(ops->mass[v] / ops->mass_sum * dout[c]);
+        break;
+    case PN_OUTPUTS_AT_FACES:
+    case PN_OUTPUTS_AT_SPECTRAL: {
+        const pn_real *dyf = dout;
+        if (cf->outputs_at == PN_OUTPUTS_AT_SPECTRAL) {
+            const int s = cf->spectral_s;
+            memset(ws->dP, 0, (size_t)s * Co * sizeof *ws->dP);
+            pn_linear_backward(ws->dP, dtheta + net->agg_w, dtheta + net->agg_b, dout, ws->P,
+                               theta + net->agg_w, 1, s * Co, Co); /* out = Lin(P) */
+            for (int f = 0; f < nf; f++)                           /* P_kc = sum_f A yf e / Area */
+                for (int c = 0; c < Co; c++) {
+                    double acc = 0;
+                    for (int k = 0; k < s; k++)
+                        acc += (double)ws->dP[(long)k * Co + c] * ws->ef[(long)f * s + k];
+                    ws->dyf[(long)f * Co + c] = (pn_real)(acc * ops->farea[f] / ops->area_sum);
+                }
+            dyf = ws->dyf;
+        }
+        memset(dyv, 0, (size_t)nv * Co * sizeof *dyv);
+        for (int f = 0; f < nf; f++) /* yf = mean of corners */
+            for (int j = 0; j < 3; j++) {
+                pn_real *d = dyv + (long)ops->F[3 * f + j] * Co;
+                for (int c = 0; c < Co; c++) d[c] += dyf[(long)f * Co + c] / 3;
+            }
+        break;
+    }
+    }
+    pn_real *g = ws->dXa, *gn = ws->dXb; /* gradient w.r.t. x_N, then x_{b} */
+    memset(g, 0, (size_t)vc * sizeof *g);
+    pn_linear_backward(g, dtheta + net->last_w, dtheta + net->last_b, dyv, ws->X + N * vc,
+                       theta + net->last_w, nv, C, Co); /* y = last_lin(x_N) */
+    for (int b = N - 1; b >= 0; b--) {
+        memset(gn, 0, (size_t)vc * sizeof *gn);
+        pn_diffnet_block_backward(gn, dtheta, g, &ws->blk[b], ws->X + b * vc, theta, &net->blk[b],
+                                  ops, C, ws->scratch); /* x_{b+1} = Block(x_b) */
+        pn_real *t = g;
+        g = gn;
+        gn = t;
+    }
+    pn_linear_backward(dx, dtheta + net->first_w, dtheta + net->first_b, g, ws->x_in,
+                       theta + net->first_w, nv, cf->C_in, C); /* x_0 = first_lin(x) */
+}
+
+double pn_diffnet_flops(const pn_diffnet *net, int nv, int nf, int K, long grad_nnz, int backward) {
+    const double V = nv, C = net->cfg.C_width, Co = net->cfg.C_out, Kd = K;
+    const int N = net->cfg.n_block;
+    double first = 2 * V * net->cfg.C_in * C, last = 2 * V * C * Co;
+    double spec = N * (4 * V * Kd * C + V * C);
+    double spmm = N * 4.0 * (double)grad_nnz * C;
+    double gf = N * (8 * V * C * C + 5 * V * C);
+    double mlp = N * (10 * V * C * C + 2 * V * C);
+    (void)nf;
+    if (!backward) return first + spec + spmm + gf + mlp + last;
+    return first + spec + spmm + 2 * (gf + mlp + last);
+}
+
+/* ---- configuration <-> checkpoint metadata -------------------------------------------------- */
+
+static const char *const outputs_names[4] = {"vertices", "faces", "global_mean", "spectral"};
+
+const char *pn_outputs_at_name(pn_outputs_at at) {
+    return at >= 0 && at <= PN_OUTPUTS_AT_SPECTRAL ? outputs_names[at] : "?";
+}
+
+pn_status pn_diffnet_config_to_meta(const pn_diffnet_config *cfg, const char *prefix,
+                                    pn_ckpt_meta *meta) {
+    char k[160];
+    pn_status s;
+#define PUT_INT(name, v)                                                                           \
+    do {                                                                                           \
+        snprintf(k, sizeof k, "%s" name, prefix);                                                  \
+        if ((s = pn_ckpt_meta_set_int(meta, k, (v))) != PN_OK) return s;                           \
+    } while (0)
+    PUT_INT("C_in", cfg->C_in);
+    PUT_INT("C_width", cfg->C_width);
+    PUT_INT("C_out", cfg->C_out);
+    PUT_INT("n_block", cfg->n_block);
+    PUT_INT("with_gradient_rotations", cfg->with_gradient_rotations ? 1 : 0);
+    PUT_INT("spectral_s", cfg->spectral_s);
+#undef PUT_INT
+    snprintf(k, sizeof k, "%sdropout", prefix);
+    if ((s = pn_ckpt_meta_set_double(meta, k, cfg->dropout_p)) != PN_OK) return s;
+    snprintf(k, sizeof k, "%soutputs_at", prefix);
+    return pn_ckpt_meta_set(meta, k, pn_outputs_at_name(cfg->outputs_at));
+}
+
+static pn_status meta_num(const pn_ckpt_meta *m, const char *prefix, const char *name, double *v) {
+    char k[160];
+    snprintf(k, sizeof k, "%s%s", prefix, name);
+    const char *s = pn_ckpt_meta_get(m, k);
+    if (!s) return PN_FAIL(PN_ERR_FORMAT, "checkpoint metadata: %s missing", k);
+    char *end;
+    *v = strtod(s, &end);
+    if (end == s || *end)
+        return PN_FAIL(PN_ERR_FORMAT, "checkpoint metadata: %s = '%s' is not a number", k, s);
+    return PN_OK;
+}
+
+pn_status pn_diffnet_config_from_meta(pn_diffnet_config *cfg, const char *prefix,
+                                      const pn_ckpt_meta *meta) {
+    double v[7];
+    static const char *const keys[7] = {
+        "C_in", "C_width", "C_out", "n_block", "with_gradient_rotations", "spectral_s", "dropout"};
+    for (int i = 0; i < 7; i++) {
+        pn_status s = meta_num(meta, prefix, keys[i], &v[i]);
+        if (s != PN_OK) return s;
+    }
+    char k[160];
+    snprintf(k, sizeof k, "%soutputs_at", prefix);
+    const char *at = pn_ckpt_meta_get(meta, k);
+    int a = -1;
+    for (int i = 0; at && i < 4; i++)
+        if (strcmp(at, outputs_names[i]) == 0) a = i;
+    if (a < 0)
+        return PN_FAIL(PN_ERR_FORMAT,
+                       "checkpoint metadata: %s = '%s' is not one of "
+                       "vertices, faces, global_mean, spectral",
+                       k, at ? at : "(missing)");
+    memset(cfg, 0, sizeof *cfg);
+    cfg->C_in = (int)v[0];
+    cfg->C_width = (int)v[1];
+    cfg->C_out = (int)v[2];
+    cfg->n_block = (int)v[3];
+    cfg->with_gradient_rotations = v[4] != 0;
+    cfg->spectral_s = (int)v[5];
+    cfg->dropout_p = v[6];
+    cfg->outputs_at = (pn_outputs_at)a;
+    return PN_OK;
+}

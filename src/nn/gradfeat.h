@@ -1,0 +1,29 @@
+/* src/nn/gradfeat.h — spatial gradient features (DiffusionNet SpatialGradientFeatures).
+ *
+ * Input: the tangent gradient of every channel, u = gradX x, v = gradY x (nv x C each).
+ * With rotations (the default): a complex-linear map of the channels, in nn.Linear's row-vector
+ * convention (A(z) = z A^T):
+ *   b_re = u A_re^T - v A_im^T,   b_im = v A_re^T + u A_im^T
+ * Without rotations (one real A): b_re = u A^T, b_im = v A^T.
+ * Output g = tanh(u . b_re + v . b_im) (element-wise), nv x C: the per-channel dot product of the
+ * gradient with its transformed copy, invariant to the rotation of the tangent frames.
+ * Backward: docs/math.md "Spatial gradient features".
+ * Shape legend: n vertices, C channels; A_re, A_im, A: C x C (out x in, bias-free).
+ */
+#ifndef PN_NN_GRADFEAT_H
+#define PN_NN_GRADFEAT_H
+
+#include "core/pn.h"
+
+/* g, bre, bim: n x C outputs (bre/bim saved for backward).  u, v: n x C.
+ * Are: C x C.  Aim: C x C, or NULL for the variant without rotations (then Are is A). */
+void pn_gradfeat_forward(pn_real *g, pn_real *bre, pn_real *bim, const pn_real *u, const pn_real *v,
+                         const pn_real *Are, const pn_real *Aim, int n, int C);
+/* Accumulates du, dv (n x C) and dAre, dAim (C x C; dAim ignored without rotations); any of
+ * them may be NULL.  g is the forward output.  scratch: 2 x n x C. */
+void pn_gradfeat_backward(pn_real *du, pn_real *dv, pn_real *dAre, pn_real *dAim, const pn_real *dg,
+                          const pn_real *g, const pn_real *bre, const pn_real *bim,
+                          const pn_real *u, const pn_real *v, const pn_real *Are,
+                          const pn_real *Aim, int n, int C, pn_real *scratch);
+
+#endif

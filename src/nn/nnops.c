@@ -1,0 +1,211 @@
+/* src/nn/nnops.c — operator conversion to pn_real and sparse x dense products.
+ *
+ * Shape legend: nv vertices, nf faces, K eigenpairs, C channels (see nnops.h).
+ */
+#include "nn/nnops.h"
+
+#include <math.h>
+#include <string.h>
+
+static void sparse_free(pn_nn_sparse *A) {
+    pn_free(A->rowptr);
+    pn_free(A->col);
+    pn_free(A->val);
+    memset(A, 0, sizeof *A);
+}
+
+static pn_status sparse_from_csr(pn_nn_sparse *A, const pn_csr *S, const char *what) {
+    memset(A, 0, sizeof *A);
+    A->rows = S->rows;
+    A->cols = S->cols;
+    A->nnz = S->nnz;
+    A->rowptr = pn_malloc_array((size_t)S->rows + 1, sizeof *A->rowptr);
+    A->col = pn_malloc_array((size_t)S->nnz + 1, sizeof *A->col);
+    A->val = pn_malloc_array((size_t)S->nnz + 1, sizeof *A->val);
+    if (!A->rowptr || !A->col || !A->val) {
+        sparse_free(A);
+        return PN_ERR_NOMEM;
+    }
+    memcpy(A->rowptr, S->rowptr, ((size_t)S->rows + 1) * sizeof *A->rowptr);
+    memcpy(A->col, S->col, (size_t)S->nnz * sizeof *A->col);
+    for (long k = 0; k < S->nnz; k++) {
+        if (!isfinite(S->val[k])) {
+            sparse_free(A);
+            return PN_FAIL(PN_ERR_INVALID, "%s: entry %ld is not finite", what, k);
+        }
+        A->val[k] = (pn_real)S->val[k];
+    }
+    return PN_OK;
+}
+
+static pn_status sparse_transpose(pn_nn_sparse *T, const pn_nn_sparse *A) {
+    memset(T, 0, sizeof *T);
+    T->rows = A->cols;
+    T->cols = A->rows;
+    T->nnz = A->nnz;
+    T->rowptr = pn_calloc((size_t)T->rows + 1, sizeof *T->rowptr);
+    T->col = pn_malloc_array((size_t)A->nnz + 1, sizeof *T->col);
+    T->val = pn_malloc_array((size_t)A->nnz + 1, sizeof *T->val);
+    long *next = pn_malloc_array((size_t)T->rows + 1, sizeof *next);
+    if (!T->rowptr || !T->col || !T->val || !next) {
+        pn_free(next);
+        sparse_free(T);
+        return PN_ERR_NOMEM;
+    }
+    for (long k = 0; k < A->nnz; k++) T->rowptr[A->col[k] + 1]++;
+    for (int r = 0; r < T->rows; r++) T->rowptr[r + 1] += T->rowptr[r];
+    memcpy(next, T->rowptr, (size_t)T->rows * sizeof *next);
+    for (int i = 0; i < A->rows; i++) /* rows in order: columns of T stay sorted */
+        for (long k = A->rowptr[i]; k < A->rowptr[i + 1]; k++) {
+            long d = next[A->col[k]]++;
+            T->col[d] = i;
+            T->val[d] = A->val[k];
+        }
+    pn_free(next);
+    return PN_OK;
+}
+
+pn_status pn_nn_ops_init(pn_nn_ops *o, int nv, int K, const double *evals, const double *evecs,
+                         const double *mass, const pn_csr *gradX, const pn_csr *gradY, int nf,
+                         const int32_t *F, const double *farea) {
+    pn_status s = PN_OK;
+    memset(o, 0, sizeof *o);
+    PN_ASSERT(nv > 0 && K >= 0 && nf >= 0 && evals && evecs && mass && gradX && gradY);
+    PN_ASSERT(nf == 0 || F);
+    if (gradX->rows != nv || gradX->cols != nv || gradY->rows != nv || gradY->cols != nv)
+        return PN_FAIL(PN_ERR_INVALID, "operators: gradX is %dx%d and gradY %dx%d, expected %dx%d",
+                       gradX->rows, gradX->cols, gradY->rows, gradY->cols, nv, nv);
+    o->nv = nv;
+    o->nf = nf;
+    o->K = K;
+    o->evals = pn_malloc_array((size_t)K + 1, sizeof *o->evals);
+    o->evecs = pn_malloc_array((size_t)nv * K + 1, sizeof *o->evecs);
+    o->evecs_m = pn_malloc_array((size_t)nv * K + 1, sizeof *o->evecs_m);
+    o->mass = pn_malloc_array((size_t)nv, sizeof *o->mass);
+    if (!o->evals || !o->evecs || !o->evecs_m || !o->mass) {
+        s = PN_ERR_NOMEM;
+        goto fail;
+    }
+    for (int k = 0; k < K; k++) {
+        if (!isfinite(evals[k])) {
+            s = PN_FAIL(PN_ERR_INVALID, "operators: eigenvalue %d is not finite", k);
+            goto fail;
+        }
+        o->evals[k] = (pn_real)evals[k];
+    }
+    for (int v = 0; v < nv; v++) {
+        if (!(mass[v] > 0) || !isfinite(mass[v])) {
+            s = PN_FAIL(PN_ERR_INVALID, "operators: mass of vertex %d is %g (must be > 0)", v,
+                        mass[v]);
+            goto fail;
+        }
+        o->mass[v] = (pn_real)mass[v];
+        o->mass_sum += mass[v];
+        for (int k = 0; k < K; k++) {
+            double e = evecs[(long)v * K + k];
+            if (!isfinite(e)) {
+                s = PN_FAIL(PN_ERR_INVALID, "operators: eigenvector %d at vertex %d is not finite",
+                            k, v);
+                goto fail;
+            }
+            o->evecs[(long)v * K + k] = (pn_real)e;
+            o->evecs_m[(long)v * K + k] = (pn_real)(e * mass[v]);
+        }
+    }
+    PN_TRY(sparse_from_csr(&o->gx, gradX, "operators: gradX"));
+    PN_TRY(sparse_from_csr(&o->gy, gradY, "operators: gradY"));
+    PN_TRY(sparse_transpose(&o->gxT, &o->gx));
+    PN_TRY(sparse_transpose(&o->gyT, &o->gy));
+    if (nf > 0) {
+        o->F = pn_malloc_array((size_t)nf * 3, sizeof *o->F);
+        if (!o->F) {
+            s = PN_ERR_NOMEM;
+            goto fail;
+        }
+        for (long i = 0; i < 3L * nf; i++) {
+            if (F[i] < 0 || F[i] >= nv) {
+                s = PN_FAIL(PN_ERR_INVALID,
+                            "operators: face %ld: vertex index %d out of range [0, %d)", i / 3,
+                            (int)F[i], nv);
+                goto fail;
+            }
+            o->F[i] = F[i];
+        }
+        if (farea) {
+            o->farea = pn_malloc_array((size_t)nf, sizeof *o->farea);
+            if (!o->farea) {
+                s = PN_ERR_NOMEM;
+                goto fail;
+            }
+            for (int f = 0; f < nf; f++) {
+                if (!(farea[f] >= 0) || !isfinite(farea[f])) {
+                    s = PN_FAIL(PN_ERR_INVALID, "operators: area of face %d is %g", f, farea[f]);
+                    goto fail;
+                }
+                o->farea[f] = (pn_real)farea[f];
+                o->area_sum += farea[f];
+            }
+            if (!(o->area_sum > 0)) {
+                s = PN_FAIL(PN_ERR_INVALID, "operators: total face area is %g", o->area_sum);
+                goto fail;
+            }
+        }
+    }
+    return PN_OK;
+fail:
+    pn_nn_ops_free(o);
+    return s;
+}
+
+void pn_nn_ops_free(pn_nn_ops *o) {
+    if (!o) return;
+    pn_free(o->evals);
+    pn_free(o->evecs);
+    pn_free(o->evecs_m);
+    pn_free(o->mass);
+    sparse_free(&o->gx);
+    sparse_free(&o->gy);
+    sparse_free(&o->gxT);
+    sparse_free(&o->gyT);
+    pn_free(o->F);
+    pn_free(o->farea);
+    memset(o, 0, sizeof *o);
+}
+
+int pn_nn_ops_align_signs(pn_nn_ops *o, const pn_nn_ops *ref) {
+    PN_ASSERT(o->nv == ref->nv && o->K <= ref->K);
+    int flipped = 0;
+    for (int k = 0; k < o->K; k++) {
+        double ip = 0;
+        for (int v = 0; v < o->nv; v++)
+            ip += (double)ref->mass[v] * o->evecs[(long)v * o->K + k] *
+                  ref->evecs[(long)v * ref->K + k];
+        if (ip >= 0) continue;
+        flipped++;
+        for (int v = 0; v < o->nv; v++) {
+            o->evecs[(long)v * o->K + k] = -o->evecs[(long)v * o->K + k];
+            o->evecs_m[(long)v * o->K + k] = -o->evecs_m[(long)v * o->K + k];
+        }
+    }
+    return flipped;
+}
+
+void pn_nn_spmm(const pn_nn_sparse *A, const pn_real *X, pn_real *Y, int C, int accumulate) {
+    for (int i = 0; i < A->rows; i++) {
+        pn_real *y = Y + (long)i * C;
+        if (!accumulate)
+            for (int c = 0; c < C; c++) y[c] = 0;
+        for (long k = A->rowptr[i]; k < A->rowptr[i + 1]; k++) {
+            const pn_real a = A->val[k];
+            const pn_real *x = X + (long)A->col[k] * C;
+            for (int c = 0; c < C; c++) y[c] += a * x[c];
+        }
+    }
+}
+
+void pn_nn_spmm_t_naive(const pn_nn_sparse *A, const pn_real *X, pn_real *Y, int C) {
+    for (int i = 0; i < A->rows; i++)
+        for (long k = A->rowptr[i]; k < A->rowptr[i + 1]; k++)
+            for (int c = 0; c < C; c++)
+                Y[(long)A->col[k] * C + c] += A->val[k] * X[(long)i * C + c];
+}

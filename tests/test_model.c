@@ -1,0 +1,314 @@
+/* tests/test_model.c — the PaNDaS model: identity at initialisation, eigenvector sign alignment,
+ * the whole-model gradient check (double build), zero loss for Y = X. */
+#include "test_util.h"
+#include "core/rng.h"
+#include "geom/operators.h"
+#include "model/model.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Icosahedron subdivided `levels` times, projected on the unit sphere, then squashed along z by
+ * `squash` (so the eigenvalues are not degenerate). */
+static pn_status make_sphere(pn_mesh *m, int levels, double squash) {
+    static const double ico_v[12][3] = {
+        {-1, 1.618034, 0}, {1, 1.618034, 0}, {-1, -1.618034, 0}, {1, -1.618034, 0},
+        {0, -1, 1.618034}, {0, 1, 1.618034}, {0, -1, -1.618034}, {0, 1, -1.618034},
+        {1.618034, 0, -1}, {1.618034, 0, 1}, {-1.618034, 0, -1}, {-1.618034, 0, 1}};
+    static const int ico_f[20][3] = {
+        {0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+        {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
+        {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
+    int nv = 12, nf = 20;
+    int maxv = 12, maxf = 20;
+    for (int i = 0; i < levels; i++) { maxv += 3 * maxf / 2; maxf *= 4; }
+    double *V = pn_malloc_array((size_t)maxv * 3, sizeof *V);
+    int32_t *F = pn_malloc_array((size_t)maxf * 3, sizeof *F);
+    if (!V || !F) { pn_free(V); pn_free(F); return PN_ERR_NOMEM; }
+    memcpy(V, ico_v, sizeof ico_v);
+    memcpy(F, ico_f, sizeof ico_f);
+    for (int lev = 0; lev < levels; lev++) {
+        int32_t *F2 = pn_malloc_array((size_t)nf * 12, sizeof *F2);
+        int *emid = pn_malloc_array((size_t)nv * nv, sizeof *emid);   /* small meshes only */
+        if (!F2 || !emid) { pn_free(F2); pn_free(emid); pn_free(V); pn_free(F); return PN_ERR_NOMEM; }
+        for (long i = 0; i < (long)nv * nv; i++) emid[i] = -1;
+        int nv2 = nv;
+        for (int f = 0; f < nf; f++) {
+            int c[3];
+            for (int k = 0; k < 3; k++) {
+                int a = F[3 * f + k], b = F[3 * f + (k + 1) % 3];
+                int lo = a < b ? a : b, hi = a < b ? b : a;
+                if (emid[(long)lo * nv + hi] < 0) {
+                    for (int d = 0; d < 3; d++) V[3 * nv2 + d] = 0.5 * (V[3 * a + d] + V[3 * b + d]);
+                    emid[(long)lo * nv + hi] = nv2++;
+                }
+                c[k] = emid[(long)lo * nv + hi];
+            }
+            int32_t *q = F2 + 12 * f;
+            int a = F[3 * f], b = F[3 * f + 1], d = F[3 * f + 2];
+            int32_t tri[12] = {a, c[0], c[2], c[0], b, c[1], c[2], c[1], d, c[0], c[1], c[2]};
+            memcpy(q, tri, sizeof tri);
+        }
+        pn_free(emid);
+        memcpy(F, F2, (size_t)nf * 12 * sizeof *F);
+        pn_free(F2);
+        nv = nv2;
+        nf *= 4;
+    }
+    pn_status s = pn_mesh_alloc(m, nv, nf, 0);
+    if (s == PN_OK) {
+        for (int v = 0; v < nv; v++) {
+            double *p = V + 3 * v, r = sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+            m->V[3 * v] = p[0] / r;
+            m->V[3 * v + 1] = 0.8 * p[1] / r;
+            m->V[3 * v + 2] = squash * p[2] / r;
+        }
+        memcpy(m->F, F, (size_t)nf * 3 * sizeof *F);
+    }
+    pn_free(V);
+    pn_free(F);
+    return s;
+}
+
+/* A smooth non-rigid deformation: bend around z, twist, scale. */
+static void deform(const pn_mesh *X, pn_mesh *Y, double amount) {
+    for (int v = 0; v < X->nv; v++) {
+        const double *p = X->V + 3 * v;
+        double a = amount * p[1];
+        Y->V[3 * v] = cos(a) * p[0] - sin(a) * p[2] + 0.1 * amount * p[1] * p[1];
+        Y->V[3 * v + 1] = (1 + 0.2 * amount) * p[1];
+        Y->V[3 * v + 2] = sin(a) * p[0] + cos(a) * p[2];
+    }
+}
+
+static pn_model_config tiny_config(void) {
+    pn_model_config c = pn_model_config_default();
+    c.width = 4;
+    c.n_block = 1;
+    c.k_eig = 6;
+    c.latent = 4;
+    c.spectral_s = 2;
+    c.dec_width = 8;
+    c.dec_layers = 2;
+    c.dec_groups = 2;
+    c.dropout = 0;
+    return c;
+}
+
+typedef struct {
+    pn_mesh X, Y[2];
+    pn_operators oX, oY[2];
+    pn_model_mesh mX, mY[2];
+} fixture;
+
+static pn_status fixture_init(fixture *fx, const pn_model *M, int levels, int K) {
+    pn_status s;
+    memset(fx, 0, sizeof *fx);
+    pn_operators_opts o;
+    pn_operators_opts_default(&o);
+    o.K = K;
+    PN_TRY(make_sphere(&fx->X, levels, 0.6));
+    PN_TRY(pn_operators_init(&fx->oX, &fx->X, &o));
+    PN_TRY(pn_model_mesh_init(&fx->mX, M, &fx->X, &fx->oX));
+    for (int b = 0; b < 2; b++) {
+        PN_TRY(pn_mesh_copy(&fx->Y[b], &fx->X));
+        deform(&fx->X, &fx->Y[b], 0.3 + 0.4 * b);
+        PN_TRY(pn_operators_init(&fx->oY[b], &fx->Y[b], &o));
+        PN_TRY(pn_model_mesh_init(&fx->mY[b], M, &fx->Y[b], &fx->oY[b]));
+        pn_model_mesh_align_signs(&fx->mY[b], &fx->mX, M->cfg.spectral_s);
+    }
+    return PN_OK;
+fail:
+    return s;
+}
+
+static void fixture_free(fixture *fx) {
+    pn_model_mesh_free(&fx->mX);
+    pn_operators_free(&fx->oX);
+    pn_mesh_free(&fx->X);
+    for (int b = 0; b < 2; b++) {
+        pn_model_mesh_free(&fx->mY[b]);
+        pn_operators_free(&fx->oY[b]);
+        pn_mesh_free(&fx->Y[b]);
+    }
+}
+
+PN_TEST(model, untrained_returns_source_exactly) {
+    pn_model M;
+    pn_model_config c = tiny_config();
+    c.dropout = 0.5;
+    CHECK_OK(t, pn_model_init(&M, &c, 1));
+    fixture fx;
+    CHECK_OK(t, fixture_init(&fx, &M, 2, 8));
+    pn_model_ws ws = {0};
+    pn_model_source src;
+    CHECK_OK(t, pn_model_encode_source(&M, &ws, &fx.mX, &src));
+    pn_real z[4];
+    CHECK_OK(t, pn_model_encode_code(&M, &ws, &src, &fx.mY[1], z));
+    CHECK(t, fabs(z[0]) + fabs(z[1]) > 0, "a deformed target has a non-zero code");
+    pn_real *Z = pn_malloc_array((size_t)fx.X.nf * 4, sizeof *Z);
+    double *V = pn_malloc_array((size_t)fx.X.nv * 3, sizeof *V);
+    for (int f = 0; f < fx.X.nf; f++) memcpy(Z + 4 * f, z, sizeof z);
+    CHECK_OK(t, pn_model_decode(&M, &ws, &fx.mX, &src, Z, NULL, V, NULL));
+    double scale = 0, err = 0;
+    for (long k = 0; k < 3L * fx.X.nv; k++) {
+        err = fmax(err, fabs(V[k] - fx.X.V[k]));
+        scale = fmax(scale, fabs(fx.X.V[k]));
+    }
+    pn_test_note_error(t, "max |decode - X| / max |X|", err / scale);
+    CHECK(t, err <= 1e-9 * scale, "untrained decode differs from X by %.3e (relative)", err / scale);
+    /* anchoring on a vertex subset also returns X (J = I: the map is a translation of X) */
+    double *w = pn_calloc((size_t)fx.X.nv, sizeof *w);
+    for (int v = 0; v < 10; v++) w[v] = 1;
+    CHECK_OK(t, pn_model_decode(&M, &ws, &fx.mX, &src, Z, w, V, NULL));
+    err = 0;
+    for (long k = 0; k < 3L * fx.X.nv; k++) err = fmax(err, fabs(V[k] - fx.X.V[k]));
+    CHECK(t, err <= 1e-9 * scale, "anchored untrained decode differs by %.3e", err / scale);
+    /* a training step on Y = X (eval mode) has zero loss at initialisation */
+    const pn_model_mesh *tg[1] = {&fx.mX};
+    pn_model_losses L;
+    pn_params_zero_grad(&M.P);
+    CHECK_OK(t, pn_model_step(&M, &ws, &fx.mX, tg, 1, NULL, &L));
+    /* normal loss: 1 - n.n with the 1e-12 guards on norms of ~1e-3: round-off ~1e-9 at most */
+    CHECK(t, L.rec < 1e-24 && L.normal < 1e-9, "Y = X: loss %.3e rec, %.3e normal", L.rec, L.normal);
+    pn_free(w);
+    pn_free(Z);
+    pn_free(V);
+    pn_model_source_free(&src);
+    pn_model_ws_free(&ws);
+    fixture_free(&fx);
+    pn_model_free(&M);
+}
+
+PN_TEST(model, eigenvector_signs_aligned_to_source) {
+    pn_model M;
+    pn_model_config c = tiny_config();
+    CHECK_OK(t, pn_model_init(&M, &c, 2));
+    fixture fx;
+    CHECK_OK(t, fixture_init(&fx, &M, 1, 6));
+    pn_model_ws ws = {0};
+    pn_model_source src;
+    CHECK_OK(t, pn_model_encode_source(&M, &ws, &fx.mX, &src));
+    pn_real z0[4], z1[4];
+    CHECK_OK(t, pn_model_encode_code(&M, &ws, &src, &fx.mY[0], z0));
+    /* flip eigenvector 1 of the target's copy: the code changes; re-aligning restores it */
+    const int K = fx.mY[0].nn.K;
+    for (int v = 0; v < fx.X.nv; v++) {
+        fx.mY[0].nn.evecs[(long)v * K + 1] *= -1;
+        fx.mY[0].nn.evecs_m[(long)v * K + 1] *= -1;
+    }
+    pn_operators *oy = &fx.oY[0];
+    for (int v = 0; v < fx.X.nv; v++) oy->evecs[(long)v * oy->K + 1] *= -1;
+    CHECK_OK(t, pn_model_encode_code(&M, &ws, &src, &fx.mY[0], z1));
+    double d = 0;
+    for (int k = 0; k < 4; k++) d += fabs((double)z0[k] - z1[k]);
+    CHECK(t, d > 1e-6, "the spectral code depends on the sign (difference %g)", d);
+    int flipped = pn_model_mesh_align_signs(&fx.mY[0], &fx.mX, M.cfg.spectral_s);
+    CHECK(t, flipped == 1, "one vector flipped back (got %d)", flipped);
+    CHECK_OK(t, pn_model_encode_code(&M, &ws, &src, &fx.mY[0], z1));
+    d = 0;
+    for (int k = 0; k < 4; k++) d += fabs((double)z0[k] - z1[k]);
+    CHECK(t, d < 1e-5, "re-aligned code equals the original (difference %g)", d);
+    pn_model_source_free(&src);
+    pn_model_ws_free(&ws);
+    fixture_free(&fx);
+    pn_model_free(&M);
+}
+
+#if PN_REAL_IS_DOUBLE
+static double step_loss(pn_model *M, pn_model_ws *ws, fixture *fx) {
+    const pn_model_mesh *tg[2] = {&fx->mY[0], &fx->mY[1]};
+    pn_model_losses L;
+    pn_params_zero_grad(&M->P);
+    if (pn_model_step(M, ws, &fx->mX, tg, 2, NULL, &L) != PN_OK) return NAN;
+    return L.total;
+}
+
+static void gradient_check(pn_test_ctx *t, pn_aggregation agg) {
+    pn_model M;
+    pn_model_config c = tiny_config();
+    c.aggregation = agg;
+    c.normal_loss = 0.05;   /* large enough that its gradient shows */
+    CHECK_OK(t, pn_model_init(&M, &c, 3));
+    /* move away from the special initial point: random last layer, positive diffusion times */
+    pn_rng r;
+    pn_rng_init(&r, 99);
+    for (int i = 0; i < M.P.n; i++) {
+        const pn_param_tensor *T = &M.P.t[i];
+        pn_real *x = M.P.data + T->offset;
+        if (strstr(T->name, "diffusion_time"))
+            for (long k = 0; k < T->numel; k++) x[k] = 0.05 + 0.1 * pn_rng_uniform(&r);
+        else if (!strncmp(T->name, "decoder.", 8) || strstr(T->name, "bias"))
+            for (long k = 0; k < T->numel; k++) x[k] += 0.2 * (pn_rng_uniform(&r) - 0.5);
+    }
+    fixture fx;
+    CHECK_OK(t, fixture_init(&fx, &M, 1, 6));
+    pn_model_ws ws = {0};
+    double L0 = step_loss(&M, &ws, &fx);
+    CHECK(t, isfinite(L0), "loss %g", L0);
+    /* Keep every decoder ReLU input at least 1e-3 away from its kink (STYLE §6: a central
+     * difference across a kink measures nothing): re-draw the GroupNorm shift of a channel whose
+     * pre-activations come too close, deterministically, then recompute. */
+    for (int round = 0; round < 20; round++) {
+        int moved = 0;
+        for (int i = 0; i + 1 < M.n_lin; i++) {
+            int C = M.dims[i + 1];
+            for (long k = 0; k < (long)fx.X.nf * C; k++) {
+                double y = M.P.data[M.gn_w[i] + k % C] * ws.xhat[i][k] + M.P.data[M.gn_b[i] + k % C];
+                if (fabs(y) < 1e-3) {
+                    M.P.data[M.gn_b[i] + k % C] += 0.05 * (pn_rng_uniform(&r) - 0.5);
+                    moved = 1;
+                    break;
+                }
+            }
+        }
+        if (!moved) break;
+        L0 = step_loss(&M, &ws, &fx);
+    }
+    pn_real *grad = pn_malloc_array((size_t)M.P.total, sizeof *grad);
+    memcpy(grad, M.P.grad, (size_t)M.P.total * sizeof *grad);
+    /* Round-off in a central difference is about 1e-16 * |L| / h in absolute terms; coordinates
+     * whose gradient is far below the largest one (e.g. ~0 by symmetry: a constant shift of the
+     * encoder features cancels in z = zY - zX) are compared against that floor instead. */
+    double gmax = 0;
+    for (long k = 0; k < M.P.total; k++) gmax = fmax(gmax, fabs((double)M.P.grad[k]));
+    double floor_abs = 1e-4 * gmax;
+    double worst = 0;
+    char worst_name[128] = "";
+    long checked = 0;
+    for (int i = 0; i < M.P.n; i++) {
+        const pn_param_tensor *T = &M.P.t[i];
+        int n = T->numel < 3 ? (int)T->numel : 3;
+        for (int j = 0; j < n; j++) {
+            long k = T->offset + (long)pn_rng_below(&r, (uint64_t)T->numel);
+            /* four-point central difference (ggml's option): truncation O(h^4) */
+            double x0 = M.P.data[k], h = 1e-5 * fmax(1.0, fabs(x0)), Lv[4];
+            const double off[4] = {2, 1, -1, -2};
+            for (int q = 0; q < 4; q++) {
+                M.P.data[k] = x0 + off[q] * h;
+                Lv[q] = step_loss(&M, &ws, &fx);
+            }
+            M.P.data[k] = x0;
+            double fd = (-Lv[0] + 8 * Lv[1] - 8 * Lv[2] + Lv[3]) / (12 * h), an = grad[k];
+            double e = fabs(an - fd) / fmax(floor_abs, fabs(an) + fabs(fd));
+            if (e > worst) { worst = e; snprintf(worst_name, sizeof worst_name, "%s", T->name); }
+            checked++;
+        }
+    }
+    char what[160];
+    snprintf(what, sizeof what, "worst rel err (%s)", worst_name);
+    pn_test_note_error(t, what, worst);
+    CHECK(t, worst < 1e-6, "whole-model gradient: worst relative error %.3e at %s (%ld coords)",
+          worst, worst_name, checked);
+    CHECK(t, checked >= 2 * M.P.n, "checked %ld coordinates of %d tensors", checked, M.P.n);
+    pn_free(grad);
+    pn_model_ws_free(&ws);
+    fixture_free(&fx);
+    pn_model_free(&M);
+}
+
+PN_TEST_F64(model, gradient_check_spectral) { gradient_check(t, PN_AGG_SPECTRAL); }
+PN_TEST_F64(model, gradient_check_mean) { gradient_check(t, PN_AGG_MEAN); }
+#endif

@@ -1,0 +1,299 @@
+/* tests/test_train.c — training end to end on a small registered set: the loss falls by 10x and
+ * the model beats the identity baseline by that factor; an interrupted run (even killed during a
+ * checkpoint write) resumes to bit-identical losses; non-finite losses stop with a named error. */
+#include "test_util.h"
+#include "core/fileio.h"
+#include "model/model.h"
+#include "model/model_io.h"
+#include "model/train.h"
+
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+/* A UV sphere-like closed mesh (latitude/longitude grid with poles), radii a, b, c. */
+static pn_status make_ellipsoid(pn_mesh *m, int nu, int nvv, double a, double b, double c) {
+    int nv = nu * (nvv - 1) + 2, nf = 2 * nu * (nvv - 1);
+    pn_status s = pn_mesh_alloc(m, nv, nf, 0);
+    if (s != PN_OK) return s;
+    m->V[0] = 0; m->V[1] = b; m->V[2] = 0;
+    m->V[3 * (nv - 1)] = 0; m->V[3 * (nv - 1) + 1] = -b; m->V[3 * (nv - 1) + 2] = 0;
+    for (int j = 1; j < nvv; j++)
+        for (int i = 0; i < nu; i++) {
+            double th = M_PI * j / nvv, ph = 2 * M_PI * i / nu + 0.3 * j;
+            double *p = m->V + 3 * (1 + (j - 1) * nu + i);
+            p[0] = a * sin(th) * cos(ph); p[1] = b * cos(th); p[2] = c * sin(th) * sin(ph);
+        }
+    int f = 0;
+    for (int i = 0; i < nu; i++) {   /* caps */
+        int32_t *q = m->F + 3 * f++;
+        q[0] = 0; q[1] = 1 + (i + 1) % nu; q[2] = 1 + i;
+        q = m->F + 3 * f++;
+        int base = 1 + (nvv - 2) * nu;
+        q[0] = nv - 1; q[1] = base + i; q[2] = base + (i + 1) % nu;
+    }
+    for (int j = 1; j + 1 < nvv; j++)
+        for (int i = 0; i < nu; i++) {
+            int a0 = 1 + (j - 1) * nu + i, a1 = 1 + (j - 1) * nu + (i + 1) % nu;
+            int b0 = a0 + nu, b1 = a1 + nu;
+            int32_t *q = m->F + 3 * f++;
+            q[0] = a0; q[1] = a1; q[2] = b1;
+            q = m->F + 3 * f++;
+            q[0] = a0; q[1] = b1; q[2] = b0;
+        }
+    return PN_OK;
+}
+
+/* Pose k of a subject: bend the upper half around z by an angle, plus a bulge. */
+static void pose(const pn_mesh *X, pn_mesh *Y, double bend, double bulge) {
+    for (int v = 0; v < X->nv; v++) {
+        const double *p = X->V + 3 * v;
+        double w = p[1] > 0 ? p[1] : 0, a = bend * w;
+        Y->V[3 * v] = cos(a) * p[0] - sin(a) * p[1] + bulge * p[0] * w;
+        Y->V[3 * v + 1] = sin(a) * p[0] + cos(a) * p[1];
+        Y->V[3 * v + 2] = p[2] * (1 + bulge * w);
+    }
+}
+
+/* DIR/templates/s1_rest.ply, s2_rest.ply and 6 poses each under DIR/poses. */
+static bool write_set(pn_test_ctx *t, const char *dir) {
+    char path[2048];
+    snprintf(path, sizeof path, "%s/templates", dir);
+    CHECK_OK(t, pn_mkdir_p(path));
+    snprintf(path, sizeof path, "%s/poses", dir);
+    CHECK_OK(t, pn_mkdir_p(path));
+    for (int s = 1; s <= 2; s++) {
+        pn_mesh X, Y;
+        if (make_ellipsoid(&X, 12, 8, 0.5 + 0.1 * s, 1.0, 0.4) != PN_OK) return false;
+        snprintf(path, sizeof path, "%s/templates/s%d_rest.ply", dir, s);
+        CHECK_OK(t, pn_mesh_write(&X, path, NULL, NULL));
+        CHECK_OK(t, pn_mesh_copy(&Y, &X));
+        for (int k = 0; k < 6; k++) {
+            pose(&X, &Y, 0.25 * (k - 2.5), 0.1 * (k % 3));
+            snprintf(path, sizeof path, "%s/poses/s%d_p%d.ply", dir, s, k);
+            CHECK_OK(t, pn_mesh_write(&Y, path, NULL, NULL));
+        }
+        pn_mesh_free(&X);
+        pn_mesh_free(&Y);
+    }
+    return true;
+}
+
+static void small_options(pn_train_options *o, const char *dir, const char *out, const char *cache) {
+    pn_train_options_default(o);
+    o->data_dir = dir;
+    o->out = out;
+    o->cache_dir = cache;
+    o->model.width = 12;
+    o->model.n_block = 1;
+    o->model.k_eig = 12;
+    o->model.latent = 8;
+    o->model.dec_width = 16;
+    o->model.dec_layers = 2;
+    o->model.dropout = 0;
+    o->lr = 3e-3;
+    o->train_subjects = "s1,s2";
+    o->val_subjects = NULL;
+    o->val_every = 0;
+    o->threads = 1;
+}
+
+/* Mean eval-mode per-vertex MSE of model M over the poses of subject 1 of dir. */
+static double mean_mse(pn_test_ctx *t, const char *model_path, const char *dir) {
+    pn_model M;
+    pn_status st = pn_model_load(&M, model_path, NULL);
+    CHECK(t, st == PN_OK, "load %s: %s", model_path, pn_last_error());
+    if (st != PN_OK) return NAN;
+    double sum = 0;
+    int n = 0;
+    char path[2048];
+    pn_mesh X, Y;
+    pn_operators oX, oY;
+    pn_operators_opts oo;
+    pn_operators_opts_default(&oo);
+    oo.K = M.cfg.k_eig;
+    snprintf(path, sizeof path, "%s/templates/s1_rest.ply", dir);
+    CHECK_OK(t, pn_mesh_read(&X, path));
+    CHECK_OK(t, pn_operators_init(&oX, &X, &oo));
+    pn_model_mesh mX, mY;
+    CHECK_OK(t, pn_model_mesh_init(&mX, &M, &X, &oX));
+    pn_model_ws ws = {0};
+    for (int k = 0; k < 6; k++) {
+        snprintf(path, sizeof path, "%s/poses/s1_p%d.ply", dir, k);
+        CHECK_OK(t, pn_mesh_read(&Y, path));
+        oo.poisson = 0;
+        CHECK_OK(t, pn_operators_init(&oY, &Y, &oo));
+        oo.poisson = 1;
+        CHECK_OK(t, pn_model_mesh_init(&mY, &M, &Y, &oY));
+        pn_model_mesh_align_signs(&mY, &mX, M.cfg.spectral_s);
+        pn_model_losses l;
+        CHECK_OK(t, pn_model_eval(&M, &ws, &mX, &mY, &l));
+        sum += l.mse_vertex;
+        n++;
+        pn_model_mesh_free(&mY);
+        pn_operators_free(&oY);
+        pn_mesh_free(&Y);
+    }
+    pn_model_ws_free(&ws);
+    pn_model_mesh_free(&mX);
+    pn_operators_free(&oX);
+    pn_mesh_free(&X);
+    pn_model_free(&M);
+    return sum / n;
+}
+
+/* An untrained model returns X, so its MSE is the identity baseline (y^ = X). */
+static bool write_untrained(pn_test_ctx *t, const pn_train_options *o, const char *path) {
+    pn_model M;
+    pn_ckpt_meta meta = {0};
+    CHECK_OK(t, pn_model_init(&M, &o->model, 1));
+    CHECK_OK(t, pn_model_config_to_meta(&o->model, &meta));
+    pn_status s = pn_model_save(&M, path, &meta);
+    CHECK(t, s == PN_OK, "save: %s", pn_last_error());
+    pn_ckpt_meta_free(&meta);
+    pn_model_free(&M);
+    return s == PN_OK;
+}
+
+PN_TEST(train, loss_falls_tenfold_and_beats_identity) {
+    const char *dir = pn_test_tmp_path(t, "set");
+    char cache[1700], out[1700], base[1700];
+    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
+    snprintf(out, sizeof out, "%s", pn_test_tmp_path(t, "m.safetensors"));
+    snprintf(base, sizeof base, "%s", pn_test_tmp_path(t, "identity.safetensors"));
+    if (!write_set(t, dir)) return;
+    pn_train_options o;
+    small_options(&o, dir, out, cache);
+    o.steps = 240;
+    pn_train_result r;
+    CHECK_OK(t, pn_train(&o, &r));
+    CHECK(t, r.steps == 240 && r.epochs == 20, "%ld steps, %ld epochs", r.steps, r.epochs);
+    CHECK(t, r.last_loss * 10 <= r.first_loss, "loss fell %.3g -> %.3g (less than 10x)",
+          r.first_loss, r.last_loss);
+    pn_test_note_error(t, "last/first epoch loss", r.last_loss / r.first_loss);
+    if (!write_untrained(t, &o, base)) return;
+    double trained = mean_mse(t, out, dir), identity = mean_mse(t, base, dir);
+    CHECK(t, trained * 10 <= identity, "training-pose MSE %.3g vs identity %.3g (less than 10x)",
+          trained, identity);
+    pn_test_note_error(t, "trained/identity MSE", trained / identity);
+}
+
+/* The losses of every step, in order of last appearance per step, from a JSONL log. */
+static int read_losses(const char *path, double *loss, int max) {
+    FILE *f = fopen(path, "r");
+    if (!f) return -1;
+    char line[1024];
+    int n = 0;
+    while (fgets(line, sizeof line, f)) {
+        long step;
+        const char *l = strstr(line, "\"loss\": ");
+        if (sscanf(line, "{\"step\": %ld", &step) != 1 || !l || step < 1 || step > max) continue;
+        loss[step - 1] = strtod(l + 8, NULL);
+        if (step > n) n = (int)step;
+    }
+    fclose(f);
+    return n;
+}
+
+PN_TEST(train, resume_is_exact) {
+    const char *dir = pn_test_tmp_path(t, "set");
+    char cache[1700], a[1700], b[1700], la[1800], lb[1800];
+    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
+    snprintf(a, sizeof a, "%s", pn_test_tmp_path(t, "a.safetensors"));
+    snprintf(b, sizeof b, "%s", pn_test_tmp_path(t, "b.safetensors"));
+    if (!write_set(t, dir)) return;
+    pn_train_options o;
+    pn_train_result r;
+    small_options(&o, dir, a, cache);
+    o.model.dropout = 0.3;   /* the dropout stream must resume too */
+    o.batch = 2;
+    o.steps = 30;
+    CHECK_OK(t, pn_train(&o, &r));
+    o.out = b;
+    o.steps = 13;            /* stops in the middle of epoch 2 */
+    CHECK_OK(t, pn_train(&o, &r));
+    o.steps = 30;
+    o.resume = 1;
+    CHECK_OK(t, pn_train(&o, &r));
+    double LA[30], LB[30];
+    snprintf(la, sizeof la, "%s.log.jsonl", a);
+    snprintf(lb, sizeof lb, "%s.log.jsonl", b);
+    int na = read_losses(la, LA, 30), nb = read_losses(lb, LB, 30);
+    CHECK(t, na == 30 && nb == 30, "logged %d and %d steps", na, nb);
+    int same = 0;
+    for (int i = 0; i < 30 && i < na && i < nb; i++) same += LA[i] == LB[i];
+    CHECK(t, same == 30, "%d of 30 step losses bit-identical after resume", same);
+    /* resuming with other model options is refused with a clear message */
+    o.model.width = 10;
+    CHECK_FAILS(t, pn_train(&o, &r), PN_ERR_INVALID, "same options");
+}
+
+PN_TEST(train, kill_during_checkpoint_then_resume_is_exact) {
+    const char *pandas = getenv("PN_PANDAS");
+    if (!pandas) { pn_test_skip(t, "PN_PANDAS not set (make test sets it)"); return; }
+    const char *dir = pn_test_tmp_path(t, "set");
+    char cache[1700], a[1700], b[1700], la[1800], lb[1800];
+    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
+    snprintf(a, sizeof a, "%s", pn_test_tmp_path(t, "a.safetensors"));
+    snprintf(b, sizeof b, "%s", pn_test_tmp_path(t, "b.safetensors"));
+    if (!write_set(t, dir)) return;
+    const char *common = "--width 12 --blocks 1 --k-eig 12 --latent 8 --decoder-width 16 "
+                         "--decoder-layers 2 --dropout 0.2 --lr 3e-3 --train s1,s2 --val-every 0 "
+                         "--threads 1 --steps 20 --checkpoint-steps 1";
+    char cmd[8192];
+    snprintf(cmd, sizeof cmd, "%s train --data %s --out %s --cache %s %s > /dev/null 2>&1",
+             pandas, dir, a, cache, common);
+    CHECK(t, system(cmd) == 0, "uninterrupted run: %s", cmd);
+    /* the crash hook kills the process with SIGKILL halfway through writing the state at step 9 */
+    snprintf(cmd, sizeof cmd, "PANDAS_TEST_KILL_IN_STATE_WRITE=9 %s train --data %s --out %s "
+             "--cache %s %s > /dev/null 2>&1", pandas, dir, b, cache, common);
+    int st = system(cmd);
+    CHECK(t, st != 0, "the crash hook stopped the run (status %d)", st);
+    snprintf(cmd, sizeof cmd, "%s train --data %s --out %s --cache %s %s --resume > /dev/null 2>&1",
+             pandas, dir, b, cache, common);
+    CHECK(t, system(cmd) == 0, "resumed run: %s", cmd);
+    double LA[20], LB[20];
+    snprintf(la, sizeof la, "%s.log.jsonl", a);
+    snprintf(lb, sizeof lb, "%s.log.jsonl", b);
+    int na = read_losses(la, LA, 20), nb = read_losses(lb, LB, 20);
+    CHECK(t, na == 20 && nb == 20, "logged %d and %d steps", na, nb);
+    int same = 0;
+    for (int i = 0; i < 20 && i < na && i < nb; i++) same += LA[i] == LB[i];
+    CHECK(t, same == 20, "%d of 20 step losses bit-identical after kill -9 and resume", same);
+}
+
+PN_TEST(train, non_finite_loss_is_a_named_error) {
+    pn_model M;
+    pn_model_config c = pn_model_config_default();
+    c.width = 8; c.n_block = 1; c.k_eig = 8; c.latent = 4; c.dec_width = 8; c.dec_layers = 1;
+    c.dec_groups = 2;
+    CHECK_OK(t, pn_model_init(&M, &c, 1));
+    pn_mesh X, Y;
+    pn_operators oX;
+    pn_operators_opts oo;
+    pn_operators_opts_default(&oo);
+    oo.K = 8;
+    CHECK_OK(t, make_ellipsoid(&X, 8, 6, 0.5, 1, 0.4));
+    CHECK_OK(t, pn_operators_init(&oX, &X, &oo));
+    CHECK_OK(t, pn_mesh_copy(&Y, &X));
+    for (long k = 0; k < 3L * Y.nv; k++) Y.V[k] *= 1e200;   /* finite, but its square is not */
+    pn_model_mesh mX, mY;
+    CHECK_OK(t, pn_model_mesh_init(&mX, &M, &X, &oX));
+    CHECK_OK(t, pn_model_mesh_init(&mY, &M, &Y, &oX));   /* X's operators: only V is huge */
+    pn_model_ws ws = {0};
+    const pn_model_mesh *tg[1] = {&mY};
+    pn_model_losses l;
+    CHECK_FAILS(t, pn_model_step(&M, &ws, &mX, tg, 1, NULL, &l), PN_ERR_NUMERIC,
+                "target 0: non-finite loss");
+    pn_model_ws_free(&ws);
+    pn_model_mesh_free(&mX);
+    pn_model_mesh_free(&mY);
+    pn_operators_free(&oX);
+    pn_mesh_free(&X);
+    pn_mesh_free(&Y);
+    pn_model_free(&M);
+}
