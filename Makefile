@@ -100,6 +100,7 @@ demo: $(BUILD)/pandas
 fixtures:
 	@sh tools/setup-deps.sh fixtures
 	/usr/bin/python3 tools/make_reference.py tests/data
+	/usr/bin/python3 tools/make_model_reference.py tests/data
 
 clean:
 	rm -rf build
