@@ -312,3 +312,30 @@ static void gradient_check(pn_test_ctx *t, pn_aggregation agg) {
 PN_TEST_F64(model, gradient_check_spectral) { gradient_check(t, PN_AGG_SPECTRAL); }
 PN_TEST_F64(model, gradient_check_mean) { gradient_check(t, PN_AGG_MEAN); }
 #endif
+
+#include "model/metrics.h"
+
+PN_TEST(model, hausdorff_chamfer_analytic) {
+    /* A: unit grid points; B: A shifted by d along x (d < half the spacing) plus one outlier */
+    double A[3 * 27], B[3 * 28];
+    int n = 0;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            for (int k = 0; k < 3; k++, n++) {
+                A[3 * n] = i; A[3 * n + 1] = j; A[3 * n + 2] = k;
+                B[3 * n] = i + 0.1; B[3 * n + 1] = j; B[3 * n + 2] = k;
+            }
+    double hd = pn_hausdorff_distance(A, 27, B, 27), cd = pn_chamfer_distance(A, 27, B, 27);
+    double want_hd = 0.1, want_cd = 2 * 0.01;
+    check_close(t, "HD of a shift", &hd, &want_hd, 1, 1e-12, 0);
+    check_close(t, "CD of a shift", &cd, &want_cd, 1, 1e-12, 0);
+    B[3 * 27] = 2; B[3 * 27 + 1] = 2; B[3 * 27 + 2] = 5;   /* 3 above the corner (2, 2, 2) */
+    hd = pn_hausdorff_distance(A, 27, B, 28);
+    cd = pn_chamfer_distance(A, 27, B, 28);
+    want_hd = 3;
+    want_cd = 0.01 + (27 * 0.01 + 9.0) / 28;
+    check_close(t, "HD with an outlier", &hd, &want_hd, 1, 1e-12, 0);
+    check_close(t, "CD with an outlier", &cd, &want_cd, 1, 1e-12, 0);
+    double hd0 = pn_hausdorff_distance(A, 27, A, 27);
+    CHECK(t, hd0 == 0 && pn_chamfer_distance(A, 27, A, 27) == 0, "distance to itself is 0");
+}

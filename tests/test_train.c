@@ -297,3 +297,41 @@ PN_TEST(train, non_finite_loss_is_a_named_error) {
     pn_mesh_free(&Y);
     pn_model_free(&M);
 }
+
+PN_TEST(train, cli_train_then_eval) {
+    const char *pandas = getenv("PN_PANDAS");
+    if (!pandas) { pn_test_skip(t, "PN_PANDAS not set (make test sets it)"); return; }
+    const char *dir = pn_test_tmp_path(t, "set");
+    char cache[1700], m[1700], cmd[8192], out[16384];
+    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
+    snprintf(m, sizeof m, "%s", pn_test_tmp_path(t, "m.safetensors"));
+    if (!write_set(t, dir)) return;
+    snprintf(cmd, sizeof cmd, "%s train --data %s --out %s --cache %s --width 12 --blocks 1 "
+             "--k-eig 12 --latent 8 --decoder-width 16 --decoder-layers 2 --dropout 0 --lr 3e-3 "
+             "--train s1 --val s2 --epochs 15 --threads 1 > /dev/null 2>&1", pandas, dir, m, cache);
+    CHECK(t, system(cmd) == 0, "train: %s", cmd);
+    snprintf(cmd, sizeof cmd, "%s eval --model %s --data %s --train s1 --val s2 --split train "
+             "--cache %s --json 2>&1", pandas, m, dir, cache);
+    FILE *p = popen(cmd, "r");
+    if (!CHECK(t, p != NULL, "popen")) return;
+    size_t n = fread(out, 1, sizeof out - 1, p);
+    out[n] = 0;
+    CHECK(t, pclose(p) == 0, "eval exit status; output:\n%s", out);
+    const char *a = strstr(out, "], \"n\": 6, \"mse_vertex\": "), *b = strstr(out, "\"identity_mse_vertex\": ");
+    const char *last_b = b;
+    while (b && (b = strstr(b + 1, "\"identity_mse_vertex\": "))) last_b = b;
+    if (CHECK(t, a && last_b, "summary with 6 targets in:\n%s", out)) {
+        double mse = strtod(a + strlen("], \"n\": 6, \"mse_vertex\": "), NULL);
+        double id = strtod(last_b + strlen("\"identity_mse_vertex\": "), NULL);
+        CHECK(t, mse * 5 < id, "trained MSE %.3g vs identity %.3g", mse, id);
+    }
+    char best[1800];
+    snprintf(best, sizeof best, "%s", m);
+    strcpy(best + strlen(best) - strlen(".safetensors"), ".best.safetensors");
+    CHECK(t, access(best, R_OK) == 0, "best model kept: %s", best);
+    snprintf(cmd, sizeof cmd, "%s train --data %s > /dev/null 2>&1", pandas, dir);
+    CHECK(t, WEXITSTATUS(system(cmd)) == 2, "missing --out is a usage error");
+    snprintf(cmd, sizeof cmd, "%s train --help | grep -q -- --resume && %s eval --help | grep -q "
+             "Chamfer", pandas, pandas);
+    CHECK(t, system(cmd) == 0, "help texts");
+}

@@ -2,6 +2,7 @@
  * beside the identity baseline. */
 #include "cli/cli.h"
 #include "data/loader.h"
+#include "model/metrics.h"
 #include "model/model_io.h"
 
 #include <math.h>
@@ -15,7 +16,10 @@ static const char help[] =
     "deformation) and reports, per split and per subject, the mean per-vertex MSE (1/n) sum |y^-y|^2\n"
     "(the paper's L^rec) and per-coordinate MSE (1/3n) sum |y^-y|^2 (the reference code's), both on\n"
     "shapes centred per connected component, in squared mesh units, beside the identity baseline\n"
-    "y^ = X measured the same way.  --split defaults to test; --train/--val/--test override the\n"
+    "y^ = X measured the same way, and the Hausdorff distance (max of the two directed maxima of\n"
+    "nearest-vertex distances, not squared) and Chamfer distance (sum of the two mean squared\n"
+    "nearest-vertex distances) between the centred prediction and the centred target.\n"
+    "--split defaults to test; --train/--val/--test override the\n"
     "dataset's splits with comma-separated subject ids, as for `pandas train`.\n";
 
 static pn_status set_split(pn_dataset *d, const char *ids, pn_split sp, int *touched) {
@@ -87,10 +91,11 @@ int pn_cmd_eval(int argc, char **argv) {
         return rc;
     }
     pn_model_ws ws = {0};
-    double sum_m = 0, sum_c = 0, sum_i = 0, sum_ic = 0;
+    double sum_m = 0, sum_c = 0, sum_i = 0, sum_ic = 0, sum_hd = 0, sum_cd = 0;
     int n = 0;
     if (json) printf("{\"model\": \"%s\", \"split\": \"%s\", \"targets\": [\n", model, pn_split_name(split));
-    else printf("%-28s %14s %14s %14s\n", "target", "MSE/vertex", "identity", "ratio");
+    else printf("%-28s %14s %14s %10s %12s %12s\n", "target", "MSE/vertex", "identity", "ratio",
+                "Hausdorff", "Chamfer");
     pn_model_mesh *mX = pn_calloc((size_t)d.n_subjects, sizeof *mX);
     for (int i = 0; mX && i < L.n_pairs && rc == 0; i++) {
         pn_pair p;
@@ -103,27 +108,35 @@ int pn_cmd_eval(int argc, char **argv) {
         }
         if (pn_model_mesh_init(&mY, &M, p.Y, p.ops_Y) != PN_OK) { rc = cli_fail(); break; }
         pn_model_mesh_align_signs(&mY, &mX[p.subject], M.cfg.spectral_s);
+        double hd = NAN, cd = NAN;
         if (pn_model_eval(&M, &ws, &mX[p.subject], &mY, &l) != PN_OK) rc = cli_fail();
+        else {   /* ws.U: the centred prediction, ws.Yc: the centred target */
+            hd = pn_hausdorff_distance(ws.U, p.Y->nv, ws.Yc, p.Y->nv);
+            cd = pn_chamfer_distance(ws.U, p.Y->nv, ws.Yc, p.Y->nv);
+        }
         pn_model_identity_losses(&M, &mX[p.subject], &mY, &li);
         pn_model_mesh_free(&mY);
         if (rc) break;
         if (json) printf("%s  {\"name\": \"%s\", \"mse_vertex\": %.9g, \"mse_coord\": %.9g, "
-                         "\"identity_mse_vertex\": %.9g}", n ? ",\n" : "", p.name, l.mse_vertex,
-                         l.mse_coord, li.mse_vertex);
-        else printf("%-28s %14.6g %14.6g %14.3f\n", p.name, l.mse_vertex, li.mse_vertex,
-                    li.mse_vertex > 0 ? l.mse_vertex / li.mse_vertex : NAN);
+                         "\"identity_mse_vertex\": %.9g, \"hausdorff\": %.9g, \"chamfer\": %.9g}",
+                         n ? ",\n" : "", p.name, l.mse_vertex, l.mse_coord, li.mse_vertex, hd, cd);
+        else printf("%-28s %14.6g %14.6g %10.3f %12.6g %12.6g\n", p.name, l.mse_vertex,
+                    li.mse_vertex, li.mse_vertex > 0 ? l.mse_vertex / li.mse_vertex : NAN, hd, cd);
         sum_m += l.mse_vertex; sum_c += l.mse_coord; sum_i += li.mse_vertex; sum_ic += li.mse_coord;
+        sum_hd += hd; sum_cd += cd;
         n++;
     }
     if (rc == 0 && n > 0) {
         if (json)
             printf("\n], \"n\": %d, \"mse_vertex\": %.9g, \"mse_coord\": %.9g, "
-                   "\"identity_mse_vertex\": %.9g, \"identity_mse_coord\": %.9g}\n", n, sum_m / n,
-                   sum_c / n, sum_i / n, sum_ic / n);
+                   "\"identity_mse_vertex\": %.9g, \"identity_mse_coord\": %.9g, "
+                   "\"hausdorff\": %.9g, \"chamfer\": %.9g}\n", n, sum_m / n, sum_c / n, sum_i / n,
+                   sum_ic / n, sum_hd / n, sum_cd / n);
         else
             printf("\n%s split, %d targets: per-vertex MSE %.6g (identity %.6g, ratio %.3f); "
-                   "per-coordinate MSE %.6g (identity %.6g)\n", pn_split_name(split), n, sum_m / n,
-                   sum_i / n, sum_m / sum_i, sum_c / n, sum_ic / n);
+                   "per-coordinate MSE %.6g (identity %.6g); Hausdorff %.6g; Chamfer %.6g\n",
+                   pn_split_name(split), n, sum_m / n, sum_i / n, sum_m / sum_i, sum_c / n,
+                   sum_ic / n, sum_hd / n, sum_cd / n);
     }
     for (int i = 0; mX && i < d.n_subjects; i++) pn_model_mesh_free(&mX[i]);
     pn_free(mX);

@@ -1,0 +1,141 @@
+/* bench/bench_model.c — one training step (batch 1 and batch 8 targets of one subject) and one
+ * inference from a cached source (encode the new pose + decode), with the paper's configuration,
+ * on mh_hand (800 v) and mh_body (2000 v).  bench/torch_model.py measures the same in PyTorch. */
+#include "bench_util.h"
+#include "geom/operators.h"
+#include "model/model.h"
+
+#include <stdio.h>
+#include <string.h>
+
+typedef struct {
+    pn_model       M;
+    pn_model_ws    ws;
+    pn_mesh        X, Y[8];
+    pn_operators   oX, oY[8];
+    pn_model_mesh  mX, mY[8];
+    const pn_model_mesh *tg[8];
+    int            B;
+    pn_model_source src;
+    pn_real       *Z, z[512];
+    double        *V;
+    pn_status      s;
+} bm;
+
+static void step(void *p) {
+    bm *b = p;
+    pn_model_losses l;
+    pn_params_zero_grad(&b->M.P);
+    b->s = pn_model_step(&b->M, &b->ws, &b->mX, b->tg, b->B, NULL, &l);
+}
+
+static void infer(void *p) {   /* a new pose: one Enc_D pass, then decoder + solve */
+    bm *b = p;
+    b->s = pn_model_encode_code(&b->M, &b->ws, &b->src, &b->mY[0], b->z);
+    for (int f = 0; b->s == PN_OK && f < b->X.nf; f++)
+        memcpy(b->Z + (long)f * b->src.r, b->z, (size_t)b->src.r * sizeof *b->z);
+    if (b->s == PN_OK) b->s = pn_model_decode(&b->M, &b->ws, &b->mX, &b->src, b->Z, NULL, b->V, NULL);
+}
+
+static void decode_only(void *p) {   /* re-mask / re-mix: decoder + solve */
+    bm *b = p;
+    b->s = pn_model_decode(&b->M, &b->ws, &b->mX, &b->src, b->Z, NULL, b->V, NULL);
+}
+
+static void bm_free(bm *b) {
+    pn_free(b->Z);
+    pn_free(b->V);
+    pn_model_source_free(&b->src);
+    pn_model_ws_free(&b->ws);
+    for (int i = 0; i < 8; i++) {
+        pn_model_mesh_free(&b->mY[i]);
+        pn_operators_free(&b->oY[i]);
+        pn_mesh_free(&b->Y[i]);
+    }
+    pn_model_mesh_free(&b->mX);
+    pn_operators_free(&b->oX);
+    pn_mesh_free(&b->X);
+    pn_model_free(&b->M);
+}
+
+static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const char *const *poses,
+                    const char *key) {
+    static bm b;
+    memset(&b, 0, sizeof b);
+    char path[4096];
+    const char *root = pn_bench_shared_data(tmpl);
+    if (!root) return;
+    pn_model_config cfg = pn_model_config_default();   /* the paper's configuration */
+    pn_operators_opts oo;
+    pn_operators_opts_default(&oo);
+    oo.K = cfg.k_eig;
+    if (pn_model_init(&b.M, &cfg, 1) != PN_OK) { pn_bench_fail(c, "model"); return; }
+    /* non-zero last layer, so the decoder is not a special case */
+    for (int i = 0; i < b.M.P.n; i++)
+        if (!strncmp(b.M.P.t[i].name, "decoder.", 8))
+            for (long k = 0; k < b.M.P.t[i].numel; k++)
+                b.M.P.data[b.M.P.t[i].offset + k] += 1e-3f * (float)((k * 7919) % 13 - 6);
+    snprintf(path, sizeof path, "%s", root);
+    if (pn_mesh_read(&b.X, path) != PN_OK || pn_operators_init(&b.oX, &b.X, &oo) != PN_OK ||
+        pn_model_mesh_init(&b.mX, &b.M, &b.X, &b.oX) != PN_OK) {
+        pn_bench_fail(c, set);
+        bm_free(&b);
+        return;
+    }
+    oo.poisson = 0;
+    for (int i = 0; i < 8; i++) {
+        const char *p = pn_bench_shared_data(poses[i]);
+        if (!p || pn_mesh_read(&b.Y[i], p) != PN_OK || pn_operators_init(&b.oY[i], &b.Y[i], &oo) != PN_OK ||
+            pn_model_mesh_init(&b.mY[i], &b.M, &b.Y[i], &b.oY[i]) != PN_OK) {
+            pn_bench_fail(c, poses[i]);
+            bm_free(&b);
+            return;
+        }
+        pn_model_mesh_align_signs(&b.mY[i], &b.mX, cfg.spectral_s);
+        b.tg[i] = &b.mY[i];
+    }
+    const int nv = b.X.nv, nf = b.X.nf, K = cfg.k_eig;
+    const long nnzX = b.oX.gradX.nnz, nnzY = b.oY[0].gradX.nnz;
+    /* FLOPs (reference-spec §9): three DiffusionNet passes forward and backward, the decoder
+     * (2 x weights per face, x3 for forward + backward), the solves are negligible */
+    double dec = 0;
+    for (int i = 0; i < b.M.n_lin; i++) dec += 2.0 * b.M.dims[i] * b.M.dims[i + 1] * nf;
+    double enc = pn_diffnet_flops(&b.M.enc, nv, nf, K, nnzX, 0) + pn_diffnet_flops(&b.M.enc, nv, nf, K, nnzX, 1);
+    double encd = pn_diffnet_flops(&b.M.enc_def, nv, nf, K, nnzY, 0) + pn_diffnet_flops(&b.M.enc_def, nv, nf, K, nnzY, 1);
+    char k[96];
+    for (int B = 1; B <= 8; B *= 8) {
+        b.B = B;
+        double ms = pn_bench_median_ms(step, &b, B == 1 ? 7 : 3);
+        if (b.s != PN_OK) { pn_bench_fail(c, "step"); break; }
+        double gflop = (enc + encd + B * (encd + 3 * dec)) * 1e-9;
+        snprintf(k, sizeof k, "model/train_step_b%d/%s", B, key);
+        pn_bench_report(c, k, ms, gflop, pn_bench_peak_rss_mib());
+        printf("    %.2f samples/s\n", B / (ms * 1e-3));
+    }
+    if (pn_model_encode_source(&b.M, &b.ws, &b.mX, &b.src) != PN_OK) { pn_bench_fail(c, "encode"); bm_free(&b); return; }
+    b.Z = pn_malloc_array((size_t)nf * b.src.r, sizeof *b.Z);
+    b.V = pn_malloc_array((size_t)nv * 3, sizeof *b.V);
+    double ms = pn_bench_median_ms(infer, &b, 11);
+    if (b.s != PN_OK) pn_bench_fail(c, "inference");
+    snprintf(k, sizeof k, "model/infer_cached_source/%s", key);
+    pn_bench_report(c, k, ms, (pn_diffnet_flops(&b.M.enc_def, nv, nf, K, nnzY, 0) + dec) * 1e-9,
+                    pn_bench_peak_rss_mib());
+    ms = pn_bench_median_ms(decode_only, &b, 21);
+    snprintf(k, sizeof k, "model/decode/%s", key);
+    pn_bench_report(c, k, ms, dec * 1e-9, 0);
+    bm_free(&b);
+}
+
+PN_BENCH(model_hand) {
+    static const char *poses[8] = {"mh_hand/poses/h01_fist.ply", "mh_hand/poses/h01_point.ply",
+        "mh_hand/poses/h01_claw.ply", "mh_hand/poses/h01_hook.ply", "mh_hand/poses/h01_ok.ply",
+        "mh_hand/poses/h01_rock.ply", "mh_hand/poses/h01_peace.ply", "mh_hand/poses/h01_three.ply"};
+    run_set(b, "hand", "mh_hand/templates/h01_rest.ply", poses, "hand800");
+}
+
+PN_BENCH(model_body) {
+    static const char *poses[8] = {"mh_body/poses/b01_tpose.ply", "mh_body/poses/b01_benchmark.ply",
+        "mh_body/poses/b01_fight01.ply", "mh_body/poses/b01_fight02.ply", "mh_body/poses/b01_fly01.ply",
+        "mh_body/poses/b01_gym01.ply", "mh_body/poses/b01_run01.ply", "mh_body/poses/b01_sit01.ply"};
+    run_set(b, "body", "mh_body/templates/b01_rest.ply", poses, "body2000");
+}
