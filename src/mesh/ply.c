@@ -317,6 +317,23 @@ static pn_status tri_push(tri_buf *b, int32_t a, int32_t c, int32_t d, const cha
     return PN_OK;
 }
 
+/* Reads and discards property pr of entry i of e (a scalar, or a list with its values). */
+static pn_status skip_property(reader *r, const element *e, long long i, const prop *pr) {
+    double v;
+    int c;
+    if (pr->count_type == T_NONE) {
+        if ((c = read_value(r, pr->type, &v))) return value_error(r, e, i, pr, c);
+        return PN_OK;
+    }
+    if ((c = read_value(r, pr->count_type, &v))) return value_error(r, e, i, pr, c);
+    if (v < 0)
+        return PN_FAIL(PN_ERR_FORMAT, "%s: %s: list '%s' has negative length", r->name,
+                       where(r, e, i), pr->name);
+    for (long j = 0, n = (long)v; j < n; j++)   /* each value consumes input: bounded by the file */
+        if ((c = read_value(r, pr->type, &v))) return value_error(r, e, i, pr, c);
+    return PN_OK;
+}
+
 static pn_status read_vertices(reader *r, const element *e, pn_mesh *m) {
     int has[7] = {0};
     for (int k = 0; k < e->nprops; k++) has[e->props[k].role] = 1;
@@ -330,13 +347,8 @@ static pn_status read_vertices(reader *r, const element *e, pn_mesh *m) {
             const prop *pr = &e->props[k];
             double v;
             if (pr->count_type != T_NONE) {   /* a list on vertices: skip its values */
-                int c = read_value(r, pr->count_type, &v);
-                if (c) return value_error(r, e, i, pr, c);
-                if (v < 0 || v > 1e6)
-                    return PN_FAIL(PN_ERR_FORMAT, "%s: %s: list '%s' has bad length %g", r->name,
-                                   where(r, e, i), pr->name, v);
-                for (long j = 0, n = (long)v; j < n; j++)
-                    if ((c = read_value(r, pr->type, &v))) return value_error(r, e, i, pr, c);
+                pn_status s = skip_property(r, e, i, pr);
+                if (s != PN_OK) return s;
                 continue;
             }
             int c = read_value(r, pr->type, &v);
@@ -369,19 +381,13 @@ static pn_status read_faces(reader *r, const element *e, tri_buf *tb, int *npoly
             const prop *pr = &e->props[k];
             double v;
             int c;
-            if (pr->count_type == T_NONE) {
-                if ((c = read_value(r, pr->type, &v))) return value_error(r, e, i, pr, c);
+            if (pr->role != ROLE_INDICES) {
+                pn_status s = skip_property(r, e, i, pr);
+                if (s != PN_OK) return s;
                 continue;
             }
             if ((c = read_value(r, pr->count_type, &v))) return value_error(r, e, i, pr, c);
             long n = (long)v;
-            if (pr->role != ROLE_INDICES) {
-                if (n < 0) return PN_FAIL(PN_ERR_FORMAT, "%s: %s: list '%s' has negative length",
-                                          r->name, where(r, e, i), pr->name);
-                for (long j = 0; j < n; j++)
-                    if ((c = read_value(r, pr->type, &v))) return value_error(r, e, i, pr, c);
-                continue;
-            }
             if (n < 3)
                 return PN_FAIL(PN_ERR_FORMAT, "%s: %s: face has %ld corner(s); at least 3 needed",
                                r->name, where(r, e, i), n);
@@ -408,18 +414,8 @@ static pn_status read_faces(reader *r, const element *e, tri_buf *tb, int *npoly
 static pn_status skip_element(reader *r, const element *e) {
     for (long long i = 0; i < e->count; i++)
         for (int k = 0; k < e->nprops; k++) {
-            const prop *pr = &e->props[k];
-            double v;
-            int c;
-            if (pr->count_type == T_NONE) {
-                if ((c = read_value(r, pr->type, &v))) return value_error(r, e, i, pr, c);
-                continue;
-            }
-            if ((c = read_value(r, pr->count_type, &v))) return value_error(r, e, i, pr, c);
-            if (v < 0) return PN_FAIL(PN_ERR_FORMAT, "%s: %s: negative list length", r->name,
-                                      where(r, e, i));
-            for (long j = 0, n = (long)v; j < n; j++)
-                if ((c = read_value(r, pr->type, &v))) return value_error(r, e, i, pr, c);
+            pn_status s = skip_property(r, e, i, &e->props[k]);
+            if (s != PN_OK) return s;
         }
     return PN_OK;
 }
