@@ -347,8 +347,7 @@ static pn_status read_vertices(reader *r, const element *e, pn_mesh *m) {
             const prop *pr = &e->props[k];
             double v;
             if (pr->count_type != T_NONE) {   /* a list on vertices: skip its values */
-                pn_status s = skip_property(r, e, i, pr);
-                if (s != PN_OK) return s;
+                if ((s = skip_property(r, e, i, pr)) != PN_OK) return s;
                 continue;
             }
             int c = read_value(r, pr->type, &v);
