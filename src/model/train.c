@@ -406,6 +406,22 @@ static pn_status trainer_init(trainer *T, const pn_train_options *o) {
             goto fail;
         }
     }
+    /* Build (or load) every pair's operators before training: building runs the eigensolver,
+     * which pins OpenBLAS to one thread while it runs (src/linalg/eigs.h), and a restart then
+     * finds everything in the cache. */
+    {
+        pn_loader *Ls[2] = {&T->Ltr, T->have_val ? &T->Lval : NULL};
+        long total = T->Ltr.n_pairs + (T->have_val ? T->Lval.n_pairs : 0), done = 0;
+        pn_progress pr;
+        pn_progress_init(&pr, "operators", total);
+        for (int k = 0; k < 2; k++)
+            for (int i = 0; Ls[k] && i < Ls[k]->n_pairs; i++) {
+                pn_pair p;
+                if ((s = pn_loader_get(Ls[k], i, &p)) != PN_OK) goto fail;
+                pn_progress_update(&pr, ++done, NULL);
+            }
+        pn_progress_finish(&pr, NULL);
+    }
     pn_rng_init(&T->st.rng, mix64(o->seed, 0xd20f0));
     if (o->resume) PN_TRY(state_read(T->state_path, &T->st, &T->M, &T->A, o->seed));
     T->log = fopen(T->log_path, o->resume ? "ab" : "wb");
