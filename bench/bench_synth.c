@@ -11,7 +11,11 @@
 #include <string.h>
 #include <unistd.h>
 
-typedef struct { pn_synth_kind kind; int nv; pn_status s; } surf_arg;
+typedef struct {
+    pn_synth_kind kind;
+    int nv;
+    pn_status s;
+} surf_arg;
 
 static void surf(void *p) {
     surf_arg *a = p;
@@ -25,13 +29,22 @@ static void surf(void *p) {
 PN_BENCH(synth) {
     surf_arg h = {PN_SYNTH_HAND, 1000, PN_OK}, bd = {PN_SYNTH_BODY, 2000, PN_OK};
     double ms = pn_bench_median_ms(surf, &h, 3);
-    if (h.s) { pn_bench_fail(b, "hand surface"); return; }
+    if (h.s) {
+        pn_bench_fail(b, "hand surface");
+        return;
+    }
     pn_bench_report(b, "synth/hand_surface", ms, 0, pn_bench_peak_rss_mib());
     ms = pn_bench_median_ms(surf, &bd, 3);
-    if (bd.s) { pn_bench_fail(b, "body surface"); return; }
+    if (bd.s) {
+        pn_bench_fail(b, "body surface");
+        return;
+    }
     pn_bench_report(b, "synth/body_surface", ms, 0, pn_bench_peak_rss_mib());
     char dir[] = "/tmp/pn_bench_synth.XXXXXX";
-    if (!mkdtemp(dir)) { pn_bench_fail(b, "mkdtemp"); return; }
+    if (!mkdtemp(dir)) {
+        pn_bench_fail(b, "mkdtemp");
+        return;
+    }
     pn_synth_config c;
     pn_synth_config_default(&c, PN_SYNTH_HAND);
     double t0 = pn_now();
@@ -40,6 +53,9 @@ PN_BENCH(synth) {
     char cmd[256];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd) != 0) fprintf(stderr, "bench synth: could not remove %s\n", dir);
-    if (s) { pn_bench_fail(b, "hand default set"); return; }
+    if (s) {
+        pn_bench_fail(b, "hand default set");
+        return;
+    }
     pn_bench_report(b, "synth/hand_default_set", 1e3 * (t1 - t0), 0, pn_bench_peak_rss_mib());
 }

@@ -29,6 +29,8 @@ sys.path.insert(0, HERE)
 import make_reference as ref  # noqa: E402
 from torch_nn import read_ply, flops as diffnet_flops, median_ms  # noqa: E402
 
+torch.set_default_dtype(torch.float32)   # make_reference sets float64 for the fixtures
+
 L_LAT, C, N, K, S = 64, 128, 4, 64, 4
 
 

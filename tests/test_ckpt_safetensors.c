@@ -252,3 +252,39 @@ PN_TEST(ckpt, errors_name_the_tensor) {
     pn_params_free(&P);
     pn_params_free(&Q);
 }
+
+/* Reading and writing with the n-th allocation failing: an error, no leak, never a crash. */
+PN_TEST(ckpt, allocation_failures) {
+    pn_params P, Q;
+    pn_diffnet net, net2;
+    pn_ckpt_meta meta;
+    if (!make_model(t, &P, &net, 4, 7, &meta)) return;
+    if (!make_model(t, &Q, &net2, 4, 8, NULL)) {
+        pn_params_free(&P);
+        pn_ckpt_meta_free(&meta);
+        return;
+    }
+    const char *path = pn_test_tmp_path(t, "a.safetensors");
+    CHECK_OK(t, pn_checkpoint_write(path, &P, &meta));
+    int failures = 0;
+    for (long n = 1; n < 100; n++) {
+        pn_ckpt_meta back;
+        pn_alloc_fail_after(n);
+        pn_status s = pn_checkpoint_read(path, &Q, &meta);
+        if (s == PN_OK)
+            s = pn_checkpoint_read_meta(path, &back);
+        else
+            memset(&back, 0, sizeof back);
+        pn_alloc_fail_after(0);
+        pn_ckpt_meta_free(&back);
+        if (s == PN_OK) break;
+        failures++;
+        CHECK(t, s == PN_ERR_NOMEM, "failure %ld reported as %s: %s", n, pn_status_str(s),
+              pn_last_error());
+    }
+    CHECK(t, failures >= 2, "only %d injected failures", failures);
+    CHECK(t, memcmp(P.data, Q.data, (size_t)P.total * sizeof *P.data) == 0, "final read differs");
+    pn_ckpt_meta_free(&meta);
+    pn_params_free(&P);
+    pn_params_free(&Q);
+}

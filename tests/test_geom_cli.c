@@ -13,8 +13,9 @@
 #include <string.h>
 
 static int run(pn_test_ctx *t, const char *args, char *out, size_t n) {
-    char cmd[8448];
-    snprintf(cmd, sizeof cmd, "PANDAS_QUIET=1 %s %s 2>&1; echo \"rc=$?\"", getenv("PN_PANDAS"), args);
+    char cmd[8400];
+    snprintf(cmd, sizeof cmd, "PANDAS_QUIET=1 %s %s 2>&1; echo \"rc=$?\"", getenv("PN_PANDAS"),
+             args);
     FILE *p = popen(cmd, "r");
     if (!CHECK(t, p != NULL, "popen")) return -1;
     size_t k = fread(out, 1, n - 1, p);
@@ -25,8 +26,11 @@ static int run(pn_test_ctx *t, const char *args, char *out, size_t n) {
 }
 
 PN_TEST(geom, cli_prepare_info_ops) {
-    if (!getenv("PN_PANDAS")) { pn_test_skip(t, "PN_PANDAS not set (make test sets it)"); return; }
-    char meshes[1024], cache[1024], args[4096], out[65536];
+    if (!getenv("PN_PANDAS")) {
+        pn_test_skip(t, "PN_PANDAS not set (make test sets it)");
+        return;
+    }
+    char meshes[512], cache[512], args[8000], out[65536];
     snprintf(meshes, sizeof meshes, "%s", pn_test_tmp_path(t, "meshes"));
     snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
     CHECK_OK(t, pn_mkdir_p(meshes));
@@ -34,7 +38,7 @@ PN_TEST(geom, cli_prepare_info_ops) {
     CHECK_OK(t, pn_icosphere(&a, 2, 1.0));
     CHECK_OK(t, pn_mesh_copy(&b, &a));
     for (int k = 0; k < 3 * b.nv; k++) b.V[k] *= 1 + 0.1 * b.V[k];
-    char pa[1200], pb[1200];
+    char pa[600], pb[600];
     snprintf(pa, sizeof pa, "%s/s01_a.ply", meshes);
     snprintf(pb, sizeof pb, "%s/s01_b.ply", meshes);
     CHECK_OK(t, pn_mesh_write(&a, pa, NULL, NULL));
@@ -42,12 +46,13 @@ PN_TEST(geom, cli_prepare_info_ops) {
 
     snprintf(args, sizeof args, "prepare %s --cache %s -k 8 --threads 2", meshes, cache);
     CHECK(t, run(t, args, out, sizeof out) == 0, "prepare: %s", out);
-    CHECK(t, strstr(out, "2 built, 0 already cached, 0 failed") != NULL, "first run builds: %s", out);
+    CHECK(t, strstr(out, "2 built, 0 already cached, 0 failed") != NULL, "first run builds: %s",
+          out);
     CHECK(t, run(t, args, out, sizeof out) == 0 && strstr(out, "0 built, 2 already cached") != NULL,
           "second run skips: %s", out);
 
     /* corrupt a's cache file: the next prepare rebuilds exactly that one */
-    pn_mesh ra;   /* the key hashes the mesh as read back (float32 coordinates) */
+    pn_mesh ra; /* the key hashes the mesh as read back (float32 coordinates) */
     CHECK_OK(t, pn_mesh_read(&ra, pa));
     pn_operators_opts o;
     pn_operators_opts_default(&o);
@@ -65,17 +70,38 @@ PN_TEST(geom, cli_prepare_info_ops) {
 
     snprintf(args, sizeof args, "info ops %s --cache %s -k 8 --json", pa, cache);
     CHECK(t, run(t, args, out, sizeof out) == 0, "info ops: %s", out);
-    CHECK(t, strstr(out, "\"from_cache\": true") && strstr(out, "\"vertices\": 162") &&
-                 strstr(out, "\"eigenvalues\": [0, "),
+    CHECK(t,
+          strstr(out, "\"from_cache\": true") && strstr(out, "\"vertices\": 162") &&
+              strstr(out, "\"eigenvalues\": [0, "),
           "info ops --json: %s", out);
     snprintf(args, sizeof args, "info ops %s --no-cache -k 8", pa);
-    CHECK(t, run(t, args, out, sizeof out) == 0 && strstr(out, "dense LAPACK") && strstr(out, "eigenvalues"),
+    CHECK(t,
+          run(t, args, out, sizeof out) == 0 && strstr(out, "dense LAPACK") &&
+              strstr(out, "eigenvalues"),
           "info ops text (162 vertices: dense): %s", out);
+
+    /* two processes filling the same cache entry at once: both succeed, the file is valid */
+    char cache2[600];
+    snprintf(cache2, sizeof cache2, "%s2", cache);
+    snprintf(
+        args, sizeof args,
+        "info ops %s --cache %s -k 8 > /dev/null & %s info ops %s --cache %s -k 8 > /dev/null; "
+        "r=$?; wait $! && [ $r = 0 ]",
+        pb, cache2, getenv("PN_PANDAS"), pb, cache2);
+    CHECK(t, run(t, args, out, sizeof out) == 0, "concurrent fill: %s", out);
+    pn_mesh rb;
+    CHECK_OK(t, pn_mesh_read(&rb, pb));
+    CHECK_OK(t, pn_operators_cache_path(file, sizeof file, cache2, pn_operators_key(&rb, &o)));
+    pn_operators op;
+    CHECK_OK(t, pn_operators_load(&op, &rb, &o, file));
+    pn_operators_free(&op);
+    pn_mesh_free(&rb);
 
     snprintf(args, sizeof args, "prepare %s -k 0", meshes);
     CHECK(t, run(t, args, out, sizeof out) == 2, "bad -k is a usage error: %s", out);
     snprintf(args, sizeof args, "info ops %s/missing.ply --no-cache", meshes);
-    CHECK(t, run(t, args, out, sizeof out) == 1 && strstr(out, "missing.ply"), "missing file: %s", out);
+    CHECK(t, run(t, args, out, sizeof out) == 1 && strstr(out, "missing.ply"), "missing file: %s",
+          out);
     pn_mesh_free(&a);
     pn_mesh_free(&b);
     pn_mesh_free(&ra);

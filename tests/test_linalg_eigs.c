@@ -21,7 +21,7 @@ static pn_status mesh_LM(const pn_mesh *m, pn_csr *L, double **mass) {
 
 PN_TEST(linalg, eigs_sphere_spectrum) {
     pn_mesh m;
-    CHECK_OK(t, pn_icosphere(&m, 4, 1.0));   /* 2562 vertices: ARPACK path */
+    CHECK_OK(t, pn_icosphere(&m, 4, 1.0)); /* 2562 vertices: ARPACK path */
     pn_csr L;
     double *mass = NULL;
     CHECK_OK(t, mesh_LM(&m, &L, &mass));
@@ -49,7 +49,8 @@ PN_TEST(linalg, eigs_sphere_spectrum) {
     /* phi_0 constant, positive, = 1 / sqrt(sum M) */
     double sm = 0, worst = 0;
     for (int i = 0; i < m.nv; i++) sm += mass[i];
-    for (int i = 0; i < m.nv; i++) worst = fmax(worst, fabs(E.evecs[(size_t)i * 16] * sqrt(sm) - 1));
+    for (int i = 0; i < m.nv; i++)
+        worst = fmax(worst, fabs(E.evecs[(size_t)i * 16] * sqrt(sm) - 1));
     CHECK(t, worst < 1e-8, "phi_0 = +1/sqrt(area): max rel dev %g", worst);
     pn_eigs_free(&E);
     pn_csr_free(&L);
@@ -77,19 +78,23 @@ PN_TEST(linalg, eigs_dense_vs_arpack) {
     o.method = PN_EIGS_DENSE;
     CHECK_OK(t, pn_eigs_smallest(&D, &L, mass, &o));
     check_close(t, "ARPACK vs dense eigenvalues", A.evals, D.evals, 20, 1e-9, 1e-9);
-    check_close(t, "ARPACK vs dense eigenvectors (sign convention)", A.evecs, D.evecs, (long)m.nv * 20, 0, 1e-7);
-    CHECK(t, !memcmp(A.evecs, A2.evecs, (size_t)m.nv * 20 * sizeof *A.evecs) &&
-                 !memcmp(A.evals, A2.evals, 20 * sizeof *A.evals),
+    check_close(t, "ARPACK vs dense eigenvectors (sign convention)", A.evecs, D.evecs,
+                (long)m.nv * 20, 0, 1e-7);
+    CHECK(t,
+          !memcmp(A.evecs, A2.evecs, (size_t)m.nv * 20 * sizeof *A.evecs) &&
+              !memcmp(A.evals, A2.evals, 20 * sizeof *A.evals),
           "ARPACK twice: bitwise identical");
     CHECK(t, D.max_residual < 1e-10 && D.max_orth_error < 1e-10, "dense residual %g orth %g",
           D.max_residual, D.max_orth_error);
-    for (int k = 1; k < 20; k++) {   /* the sign rule: largest |entry| positive */
+    for (int k = 1; k < 20; k++) { /* the sign rule: largest |entry| positive */
         int imax = 0;
         for (int i = 1; i < m.nv; i++)
             if (fabs(A.evecs[(size_t)i * 20 + k]) > fabs(A.evecs[(size_t)imax * 20 + k])) imax = i;
         CHECK(t, A.evecs[(size_t)imax * 20 + k] > 0, "vector %d: largest entry positive", k);
     }
-    pn_eigs_free(&A); pn_eigs_free(&A2); pn_eigs_free(&D);
+    pn_eigs_free(&A);
+    pn_eigs_free(&A2);
+    pn_eigs_free(&D);
     pn_csr_free(&L);
     pn_free(mass);
     pn_mesh_free(&m);
@@ -97,7 +102,7 @@ PN_TEST(linalg, eigs_dense_vs_arpack) {
 
 PN_TEST(linalg, eigs_failures) {
     pn_mesh m;
-    CHECK_OK(t, pn_icosphere(&m, 2, 1.0));   /* 162 vertices */
+    CHECK_OK(t, pn_icosphere(&m, 2, 1.0)); /* 162 vertices */
     pn_csr L;
     double *mass = NULL;
     CHECK_OK(t, mesh_LM(&m, &L, &mass));
@@ -119,7 +124,8 @@ PN_TEST(linalg, eigs_failures) {
     for (long k = 0; k < L.nnz; k++) L.val[k] = -L.val[k];
     /* non-convergence: one restart is not enough for 8 pairs from a 20-vector basis */
     o.max_restarts = 1;
-    CHECK_FAILS(t, pn_eigs_smallest(&E, &L, mass, &o), PN_ERR_NUMERIC, "maximum number of iterations");
+    CHECK_FAILS(t, pn_eigs_smallest(&E, &L, mass, &o), PN_ERR_NUMERIC,
+                "maximum number of iterations");
     CHECK(t, E.evals == NULL && E.evecs == NULL, "nothing returned on non-convergence");
     o.max_restarts = 0;
     CHECK_OK(t, pn_eigs_smallest(&E, &L, mass, &o));

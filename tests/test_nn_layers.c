@@ -408,3 +408,90 @@ PN_TEST(nn, align_eigenvector_signs) {
     pn_nn_ops_free(&a);
     pn_nn_ops_free(&b);
 }
+
+/* Backward accumulates: two samples' backward passes add up (gradient accumulation), and
+ * pn_params_scale_grad(1/2) turns the sum into the mean. */
+PN_TEST(nn, backward_accumulates) {
+    pn_nn_ops ops;
+    CHECK_OK(t, pn_test_random_ops(&ops, 10, 12, 4, 3, 41));
+    pn_params P = {0};
+    pn_diffnet net;
+    pn_diffnet_config c = pn_diffnet_config_default(3, 4);
+    c.C_width = 8;
+    c.n_block = 2;
+    c.outputs_at = PN_OUTPUTS_AT_SPECTRAL;
+    c.spectral_s = 2;
+    CHECK_OK(t, pn_diffnet_init(&net, &c, &P, ""));
+    CHECK_OK(t, pn_params_alloc(&P));
+    pn_params_init_values(&P, 8);
+    pn_diffnet_ws ws = {0};
+    CHECK_OK(t, pn_diffnet_ws_reserve(&ws, &net, ops.nv, ops.nf, ops.K));
+    pn_rng r;
+    pn_rng_init(&r, 9);
+    pn_real *x = rnd(30, &r), out[4], dout[4] = {0.3f, -1, 0.5f, 2};
+    pn_diffnet_forward(&net, P.data, &ws, x, &ops, NULL, out);
+    pn_params_zero_grad(&P);
+    pn_diffnet_backward(&net, P.data, P.grad, &ws, dout, &ops, NULL);
+    double *once = pn_real_to_double(P.grad, P.total);
+    pn_diffnet_backward(&net, P.data, P.grad, &ws, dout, &ops, NULL);
+    pn_params_scale_grad(&P, 0.5);
+    pn_check_close_real(t, "(g + g) / 2", P.grad, once, P.total, KTOL, KTOL);
+    double nz = 0;
+    for (long i = 0; i < P.total; i++) nz += once[i] != 0;
+    CHECK(t, nz > 0.5 * P.total,
+          "(sanity: the comparison is not vacuous) only %g of %ld gradients non-zero", nz, P.total);
+    pn_free(once);
+    pn_free(x);
+    pn_diffnet_ws_free(&ws);
+    pn_params_free(&P);
+    pn_nn_ops_free(&ops);
+}
+
+/* Allocation failure injection (CSparse style): fail the n-th allocation of each constructor for
+ * every n until it succeeds; each failure must return PN_ERR_NOMEM and leak nothing (the runner
+ * checks the live-block count at the end). */
+PN_TEST(nn, allocation_failures) {
+    pn_nn_ops ops;
+    CHECK_OK(t, pn_test_random_ops(&ops, 12, 10, 4, 3, 51));
+    pn_diffnet_config c = pn_diffnet_config_default(3, 4);
+    c.C_width = 8;
+    c.n_block = 2;
+    c.outputs_at = PN_OUTPUTS_AT_SPECTRAL;
+    c.spectral_s = 2;
+    int failures = 0, bad = 0;
+    for (long n = 1; n < 200; n++) { /* layout + alloc + workspace */
+        pn_params P = {0};
+        pn_diffnet net;
+        pn_diffnet_ws ws = {0};
+        pn_alloc_fail_after(n);
+        pn_status s = pn_diffnet_init(&net, &c, &P, "enc.");
+        if (s == PN_OK) s = pn_params_alloc(&P);
+        if (s == PN_OK) s = pn_diffnet_ws_reserve(&ws, &net, ops.nv, ops.nf, ops.K);
+        pn_alloc_fail_after(0);
+        pn_diffnet_ws_free(&ws);
+        pn_params_free(&P);
+        if (s == PN_OK) break;
+        failures++;
+        bad += s != PN_ERR_NOMEM;
+    }
+    CHECK(t, failures > 3 && bad == 0, "%d injected failures, %d not reported as NOMEM", failures,
+          bad);
+    pn_csr G = {0};
+    int ri[2] = {0, 1}, ci[2] = {1, 0};
+    double v[2] = {1, 2}, ev[2] = {0, 1}, E[4] = {1, 0, 1, 0}, m[2] = {1, 1};
+    CHECK_OK(t, pn_csr_from_triplets(&G, 2, 2, 2, ri, ci, v));
+    failures = bad = 0;
+    for (long n = 1; n < 100; n++) { /* operators */
+        pn_nn_ops o;
+        pn_alloc_fail_after(n);
+        pn_status s = pn_nn_ops_init(&o, 2, 2, ev, E, m, &G, &G, 0, NULL, NULL);
+        pn_alloc_fail_after(0);
+        pn_nn_ops_free(&o);
+        if (s == PN_OK) break;
+        failures++;
+        bad += s != PN_ERR_NOMEM;
+    }
+    CHECK(t, failures > 3 && bad == 0, "ops: %d injected failures, %d not NOMEM", failures, bad);
+    pn_csr_free(&G);
+    pn_nn_ops_free(&ops);
+}

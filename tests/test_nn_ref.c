@@ -66,6 +66,10 @@ static void run_net(pn_test_ctx *t, const char *tag, const char *mode) {
     CHECK_OK(t, pn_diffnet_init(&net, &c, &P, ""));
     CHECK_OK(t, pn_params_alloc(&P));
     if (!pn_ref_params(t, &r, tag, &P)) goto done;
+    int below = 0; /* times the in-place clamp will change */
+    for (int b = 0; b < c.n_block; b++)
+        for (int k = 0; k < c.C_width; k++) below += P.data[net.blk[b].t + k] < (pn_real)1e-8;
+    if (strcmp(tag, "B") == 0) CHECK(t, below >= 2, "fixture B should hold times below 1e-8");
     CHECK_OK(t, pn_diffnet_ws_reserve(&ws, &net, ops.nv, ops.nf, ops.K));
     long no = pn_diffnet_out_size(&net, ops.nv, ops.nf);
     x = pn_malloc_array((size_t)xa->n, sizeof *x);

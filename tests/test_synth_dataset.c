@@ -59,8 +59,10 @@ PN_TEST(synth, dataset_layout) {
     if (!d.subjects) return;
     const pn_synth_skeleton *sk = pn_synth_skeleton_get(PN_SYNTH_HAND);
     CHECK(t, d.n_subjects == 3 && d.from_manifest, "%d subjects", d.n_subjects);
-    CHECK(t, d.subjects[0].split == PN_SPLIT_TRAIN && d.subjects[1].split == PN_SPLIT_VAL &&
-          d.subjects[2].split == PN_SPLIT_TEST, "splits by identity");
+    CHECK(t,
+          d.subjects[0].split == PN_SPLIT_TRAIN && d.subjects[1].split == PN_SPLIT_VAL &&
+              d.subjects[2].split == PN_SPLIT_TEST,
+          "splits by identity");
     CHECK(t, d.n_parts == sk->nparts && !strcmp(d.parts[2], "index"), "parts named");
     CHECK(t, d.n_sequences == 2, "%d sequences", d.n_sequences);
     int nt = sk->n_named + c.poses;
@@ -69,11 +71,14 @@ PN_TEST(synth, dataset_layout) {
     pn_dataset_report r;
     CHECK_OK(t, pn_dataset_check(&d, &r, NULL));
     CHECK(t, r.n_problems == 0 && r.n_checked > 3 * nt, "checker: %d files, %d problems%s%s",
-          r.n_checked, r.n_problems, r.n_problems ? ": " : "", r.n_problems ? r.problems[0].message : "");
+          r.n_checked, r.n_problems, r.n_problems ? ": " : "",
+          r.n_problems ? r.problems[0].message : "");
     /* identities have their own connectivity */
-    CHECK(t, r.subject_nv && (r.subject_nv[0] != r.subject_nv[1] || r.subject_nv[1] != r.subject_nv[2]),
-          "vertex counts %d %d %d", r.subject_nv ? r.subject_nv[0] : 0, r.subject_nv ? r.subject_nv[1] : 0,
-          r.subject_nv ? r.subject_nv[2] : 0);
+    CHECK(t,
+          r.subject_nv &&
+              (r.subject_nv[0] != r.subject_nv[1] || r.subject_nv[1] != r.subject_nv[2]),
+          "vertex counts %d %d %d", r.subject_nv ? r.subject_nv[0] : 0,
+          r.subject_nv ? r.subject_nv[1] : 0, r.subject_nv ? r.subject_nv[2] : 0);
     /* labels: one per face, in range, every part present */
     pn_npy lab;
     snprintf(p1, sizeof p1, "%s/labels/s01_parts.npy", dir);
@@ -93,10 +98,12 @@ PN_TEST(synth, dataset_layout) {
     /* sequences: t from 0 to 1, endpoints byte-identical to the poses they interpolate */
     snprintf(p1, sizeof p1, "%s/dataset.json", dir);
     cJSON *j = read_json(t, p1);
-    cJSON *gs = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(j, "generator"), "sequence_endpoints");
+    cJSON *gs = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(j, "generator"),
+                                                 "sequence_endpoints");
     for (int q = 0; q < d.n_sequences; q++) {
         const pn_dataset_sequence *s = &d.sequences[q];
-        CHECK(t, s->n_frames == c.frames && s->frames[0].t == 0 && s->frames[s->n_frames - 1].t == 1,
+        CHECK(t,
+              s->n_frames == c.frames && s->frames[0].t == 0 && s->frames[s->n_frames - 1].t == 1,
               "%s: %d frames from t %g to %g", s->name, s->n_frames, s->frames[0].t,
               s->frames[s->n_frames - 1].t);
         cJSON *g = cJSON_GetArrayItem(gs, q);
@@ -127,7 +134,8 @@ PN_TEST(synth, dataset_layout) {
     if (a.nv && b.nv) {
         CHECK_OK(t, pn_mesh_topology_compute(&ta, &a));
         CHECK_OK(t, pn_mesh_topology_compute(&tb, &b));
-        CHECK(t, fabs(ta.area / tb.area - 1) < 0.02, "same surface: areas %g and %g", ta.area, tb.area);
+        CHECK(t, fabs(ta.area / tb.area - 1) < 0.02, "same surface: areas %g and %g", ta.area,
+              tb.area);
     }
     pn_mesh_free(&a);
     pn_mesh_free(&b);
@@ -135,12 +143,13 @@ PN_TEST(synth, dataset_layout) {
     pn_dataset_free(&d);
 }
 
-/* Compares every file of the listed subfolders of a and b; returns the number compared. */
-static int compare_trees(pn_test_ctx *t, const char *a, const char *b, int *differ) {
+/* Compares every file of the first nsub folders of {., templates, poses, labels, masks,
+ * remeshed} of a and b; returns the number compared. */
+static int compare_trees_sub(pn_test_ctx *t, const char *a, const char *b, int nsub, int *differ) {
     static const char *const sub[] = {".", "templates", "poses", "labels", "masks", "remeshed"};
     int n = 0;
     *differ = 0;
-    for (int k = 0; k < 6; k++) {
+    for (int k = 0; k < nsub; k++) {
         char da[2048], fa[3072], fb[3072];
         snprintf(da, sizeof da, "%s/%s", a, sub[k]);
         DIR *dp = opendir(da);
@@ -161,6 +170,10 @@ static int compare_trees(pn_test_ctx *t, const char *a, const char *b, int *diff
     return n;
 }
 
+static int compare_trees(pn_test_ctx *t, const char *a, const char *b, int *differ) {
+    return compare_trees_sub(t, a, b, 6, differ);
+}
+
 PN_TEST(synth, dataset_deterministic) {
     char a[1024], b[1024], c2[1024], p1[2048], p2[2048];
     snprintf(a, sizeof a, "%s", pn_test_tmp_path(t, "a"));
@@ -169,10 +182,20 @@ PN_TEST(synth, dataset_deterministic) {
     pn_synth_config c;
     small_hand(&c, 9);
     c.identities = 2;
+    c.poses = 2;
+    c.frames = 3;
+    c.vertices = 400;
+    c.remeshed = 1;
     CHECK_OK(t, pn_synth_generate(&c, a));
     CHECK_OK(t, pn_synth_generate(&c, b));
     int differ, n = compare_trees(t, a, b, &differ);
-    CHECK(t, n > 50 && differ == 0, "same seed: %d of %d files differ", differ, n);
+    /* per subject: template, named + random poses, labels, one mask per part, remeshed rest,
+     * labels and poses; sequence frames; the manifest */
+    const pn_synth_skeleton *sk = pn_synth_skeleton_get(PN_SYNTH_HAND);
+    int want = c.identities * (1 + sk->n_named + c.poses + 1 + sk->nparts + 2 + c.remeshed) +
+               c.sequences * c.frames + 1;
+    CHECK(t, n == want && differ == 0, "same seed: %d of %d files differ (%d expected)", differ, n,
+          want);
     c.seed = 10;
     CHECK_OK(t, pn_synth_generate(&c, c2));
     for (int i = 1; i <= 2; i++) {
@@ -185,8 +208,14 @@ PN_TEST(synth, dataset_deterministic) {
     snprintf(p2, sizeof p2, "%s/dataset.json", c2);
     ja = read_json(t, p1);
     jc = read_json(t, p2);
-    cJSON *sa = cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(ja, "generator"), "subject_stats"), 0);
-    cJSON *sc = cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(jc, "generator"), "subject_stats"), 0);
+    cJSON *sa =
+        cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(
+                               cJSON_GetObjectItemCaseSensitive(ja, "generator"), "subject_stats"),
+                           0);
+    cJSON *sc =
+        cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(
+                               cJSON_GetObjectItemCaseSensitive(jc, "generator"), "subject_stats"),
+                           0);
     double xa = cJSON_GetNumberValue(cJSON_GetObjectItem(sa, "scale"));
     double xc = cJSON_GetNumberValue(cJSON_GetObjectItem(sc, "scale"));
     CHECK(t, xa == xa && xc == xc && xa != xc, "identity scales %g and %g", xa, xc);
@@ -221,7 +250,8 @@ PN_TEST(synth, dataset_body) {
     pn_mesh_topology tp;
     if (m.nv) {
         CHECK_OK(t, pn_mesh_topology_compute(&tp, &m));
-        CHECK(t, tp.closed && tp.genus == 0 && tp.n_components == 1, "posed body closed, genus %d", tp.genus);
+        CHECK(t, tp.closed && tp.genus == 0 && tp.n_components == 1, "posed body closed, genus %d",
+              tp.genus);
     }
     pn_mesh_free(&m);
     pn_dataset_report_free(&r);
@@ -232,15 +262,17 @@ PN_TEST(synth, config_errors) {
     pn_synth_config c;
     pn_synth_config_default(&c, PN_SYNTH_HAND);
     c.frames = 1;
-    CHECK_FAILS(t, pn_synth_generate(&c, pn_test_tmp_path(t, "x")), PN_ERR_INVALID, "frames 1 >= 2");
+    CHECK_FAILS(t, pn_synth_generate(&c, pn_test_tmp_path(t, "x")), PN_ERR_INVALID,
+                "frames 1 >= 2");
     pn_synth_config_default(&c, PN_SYNTH_HAND);
     c.seed = (uint64_t)1 << 60;
     CHECK_FAILS(t, pn_synth_generate(&c, pn_test_tmp_path(t, "x")), PN_ERR_INVALID, "seed < 2^53");
 }
 
-static int run(pn_test_ctx *t, const char *args, char *out, size_t n) {
+static int run_env(pn_test_ctx *t, const char *env, const char *args, char *out, size_t n) {
     char cmd[4096];
-    snprintf(cmd, sizeof cmd, "PANDAS_QUIET=1 %s synth %s 2>&1; echo \"rc=$?\"", getenv("PN_PANDAS"), args);
+    snprintf(cmd, sizeof cmd, "PANDAS_QUIET=1 %s %s synth %s 2>&1; echo \"rc=$?\"", env,
+             getenv("PN_PANDAS"), args);
     FILE *p = popen(cmd, "r");
     if (!CHECK(t, p != NULL, "popen")) return -1;
     size_t k = fread(out, 1, n - 1, p);
@@ -250,20 +282,48 @@ static int run(pn_test_ctx *t, const char *args, char *out, size_t n) {
     return rc ? atoi(rc + 3) : -1;
 }
 
+static int run(pn_test_ctx *t, const char *args, char *out, size_t n) {
+    return run_env(t, "", args, out, n);
+}
+
 PN_TEST(synth, cli) {
-    if (!getenv("PN_PANDAS")) { pn_test_skip(t, "PN_PANDAS not set (make test sets it)"); return; }
+    if (!getenv("PN_PANDAS")) {
+        pn_test_skip(t, "PN_PANDAS not set (make test sets it)");
+        return;
+    }
     char out[16384], args[2048];
-    CHECK(t, run(t, "--help", out, sizeof out) == 0 && strstr(out, "--identities") &&
-          strstr(out, "index-flex"), "--help: %.200s", out);
-    CHECK(t, run(t, "cube --out x", out, sizeof out) == 2 && strstr(out, "unknown shape"), "bad shape: %s", out);
+    CHECK(t,
+          run(t, "--help", out, sizeof out) == 0 && strstr(out, "--identities") &&
+              strstr(out, "index-flex"),
+          "--help: %.200s", out);
+    CHECK(t, run(t, "cube --out x", out, sizeof out) == 2 && strstr(out, "unknown shape"),
+          "bad shape: %s", out);
     CHECK(t, run(t, "hand", out, sizeof out) == 2 && strstr(out, "--out"), "no --out: %s", out);
     CHECK(t, run(t, "hand --out x --frames 1", out, sizeof out) == 2, "--frames 1: %s", out);
-    snprintf(args, sizeof args, "body --out %s --identities 1 --poses 0 --sequences 0 --vertices 400 "
-             "--remeshed 0 --quiet", pn_test_tmp_path(t, "cli"));
+    snprintf(args, sizeof args,
+             "body --out %s --identities 1 --poses 0 --sequences 0 --vertices 400 "
+             "--remeshed 0 --quiet",
+             pn_test_tmp_path(t, "cli"));
     CHECK(t, run(t, args, out, sizeof out) == 0, "small body: %s", out);
     char p[2048];
     snprintf(p, sizeof p, "%s/templates/s01_rest.ply", pn_test_tmp_path(t, "cli"));
     pn_mesh m = {0};
     CHECK_OK(t, pn_mesh_read(&m, p));
     pn_mesh_free(&m);
+    /* the bytes do not depend on the number of threads building the identities */
+    char d1[1024], d2[1024];
+    snprintf(d1, sizeof d1, "%s", pn_test_tmp_path(t, "th1"));
+    snprintf(d2, sizeof d2, "%s", pn_test_tmp_path(t, "th2"));
+    snprintf(args, sizeof args,
+             "hand --out %s --identities 2 --poses 1 --sequences 1 --frames 2 "
+             "--vertices 300 --remeshed 0",
+             d1);
+    CHECK(t, run_env(t, "OMP_NUM_THREADS=1", args, out, sizeof out) == 0, "1 thread: %s", out);
+    snprintf(args, sizeof args,
+             "hand --out %s --identities 2 --poses 1 --sequences 1 --frames 2 "
+             "--vertices 300 --remeshed 0",
+             d2);
+    CHECK(t, run_env(t, "OMP_NUM_THREADS=2", args, out, sizeof out) == 0, "2 threads: %s", out);
+    int differ, nfiles = compare_trees_sub(t, d1, d2, 5, &differ);
+    CHECK(t, nfiles > 20 && differ == 0, "1 vs 2 threads: %d of %d files differ", differ, nfiles);
 }

@@ -22,7 +22,8 @@ PN_TEST(synth, kinematics) {
     pn_synth_bone_transforms(A, tr, &id, &p);
     int exact = 1;
     for (int b = 0; b < id.nb; b++)
-        for (int i = 0; i < 9; i++) exact &= A[9 * b + i] == (i % 4 == 0) && (i >= 3 || tr[3 * b + i] == 0);
+        for (int i = 0; i < 9; i++)
+            exact &= A[9 * b + i] == (i % 4 == 0) && (i >= 3 || tr[3 * b + i] == 0);
     CHECK(t, exact, "rest pose maps are exactly the identity");
     for (int k = 0; k < 2; k++) {
         const pn_synth_skeleton *sk = pn_synth_skeleton_get((pn_synth_kind)k);
@@ -45,9 +46,11 @@ PN_TEST(synth, kinematics) {
             int par = sk->bones[b].parent;
             if (par < 0) continue;
             const double *h = id.head[b], *P = &A[9 * par];
-            for (int i = 0; i < 3; i++) {   /* the joint is where both bones put it */
-                double yb = M[3 * i] * h[0] + M[3 * i + 1] * h[1] + M[3 * i + 2] * h[2] + tr[3 * b + i];
-                double yp = P[3 * i] * h[0] + P[3 * i + 1] * h[1] + P[3 * i + 2] * h[2] + tr[3 * par + i];
+            for (int i = 0; i < 3; i++) { /* the joint is where both bones put it */
+                double yb =
+                    M[3 * i] * h[0] + M[3 * i + 1] * h[1] + M[3 * i + 2] * h[2] + tr[3 * b + i];
+                double yp =
+                    P[3 * i] * h[0] + P[3 * i + 1] * h[1] + P[3 * i + 2] * h[2] + tr[3 * par + i];
                 worst_joint = fmax(worst_joint, fabs(yb - yp));
             }
         }
@@ -87,7 +90,8 @@ PN_TEST(synth, pose_lerp_endpoints) {
     pn_synth_pose_lerp(&p, &a, &b, 1.0);
     CHECK(t, !memcmp(&p, &b, sizeof p), "t = 1 gives the second pose exactly");
     pn_synth_pose_lerp(&p, &a, &b, 0.25);
-    double got = p.angles[3 * 5 + 1], want = 0.75 * a.angles[3 * 5 + 1] + 0.25 * b.angles[3 * 5 + 1];
+    double got = p.angles[3 * 5 + 1],
+           want = 0.75 * a.angles[3 * 5 + 1] + 0.25 * b.angles[3 * 5 + 1];
     check_close(t, "t = 0.25", &got, &want, 1, 1e-15, 0);
     /* random angles stay in the shrunk ranges */
     int inside = 1;
@@ -102,7 +106,11 @@ PN_TEST(synth, pose_lerp_endpoints) {
     CHECK(t, inside, "random angles within their ranges");
 }
 
-typedef struct posed_set { pn_synth_identity id; pn_mesh m; pn_synth_skin sk; } posed_set;
+typedef struct posed_set {
+    pn_synth_identity id;
+    pn_mesh m;
+    pn_synth_skin sk;
+} posed_set;
 
 static int setup(pn_test_ctx *t, posed_set *ps, pn_synth_kind kind, int nv) {
     pn_synth_identity_make(&ps->id, pn_synth_skeleton_get(kind), 1, 0);
@@ -114,12 +122,18 @@ static int setup(pn_test_ctx *t, posed_set *ps, pn_synth_kind kind, int nv) {
 
 PN_TEST(synth, skin_weights_labels) {
     posed_set ps;
-    if (!setup(t, &ps, PN_SYNTH_HAND, 800)) { pn_mesh_free(&ps.m); return; }
+    if (!setup(t, &ps, PN_SYNTH_HAND, 800)) {
+        pn_mesh_free(&ps.m);
+        return;
+    }
     const pn_synth_skeleton *s = ps.id.skel;
     double worst = 0, wmin = 0;
     for (int v = 0; v < ps.m.nv; v++) {
         double sum = 0;
-        for (int b = 0; b < ps.sk.nb; b++) { sum += ps.sk.W[v * ps.sk.nb + b]; wmin = fmin(wmin, ps.sk.W[v * ps.sk.nb + b]); }
+        for (int b = 0; b < ps.sk.nb; b++) {
+            sum += ps.sk.W[v * ps.sk.nb + b];
+            wmin = fmin(wmin, ps.sk.W[v * ps.sk.nb + b]);
+        }
         worst = fmax(worst, fabs(sum - 1));
     }
     CHECK(t, worst < 1e-12 && wmin >= 0, "weights: |sum - 1| <= %g, min %g", worst, wmin);
@@ -127,10 +141,12 @@ PN_TEST(synth, skin_weights_labels) {
     pn_synth_pose p;
     pn_synth_pose_rest(&p);
     pn_synth_skin_apply(V, &ps.sk, &ps.m, &ps.id, &p);
-    CHECK(t, !memcmp(V, ps.m.V, (size_t)ps.m.nv * 3 * sizeof(double)), "rest pose reproduces the rest mesh exactly");
+    CHECK(t, !memcmp(V, ps.m.V, (size_t)ps.m.nv * 3 * sizeof(double)),
+          "rest pose reproduces the rest mesh exactly");
     int count[PN_SYNTH_MAX_PARTS] = {0};
     for (int f = 0; f < ps.m.nf; f++) count[ps.sk.label[f]]++;
-    for (int k = 0; k < s->nparts; k++) CHECK(t, count[k] > 10, "part %s has %d faces", s->parts[k], count[k]);
+    for (int k = 0; k < s->nparts; k++)
+        CHECK(t, count[k] > 10, "part %s has %d faces", s->parts[k], count[k]);
     /* the face nearest each fingertip carries that finger's label */
     const char *tips[5] = {"thumb3", "index3", "middle3", "ring3", "pinky3"};
     for (int k = 0; k < 5; k++) {
@@ -140,10 +156,15 @@ PN_TEST(synth, skin_weights_labels) {
             double d = 0;
             for (int i = 0; i < 3; i++) {
                 double c = (ps.m.V[3 * ps.m.F[3 * f] + i] + ps.m.V[3 * ps.m.F[3 * f + 1] + i] +
-                            ps.m.V[3 * ps.m.F[3 * f + 2] + i]) / 3 - ps.id.tail[b][i];
+                            ps.m.V[3 * ps.m.F[3 * f + 2] + i]) /
+                               3 -
+                           ps.id.tail[b][i];
                 d += c * c;
             }
-            if (d < bd) { bd = d; best = f; }
+            if (d < bd) {
+                bd = d;
+                best = f;
+            }
         }
         CHECK(t, ps.sk.label[best] == s->bones[b].part, "tip of %s labelled %s", tips[k],
               s->parts[ps.sk.label[best]]);
@@ -157,7 +178,10 @@ PN_TEST(synth, skin_weights_labels) {
  * the rest do not move at all; the posed part moves by at least min_move (metres). */
 static void check_locality(pn_test_ctx *t, pn_synth_kind kind, int nv, double min_move) {
     posed_set ps;
-    if (!setup(t, &ps, kind, nv)) { pn_mesh_free(&ps.m); return; }
+    if (!setup(t, &ps, kind, nv)) {
+        pn_mesh_free(&ps.m);
+        return;
+    }
     const pn_synth_skeleton *s = ps.id.skel;
     unsigned *vmask = pn_calloc((size_t)ps.m.nv, sizeof *vmask);
     double *V = pn_malloc_array((size_t)ps.m.nv * 3, sizeof(double));
@@ -165,8 +189,10 @@ static void check_locality(pn_test_ctx *t, pn_synth_kind kind, int nv, double mi
         for (int k = 0; k < 3; k++) vmask[ps.m.F[3 * f + k]] |= 1u << ps.sk.label[f];
     for (int i = 0; i < s->n_named; i++) {
         unsigned posed = 0, near = 0;
-        for (int j = 0; j < s->named[i].nset; j++) posed |= 1u << s->bones[s->named[i].set[j].bone].part;
-        for (int v = 0; v < ps.m.nv; v++) if (vmask[v] & posed) near |= vmask[v];
+        for (int j = 0; j < s->named[i].nset; j++)
+            posed |= 1u << s->bones[s->named[i].set[j].bone].part;
+        for (int v = 0; v < ps.m.nv; v++)
+            if (vmask[v] & posed) near |= vmask[v];
         near &= ~posed;
         /* the posed part touches only its parent part: fingers the palm, limbs the torso */
         unsigned parent = 0;
@@ -184,14 +210,20 @@ static void check_locality(pn_test_ctx *t, pn_synth_kind kind, int nv, double mi
         double max_in = 0;
         for (int v = 0; v < ps.m.nv; v++) {
             double d = 0;
-            for (int c = 0; c < 3; c++) d += (V[3 * v + c] - ps.m.V[3 * v + c]) * (V[3 * v + c] - ps.m.V[3 * v + c]);
+            for (int c = 0; c < 3; c++)
+                d += (V[3 * v + c] - ps.m.V[3 * v + c]) * (V[3 * v + c] - ps.m.V[3 * v + c]);
             if (d == 0) continue;
             moved++;
-            if (vmask[v] & posed) { moved_in++; max_in = fmax(max_in, sqrt(d)); }
+            if (vmask[v] & posed) {
+                moved_in++;
+                max_in = fmax(max_in, sqrt(d));
+            }
             if (!(vmask[v] & (posed | parent)) && bad < 0) bad = v;
         }
-        CHECK(t, bad < 0, "%s: vertex %d (parts %#x) moved", s->named[i].name, bad, bad < 0 ? 0 : vmask[bad]);
-        CHECK(t, max_in >= min_move, "%s: the posed part moves only %g m", s->named[i].name, max_in);
+        CHECK(t, bad < 0, "%s: vertex %d (parts %#x) moved", s->named[i].name, bad,
+              bad < 0 ? 0 : vmask[bad]);
+        CHECK(t, max_in >= min_move, "%s: the posed part moves only %g m", s->named[i].name,
+              max_in);
         pn_test_note_error(t, "moved vertices outside the posed part (fraction)",
                            moved ? 1.0 - (double)moved_in / moved : 0);
     }

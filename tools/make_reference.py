@@ -245,6 +245,9 @@ def make_nn(path):
     # B: C_in 3, without rotations, 1 block, vertices; times partly below the clamp
     netB = DiffusionNet(3, 4, 8, 1, "vertices", rot=False).eval()
     randomize(netB, rng, time_range=(-0.05, 0.3))
+    with torch.no_grad():                               # make sure the clamp is exercised
+        netB.block_0.diffusion.diffusion_time[0] = -0.02
+        netB.block_0.diffusion.diffusion_time[1] = 0.0
     W.add("B/config", [3, 8, 4, 1, 0, 4], dtype=1)
     W.add("B/x", f32(V))
     add_net(W, "B", netB, f32(V), ops, ["vertices"], rng)

@@ -28,7 +28,8 @@ static const char help[] =
     "usage: pandas prepare DIR-or-FILE... [--cache DIR] [-k K] [--threads N] [--force]\n"
     "\n"
     "Builds the per-mesh operator bundle (cotan Laplacian, mass, K eigenpairs, tangent gradients,\n"
-    "frames; see `pandas info ops`) of every mesh and stores it in the operator cache, so training\n"
+    "frames; see `pandas info ops`) of every mesh and stores it in the operator cache, so "
+    "training\n"
     "and inference start without recomputing them.  Bundles already cached (same vertex and face\n"
     "bytes, same K and options, same format version) are skipped; invalid cache files (corrupt,\n"
     "truncated, stale) are rebuilt.\n"
@@ -39,7 +40,7 @@ static const char help[] =
     "  --cache DIR   cache folder (default $PANDAS_CACHE, else $XDG_CACHE_HOME/pandas/ops, else\n"
     "                ~/.cache/pandas/ops); one file <key>.pnops per bundle (docs/formats.md)\n"
     "  -k K          eigenpairs per mesh (default 64, as the reference k_eig)\n"
-    "  --threads N   worker processes (default: the number of CPUs); each uses one BLAS thread\n"
+    "  --threads N   worker processes (default: the number of CPUs), each with one BLAS thread\n"
     "  --force       rebuild and rewrite even bundles that are cached\n"
     "\n"
     "Prints a progress bar on a terminal (plain lines otherwise; none with PANDAS_QUIET) and a\n"
@@ -50,14 +51,18 @@ static const char help[] =
     "          pandas prepare meshes/*.ply --cache /tmp/ops -k 32 --threads 2\n";
 
 /* One mesh to prepare: a dataset item or a plain file path. */
-typedef struct job { const pn_dataset *ds; const pn_dataset_item *item; const char *path; } job;
+typedef struct job {
+    const pn_dataset *ds;
+    const pn_dataset_item *item;
+    const char *path;
+} job;
 
 typedef struct joblist {
     job *j;
     int n, cap;
-    pn_dataset *ds;     /* opened datasets (owned) */
+    pn_dataset *ds; /* opened datasets (owned) */
     int nds;
-    char **paths;       /* owned plain paths */
+    char **paths; /* owned plain paths */
     int npaths;
 } joblist;
 
@@ -80,7 +85,9 @@ static int is_mesh_name(const char *s) {
     return !strcasecmp(e, ".ply") || !strcasecmp(e, ".obj");
 }
 
-static int by_str(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
+static int by_str(const void *a, const void *b) {
+    return strcmp(*(char *const *)a, *(char *const *)b);
+}
 
 static pn_status add_arg(joblist *L, const char *arg, int ndirs_max) {
     struct stat st;
@@ -105,17 +112,23 @@ static pn_status add_arg(joblist *L, const char *arg, int ndirs_max) {
         }
         return PN_OK;
     }
-    DIR *dh = opendir(arg);   /* plain folder of meshes, sorted by name */
+    DIR *dh = opendir(arg); /* plain folder of meshes, sorted by name */
     if (!dh) return PN_FAIL(PN_ERR_IO, "%s: %s", arg, strerror(errno));
     struct dirent *e;
     int first = L->npaths;
     while ((e = readdir(dh))) {
         if (!is_mesh_name(e->d_name)) continue;
         char **p = pn_realloc(L->paths, ((size_t)L->npaths + 1) * sizeof *p);
-        if (!p) { closedir(dh); return PN_ERR_NOMEM; }
+        if (!p) {
+            closedir(dh);
+            return PN_ERR_NOMEM;
+        }
         L->paths = p;
         size_t n = strlen(arg) + strlen(e->d_name) + 2;
-        if (!(L->paths[L->npaths] = pn_malloc(n))) { closedir(dh); return PN_ERR_NOMEM; }
+        if (!(L->paths[L->npaths] = pn_malloc(n))) {
+            closedir(dh);
+            return PN_ERR_NOMEM;
+        }
         snprintf(L->paths[L->npaths++], n, "%s/%s", arg, e->d_name);
     }
     closedir(dh);
@@ -136,11 +149,16 @@ static void joblist_free(joblist *L) {
 }
 
 /* Result of one job, as sent on the pipe. */
-typedef struct result { int job; int code; /* 0 built, 1 cached, 2 failed */ } result;
+typedef struct result {
+    int job;
+    int code; /* 0 built, 1 cached, 2 failed */
+} result;
 
 static void job_name(const job *j, char *buf, size_t n) {
-    if (j->path) snprintf(buf, n, "%s", j->path);
-    else if (pn_dataset_item_path(j->ds, j->item, buf, n) != PN_OK) snprintf(buf, n, "%s", j->item->name);
+    if (j->path)
+        snprintf(buf, n, "%s", j->path);
+    else if (pn_dataset_item_path(j->ds, j->item, buf, n) != PN_OK)
+        snprintf(buf, n, "%s", j->item->name);
 }
 
 static int run_job(const job *j, const pn_operators_opts *o, const char *dir, int force) {
@@ -148,10 +166,14 @@ static int run_job(const job *j, const pn_operators_opts *o, const char *dir, in
     char name[4096];
     job_name(j, name, sizeof name);
     pn_status s = j->path ? pn_mesh_read(&m, j->path) : pn_dataset_item_read(j->ds, j->item, &m);
-    if (s != PN_OK) { cli_fail(); return 2; }
-    if (force) {   /* remove the cached file first so load_or_build rebuilds */
+    if (s != PN_OK) {
+        cli_fail();
+        return 2;
+    }
+    if (force) { /* remove the cached file first so load_or_build rebuilds */
         char file[4200];
-        if (pn_operators_cache_path(file, sizeof file, dir, pn_operators_key(&m, o)) == PN_OK) unlink(file);
+        if (pn_operators_cache_path(file, sizeof file, dir, pn_operators_key(&m, o)) == PN_OK)
+            unlink(file);
     }
     pn_operators op;
     int loaded = 0;
@@ -174,8 +196,12 @@ int pn_cmd_prepare(int argc, char **argv) {
     pn_operators_opts o;
     pn_operators_opts_default(&o);
     for (int i = 1; i < argc; i++) {
-        if (cli_is_help(argv[i])) { fputs(help, stdout); return 0; }
-        if (!strcmp(argv[i], "--force")) force = 1;
+        if (cli_is_help(argv[i])) {
+            fputs(help, stdout);
+            return 0;
+        }
+        if (!strcmp(argv[i], "--force"))
+            force = 1;
         else if (cli_opt(argc, argv, &i, "--cache", &cache, &bad)) {
             if (bad) return 2;
         } else if (cli_opt(argc, argv, &i, "-k", &val, &bad)) {
@@ -186,12 +212,15 @@ int pn_cmd_prepare(int argc, char **argv) {
             if (bad || !cli_parse_int(argv[0], "--threads", val, 1, 256, &threads)) return 2;
         } else if (argv[i][0] == '-' && argv[i][1])
             return cli_usage_error(argv[0], "unknown option '%s'", argv[i]);
-        else nargs++;
+        else
+            nargs++;
     }
     if (!nargs) return cli_usage_error(argv[0], "no dataset folder or mesh file given");
     char dir[4096];
-    if (cache) snprintf(dir, sizeof dir, "%s", cache);
-    else if (pn_operators_cache_dir_default(dir, sizeof dir) != PN_OK) return cli_fail();
+    if (cache)
+        snprintf(dir, sizeof dir, "%s", cache);
+    else if (pn_operators_cache_dir_default(dir, sizeof dir) != PN_OK)
+        return cli_fail();
     if (pn_mkdir_p(dir) != PN_OK) return cli_fail();
 
     joblist L = {0};
@@ -199,12 +228,19 @@ int pn_cmd_prepare(int argc, char **argv) {
     if (!L.ds) return cli_fail();
     for (int i = 1; i < argc; i++) {
         if (argv[i][0] == '-' && argv[i][1]) {
-            if (strcmp(argv[i], "--force")) i++;   /* skip the option's value */
+            if (strcmp(argv[i], "--force")) i++; /* skip the option's value */
             continue;
         }
-        if (add_arg(&L, argv[i], nargs) != PN_OK) { joblist_free(&L); return cli_fail(); }
+        if (add_arg(&L, argv[i], nargs) != PN_OK) {
+            joblist_free(&L);
+            return cli_fail();
+        }
     }
     if (threads > L.n) threads = L.n > 0 ? L.n : 1;
+    /* One BLAS thread per process: ARPACK's matrix-vector products are too small to gain from
+     * threads, and on a busy machine OpenBLAS threads waiting for each other cost 10x. */
+    openblas_set_num_threads(1);
+    omp_set_num_threads(1);
 
     const double t0 = pn_now();
     int counts[3] = {0, 0, 0};
@@ -217,17 +253,18 @@ int pn_cmd_prepare(int argc, char **argv) {
         }
     } else {
         int fd[2];
-        if (pipe(fd) != 0) { joblist_free(&L); return cli_fail(); }
+        if (pipe(fd) != 0) {
+            joblist_free(&L);
+            return cli_fail();
+        }
         fflush(stdout);
         fflush(stderr);
         pid_t *pids = pn_calloc((size_t)threads, sizeof *pids);
         int started = 0;
         for (int r = 0; r < threads && pids; r++) {
             pid_t pid = fork();
-            if (pid == 0) {   /* worker: one BLAS / OpenMP thread each */
+            if (pid == 0) { /* worker */
                 close(fd[0]);
-                openblas_set_num_threads(1);
-                omp_set_num_threads(1);
                 for (int k = r; k < L.n; k += (int)threads) {
                     result res = {k, run_job(&L.j[k], &o, dir, force)};
                     if (write(fd[1], &res, sizeof res) != (ssize_t)sizeof res) _exit(3);
@@ -246,11 +283,12 @@ int pn_cmd_prepare(int argc, char **argv) {
         }
         close(fd[0]);
         for (int r = 0; r < started; r++) waitpid(pids[r], NULL, 0);
-        counts[2] += L.n - done;   /* jobs of a worker that died or could not start */
+        counts[2] += L.n - done; /* jobs of a worker that died or could not start */
         pn_free(pids);
     }
     char extra[128];
-    snprintf(extra, sizeof extra, "%d built, %d cached, %d failed", counts[0], counts[1], counts[2]);
+    snprintf(extra, sizeof extra, "%d built, %d cached, %d failed", counts[0], counts[1],
+             counts[2]);
     pn_progress_finish(&pr, extra);
     printf("prepared %d meshes in %.1f s: %d built, %d already cached, %d failed; cache %s\n", L.n,
            pn_now() - t0, counts[0], counts[1], counts[2], dir);

@@ -349,7 +349,7 @@ int pn_cmd_render(int argc, char **argv) {
     s = gif ? pn_render_gif(out, j.items, np, &o, (int)delay)
             : pn_render_grid(out, j.items, np, cols > 0 ? (int)cols : np, &o);
     if (s != PN_OK) goto fail;
-    if (!getenv("PANDAS_QUIET")) printf("wrote %s (%d %s)\n", out, np, gif ? "frames" : "panels");
+    if (!getenv("PANDAS_QUIET")) printf("wrote %s (%d %s%s)\n", out, np, gif ? "frame" : "panel", np == 1 ? "" : "s");
     rc = 0;
     goto done;
 fail:

@@ -9,7 +9,8 @@ static void usage(FILE *f) {
     pn_synth_config h, b;
     pn_synth_config_default(&h, PN_SYNTH_HAND);
     pn_synth_config_default(&b, PN_SYNTH_BODY);
-    fprintf(f,
+    fprintf(
+        f,
         "usage: pandas synth hand|body --out DIR [options]\n"
         "\n"
         "Generates a registered dataset of an articulated hand (palm, thumb and four fingers of\n"
@@ -32,7 +33,8 @@ static void usage(FILE *f) {
         "  --frames N         frames per sequence, >= 2 (default %d); frame f has t = f/(N-1) and\n"
         "                     joint angles (1-t) a + t b, so the first and last frames are the\n"
         "                     endpoint poses exactly\n"
-        "  --vertices N       target vertices per template (default %d hand, %d body; about ±10%%)\n"
+        "  --vertices N       target vertices per template (default %d hand, %d body; about "
+        "±10%%)\n"
         "  --remeshed N       poses per subject also written on a second triangulation (1.3x the\n"
         "                     vertices, another grid), in remeshed/ (default %d; 0 = none)\n"
         "  --seed S           random seed, 0 <= S < 2^53 (default %lu)\n"
@@ -61,23 +63,42 @@ static void usage(FILE *f) {
 
 int pn_cmd_synth(int argc, char **argv) {
     const char *cmd = argv[0];
-    if (argc < 2) { usage(stderr); return 2; }
+    if (argc < 2) {
+        usage(stderr);
+        return 2;
+    }
     for (int i = 1; i < argc; i++)
-        if (cli_is_help(argv[i])) { usage(stdout); return 0; }
+        if (cli_is_help(argv[i])) {
+            usage(stdout);
+            return 0;
+        }
     pn_synth_config c;
-    if (!strcmp(argv[1], "hand")) pn_synth_config_default(&c, PN_SYNTH_HAND);
-    else if (!strcmp(argv[1], "body")) pn_synth_config_default(&c, PN_SYNTH_BODY);
-    else return cli_usage_error(cmd, "unknown shape '%s' (hand or body)", argv[1]);
+    if (!strcmp(argv[1], "hand"))
+        pn_synth_config_default(&c, PN_SYNTH_HAND);
+    else if (!strcmp(argv[1], "body"))
+        pn_synth_config_default(&c, PN_SYNTH_BODY);
+    else
+        return cli_usage_error(cmd, "unknown shape '%s' (hand or body)", argv[1]);
     c.progress = 1;
     const char *out = NULL, *val;
     int bad = 0;
     long v;
     for (int i = 2; i < argc && !bad; i++) {
-        if (cli_opt(argc, argv, &i, "--out", &val, &bad)) { out = val; continue; }
-        if (!strcmp(argv[i], "--quiet")) { c.progress = 0; continue; }
-        struct { const char *opt; int *dst; long lo, hi; } ints[] = {
-            {"--identities", &c.identities, 1, 999}, {"--poses", &c.poses, 0, 100000},
-            {"--sequences", &c.sequences, 0, 100000}, {"--frames", &c.frames, 2, 10000},
+        if (cli_opt(argc, argv, &i, "--out", &val, &bad)) {
+            out = val;
+            continue;
+        }
+        if (!strcmp(argv[i], "--quiet")) {
+            c.progress = 0;
+            continue;
+        }
+        struct {
+            const char *opt;
+            int *dst;
+            long lo, hi;
+        } ints[] = {
+            {"--identities", &c.identities, 1, 999},   {"--poses", &c.poses, 0, 100000},
+            {"--sequences", &c.sequences, 0, 100000},  {"--frames", &c.frames, 2, 10000},
             {"--vertices", &c.vertices, 100, 1000000}, {"--remeshed", &c.remeshed, 0, 100000},
         };
         int matched = 0;

@@ -14,18 +14,22 @@
 pn_status pn_cotan_laplacian(pn_csr *L, const pn_mesh *m) {
     memset(L, 0, sizeof *L);
     const long cap = 12 * (long)m->nf + m->nv;
-    int *ri = pn_malloc_array((size_t)cap, sizeof *ri), *ci = pn_malloc_array((size_t)cap, sizeof *ci);
+    int *ri = pn_malloc_array((size_t)cap, sizeof *ri),
+        *ci = pn_malloc_array((size_t)cap, sizeof *ci);
     double *val = pn_malloc_array((size_t)cap, sizeof *val);
     pn_status s = PN_ERR_NOMEM;
     if (!ri || !ci || !val) goto done;
     long t = 0;
-    for (int v = 0; v < m->nv; v++) { ri[t] = ci[t] = v; val[t++] = 0.0; }   /* stored diagonal */
+    for (int v = 0; v < m->nv; v++) {
+        ri[t] = ci[t] = v;
+        val[t++] = 0.0;
+    } /* stored diagonal */
     for (int f = 0; f < m->nf; f++) {
         const int32_t *F = m->F + 3 * (size_t)f;
         const int deg = pn_face_is_degenerate(m, f);
         for (int k = 0; k < 3; k++) {
             const int vk = F[k], vi = F[(k + 1) % 3], vj = F[(k + 2) % 3];
-            double w = 0;   /* degenerate faces keep the edge in the pattern with weight 0 */
+            double w = 0; /* degenerate faces keep the edge in the pattern with weight 0 */
             if (!deg) {
                 const double *xk = m->V + 3 * (size_t)vk, *xi = m->V + 3 * (size_t)vi,
                              *xj = m->V + 3 * (size_t)vj;
@@ -36,15 +40,25 @@ pn_status pn_cotan_laplacian(pn_csr *L, const pn_mesh *m) {
                 w = 0.5 * (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) /
                     sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
             }
-            ri[t] = vi; ci[t] = vi; val[t++] = w;
-            ri[t] = vj; ci[t] = vj; val[t++] = w;
-            ri[t] = vi; ci[t] = vj; val[t++] = -w;
-            ri[t] = vj; ci[t] = vi; val[t++] = -w;
+            ri[t] = vi;
+            ci[t] = vi;
+            val[t++] = w;
+            ri[t] = vj;
+            ci[t] = vj;
+            val[t++] = w;
+            ri[t] = vi;
+            ci[t] = vj;
+            val[t++] = -w;
+            ri[t] = vj;
+            ci[t] = vi;
+            val[t++] = -w;
         }
     }
     s = pn_csr_from_triplets(L, m->nv, m->nv, t, ri, ci, val);
 done:
-    pn_free(ri); pn_free(ci); pn_free(val);
+    pn_free(ri);
+    pn_free(ci);
+    pn_free(val);
     return s;
 }
 
@@ -60,8 +74,9 @@ pn_status pn_lumped_mass(const pn_mesh *m, double eps, double *mass) {
     }
     pn_free(area);
     if (!(total > 0))
-        return PN_FAIL(PN_ERR_INVALID, "mesh has zero total area (%d faces, all degenerate)", m->nf);
-    const double add = eps * total / m->nv;   /* eps * mean(mass) */
+        return PN_FAIL(PN_ERR_INVALID, "mesh has zero total area (%d faces, all degenerate)",
+                       m->nf);
+    const double add = eps * total / m->nv; /* eps * mean(mass) */
     for (int v = 0; v < m->nv; v++) mass[v] += add;
     return PN_OK;
 }

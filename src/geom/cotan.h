@@ -4,7 +4,8 @@
  *     w = 1/2 cot(angle at k) = 1/2 (e_ki . e_kj) / |e_ki x e_kj|,
  * added to L_ii and L_jj and subtracted from L_ij and L_ji.  Hence
  *     SIGN CONVENTION: L is positive semi-definite, L_ij = -1/2 (cot a_ij + cot b_ij) for an edge,
- *     L_ii = -sum_{j != i} L_ij, so L 1 = 0 and x^T L x = 1/2 sum_edges (cot a + cot b)(x_i - x_j)^2
+ *     L_ii = -sum_{j != i} L_ij, so L 1 = 0 and x^T L x = 1/2 sum_edges (cot a + cot b)(x_i -
+ * x_j)^2
  *     >= 0 on Delaunay meshes (negative cotangents are not clamped, as in the reference).
  * Boundary edges get one cotangent (natural Neumann).  L has units of 1 (scale-invariant).
  * Degenerate faces (pn_face_is_degenerate) are skipped; the reference instead adds 1e-10 to the

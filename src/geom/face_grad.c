@@ -1,7 +1,7 @@
 /* src/geom/face_grad.c — face gradient operator G (blocked 3nf x nv), Jacobians, local bases.
  *
- * grad phi_a = n x (x_c - x_b)/2A, grad phi_b = n x (x_a - x_c)/2A, grad phi_c = n x (x_b - x_a)/2A;
- * J_f[i][j] = sum_v U[v][i] (grad phi_v)_j; b1 = (x_b - x_a)/|.|, b3 = n, b2 = b3 x b1.
+ * grad phi_a = n x (x_c - x_b)/2A, grad phi_b = n x (x_a - x_c)/2A, grad phi_c = n x (x_b -
+ * x_a)/2A; J_f[i][j] = sum_v U[v][i] (grad phi_v)_j; b1 = (x_b - x_a)/|.|, b3 = n, b2 = b3 x b1.
  * Shape legend: nv, nf; G 3nf x nv; J nf x 9; basis nf x 9; JR nf x 6.
  */
 #include "geom/face_grad.h"
@@ -21,23 +21,28 @@ pn_status pn_face_grad(pn_csr *G, double *dblarea, const pn_mesh *m) {
     memset(G, 0, sizeof *G);
     const int nf = m->nf;
     const long cap = 9 * (long)nf;
-    int *ri = pn_malloc_array((size_t)cap, sizeof *ri), *ci = pn_malloc_array((size_t)cap, sizeof *ci);
+    int *ri = pn_malloc_array((size_t)cap, sizeof *ri),
+        *ci = pn_malloc_array((size_t)cap, sizeof *ci);
     double *val = pn_malloc_array((size_t)cap, sizeof *val);
     pn_status s = PN_ERR_NOMEM;
     if (!ri || !ci || !val) goto done;
     long t = 0;
     for (int f = 0; f < nf; f++) {
         const int32_t *F = m->F + 3 * (size_t)f;
-        const double *x[3] = {m->V + 3 * (size_t)F[0], m->V + 3 * (size_t)F[1], m->V + 3 * (size_t)F[2]};
+        const double *x[3] = {m->V + 3 * (size_t)F[0], m->V + 3 * (size_t)F[1],
+                              m->V + 3 * (size_t)F[2]};
         double g[3][3] = {{0}};
         double da = 0;
         if (!pn_face_is_degenerate(m, f)) {
             double e1[3], e2[3], N[3];
-            for (int d = 0; d < 3; d++) { e1[d] = x[1][d] - x[0][d]; e2[d] = x[2][d] - x[0][d]; }
+            for (int d = 0; d < 3; d++) {
+                e1[d] = x[1][d] - x[0][d];
+                e2[d] = x[2][d] - x[0][d];
+            }
             cross(e1, e2, N);
             da = sqrt(N[0] * N[0] + N[1] * N[1] + N[2] * N[2]);
             double nh[3] = {N[0] / da, N[1] / da, N[2] / da};
-            for (int k = 0; k < 3; k++) {   /* opposite edge x_{k+2} - x_{k+1} */
+            for (int k = 0; k < 3; k++) { /* opposite edge x_{k+2} - x_{k+1} */
                 const double *p = x[(k + 1) % 3], *q = x[(k + 2) % 3];
                 double e[3] = {q[0] - p[0], q[1] - p[1], q[2] - p[2]};
                 cross(nh, e, g[k]);
@@ -47,12 +52,17 @@ pn_status pn_face_grad(pn_csr *G, double *dblarea, const pn_mesh *m) {
         if (dblarea) dblarea[f] = da;
         for (int d = 0; d < 3; d++)
             for (int k = 0; k < 3; k++) {
-                ri[t] = d * nf + f; ci[t] = F[k]; val[t] = g[k][d]; t++;
+                ri[t] = d * nf + f;
+                ci[t] = F[k];
+                val[t] = g[k][d];
+                t++;
             }
     }
     s = pn_csr_from_triplets(G, 3 * nf, m->nv, t, ri, ci, val);
 done:
-    pn_free(ri); pn_free(ci); pn_free(val);
+    pn_free(ri);
+    pn_free(ci);
+    pn_free(val);
     return s;
 }
 
@@ -87,8 +97,11 @@ void pn_face_local_basis(const pn_mesh *m, double *basis) {
         cross(e1, e2, n);
         double l1 = sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
         double ln = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-        for (int d = 0; d < 3; d++) { B[d] = e1[d] / l1; B[6 + d] = n[d] / ln; }
-        cross(B + 6, B, B + 3);   /* b2 = b3 x b1 */
+        for (int d = 0; d < 3; d++) {
+            B[d] = e1[d] / l1;
+            B[6 + d] = n[d] / ln;
+        }
+        cross(B + 6, B, B + 3); /* b2 = b3 x b1 */
     }
 }
 
@@ -98,6 +111,7 @@ void pn_jacobian_restrict(const double *J, const double *basis, int nf, double *
         double *R = JR + 6 * (size_t)f;
         for (int i = 0; i < 3; i++)
             for (int c = 0; c < 2; c++)
-                R[2 * i + c] = A[3 * i] * B[3 * c] + A[3 * i + 1] * B[3 * c + 1] + A[3 * i + 2] * B[3 * c + 2];
+                R[2 * i + c] =
+                    A[3 * i] * B[3 * c] + A[3 * i + 1] * B[3 * c + 1] + A[3 * i + 2] * B[3 * c + 2];
     }
 }

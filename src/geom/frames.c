@@ -57,15 +57,17 @@ void pn_vertex_normals(const pn_mesh *m, double *N) {
         double c[3];
         face_cross(m, f, c, NULL);
         double n = norm3(c);
-        if (!(n > 0)) continue;   /* zero cross product: no direction to add */
+        if (!(n > 0)) continue; /* zero cross product: no direction to add */
         for (int k = 0; k < 3; k++)
             for (int d = 0; d < 3; d++) N[3 * (size_t)m->F[3 * f + k] + d] += c[d] / n;
     }
     for (int v = 0; v < m->nv; v++) {
         double *n = N + 3 * (size_t)v;
         double l = norm3(n);
-        if (!(l > 1e-10)) {   /* isolated vertex or cancelling fan: deterministic fallback */
-            n[0] = 0; n[1] = 0; n[2] = 1;
+        if (!(l > 1e-10)) { /* isolated vertex or cancelling fan: deterministic fallback */
+            n[0] = 0;
+            n[1] = 0;
+            n[2] = 1;
             continue;
         }
         for (int d = 0; d < 3; d++) n[d] /= l;
@@ -77,15 +79,22 @@ void pn_vertex_frames(const double *normals, int nv, double *frames) {
         const double *n = normals + 3 * (size_t)v;
         double *fr = frames + 9 * (size_t)v;
         double a[3] = {1, 0, 0};
-        if (!(fabs(n[0]) < 0.9)) { a[0] = 0; a[1] = 1; }
+        if (!(fabs(n[0]) < 0.9)) {
+            a[0] = 0;
+            a[1] = 1;
+        }
         double dot = a[0] * n[0] + a[1] * n[1] + a[2] * n[2];
         double bx[3] = {a[0] - dot * n[0], a[1] - dot * n[1], a[2] - dot * n[2]};
         double s = 1.0 / (norm3(bx) + 1e-6);
         for (int d = 0; d < 3; d++) bx[d] *= s;
-        fr[0] = bx[0]; fr[1] = bx[1]; fr[2] = bx[2];
-        fr[3] = n[1] * bx[2] - n[2] * bx[1];   /* bY = n x bX */
+        fr[0] = bx[0];
+        fr[1] = bx[1];
+        fr[2] = bx[2];
+        fr[3] = n[1] * bx[2] - n[2] * bx[1]; /* bY = n x bX */
         fr[4] = n[2] * bx[0] - n[0] * bx[2];
         fr[5] = n[0] * bx[1] - n[1] * bx[0];
-        fr[6] = n[0]; fr[7] = n[1]; fr[8] = n[2];
+        fr[6] = n[0];
+        fr[7] = n[1];
+        fr[8] = n[2];
     }
 }

@@ -44,9 +44,27 @@ void pn_operators_free(pn_operators *op) {
     memset(op, 0, sizeof *op);
 }
 
+static size_t csr_bytes(const pn_csr *A) {
+    return A->rowptr ? ((size_t)A->rows + 1) * sizeof(long) + (size_t)A->nnz * 12 : 0;
+}
+
+size_t pn_operators_bytes(const pn_operators *op) {
+    const size_t nv = (size_t)op->nv, nf = (size_t)op->nf, K = (size_t)op->K;
+    size_t b = 8 * (nf + 3 * nf + 3 * nv + 9 * nv + nv + K + nv * K + 9 * nf);
+    b += csr_bytes(&op->L) + csr_bytes(&op->gradX) + csr_bytes(&op->gradY);
+    const pn_poisson *P = &op->poisson;
+    if (P->dblarea)
+        b += csr_bytes(&P->G) + 8 * (nf + 9 * nf) + 4 * (3 * nf + 2 * nv + (size_t)P->ncomp) +
+             (size_t)P->chol.factor_nnz * 12;
+    return b;
+}
+
 uint64_t pn_operators_key(const pn_mesh *m, const pn_operators_opts *opts) {
     pn_operators_opts o;
-    if (opts) o = *opts; else pn_operators_opts_default(&o);
+    if (opts)
+        o = *opts;
+    else
+        pn_operators_opts_default(&o);
     uint64_t h = PN_HASH_INIT;
     const uint32_t version = PN_OPERATORS_CACHE_VERSION;
     const int32_t sizes[2] = {m->nv, m->nf};
@@ -99,28 +117,34 @@ pn_status pn_operators_build_uncached_(pn_operators *op, const pn_mesh *m) {
 pn_status pn_operators_init(pn_operators *op, const pn_mesh *m, const pn_operators_opts *opts) {
     pn_status s;
     memset(op, 0, sizeof *op);
-    if (opts) op->opts = *opts; else pn_operators_opts_default(&op->opts);
+    if (opts)
+        op->opts = *opts;
+    else
+        pn_operators_opts_default(&op->opts);
     const double t_start = pn_now();
     const int nv = m->nv, nf = m->nf, K = op->opts.K;
     PN_TRY(pn_mesh_validate(m, "operators"));
     if (K < 1 || K > nv) {
-        s = PN_FAIL(PN_ERR_INVALID, "operators: K = %d eigenpairs requested but the mesh has %d vertices",
-                    K, nv);
+        s = PN_FAIL(PN_ERR_INVALID,
+                    "operators: K = %d eigenpairs requested but the mesh has %d vertices", K, nv);
         goto fail;
     }
     op->nv = nv;
     op->nf = nf;
     op->K = K;
     op->key = pn_operators_key(m, &op->opts);
-    op->mesh_hash = pn_hash64(pn_hash64(pn_hash64(PN_HASH_INIT, "mesh", 4), m->V,
-                                        (size_t)nv * 3 * sizeof *m->V),
-                              m->F, (size_t)nf * 3 * sizeof *m->F);
+    op->mesh_hash = pn_hash64(
+        pn_hash64(pn_hash64(PN_HASH_INIT, "mesh", 4), m->V, (size_t)nv * 3 * sizeof *m->V), m->F,
+        (size_t)nf * 3 * sizeof *m->F);
 
     double t0 = pn_now();
     op->vertex_normal = pn_malloc_array((size_t)nv * 3, sizeof *op->vertex_normal);
     op->frames = pn_malloc_array((size_t)nv * 9, sizeof *op->frames);
     op->mass = pn_malloc_array((size_t)nv, sizeof *op->mass);
-    if (!op->vertex_normal || !op->frames || !op->mass) { s = PN_ERR_NOMEM; goto fail; }
+    if (!op->vertex_normal || !op->frames || !op->mass) {
+        s = PN_ERR_NOMEM;
+        goto fail;
+    }
     pn_vertex_normals(m, op->vertex_normal);
     pn_vertex_frames(op->vertex_normal, nv, op->frames);
     op->info.t_frames = pn_now() - t0;

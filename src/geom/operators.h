@@ -32,12 +32,12 @@
 #define PN_OPERATORS_CACHE_VERSION 1u
 
 typedef struct pn_operators_opts {
-    int            K;          /* eigenpairs; default 64 (reference k_eig) */
-    double         mass_eps;   /* mass += mass_eps * mean(mass); default 1e-8 (DiffusionNet) */
-    double         grad_reg;   /* tangent-gradient regularisation (absolute); default 1e-5 */
-    double         sigma_rel;  /* eigen shift, see eigs.h; default 1e-8 */
+    int K;                     /* eigenpairs; default 64 (reference k_eig) */
+    double mass_eps;           /* mass += mass_eps * mean(mass); default 1e-8 (DiffusionNet) */
+    double grad_reg;           /* tangent-gradient regularisation (absolute); default 1e-5 */
+    double sigma_rel;          /* eigen shift, see eigs.h; default 1e-8 */
     pn_eigs_method eig_method; /* default PN_EIGS_AUTO */
-    int            poisson;    /* build G and the Poisson factor; default 1 */
+    int poisson;               /* build G and the Poisson factor; default 1 */
 } pn_operators_opts;
 
 void pn_operators_opts_default(pn_operators_opts *o);
@@ -45,35 +45,35 @@ void pn_operators_opts_default(pn_operators_opts *o);
 /* Wall-clock seconds per stage (of the build, or of the load for cached parts) and diagnostics. */
 typedef struct pn_operators_info {
     double t_frames, t_laplacian, t_eig_factor, t_eigensolve, t_gradients, t_poisson, t_cache,
-           t_total;
-    int    from_cache;        /* 1 when eigenpairs etc. came from a cache file */
-    int    eig_method;        /* pn_eigs_method used (when built) */
-    int    eig_attempts;      /* ARPACK/factorisation attempts (1 = first try) */
+        t_total;
+    int from_cache;   /* 1 when eigenpairs etc. came from a cache file */
+    int eig_method;   /* pn_eigs_method used (when built) */
+    int eig_attempts; /* ARPACK/factorisation attempts (1 = first try) */
     double eig_sigma;
-    int    eig_n_op;          /* ARPACK operator applications */
-    long   eig_factor_nnz;    /* fill of the CHOLMOD factor of L - sigma M */
-    long   poisson_factor_nnz;/* fill of the Poisson factor */
-    double max_residual;      /* eigenpair residual, see eigs.h (re-verified on load) */
-    double max_orth_error;    /* max |Phi^T M Phi - I| (re-verified on load) */
-    int    n_degenerate_faces, n_isolated_vertices, n_components;
+    int eig_n_op;            /* ARPACK operator applications */
+    long eig_factor_nnz;     /* fill of the CHOLMOD factor of L - sigma M */
+    long poisson_factor_nnz; /* fill of the Poisson factor */
+    double max_residual;     /* eigenpair residual, see eigs.h (re-verified on load) */
+    double max_orth_error;   /* max |Phi^T M Phi - I| (re-verified on load) */
+    int n_degenerate_faces, n_isolated_vertices, n_components;
 } pn_operators_info;
 
 typedef struct pn_operators {
-    int      nv, nf, K;
+    int nv, nf, K;
     pn_operators_opts opts;
-    uint64_t key;             /* cache key (mesh bytes + options + version) */
-    uint64_t mesh_hash;       /* hash of the vertex and face bytes alone */
-    double  *face_area;       /* nf: A_f (0 for degenerate faces) */
-    double  *face_normal;     /* nf x 3: c_f / (|c_f| + 1e-6) */
-    double  *vertex_normal;   /* nv x 3: unit */
-    double  *frames;          /* nv x 9: rows bX, bY, n */
-    double  *mass;            /* nv: lumped barycentric + eps * mean */
-    pn_csr   L;               /* nv x nv, PSD cotan Laplacian */
-    double  *evals;           /* K ascending, >= 0 */
-    double  *evecs;           /* nv x K row-major, M-orthonormal, sign convention of eigs.h */
-    pn_csr   gradX, gradY;    /* nv x nv */
-    double  *face_basis;      /* nf x 9: local basis rows b1, b2, b3 (for restriction / normals) */
-    pn_poisson poisson;       /* G (3nf x nv), 2A_f, components, factor (when opts.poisson) */
+    uint64_t key;          /* cache key (mesh bytes + options + version) */
+    uint64_t mesh_hash;    /* hash of the vertex and face bytes alone */
+    double *face_area;     /* nf: A_f (0 for degenerate faces) */
+    double *face_normal;   /* nf x 3: c_f / (|c_f| + 1e-6) */
+    double *vertex_normal; /* nv x 3: unit */
+    double *frames;        /* nv x 9: rows bX, bY, n */
+    double *mass;          /* nv: lumped barycentric + eps * mean */
+    pn_csr L;              /* nv x nv, PSD cotan Laplacian */
+    double *evals;         /* K ascending, >= 0 */
+    double *evecs;         /* nv x K row-major, M-orthonormal, sign convention of eigs.h */
+    pn_csr gradX, gradY;   /* nv x nv */
+    double *face_basis;    /* nf x 9: local basis rows b1, b2, b3 (for restriction / normals) */
+    pn_poisson poisson;    /* G (3nf x nv), 2A_f, components, factor (when opts.poisson) */
     pn_operators_info info;
 } pn_operators;
 
@@ -84,6 +84,9 @@ typedef struct pn_operators {
  * Free with pn_operators_free. */
 pn_status pn_operators_init(pn_operators *op, const pn_mesh *m, const pn_operators_opts *opts);
 void pn_operators_free(pn_operators *op);
+
+/* Bytes held by the bundle: its arrays, CSR matrices and the Poisson factor (factor nnz x 12). */
+size_t pn_operators_bytes(const pn_operators *op);
 
 /* Cache key of (m, opts) — what names the cache file. */
 uint64_t pn_operators_key(const pn_mesh *m, const pn_operators_opts *opts);

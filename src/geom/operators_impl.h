@@ -1,5 +1,5 @@
-/* src/geom/operators_impl.h — private to src/geom/operators*.c: the stages shared by build and load.
- * Shape legend as operators.h. */
+/* src/geom/operators_impl.h — private to src/geom/operators*.c: the stages shared by build and
+ * load. Shape legend as operators.h. */
 #ifndef PN_GEOM_OPERATORS_IMPL_H
 #define PN_GEOM_OPERATORS_IMPL_H
 

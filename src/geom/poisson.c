@@ -25,7 +25,10 @@ void pn_poisson_free(pn_poisson *P) {
 }
 
 static int uf_find(int *parent, int x) {
-    while (parent[x] != x) { parent[x] = parent[parent[x]]; x = parent[x]; }
+    while (parent[x] != x) {
+        parent[x] = parent[parent[x]];
+        x = parent[x];
+    }
     return x;
 }
 
@@ -45,13 +48,21 @@ static pn_status components(pn_poisson *P, const pn_mesh *m) {
     int *root_id = pn_malloc_array((size_t)m->nv, sizeof *root_id);
     P->comp = pn_malloc_array((size_t)m->nv, sizeof *P->comp);
     P->free_index = pn_malloc_array((size_t)m->nv, sizeof *P->free_index);
-    if (!root_id || !P->comp || !P->free_index) { pn_free(parent); pn_free(root_id); return PN_ERR_NOMEM; }
+    if (!root_id || !P->comp || !P->free_index) {
+        pn_free(parent);
+        pn_free(root_id);
+        return PN_ERR_NOMEM;
+    }
     for (int v = 0; v < m->nv; v++) root_id[v] = -1;
     int nc = 0, nfree = 0;
     for (int v = 0; v < m->nv; v++) {
         int r = uf_find(parent, v);
-        if (root_id[r] < 0) { root_id[r] = nc++; P->free_index[v] = -1; }   /* lowest: pinned */
-        else P->free_index[v] = nfree++;
+        if (root_id[r] < 0) {
+            root_id[r] = nc++;
+            P->free_index[v] = -1;
+        } /* lowest: pinned */
+        else
+            P->free_index[v] = nfree++;
         P->comp[v] = root_id[r];
     }
     pn_free(parent);
@@ -74,10 +85,13 @@ pn_status pn_poisson_init(pn_poisson *P, const pn_mesh *m) {
     P->dblarea = pn_malloc_array((size_t)m->nf, sizeof *P->dblarea);
     P->gphi = pn_malloc_array((size_t)m->nf * 9, sizeof *P->gphi);
     P->F = pn_malloc_array((size_t)m->nf * 3, sizeof *P->F);
-    if (!P->dblarea || !P->gphi || !P->F) { s = PN_ERR_NOMEM; goto fail; }
+    if (!P->dblarea || !P->gphi || !P->F) {
+        s = PN_ERR_NOMEM;
+        goto fail;
+    }
     memcpy(P->F, m->F, (size_t)m->nf * 3 * sizeof *P->F);
     PN_TRY(pn_face_grad(&P->G, P->dblarea, m));
-    for (int f = 0; f < m->nf; f++)   /* gphi[f][k][d] = G[d*nf + f][F[f][k]] */
+    for (int f = 0; f < m->nf; f++) /* gphi[f][k][d] = G[d*nf + f][F[f][k]] */
         for (int d = 0; d < 3; d++) {
             const int r = d * m->nf + f;
             for (int k = 0; k < 3; k++) P->gphi[9 * (size_t)f + 3 * k + d] = 0;
@@ -85,7 +99,7 @@ pn_status pn_poisson_init(pn_poisson *P, const pn_mesh *m) {
                 for (int k = 0; k < 3; k++)
                     if (m->F[3 * (size_t)f + k] == P->G.col[q]) {
                         P->gphi[9 * (size_t)f + 3 * k + d] = P->G.val[q];
-                        break;   /* a repeated corner only occurs on degenerate faces (zero rows) */
+                        break; /* a repeated corner only occurs on degenerate faces (zero rows) */
                     }
         }
     PN_TRY(components(P, m));
@@ -96,10 +110,16 @@ pn_status pn_poisson_init(pn_poisson *P, const pn_mesh *m) {
     ri = pn_malloc_array((size_t)cap, sizeof *ri);
     ci = pn_malloc_array((size_t)cap, sizeof *ci);
     val = pn_malloc_array((size_t)cap, sizeof *val);
-    if (!ri || !ci || !val) { s = PN_ERR_NOMEM; goto fail; }
+    if (!ri || !ci || !val) {
+        s = PN_ERR_NOMEM;
+        goto fail;
+    }
     long t = 0;
     for (int v = 0; v < m->nv; v++)
-        if (P->free_index[v] >= 0) { ri[t] = ci[t] = P->free_index[v]; val[t++] = 0; }
+        if (P->free_index[v] >= 0) {
+            ri[t] = ci[t] = P->free_index[v];
+            val[t++] = 0;
+        }
     for (int f = 0; f < m->nf; f++) {
         const double w = P->dblarea[f];
         if (!(w > 0)) continue;
@@ -110,8 +130,10 @@ pn_status pn_poisson_init(pn_poisson *P, const pn_mesh *m) {
             for (int b = 0; b < 3; b++) {
                 const int ib = P->free_index[m->F[3 * (size_t)f + b]];
                 if (ib < 0) continue;
-                ri[t] = ia; ci[t] = ib;
-                val[t++] = w * (g[3 * a] * g[3 * b] + g[3 * a + 1] * g[3 * b + 1] + g[3 * a + 2] * g[3 * b + 2]);
+                ri[t] = ia;
+                ci[t] = ib;
+                val[t++] = w * (g[3 * a] * g[3 * b] + g[3 * a + 1] * g[3 * b + 1] +
+                                g[3 * a + 2] * g[3 * b + 2]);
             }
         }
     }
@@ -119,11 +141,18 @@ pn_status pn_poisson_init(pn_poisson *P, const pn_mesh *m) {
     PN_TRY(pn_csr_from_triplets(&A, P->nfree, P->nfree, t, ri, ci, val));
     s = pn_chol_factor(&P->chol, &A);
     pn_csr_free(&A);
-    if (s != PN_OK) { pn_error_prefix("poisson system (%d free vertices): ", P->nfree); goto fail; }
-    pn_free(ri); pn_free(ci); pn_free(val);
+    if (s != PN_OK) {
+        pn_error_prefix("poisson system (%d free vertices): ", P->nfree);
+        goto fail;
+    }
+    pn_free(ri);
+    pn_free(ci);
+    pn_free(val);
     return PN_OK;
 fail:
-    pn_free(ri); pn_free(ci); pn_free(val);
+    pn_free(ri);
+    pn_free(ci);
+    pn_free(val);
     pn_poisson_free(P);
     return s;
 }
@@ -137,7 +166,7 @@ void pn_poisson_rhs(const pn_poisson *P, const double *J, double *b) {
         for (int k = 0; k < 3; k++) {
             double *bv = b + 3 * (size_t)P->F[3 * (size_t)f + k];
             const double *gk = g + 3 * k;
-            for (int i = 0; i < 3; i++)   /* b_v += 2A_f J_f g_v */
+            for (int i = 0; i < 3; i++) /* b_v += 2A_f J_f g_v */
                 bv[i] += w * (Jf[3 * i] * gk[0] + Jf[3 * i + 1] * gk[1] + Jf[3 * i + 2] * gk[2]);
         }
     }
@@ -169,14 +198,19 @@ static pn_status reduced_solve(const pn_poisson *P, const double *in, double *ou
                 const double x = in[(b * nv + v) * 3 + i];
                 if (!isfinite(x)) {
                     pn_free(X);
-                    return PN_FAIL(PN_ERR_NUMERIC, "poisson %s: non-finite input at field %d vertex %d",
-                                   what, b, (int)v);
+                    return PN_FAIL(PN_ERR_NUMERIC,
+                                   "poisson %s: non-finite input at field %d vertex %d", what, b,
+                                   (int)v);
                 }
-                X[(size_t)(3 * b + i) * nfr + (size_t)r] = x;   /* column 3b + i */
+                X[(size_t)(3 * b + i) * nfr + (size_t)r] = x; /* column 3b + i */
             }
         }
     pn_status s = P->nfree ? pn_chol_solve(&P->chol, X, 3 * B) : PN_OK;
-    if (s != PN_OK) { pn_error_prefix("poisson %s: ", what); pn_free(X); return s; }
+    if (s != PN_OK) {
+        pn_error_prefix("poisson %s: ", what);
+        pn_free(X);
+        return s;
+    }
     for (int b = 0; b < B; b++)
         for (size_t v = 0; v < nv; v++) {
             const int r = P->free_index[v];
@@ -187,29 +221,35 @@ static pn_status reduced_solve(const pn_poisson *P, const double *in, double *ou
     return PN_OK;
 }
 
-pn_status pn_poisson_solve(const pn_poisson *P, const double *J, double *U, int B) {
+static pn_status solve_impl(const pn_poisson *P, const double *J, double *U, int B, int centred) {
     PN_ASSERT(P && J && U && B >= 0);
     const size_t nv = (size_t)P->nv;
     double *tmp = pn_malloc_array(3 * (size_t)P->ncomp + 1, sizeof *tmp);
     if (!tmp) return PN_ERR_NOMEM;
-    for (int b = 0; b < B; b++)   /* U holds the right-hand sides first */
+    for (int b = 0; b < B; b++) /* U holds the right-hand sides first */
         pn_poisson_rhs(P, J + (size_t)b * P->nf * 9, U + (size_t)b * nv * 3);
-    pn_status s = reduced_solve(P, U, U, B, "solve");          /* U = P A_r^{-1} R J */
-    if (s == PN_OK)
-        for (int b = 0; b < B; b++) centre(P, U + (size_t)b * nv * 3, tmp);   /* U = C U */
+    pn_status s = reduced_solve(P, U, U, B, "solve"); /* U = P A_r^{-1} R J */
+    if (s == PN_OK && centred)
+        for (int b = 0; b < B; b++) centre(P, U + (size_t)b * nv * 3, tmp); /* U = C U */
     pn_free(tmp);
     return s;
 }
 
-pn_status pn_poisson_solve_adjoint(const pn_poisson *P, const double *dU, double *dJ, int B) {
+static pn_status adjoint_impl(const pn_poisson *P, const double *dU, double *dJ, int B,
+                              int centred) {
     PN_ASSERT(P && dU && dJ && B >= 0);
     const size_t nv = (size_t)P->nv;
     double *W = pn_malloc_array(nv * 3 * (size_t)B + 1, sizeof *W);
     double *tmp = pn_malloc_array(3 * (size_t)P->ncomp + 1, sizeof *tmp);
-    if (!W || !tmp) { pn_free(W); pn_free(tmp); return PN_ERR_NOMEM; }
+    if (!W || !tmp) {
+        pn_free(W);
+        pn_free(tmp);
+        return PN_ERR_NOMEM;
+    }
     memcpy(W, dU, nv * 3 * (size_t)B * sizeof *W);
-    for (int b = 0; b < B; b++) centre(P, W + (size_t)b * nv * 3, tmp);      /* C dU */
-    pn_status s = reduced_solve(P, W, W, B, "adjoint");        /* w = P A_r^{-1} P^T C dU */
+    if (centred)
+        for (int b = 0; b < B; b++) centre(P, W + (size_t)b * nv * 3, tmp); /* C dU */
+    pn_status s = reduced_solve(P, W, W, B, "adjoint"); /* w = P A_r^{-1} P^T C dU */
     if (s == PN_OK)
         for (int b = 0; b < B; b++) {
             const double *w = W + (size_t)b * nv * 3;
@@ -221,7 +261,7 @@ pn_status pn_poisson_solve_adjoint(const pn_poisson *P, const double *dU, double
                 double *D = dj + 9 * (size_t)f;
                 for (int k = 0; k < 3; k++) {
                     const double *wv = w + 3 * (size_t)P->F[3 * (size_t)f + k], *gk = g + 3 * k;
-                    for (int i = 0; i < 3; i++)     /* dJ_f += 2A_f w_v g_v^T */
+                    for (int i = 0; i < 3; i++) /* dJ_f += 2A_f w_v g_v^T */
                         for (int j = 0; j < 3; j++) D[3 * i + j] += a * wv[i] * gk[j];
                 }
             }
@@ -229,4 +269,18 @@ pn_status pn_poisson_solve_adjoint(const pn_poisson *P, const double *dU, double
     pn_free(W);
     pn_free(tmp);
     return s;
+}
+
+pn_status pn_poisson_solve(const pn_poisson *P, const double *J, double *U, int B) {
+    return solve_impl(P, J, U, B, 1);
+}
+pn_status pn_poisson_solve_adjoint(const pn_poisson *P, const double *dU, double *dJ, int B) {
+    return adjoint_impl(P, dU, dJ, B, 1);
+}
+pn_status pn_poisson_solve_pinned(const pn_poisson *P, const double *J, double *U, int B) {
+    return solve_impl(P, J, U, B, 0);
+}
+pn_status pn_poisson_solve_pinned_adjoint(const pn_poisson *P, const double *dU, double *dJ,
+                                          int B) {
+    return adjoint_impl(P, dU, dJ, B, 0);
 }

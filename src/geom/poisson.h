@@ -27,17 +27,17 @@
 #include "linalg/sparse.h"
 
 typedef struct pn_poisson {
-    int     nv, nf;
-    pn_csr  G;           /* 3nf x nv, blocked layout (face_grad.h) */
-    double *dblarea;     /* nf: 2A_f, 0 for degenerate faces */
-    double *gphi;        /* nf x 9: grad phi of the face's corners 0, 1, 2 (rows; = entries of G) */
-    int32_t *F;          /* nf x 3: copy of the faces */
-    int     ncomp;       /* connected components (isolated vertices count as components) */
-    int    *comp;        /* nv: component id in [0, ncomp), numbered by lowest vertex */
-    int    *comp_size;   /* ncomp */
-    int    *free_index;  /* nv: row in the reduced system, or -1 for a pinned vertex */
-    int     nfree;       /* nv - ncomp */
-    pn_chol chol;        /* factor of the reduced A (nfree x nfree); chol.n = 0 if nfree = 0 */
+    int nv, nf;
+    pn_csr G;        /* 3nf x nv, blocked layout (face_grad.h) */
+    double *dblarea; /* nf: 2A_f, 0 for degenerate faces */
+    double *gphi;    /* nf x 9: grad phi of the face's corners 0, 1, 2 (rows; = entries of G) */
+    int32_t *F;      /* nf x 3: copy of the faces */
+    int ncomp;       /* connected components (isolated vertices count as components) */
+    int *comp;       /* nv: component id in [0, ncomp), numbered by lowest vertex */
+    int *comp_size;  /* ncomp */
+    int *free_index; /* nv: row in the reduced system, or -1 for a pinned vertex */
+    int nfree;       /* nv - ncomp */
+    pn_chol chol;    /* factor of the reduced A (nfree x nfree); chol.n = 0 if nfree = 0 */
 } pn_poisson;
 
 /* Builds G, the areas, the components and the factor for mesh m (borrowed only during the call).
@@ -53,6 +53,12 @@ pn_status pn_poisson_solve(const pn_poisson *P, const double *J, double *U, int 
 
 /* dJ (B x nf x 9) += adjoint of pn_poisson_solve applied to dU (B x nv x 3).  Same errors. */
 pn_status pn_poisson_solve_adjoint(const pn_poisson *P, const double *dU, double *dJ, int B);
+
+/* Code-parity variants (reference-spec §5.7, DESIGN D3 "code-parity" mode): the same solve
+ * without the centring — U is 0 at each component's pinned vertex (vertex 0 for a connected
+ * mesh: the reference's Phi_0 = 0) — and its exact adjoint (dJ += R^T A_r^{-1} P^T dU). */
+pn_status pn_poisson_solve_pinned(const pn_poisson *P, const double *J, double *U, int B);
+pn_status pn_poisson_solve_pinned_adjoint(const pn_poisson *P, const double *dU, double *dJ, int B);
 
 /* The right-hand side alone: b (nv x 3, overwritten) = G^T M_F vec(J) for one field J (nf x 9).
  * Exposed for tests and diagnostics. */

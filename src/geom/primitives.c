@@ -8,11 +8,17 @@
 #include <math.h>
 #include <string.h>
 
-typedef struct { int a, b, mid; } edge_slot;
+typedef struct {
+    int a, b, mid;
+} edge_slot;
 
 static int edge_mid(edge_slot *tab, size_t mask, int a, int b, int *next_v, pn_mesh *out,
                     const double *V, int project, double radius) {
-    if (a > b) { int t = a; a = b; b = t; }
+    if (a > b) {
+        int t = a;
+        a = b;
+        b = t;
+    }
     size_t h = ((size_t)a * 2654435761u ^ (size_t)b * 40503u) & mask;
     while (tab[h].a >= 0) {
         if (tab[h].a == a && tab[h].b == b) return tab[h].mid;
@@ -39,7 +45,10 @@ static pn_status subdivide(pn_mesh *out, const pn_mesh *in, int project, double 
     for (size_t i = 0; i < cap; i++) tab[i].a = -1;
     pn_mesh tmp;
     pn_status s = pn_mesh_alloc(&tmp, in->nv + 3 * in->nf, 4 * in->nf, 0);
-    if (s != PN_OK) { pn_free(tab); return s; }
+    if (s != PN_OK) {
+        pn_free(tab);
+        return s;
+    }
     memcpy(tmp.V, in->V, (size_t)in->nv * 3 * sizeof *tmp.V);
     int next_v = in->nv;
     for (int f = 0; f < in->nf; f++) {
@@ -62,7 +71,9 @@ static pn_status subdivide(pn_mesh *out, const pn_mesh *in, int project, double 
     return s;
 }
 
-pn_status pn_subdivide_midpoint(pn_mesh *out, const pn_mesh *in) { return subdivide(out, in, 0, 0); }
+pn_status pn_subdivide_midpoint(pn_mesh *out, const pn_mesh *in) {
+    return subdivide(out, in, 0, 0);
+}
 
 pn_status pn_icosphere(pn_mesh *m, int level, double radius) {
     PN_ASSERT(level >= 0 && level <= 7);
@@ -76,7 +87,10 @@ pn_status pn_icosphere(pn_mesh *m, int level, double radius) {
                                {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
     pn_mesh cur;
     pn_status s = pn_mesh_alloc(&cur, 12, 20, 0);
-    if (s != PN_OK) { memset(m, 0, sizeof *m); return s; }
+    if (s != PN_OK) {
+        memset(m, 0, sizeof *m);
+        return s;
+    }
     const double l0 = sqrt(1 + t * t);
     for (int v = 0; v < 12; v++)
         for (int d = 0; d < 3; d++) cur.V[3 * v + d] = V0[v][d] * radius / l0;
@@ -85,7 +99,10 @@ pn_status pn_icosphere(pn_mesh *m, int level, double radius) {
         pn_mesh next;
         s = subdivide(&next, &cur, 1, radius);
         pn_mesh_free(&cur);
-        if (s != PN_OK) { memset(m, 0, sizeof *m); return s; }
+        if (s != PN_OK) {
+            memset(m, 0, sizeof *m);
+            return s;
+        }
         cur = next;
     }
     *m = cur;

@@ -1,4 +1,5 @@
-/* src/geom/primitives.h — small analytic meshes and midpoint subdivision (tests, benchmarks, demos).
+/* src/geom/primitives.h — small analytic meshes and midpoint subdivision (tests, benchmarks,
+ * demos).
  *
  * Icosphere: the icosahedron, subdivided `level` times at edge midpoints pushed to the sphere:
  * nv = 10 * 4^level + 2, nf = 20 * 4^level, outward (counter-clockwise) faces.  Grid patch: an
@@ -13,9 +14,9 @@
 
 #include "core/pn.h"
 
-pn_status pn_icosphere(pn_mesh *m, int level, double radius);   /* 0 <= level <= 7 */
-pn_status pn_grid_patch(pn_mesh *m, int nx, int ny, double sx, double sy);   /* nx, ny >= 2 */
-pn_status pn_tetrahedron(pn_mesh *m);   /* regular, edge sqrt(8), centred at the origin */
+pn_status pn_icosphere(pn_mesh *m, int level, double radius);              /* 0 <= level <= 7 */
+pn_status pn_grid_patch(pn_mesh *m, int nx, int ny, double sx, double sy); /* nx, ny >= 2 */
+pn_status pn_tetrahedron(pn_mesh *m); /* regular, edge sqrt(8), centred at the origin */
 pn_status pn_subdivide_midpoint(pn_mesh *out, const pn_mesh *in);
 
 #endif

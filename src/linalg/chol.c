@@ -12,9 +12,9 @@
 #include <string.h>
 
 typedef struct chol_impl {
-    cholmod_common  c;
+    cholmod_common c;
     cholmod_factor *L;
-    cholmod_dense  *X, *Y, *E;   /* cholmod_solve2 result and workspaces, reused across solves */
+    cholmod_dense *X, *Y, *E; /* cholmod_solve2 result and workspaces, reused across solves */
     pthread_mutex_t mu;
 } chol_impl;
 
@@ -50,14 +50,15 @@ pn_status pn_chol_factor(pn_chol *ch, const pn_csr *A) {
     ch->impl = im;
     ch->n = n;
     cholmod_start(&im->c);
-    im->c.print = 0;                            /* only the CLI prints */
+    im->c.print = 0; /* only the CLI prints */
     im->c.error_handler = chol_error_handler;
-    im->c.nmethods = 1;                         /* AMD only: deterministic, no METIS */
+    im->c.nmethods = 1; /* AMD only: deterministic, no METIS */
     im->c.method[0].ordering = CHOLMOD_AMD;
     im->c.postorder = 1;
     im->c.final_ll = 1;
     /* simplicial LL^T: faster to factor and (1-column) solve than supernodal at mesh sizes */
-    if (n <= PN_CHOL_SIMPLICIAL_MAX_N) im->c.supernodal = CHOLMOD_SIMPLICIAL;                         /* LL^T: a non-positive pivot is an error */
+    if (n <= PN_CHOL_SIMPLICIAL_MAX_N)
+        im->c.supernodal = CHOLMOD_SIMPLICIAL; /* LL^T: a non-positive pivot is an error */
 
     /* Lower triangle in CSC = upper triangle of the CSR rows (A symmetric): column i holds the
      * entries (i, j >= i) of CSR row i, stored as rows j. */
@@ -65,16 +66,23 @@ pn_status pn_chol_factor(pn_chol *ch, const pn_csr *A) {
     for (int i = 0; i < n; i++)
         for (long k = A->rowptr[i]; k < A->rowptr[i + 1]; k++) nnz += A->col[k] >= i;
     pn_status s = PN_OK;
-    cholmod_sparse *S = cholmod_allocate_sparse((size_t)n, (size_t)n, (size_t)nnz, 1, 1, -1,
-                                                CHOLMOD_REAL, &im->c);
-    if (!S) { s = PN_FAIL(PN_ERR_NOMEM, "cholmod: cannot allocate a %d x %d matrix", n, n); goto fail; }
+    cholmod_sparse *S =
+        cholmod_allocate_sparse((size_t)n, (size_t)n, (size_t)nnz, 1, 1, -1, CHOLMOD_REAL, &im->c);
+    if (!S) {
+        s = PN_FAIL(PN_ERR_NOMEM, "cholmod: cannot allocate a %d x %d matrix", n, n);
+        goto fail;
+    }
     int *Sp = S->p, *Si = S->i;
     double *Sx = S->x;
     long q = 0;
     for (int i = 0; i < n; i++) {
         Sp[i] = (int)q;
         for (long k = A->rowptr[i]; k < A->rowptr[i + 1]; k++)
-            if (A->col[k] >= i) { Si[q] = A->col[k]; Sx[q] = A->val[k]; q++; }
+            if (A->col[k] >= i) {
+                Si[q] = A->col[k];
+                Sx[q] = A->val[k];
+                q++;
+            }
     }
     Sp[n] = (int)q;
 

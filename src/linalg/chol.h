@@ -1,9 +1,9 @@
 /* src/linalg/chol.h — sparse Cholesky of a symmetric positive-definite matrix (CHOLMOD wrapper).
  *
- * A = L L^T (simplicial up to PN_CHOL_SIMPLICIAL_MAX_N, else CHOLMOD's choice; AMD ordering), factorised once,
- * then solved against many right-hand sides.  Shape legend: n = order of A; C = number of
- * right-hand-side columns; dense blocks are column-major n x C (column c contiguous), which is
- * CHOLMOD's layout.
+ * A = L L^T (simplicial up to PN_CHOL_SIMPLICIAL_MAX_N, else CHOLMOD's choice; AMD ordering),
+ * factorised once, then solved against many right-hand sides.  Shape legend: n = order of A; C =
+ * number of right-hand-side columns; dense blocks are column-major n x C (column c contiguous),
+ * which is CHOLMOD's layout.
  *
  * Errors: CHOLMOD's error handler is routed into PN_FAIL, and after cholmod_factorize the
  * Common's status is checked as well as the return value (CHOLMOD reports "not positive
@@ -22,11 +22,11 @@
 #define PN_CHOL_SIMPLICIAL_MAX_N 50000
 
 typedef struct pn_chol {
-    int    n;            /* order of A */
-    long   factor_nnz;   /* stored entries of the factor L (fill) */
-    double flops;        /* flops of the numeric factorisation (CHOLMOD's count) */
-    int    supernodal;   /* 1 when CHOLMOD chose the supernodal method */
-    void  *impl;         /* opaque: CHOLMOD common, factor, mutex (owned) */
+    int n;           /* order of A */
+    long factor_nnz; /* stored entries of the factor L (fill) */
+    double flops;    /* flops of the numeric factorisation (CHOLMOD's count) */
+    int supernodal;  /* 1 when CHOLMOD chose the supernodal method */
+    void *impl;      /* opaque: CHOLMOD common, factor, mutex (owned) */
 } pn_chol;
 
 /* Factorises the symmetric matrix A (n x n CSR; only the upper triangle, j >= i, is read, so a

@@ -23,6 +23,13 @@
  * (ARPACK info code and its meaning, "not positive definite", non-converged count).  Results with
  * a NaN, or a residual max_k ||L phi_k - lambda_k M phi_k|| / (||L||_1 ||phi_k||) above 1e-6, are
  * refused the same way.  Never returns silently wrong vectors.
+ *
+ * Threads: ARPACK is not reentrant; concurrent calls are serialised by a process-wide lock.
+ * Its reorthogonalisation is many small dgemv calls, which a multi-threaded OpenBLAS on a busy
+ * machine ran up to 10x slower (800 vertices, K = 64: 1.2 s instead of 0.1 s), so the ARPACK
+ * run sets OpenBLAS to one thread (openblas_set_num_threads) and restores the previous count
+ * after it — a process-wide setting: BLAS calls made by other threads meanwhile run with one
+ * thread too (slower, still correct).
  */
 #ifndef PN_LINALG_EIGS_H
 #define PN_LINALG_EIGS_H
@@ -38,35 +45,35 @@
 #define PN_EIGS_TOL 1e-12
 
 typedef enum pn_eigs_method {
-    PN_EIGS_AUTO   = 0,   /* dense for small n, ARPACK otherwise */
-    PN_EIGS_DENSE  = 1,   /* LAPACK dsyevr (O(n^3); any n >= K) */
-    PN_EIGS_ARPACK = 2,   /* shift-invert Lanczos (needs n > 2K + 1) */
+    PN_EIGS_AUTO = 0,   /* dense for small n, ARPACK otherwise */
+    PN_EIGS_DENSE = 1,  /* LAPACK dsyevr (O(n^3); any n >= K) */
+    PN_EIGS_ARPACK = 2, /* shift-invert Lanczos (needs n > 2K + 1) */
 } pn_eigs_method;
 
 typedef struct pn_eigs_opts {
-    int    K;             /* number of eigenpairs, 1 <= K <= n */
-    double sigma_rel;     /* sigma_0 = -sigma_rel * mean(diag L) / mean(mass); default 1e-8 */
+    int K;            /* number of eigenpairs, 1 <= K <= n */
+    double sigma_rel; /* sigma_0 = -sigma_rel * mean(diag L) / mean(mass); default 1e-8 */
     pn_eigs_method method;
-    int    max_restarts;  /* ARPACK restart limit (iparam[2]); 0 = default 1000 */
+    int max_restarts; /* ARPACK restart limit (iparam[2]); 0 = default 1000 */
 } pn_eigs_opts;
 
 /* K = 64, sigma_rel = 1e-8, PN_EIGS_AUTO, max_restarts 0 (= 1000). */
 void pn_eigs_opts_default(pn_eigs_opts *o);
 
 typedef struct pn_eigs {
-    int     n, K;
-    double *evals;        /* K, ascending, >= 0 */
-    double *evecs;        /* n x K row-major, M-orthonormal */
+    int n, K;
+    double *evals; /* K, ascending, >= 0 */
+    double *evecs; /* n x K row-major, M-orthonormal */
     /* diagnostics */
-    pn_eigs_method method;  /* the method used (DENSE or ARPACK) */
-    int     attempts;       /* 1 = first try succeeded */
-    double  sigma;          /* shift of the successful attempt (ARPACK) */
-    int     iterations;     /* ARPACK restart iterations (iparam[2]) */
-    int     n_op;           /* operator applications (solves) */
-    long    factor_nnz;     /* fill of the CHOLMOD factor of L - sigma M */
-    double  max_residual;   /* max_k ||L phi - lambda M phi||_2 / (||L||_1 ||phi||_2) */
-    double  max_orth_error; /* max |Phi^T M Phi - I| */
-    double  t_factor, t_solve;  /* seconds: factorisation (ARPACK path), eigensolve */
+    pn_eigs_method method;    /* the method used (DENSE or ARPACK) */
+    int attempts;             /* 1 = first try succeeded */
+    double sigma;             /* shift of the successful attempt (ARPACK) */
+    int iterations;           /* ARPACK restart iterations (iparam[2]) */
+    int n_op;                 /* operator applications (solves) */
+    long factor_nnz;          /* fill of the CHOLMOD factor of L - sigma M */
+    double max_residual;      /* max_k ||L phi - lambda M phi||_2 / (||L||_1 ||phi||_2) */
+    double max_orth_error;    /* max |Phi^T M Phi - I| */
+    double t_factor, t_solve; /* seconds: factorisation (ARPACK path), eigensolve */
 } pn_eigs;
 
 /* Computes the K smallest eigenpairs (see the file comment).  L: n x n; mass: n, all > 0 and

@@ -39,8 +39,12 @@ void pn_dropout_forward(pn_real *y, uint8_t *keep, const pn_real *x, long n, dou
         return;
     }
     const pn_real scale = (pn_real)(1.0 / (1.0 - p));
-    const uint64_t thr = (uint64_t)(p * 4294967296.0); /* keep when u32 >= p 2^32 */
-    for (long i = 0; i < n; i++) keep[i] = (uint64_t)pn_rng_u32(rng) >= thr;
+    const uint32_t thr = (uint32_t)(p * 65536.0 + 0.5);   /* keep when a 16-bit draw >= p 2^16 */
+    for (long i = 0; i < n; i += 4) {
+        uint64_t r = pn_rng_u64(rng);                      /* four 16-bit draws per call */
+        for (long j = i; j < i + 4 && j < n; j++, r >>= 16) keep[j] = (uint32_t)(r & 0xffff) >= thr;
+    }
+#pragma omp simd
     for (long i = 0; i < n; i++) y[i] = keep[i] ? x[i] * scale : 0;
 }
 

@@ -51,7 +51,8 @@ void pn_tanh_backward(pn_real *dx, const pn_real *dy, const pn_real *y, long n);
 
 /* Dropout with probability p in [0, 1).  rng == NULL means eval mode: y = x and keep[] = 1.
  * keep: n bytes (1 = kept), written.  The mask stream is drawn from rng in element order
- * (one pn_rng_u32 per element, kept when >= p 2^32), so a given seed gives the same mask. */
+ * (16 bits per element, four per pn_rng_u64: kept when the draw >= round(p 2^16), so p is
+ * realised to 1.5e-5), so a given seed gives the same mask. */
 void pn_dropout_forward(pn_real *y, uint8_t *keep, const pn_real *x, long n, double p, pn_rng *rng);
 void pn_dropout_backward(pn_real *dx, const pn_real *dy, const uint8_t *keep, long n, double p);
 

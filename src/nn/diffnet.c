@@ -164,8 +164,15 @@ static long ws_layout(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, 
     return at;
 }
 
+/* Whether a workspace laid out for configuration a fits a network of configuration b. */
+static int same_layout(const pn_diffnet_config *a, const pn_diffnet_config *b) {
+    return a->C_width == b->C_width && a->C_out == b->C_out && a->n_block == b->n_block &&
+           a->outputs_at == b->outputs_at && a->spectral_s == b->spectral_s;
+}
+
 pn_status pn_diffnet_ws_reserve(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, int K) {
-    if (ws->arena && ws->net == net && nv <= ws->nv_cap && nf <= ws->nf_cap && K <= ws->K_cap)
+    if (ws->arena && same_layout(&ws->cfg, &net->cfg) && nv <= ws->nv_cap && nf <= ws->nf_cap &&
+        K <= ws->K_cap)
         return PN_OK;
     int nvc = nv > ws->nv_cap ? nv : ws->nv_cap;
     int nfc = nf > ws->nf_cap ? nf : ws->nf_cap;
@@ -181,7 +188,7 @@ pn_status pn_diffnet_ws_reserve(pn_diffnet_ws *ws, const pn_diffnet *net, int nv
     ws->nv_cap = nvc;
     ws->nf_cap = nfc;
     ws->K_cap = Kc;
-    ws->net = net;
+    ws->cfg = net->cfg;
     ws_layout(ws, net, nvc, nfc, Kc, ws->arena, ws->keep_arena, &nk);
     return PN_OK;
 }
@@ -222,6 +229,7 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
                                const pn_diffnet_block_cache *c, const pn_real *x_in,
                                const pn_real *theta, const pn_diffnet_block_layout *L,
                                const pn_nn_ops *ops, int C, pn_real *scratch) {
+    (void)x_in; /* saved as the first C columns of h */
     const int nv = ops->nv;
     const long vc = (long)nv * C;
     pn_real *dh = scratch, *dxd = scratch + 3 * vc, *dg = dxd + vc, *du = dg + vc, *dv = du + vc,
@@ -256,7 +264,7 @@ void pn_diffnet_forward(const pn_diffnet *net, pn_real *theta, pn_diffnet_ws *ws
     const pn_diffnet_config *cf = &net->cfg;
     const int nv = ops->nv, nf = ops->nf, C = cf->C_width, Co = cf->C_out, N = cf->n_block;
     const long vc = (long)nv * C;
-    PN_ASSERT(ws->arena && ws->net == net && nv <= ws->nv_cap && nf <= ws->nf_cap &&
+    PN_ASSERT(ws->arena && same_layout(&ws->cfg, cf) && nv <= ws->nv_cap && nf <= ws->nf_cap &&
               ops->K <= ws->K_cap);
     ws->nv = nv;
     ws->nf = nf;

@@ -67,7 +67,8 @@ typedef struct pn_diffnet {
 } pn_diffnet;
 
 /* Registers the network's tensors in P under prefix (e.g. "encoder."; "" for none) and fills net.
- * Fails with PN_ERR_INVALID on a bad configuration (message names the field). */
+ * Fails with PN_ERR_INVALID on a bad configuration (message names the field) or PN_ERR_NOMEM;
+ * P may then hold part of the network's tensors (free it with pn_params_free). */
 pn_status pn_diffnet_init(pn_diffnet *net, const pn_diffnet_config *cfg, pn_params *P,
                           const char *prefix);
 /* Number of scalars the network's outputs hold for a mesh (nv x C_out, nf x C_out or C_out). */
@@ -84,7 +85,7 @@ typedef struct pn_diffnet_block_cache {
 /* Activations and scratch for one forward/backward of one network on one mesh.  Reserve before
  * use; reserving only ever grows it (nothing is allocated per step). */
 typedef struct pn_diffnet_ws {
-    const pn_diffnet *net; /* the network it was reserved for (borrowed) */
+    pn_diffnet_config cfg; /* configuration it was laid out for (widths, blocks, outputs) */
     int nv_cap, nf_cap, K_cap;
     int nv, nf, K;       /* sizes of the last forward */
     const pn_real *x_in; /* input of the last forward (borrowed; must outlive the

@@ -192,12 +192,12 @@ int pn_nn_ops_align_signs(pn_nn_ops *o, const pn_nn_ops *ref) {
 
 void pn_nn_spmm(const pn_nn_sparse *A, const pn_real *X, pn_real *Y, int C, int accumulate) {
     for (int i = 0; i < A->rows; i++) {
-        pn_real *y = Y + (long)i * C;
-        if (!accumulate)
-            for (int c = 0; c < C; c++) y[c] = 0;
+        pn_real *restrict y = Y + (long)i * C;
+        if (!accumulate) memset(y, 0, (size_t)C * sizeof *y);
         for (long k = A->rowptr[i]; k < A->rowptr[i + 1]; k++) {
             const pn_real a = A->val[k];
-            const pn_real *x = X + (long)A->col[k] * C;
+            const pn_real *restrict x = X + (long)A->col[k] * C;
+#pragma omp simd
             for (int c = 0; c < C; c++) y[c] += a * x[c];
         }
     }

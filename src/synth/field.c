@@ -10,7 +10,9 @@
 #include <math.h>
 #include <string.h>
 
-static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+static double dot3(const double *a, const double *b) {
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
 
 static double round_cone(const double *p, const double *a, const double *b, double r1, double r2) {
     double ba[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
@@ -29,7 +31,7 @@ double pn_synth_prim_distance(const pn_synth_identity *id, int i, const double *
     const pn_synth_prim *q = &id->prim[i];
     if (q->kind == PN_SYNTH_PRIM_CONE) return round_cone(p, q->a, q->b, q->r0, q->r1);
     double d[3] = {p[0] - q->a[0], p[1] - q->a[1], p[2] - q->a[2]}, u[3];
-    for (int r = 0; r < 3; r++) u[r] = dot3(q->R + 3 * r, d);      /* u = R (p - c) */
+    for (int r = 0; r < 3; r++) u[r] = dot3(q->R + 3 * r, d); /* u = R (p - c) */
     double s0 = 0, s1 = 0;
     for (int r = 0; r < 3; r++) {
         double e = u[r] / q->ax[r];
@@ -54,8 +56,14 @@ double pn_synth_field(const pn_synth_identity *id, const double *p) {
     }
     double dmin = pn_synth_prim_distance(id, first, p);
     for (int i = 0; i < id->np; i++) {
-        if (i == first) { d[i] = dmin; continue; }
-        if (lb[i] > dmin + 40 * k) { d[i] = HUGE_VAL; continue; }
+        if (i == first) {
+            d[i] = dmin;
+            continue;
+        }
+        if (lb[i] > dmin + 40 * k) {
+            d[i] = HUGE_VAL;
+            continue;
+        }
         d[i] = pn_synth_prim_distance(id, i, p);
         if (d[i] < dmin) dmin = d[i];
     }
@@ -85,8 +93,11 @@ void pn_synth_field_project(const pn_synth_identity *id, double *p, int in_plane
     for (int it = 0; it < iters; it++) {
         double f = pn_synth_field(id, p), g[3];
         if (fabs(f) < tol) return;
-        for (int c = 0; c < 3; c++) {            /* forward differences: O(eps) is plenty */
-            if (in_plane && c == 1) { g[c] = 0; continue; }
+        for (int c = 0; c < 3; c++) { /* forward differences: O(eps) is plenty */
+            if (in_plane && c == 1) {
+                g[c] = 0;
+                continue;
+            }
             double q[3] = {p[0], p[1], p[2]};
             q[c] += eps;
             g[c] = (pn_synth_field(id, q) - f) / eps;
@@ -98,7 +109,7 @@ void pn_synth_field_project(const pn_synth_identity *id, double *p, int in_plane
     }
 }
 
-/* ---- marching tetrahedra ------------------------------------------------------------------- */
+/* ---- marching tetrahedra --------------------------------------------------------------------- */
 
 /* Edge direction index of a corner-bit difference (bit 0 = x, bit 1 = y, bit 2 = z). */
 static const int dir_of_bits[8] = {-1, 0, 1, 3, 2, 4, 5, 6};
@@ -106,10 +117,12 @@ static const int dir_of_bits[8] = {-1, 0, 1, 3, 2, 4, 5, 6};
 typedef struct mt {
     int nx, ny, nz;
     double o[3], h;
-    const float *f;     /* node values (float suffices for signs and interpolation) */
-    int *eidx;          /* nnodes × 7 vertex ids, -1 = none */
-    double *V; int nv, cap_v;
-    int32_t *F; int nf, cap_f;
+    const float *f; /* node values (float suffices for signs and interpolation) */
+    int *eidx;      /* nnodes × 7 vertex ids, -1 = none */
+    double *V;
+    int nv, cap_v;
+    int32_t *F;
+    int nf, cap_f;
 } mt;
 
 static pn_status grow(void **p, int *cap, int need, size_t elem) {
@@ -132,13 +145,19 @@ static void node_pos(const mt *g, long n, double *p) {
 
 /* Vertex on the tet edge between cube corners ca, cb of the cube at node base. */
 static pn_status edge_vertex(mt *g, long base, int ca, int cb, int *out) {
-    if ((ca & cb) != ca) { int t = ca; ca = cb; cb = t; }     /* ca ⊂ cb (Kuhn chains) */
+    if ((ca & cb) != ca) {
+        int t = ca;
+        ca = cb;
+        cb = t;
+    } /* ca ⊂ cb (Kuhn chains) */
     long stride[3] = {1, g->nx, (long)g->nx * g->ny};
     long na = base, nb;
-    for (int c = 0; c < 3; c++) if (ca >> c & 1) na += stride[c];
+    for (int c = 0; c < 3; c++)
+        if (ca >> c & 1) na += stride[c];
     nb = na;
     int d = cb & ~ca;
-    for (int c = 0; c < 3; c++) if (d >> c & 1) nb += stride[c];
+    for (int c = 0; c < 3; c++)
+        if (d >> c & 1) nb += stride[c];
     int *slot = &g->eidx[na * 7 + dir_of_bits[d]];
     if (*slot < 0) {
         pn_status s = grow((void **)&g->V, &g->cap_v, g->nv + 1, 3 * sizeof(double));
@@ -156,12 +175,18 @@ static pn_status edge_vertex(mt *g, long base, int ca, int cb, int *out) {
 static pn_status emit(mt *g, int a, int b, int c) {
     pn_status s = grow((void **)&g->F, &g->cap_f, g->nf + 1, 3 * sizeof(int32_t));
     if (s) return s;
-    g->F[g->nf * 3] = a; g->F[g->nf * 3 + 1] = b; g->F[g->nf * 3 + 2] = c;
+    g->F[g->nf * 3] = a;
+    g->F[g->nf * 3 + 1] = b;
+    g->F[g->nf * 3 + 2] = c;
     g->nf++;
     return PN_OK;
 }
 
-static void corner_xyz(int c, double *p) { p[0] = c & 1; p[1] = c >> 1 & 1; p[2] = c >> 2 & 1; }
+static void corner_xyz(int c, double *p) {
+    p[0] = c & 1;
+    p[1] = c >> 1 & 1;
+    p[2] = c >> 2 & 1;
+}
 
 /* Orientation test on the midpoints of the crossing edges: +1 if the triangle (ea0, ea1),
  * (eb0, eb1), (ec0, ec1) has its normal pointing along D. Exact in doubles (small integers). */
@@ -187,14 +212,24 @@ static pn_status tet(mt *g, long base, const int *cn) {
     int in[4], out[4], ni = 0, no = 0;
     for (int v = 0; v < 4; v++) {
         long n = base;
-        for (int c = 0; c < 3; c++) if (cn[v] >> c & 1) n += stride[c];
+        for (int c = 0; c < 3; c++)
+            if (cn[v] >> c & 1) n += stride[c];
         fv[v] = g->f[n];
-        if (fv[v] < 0) in[ni++] = cn[v]; else out[no++] = cn[v];
+        if (fv[v] < 0)
+            in[ni++] = cn[v];
+        else
+            out[no++] = cn[v];
     }
     if (ni == 0 || no == 0) return PN_OK;
-    double D[3] = {0, 0, 0}, p[3];          /* from the inside corners towards the outside ones */
-    for (int v = 0; v < no; v++) { corner_xyz(out[v], p); for (int c = 0; c < 3; c++) D[c] += p[c] / no; }
-    for (int v = 0; v < ni; v++) { corner_xyz(in[v], p); for (int c = 0; c < 3; c++) D[c] -= p[c] / ni; }
+    double D[3] = {0, 0, 0}, p[3]; /* from the inside corners towards the outside ones */
+    for (int v = 0; v < no; v++) {
+        corner_xyz(out[v], p);
+        for (int c = 0; c < 3; c++) D[c] += p[c] / no;
+    }
+    for (int v = 0; v < ni; v++) {
+        corner_xyz(in[v], p);
+        for (int c = 0; c < 3; c++) D[c] -= p[c] / ni;
+    }
     pn_status s;
     if (ni == 1 || no == 1) {
         int apex = ni == 1 ? in[0] : out[0];
@@ -209,8 +244,12 @@ static pn_status tet(mt *g, long base, const int *cn) {
     int e[8] = {a, c, a, d, b, d, b, c}, q[4];
     for (int k = 0; k < 4; k++)
         if ((s = edge_vertex(g, base, e[2 * k], e[2 * k + 1], &q[k]))) return s;
-    int sgn = mid_orient(e, D);   /* orientation of (ac, ad, bd), hence of the quad's cycle */
-    if (sgn < 0) { int t = q[1]; q[1] = q[3]; q[3] = t; }
+    int sgn = mid_orient(e, D); /* orientation of (ac, ad, bd), hence of the quad's cycle */
+    if (sgn < 0) {
+        int t = q[1];
+        q[1] = q[3];
+        q[3] = t;
+    }
     double *V = g->V, l02 = 0, l13 = 0;
     for (int k = 0; k < 3; k++) {
         double x = V[q[0] * 3 + k] - V[q[2] * 3 + k], y = V[q[1] * 3 + k] - V[q[3] * 3 + k];
@@ -254,16 +293,21 @@ pn_status pn_synth_polygonise(pn_mesh *m, const pn_synth_identity *id, double h,
     }
     if (nn > (1L << 26))
         return PN_FAIL(PN_ERR_INVALID, "synth: grid of %ld nodes (spacing %g) is too large", nn, h);
-    g.nx = dims[0]; g.ny = dims[1]; g.nz = dims[2];
+    g.nx = dims[0];
+    g.ny = dims[1];
+    g.nz = dims[2];
     pn_status s = PN_OK;
     float *f = pn_malloc_array((size_t)nn, sizeof(float));
     g.eidx = pn_malloc_array((size_t)nn * 7, sizeof(int));
-    if (!f || !g.eidx) { s = PN_ERR_NOMEM; goto fail; }
+    if (!f || !g.eidx) {
+        s = PN_ERR_NOMEM;
+        goto fail;
+    }
     for (long n = 0; n < nn; n++) {
         double p[3];
         node_pos(&g, n, p);
         float v = (float)pn_synth_field(id, p);
-        if (v == 0) v = 1e-20f;                  /* no node exactly on the surface */
+        if (v == 0) v = 1e-20f; /* no node exactly on the surface */
         f[n] = v;
     }
     g.f = f;

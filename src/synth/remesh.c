@@ -15,9 +15,11 @@
 
 typedef struct dm {
     const pn_synth_identity *id;
-    double   L;
-    double  *V;  int nv, cap_v;
-    int32_t *F;  int nf, cap_f;
+    double L;
+    double *V;
+    int nv, cap_v;
+    int32_t *F;
+    int nf, cap_f;
     int *vf_start, *vf, *deg, *lock, cap_csr, cap_lock;
     unsigned char *bnd;
     int stamp;
@@ -40,17 +42,21 @@ static double dist2(const double *a, const double *b) {
 }
 
 static void tri_normal(double *n, const double *a, const double *b, const double *c) {
-    double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]},
+           w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
     n[0] = u[1] * w[2] - u[2] * w[1];
     n[1] = u[2] * w[0] - u[0] * w[2];
     n[2] = u[0] * w[1] - u[1] * w[0];
 }
 
-static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+static double dot3(const double *a, const double *b) {
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
 
 /* Angle at a of triangle (a, b, c), radians. */
 static double angle_at(const double *a, const double *b, const double *c) {
-    double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]},
+           w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
     double n[3];
     tri_normal(n, a, b, c);
     return atan2(sqrt(dot3(n, n)), dot3(u, w));
@@ -83,7 +89,7 @@ static pn_status rebuild(dm *d) {
         if (d->F[3 * f] >= 0)
             for (int k = 0; k < 3; k++) d->vf_start[d->F[3 * f + k] + 1]++;
     for (int v = 0; v < d->nv; v++) d->vf_start[v + 1] += d->vf_start[v];
-    int *fill = d->deg;   /* reuse as a cursor, then overwrite with degrees */
+    int *fill = d->deg; /* reuse as a cursor, then overwrite with degrees */
     for (int v = 0; v < d->nv; v++) fill[v] = d->vf_start[v];
     for (int f = 0; f < d->nf; f++)
         if (d->F[3 * f] >= 0)
@@ -98,13 +104,21 @@ static pn_status rebuild(dm *d) {
                 if (w == v) continue;
                 int j = 0;
                 while (j < n && nb[j] != w) j++;
-                if (j == n) { if (n == 64) { over = 1; continue; } nb[n] = w; cnt[n++] = 0; }
+                if (j == n) {
+                    if (n == 64) {
+                        over = 1;
+                        continue;
+                    }
+                    nb[n] = w;
+                    cnt[n++] = 0;
+                }
                 cnt[j]++;
             }
         }
         d->deg[v] = over ? 64 : n;
         d->bnd[v] = 0;
-        for (int j = 0; j < n; j++) if (cnt[j] == 1) d->bnd[v] = 1;
+        for (int j = 0; j < n; j++)
+            if (cnt[j] == 1) d->bnd[v] = 1;
     }
     return PN_OK;
 }
@@ -152,13 +166,16 @@ static pn_status add_vertex(dm *d, const double *p) {
 static pn_status add_face(dm *d, int a, int b, int c) {
     pn_status s = grow((void **)&d->F, &d->cap_f, d->nf + 1, 3 * sizeof(int32_t));
     if (s) return s;
-    d->F[3 * d->nf] = a; d->F[3 * d->nf + 1] = b; d->F[3 * d->nf + 2] = c;
+    d->F[3 * d->nf] = a;
+    d->F[3 * d->nf + 1] = b;
+    d->F[3 * d->nf + 2] = c;
     d->nf++;
     return PN_OK;
 }
 
 static void replace_vertex(int32_t *t, int from, int to) {
-    for (int k = 0; k < 3; k++) if (t[k] == from) t[k] = to;
+    for (int k = 0; k < 3; k++)
+        if (t[k] == from) t[k] = to;
 }
 
 static void project(const dm *d, double *p, int on_boundary) {
@@ -166,7 +183,7 @@ static void project(const dm *d, double *p, int on_boundary) {
     pn_synth_field_project(d->id, p, on_boundary && d->id->skel->open, 3);
 }
 
-/* ---- split ---------------------------------------------------------------------------------- */
+/* ---- split ----------------------------------------------------------------------------------- */
 
 static pn_status split_pass(dm *d, double hi, int *count) {
     pn_status s;
@@ -184,13 +201,15 @@ static pn_status split_pass(dm *d, double hi, int *count) {
             project(d, p, k == 1);
             if ((s = add_vertex(d, p))) return s;
             int m = d->nv - 1;
-            replace_vertex(&d->F[3 * f], b, m);                     /* (a, m, c) */
-            if ((s = add_face(d, m, b, c))) return s;               /* (m, b, c) */
-            lock_v(d, a); lock_v(d, b); lock_v(d, c);
+            replace_vertex(&d->F[3 * f], b, m);       /* (a, m, c) */
+            if ((s = add_face(d, m, b, c))) return s; /* (m, b, c) */
+            lock_v(d, a);
+            lock_v(d, b);
+            lock_v(d, c);
             if (k == 2) {
                 int g = fs[0] == f ? fs[1] : fs[0], dd = fs[0] == f ? opp[1] : opp[0];
-                replace_vertex(&d->F[3 * g], a, m);                 /* (b, a, d) -> (b, m, d) */
-                if ((s = add_face(d, m, a, dd))) return s;          /* (m, a, d) */
+                replace_vertex(&d->F[3 * g], a, m);        /* (b, a, d) -> (b, m, d) */
+                if ((s = add_face(d, m, a, dd))) return s; /* (m, a, d) */
                 lock_v(d, dd);
             }
             ++*count;
@@ -199,9 +218,12 @@ static pn_status split_pass(dm *d, double hi, int *count) {
     return PN_OK;
 }
 
-/* ---- collapse ------------------------------------------------------------------------------- */
+/* ---- collapse -------------------------------------------------------------------------------- */
 
-typedef struct cand { double len; int a, b; } cand;
+typedef struct cand {
+    double len;
+    int a, b;
+} cand;
 
 static int cand_cmp(const void *x, const void *y) {
     const cand *p = x, *q = y;
@@ -216,7 +238,10 @@ static int try_collapse(dm *d, int a, int b, double max_len) {
     if (k < 1 || k > 2) return 0;
     int be = k == 1, u = a, v = b;
     if (d->bnd[a] && d->bnd[b] && !be) return 0;
-    if (d->bnd[u] && !d->bnd[v]) { u = b; v = a; }
+    if (d->bnd[u] && !d->bnd[v]) {
+        u = b;
+        v = a;
+    }
     for (int j = 0; j < k; j++) {
         if (locked(d, opp[j])) return 0;
         if (d->deg[opp[j]] <= 3) return 0;
@@ -225,15 +250,20 @@ static int try_collapse(dm *d, int a, int b, double max_len) {
     if (nu >= 64 || nvv >= 64) return 0;
     int common = 0;
     for (int i = 0; i < nu; i++)
-        for (int j = 0; j < nvv; j++) if (ru[i] == rv[j]) common++;
+        for (int j = 0; j < nvv; j++)
+            if (ru[i] == rv[j]) common++;
     if (common != k) return 0;
     double x[3];
     const double *pu = &d->V[3 * u], *pv = &d->V[3 * v];
-    if (d->bnd[v] && !be) memcpy(x, pv, sizeof x);
-    else for (int c = 0; c < 3; c++) x[c] = 0.5 * (pu[c] + pv[c]);   /* projected by relax */
+    if (d->bnd[v] && !be)
+        memcpy(x, pv, sizeof x);
+    else
+        for (int c = 0; c < 3; c++) x[c] = 0.5 * (pu[c] + pv[c]); /* projected by relax */
     if (max_len > 0) {
-        for (int i = 0; i < nu; i++) if (dist2(x, &d->V[3 * ru[i]]) > max_len * max_len) return 0;
-        for (int j = 0; j < nvv; j++) if (dist2(x, &d->V[3 * rv[j]]) > max_len * max_len) return 0;
+        for (int i = 0; i < nu; i++)
+            if (dist2(x, &d->V[3 * ru[i]]) > max_len * max_len) return 0;
+        for (int j = 0; j < nvv; j++)
+            if (dist2(x, &d->V[3 * rv[j]]) > max_len * max_len) return 0;
     }
     int ends[2] = {u, v};
     for (int e = 0; e < 2; e++) {
@@ -255,11 +285,14 @@ static int try_collapse(dm *d, int a, int b, double max_len) {
     /* apply: faces of u holding v die, the others take v */
     for (int i = d->vf_start[u]; i < d->vf_start[u + 1]; i++) {
         int32_t *t = &d->F[3 * d->vf[i]];
-        if (t[0] == v || t[1] == v || t[2] == v) t[0] = -1;
-        else replace_vertex(t, u, v);
+        if (t[0] == v || t[1] == v || t[2] == v)
+            t[0] = -1;
+        else
+            replace_vertex(t, u, v);
     }
     memcpy(&d->V[3 * v], x, sizeof x);
-    lock_v(d, u); lock_v(d, v);
+    lock_v(d, u);
+    lock_v(d, v);
     for (int i = 0; i < nu; i++) lock_v(d, ru[i]);
     for (int j = 0; j < nvv; j++) lock_v(d, rv[j]);
     return 1;
@@ -276,7 +309,7 @@ static pn_status collapse_pass(dm *d, double lo, double max_len, int *count) {
             int a = d->F[3 * f + i], b = d->F[3 * f + (i + 1) % 3];
             double l2 = dist2(&d->V[3 * a], &d->V[3 * b]);
             if (l2 >= lo * lo) continue;
-            if (a > b) {   /* keep each interior edge once (from its a < b half); boundary always */
+            if (a > b) { /* keep each interior edge once (from its a < b half); boundary always */
                 int fs[3], opp[3];
                 if (edge_faces(d, a, b, fs, opp) != 1) continue;
             }
@@ -292,7 +325,7 @@ static pn_status collapse_pass(dm *d, double lo, double max_len, int *count) {
     return PN_OK;
 }
 
-/* ---- flips ---------------------------------------------------------------------------------- */
+/* ---- flips ----------------------------------------------------------------------------------- */
 
 static int target_deg(const dm *d, int v) { return d->bnd[v] ? 4 : 6; }
 
@@ -309,17 +342,21 @@ static void flip_pass(dm *d, int mode, int *count) {
             if (locked(d, e) || e == c) continue;
             if (d->deg[a] <= 3 || d->deg[b] <= 3) continue;
             int rc[64], nrc = ring(d, c, rc, 64), dup = 0;
-            for (int j = 0; j < nrc; j++) if (rc[j] == e) dup = 1;
+            for (int j = 0; j < nrc; j++)
+                if (rc[j] == e) dup = 1;
             if (dup) continue;
             const double *A = &d->V[3 * a], *B = &d->V[3 * b], *C = &d->V[3 * c], *E = &d->V[3 * e];
             if (mode == 0) {
-                int ta = target_deg(d, a), tb = target_deg(d, b), tc = target_deg(d, c), te = target_deg(d, e);
-                int before = abs(d->deg[a] - ta) + abs(d->deg[b] - tb) + abs(d->deg[c] - tc) + abs(d->deg[e] - te);
-                int after = abs(d->deg[a] - 1 - ta) + abs(d->deg[b] - 1 - tb) + abs(d->deg[c] + 1 - tc) +
-                            abs(d->deg[e] + 1 - te);
+                int ta = target_deg(d, a), tb = target_deg(d, b), tc = target_deg(d, c),
+                    te = target_deg(d, e);
+                int before = abs(d->deg[a] - ta) + abs(d->deg[b] - tb) + abs(d->deg[c] - tc) +
+                             abs(d->deg[e] - te);
+                int after = abs(d->deg[a] - 1 - ta) + abs(d->deg[b] - 1 - tb) +
+                            abs(d->deg[c] + 1 - tc) + abs(d->deg[e] + 1 - te);
                 if (after >= before) continue;
             } else {
-                if (angle_at(C, A, B) + angle_at(E, B, A) <= 3.14159265358979323846 + 1e-9) continue;
+                if (angle_at(C, A, B) + angle_at(E, B, A) <= 3.14159265358979323846 + 1e-9)
+                    continue;
             }
             /* new faces (a, e, c) and (e, b, c); both must agree with the old surface */
             double nf_[3], ng[3], n1[3], n2[3], avg[3];
@@ -337,15 +374,22 @@ static void flip_pass(dm *d, int mode, int *count) {
             double cos_old = lf > 0 && lg > 0 ? dot3(nf_, ng) / (lf * lg) : -1;
             if (cos_new < 0.7 && cos_new < cos_old) continue;
             int32_t *tf = &d->F[3 * f], *tg = &d->F[3 * g];
-            tf[0] = a; tf[1] = e; tf[2] = c;
-            tg[0] = e; tg[1] = b; tg[2] = c;
-            lock_v(d, a); lock_v(d, b); lock_v(d, c); lock_v(d, e);
+            tf[0] = a;
+            tf[1] = e;
+            tf[2] = c;
+            tg[0] = e;
+            tg[1] = b;
+            tg[2] = c;
+            lock_v(d, a);
+            lock_v(d, b);
+            lock_v(d, c);
+            lock_v(d, e);
             ++*count;
         }
     }
 }
 
-/* ---- relaxation ----------------------------------------------------------------------------- */
+/* ---- relaxation ------------------------------------------------------------------------------ */
 
 static pn_status relax_pass(dm *d, double lambda) {
     double *P = pn_malloc_array((size_t)d->nv * 3 + 1, sizeof(double));
@@ -358,7 +402,7 @@ static pn_status relax_pass(dm *d, double lambda) {
         double q[3] = {0, 0, 0}, nrm[3] = {0, 0, 0};
         int m = 0;
         for (int j = 0; j < n; j++) {
-            if (d->bnd[v]) {   /* boundary: only the two boundary neighbours */
+            if (d->bnd[v]) { /* boundary: only the two boundary neighbours */
                 int fs[3], opp[3];
                 if (edge_faces(d, v, r[j], fs, opp) != 1) continue;
             }
@@ -388,7 +432,7 @@ static pn_status relax_pass(dm *d, double lambda) {
     return PN_OK;
 }
 
-/* ---- compaction ----------------------------------------------------------------------------- */
+/* ---- compaction ------------------------------------------------------------------------------ */
 
 /* Drops dead faces and unreferenced vertices; keep_largest: only the largest edge-connected
  * component (by faces; the first such on ties). */
@@ -396,7 +440,10 @@ static pn_status compact(dm *d, int keep_largest) {
     pn_status s = PN_OK;
     int nf = 0;
     for (int f = 0; f < d->nf; f++)
-        if (d->F[3 * f] >= 0) { memmove(&d->F[3 * nf], &d->F[3 * f], 3 * sizeof(int32_t)); nf++; }
+        if (d->F[3 * f] >= 0) {
+            memmove(&d->F[3 * nf], &d->F[3 * f], 3 * sizeof(int32_t));
+            nf++;
+        }
     d->nf = nf;
     int *map = pn_malloc_array((size_t)d->nv + 1, sizeof(int));
     int *comp = NULL;
@@ -410,10 +457,18 @@ static pn_status compact(dm *d, int keep_largest) {
                 int x = d->F[3 * f], y = d->F[3 * f + k];
                 while (par[x] != x) x = par[x] = par[par[x]];
                 while (par[y] != y) y = par[y] = par[par[y]];
-                if (x != y) { if (x < y) par[y] = x; else par[x] = y; }
+                if (x != y) {
+                    if (x < y)
+                        par[y] = x;
+                    else
+                        par[x] = y;
+                }
             }
         comp = pn_calloc((size_t)d->nv + 1, sizeof(int));
-        if (!comp) { s = PN_ERR_NOMEM; goto done; }
+        if (!comp) {
+            s = PN_ERR_NOMEM;
+            goto done;
+        }
         int best = -1;
         for (int f = 0; f < nf; f++) {
             int x = d->F[3 * f];
@@ -424,7 +479,10 @@ static pn_status compact(dm *d, int keep_largest) {
         for (int f = 0; f < nf; f++) {
             int x = d->F[3 * f];
             while (par[x] != x) x = par[x];
-            if (x == best) { memmove(&d->F[3 * k], &d->F[3 * f], 3 * sizeof(int32_t)); k++; }
+            if (x == best) {
+                memmove(&d->F[3 * k], &d->F[3 * f], 3 * sizeof(int32_t));
+                k++;
+            }
         }
         nf = d->nf = k;
     }
@@ -449,7 +507,7 @@ done:
     return s;
 }
 
-/* ---- driver --------------------------------------------------------------------------------- */
+/* ---- driver ---------------------------------------------------------------------------------- */
 
 static pn_status pass_begin(dm *d) {
     d->stamp++;
@@ -462,9 +520,12 @@ pn_status pn_synth_remesh(pn_mesh *m, const pn_synth_identity *id, double L, int
     memset(&d, 0, sizeof d);
     d.id = id;
     d.L = L;
-    d.V = m->V; d.nv = d.cap_v = m->nv;
-    d.F = m->F; d.nf = d.cap_f = m->nf;
-    m->V = NULL; m->F = NULL;
+    d.V = m->V;
+    d.nv = d.cap_v = m->nv;
+    d.F = m->F;
+    d.nf = d.cap_f = m->nf;
+    m->V = NULL;
+    m->F = NULL;
     pn_status s;
     int n;
     PN_TRY(grow((void **)&d.lock, &d.cap_lock, d.nv + 1, sizeof(int)));
@@ -484,7 +545,7 @@ pn_status pn_synth_remesh(pn_mesh *m, const pn_synth_identity *id, double L, int
             if (!n) break;
         }
         PN_TRY(compact(&d, 0));
-        for (int r = 0; r < 3; r++) {
+        for (int r = 0; r < 6; r++) {
             PN_TRY(pass_begin(&d));
             flip_pass(&d, 0, &n);
             if (!n) break;
@@ -516,7 +577,8 @@ pn_status pn_synth_remesh(pn_mesh *m, const pn_synth_identity *id, double L, int
             if (worst >= amin) continue;
             /* shortest edge is opposite the smallest angle */
             int ks = 0;
-            for (int k = 1; k < 3; k++) if (ang[k] < ang[ks]) ks = k;
+            for (int k = 1; k < 3; k++)
+                if (ang[k] < ang[ks]) ks = k;
             int a = t[(ks + 1) % 3], b = t[(ks + 2) % 3];
             fixed += try_collapse(&d, a, b, 2.0 * L);
         }
@@ -531,13 +593,24 @@ pn_status pn_synth_remesh(pn_mesh *m, const pn_synth_identity *id, double L, int
         if (!n) break;
     }
     PN_TRY(compact(&d, 1));
-    m->nv = d.nv; m->nf = d.nf;
-    m->V = d.V; m->F = d.F;
-    pn_free(d.vf_start); pn_free(d.vf); pn_free(d.deg); pn_free(d.lock); pn_free(d.bnd);
+    m->nv = d.nv;
+    m->nf = d.nf;
+    m->V = d.V;
+    m->F = d.F;
+    pn_free(d.vf_start);
+    pn_free(d.vf);
+    pn_free(d.deg);
+    pn_free(d.lock);
+    pn_free(d.bnd);
     return PN_OK;
 fail:
-    pn_free(d.V); pn_free(d.F);
-    pn_free(d.vf_start); pn_free(d.vf); pn_free(d.deg); pn_free(d.lock); pn_free(d.bnd);
+    pn_free(d.V);
+    pn_free(d.F);
+    pn_free(d.vf_start);
+    pn_free(d.vf);
+    pn_free(d.deg);
+    pn_free(d.lock);
+    pn_free(d.bnd);
     memset(m, 0, sizeof *m);
     return s == PN_ERR_NOMEM ? PN_FAIL(s, "synth: out of memory remeshing") : s;
 }
@@ -550,7 +623,8 @@ void pn_synth_quality_of(pn_synth_quality *q, const pn_mesh *m, double L) {
         const double *P[3];
         for (int k = 0; k < 3; k++) P[k] = &m->V[3 * m->F[3 * f + k]];
         for (int k = 0; k < 3; k++) {
-            double a = angle_at(P[k], P[(k + 1) % 3], P[(k + 2) % 3]) * 180 / 3.14159265358979323846;
+            double a =
+                angle_at(P[k], P[(k + 1) % 3], P[(k + 2) % 3]) * 180 / 3.14159265358979323846;
             if (a < q->min_angle_deg) q->min_angle_deg = a;
             se += sqrt(dist2(P[k], P[(k + 1) % 3]));
         }

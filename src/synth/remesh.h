@@ -18,9 +18,9 @@
 #include "synth/skeleton.h"
 
 typedef struct pn_synth_quality {
-    double min_angle_deg;   /* smallest triangle angle */
-    double min_area_rel;    /* smallest triangle area / (√3/4 L²) */
-    double mean_edge;       /* metres */
+    double min_angle_deg; /* smallest triangle angle */
+    double min_area_rel;  /* smallest triangle area / (√3/4 L²) */
+    double mean_edge;     /* metres */
 } pn_synth_quality;
 
 /* Remeshes *m in place (its V and F are replaced; m must come from pn_synth_polygonise of id or

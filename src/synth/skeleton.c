@@ -16,6 +16,9 @@
 
 /* ---- hand ------------------------------------------------------------------------------------ */
 
+/* The tables are aligned by hand. */
+// clang-format off
+
 enum { H_PALM, H_THUMB1, H_THUMB2, H_THUMB3, H_INDEX1, H_INDEX2, H_INDEX3, H_MIDDLE1, H_MIDDLE2,
        H_MIDDLE3, H_RING1, H_RING2, H_RING3, H_PINKY1, H_PINKY2, H_PINKY3, H_NBONES };
 
@@ -35,26 +38,26 @@ static const char *const hand_parts[] = {"palm", "thumb", "index", "middle", "ri
 static const pn_synth_bone_def hand_bones[H_NBONES] = {
     {"palm", -1, 0, 0, {0, 0, 0}, {0, 1, 0}, 0.082, 0, 0, 1, 6,
      {{PN_SYNTH_PRIM_CONE, {0, -0.070, 0}, {0, -0.004, 0}, 0.0225, 0.0235},       /* wrist stub */
-      {PN_SYNTH_PRIM_CONE, {-0.016, 0.006, 0}, {-0.027, 0.080, 0}, 0.0125, 0.0110}, /* index mc */
-      {PN_SYNTH_PRIM_CONE, {-0.005, 0.006, 0}, {-0.009, 0.082, 0}, 0.0125, 0.0115}, /* middle */
-      {PN_SYNTH_PRIM_CONE, {0.006, 0.006, 0}, {0.009, 0.078, 0}, 0.0120, 0.0110},   /* ring */
-      {PN_SYNTH_PRIM_CONE, {0.015, 0.006, 0}, {0.026, 0.070, 0}, 0.0115, 0.0100},   /* pinky */
+      {PN_SYNTH_PRIM_CONE, {-0.018, 0.006, 0}, {-0.030, 0.080, 0}, 0.0125, 0.0110}, /* index mc */
+      {PN_SYNTH_PRIM_CONE, {-0.006, 0.006, 0}, {-0.010, 0.082, 0}, 0.0125, 0.0115}, /* middle */
+      {PN_SYNTH_PRIM_CONE, {0.006, 0.006, 0}, {0.010, 0.078, 0}, 0.0120, 0.0110},   /* ring */
+      {PN_SYNTH_PRIM_CONE, {0.017, 0.006, 0}, {0.0285, 0.070, 0}, 0.0115, 0.0100},  /* pinky */
       ELL(-0.021, 0.028, -0.003, 0.015, 0.024, 0.011)},                            /* thenar pad */
      {0, 0}, {0, 0}, {0, 0}},
-    {"thumb1", H_PALM, 1, 0, {-0.018, 0.010, -0.006}, {-0.64, 0.75, -0.16}, 0.042, 1, 1, 0, 1,
-     {SEG(0.0125, 0.0105)}, {-10, 40}, {-25, 25}, {0, 0}},
-    {"thumb2", H_THUMB1, 1, 1, {0, 0, 0}, {-0.64, 0.75, -0.16}, 0.032, 1, 1, 0, 1,
-     {SEG(0.0100, 0.0092)}, {-10, 55}, {0, 0}, {0, 0}},
-    {"thumb3", H_THUMB2, 1, 1, {0, 0, 0}, {-0.64, 0.75, -0.16}, 0.027, 1, 1, 0, 1,
-     {SEG(0.0090, 0.0078)}, {-10, 75}, {0, 0}, {0, 0}},
-    FINGER("index", H_INDEX1, 2, 2, -0.027, 0.080, -0.242, 0.970, 0.040, 0.025, 0.021,
-           0.0088, 0.0082, 0.0076, 0.0068),
-    FINGER("middle", H_MIDDLE1, 3, 3, -0.009, 0.082, -0.070, 0.998, 0.045, 0.028, 0.022,
-           0.0090, 0.0084, 0.0078, 0.0070),
-    FINGER("ring", H_RING1, 4, 4, 0.009, 0.078, 0.105, 0.995, 0.042, 0.026, 0.021,
-           0.0085, 0.0080, 0.0074, 0.0067),
-    FINGER("pinky", H_PINKY1, 5, 5, 0.026, 0.070, 0.276, 0.961, 0.033, 0.020, 0.018,
-           0.0078, 0.0073, 0.0068, 0.0061),
+    {"thumb1", H_PALM, 1, 0, {-0.018, 0.010, -0.006}, {-0.72, 0.68, -0.16}, 0.042, 1, 1, 0, 1,
+     {SEG(0.0120, 0.0100)}, {-10, 40}, {-25, 25}, {0, 0}},
+    {"thumb2", H_THUMB1, 1, 1, {0, 0, 0}, {-0.72, 0.68, -0.16}, 0.032, 1, 1, 0, 1,
+     {SEG(0.0095, 0.0088)}, {-10, 55}, {0, 0}, {0, 0}},
+    {"thumb3", H_THUMB2, 1, 1, {0, 0, 0}, {-0.72, 0.68, -0.16}, 0.027, 1, 1, 0, 1,
+     {SEG(0.0086, 0.0074)}, {-10, 75}, {0, 0}, {0, 0}},
+    FINGER("index", H_INDEX1, 2, 2, -0.030, 0.080, -0.242, 0.970, 0.040, 0.025, 0.021,
+           0.0082, 0.0076, 0.0071, 0.0063),
+    FINGER("middle", H_MIDDLE1, 3, 3, -0.010, 0.082, -0.070, 0.998, 0.045, 0.028, 0.022,
+           0.0084, 0.0078, 0.0073, 0.0065),
+    FINGER("ring", H_RING1, 4, 4, 0.010, 0.078, 0.105, 0.995, 0.042, 0.026, 0.021,
+           0.0079, 0.0074, 0.0069, 0.0062),
+    FINGER("pinky", H_PINKY1, 5, 5, 0.0285, 0.070, 0.276, 0.961, 0.033, 0.020, 0.018,
+           0.0073, 0.0068, 0.0063, 0.0057),
 };
 
 static const pn_synth_named_pose_def hand_named[] = {
@@ -69,13 +72,13 @@ static const pn_synth_named_pose_def hand_named[] = {
 static const pn_synth_skeleton hand_skeleton = {
     "hand", H_NBONES, hand_bones, 6, hand_parts,
     6, 3,
-    {0.92, 1.08}, 0.06, 0.06, 0.05, 0.05,
+    {0.92, 1.08}, 0.06, 0.05, 0.04, 0.04,
     {0, 0, 1},
-    0.0020, 0.0040,
+    0.0015, 0.0040,
     1, -0.030,
     0.8,
     (int)(sizeof hand_named / sizeof hand_named[0]), hand_named,
-    1000, 0.0355, 1.6,
+    1000, 0.0355, 1.3,
 };
 
 /* ---- body ------------------------------------------------------------------------------------ */
@@ -92,7 +95,7 @@ static const char *const body_parts[] = {"torso", "head", "larm", "rarm", "lleg"
     {nm "2", first, part, 1, {0, 0, 0}, {s * 0.766, -0.643, 0}, 0.26, 1, 1, 0, 1,                 \
      {SEG(0.038, 0.030)}, {-130, 0}, {0, 0}, {-60, 60}},                                          \
     {nm "3", first + 1, part, 1, {0, 0, 0}, {s * 0.766, -0.643, 0}, 0.18, 1, 1, 0, 1,             \
-     {ELL(0, 0.085, 0, 0.021, 0.095, 0.045)}, {-60, 60}, {-20, 20}, {0, 0}}
+     {ELL(0, 0.085, 0, 0.026, 0.095, 0.045)}, {-60, 60}, {-20, 20}, {0, 0}}
 #define LEG(nm, first, part, s, abdlo, abdhi)                                                     \
     {nm "1", B_PELVIS, part, 0, {s * 0.090, -0.030, 0}, {s * 0.04, -1, 0}, 0.43, 2, 2, 0, 1,      \
      {SEG(0.078, 0.052)}, {-110, 30}, {abdlo, abdhi}, {-30, 30}},                                 \
@@ -140,6 +143,8 @@ static const pn_synth_skeleton body_skeleton = {
     2000, 1.72, 1.25,
 };
 
+// clang-format on
+
 const pn_synth_skeleton *pn_synth_skeleton_get(pn_synth_kind kind) {
     return kind == PN_SYNTH_BODY ? &body_skeleton : &hand_skeleton;
 }
@@ -156,12 +161,14 @@ int pn_synth_part_index(const pn_synth_skeleton *skel, const char *name) {
     return -1;
 }
 
-/* ---- identities -------------------------------------------------------------------------------- */
+/* ---- identities ------------------------------------------------------------------------------ */
 
 static void normalize3(double *v) {
     double n = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
     PN_ASSERT(n > 0);
-    v[0] /= n; v[1] /= n; v[2] /= n;
+    v[0] /= n;
+    v[1] /= n;
+    v[2] /= n;
 }
 
 /* F (row-major, columns x y z) from direction d and reference up. */
@@ -172,7 +179,11 @@ static void make_frame(double *F, const double *dir, const double *up) {
     double z[3] = {up[0] - u * y[0], up[1] - u * y[1], up[2] - u * y[2]};
     normalize3(z);
     double x[3] = {y[1] * z[2] - y[2] * z[1], y[2] * z[0] - y[0] * z[2], y[0] * z[1] - y[1] * z[0]};
-    for (int r = 0; r < 3; r++) { F[r * 3 + 0] = x[r]; F[r * 3 + 1] = y[r]; F[r * 3 + 2] = z[r]; }
+    for (int r = 0; r < 3; r++) {
+        F[r * 3 + 0] = x[r];
+        F[r * 3 + 1] = y[r];
+        F[r * 3 + 2] = z[r];
+    }
 }
 
 static void frame_apply(double *out, const double *F, const double *o, const double *local) {
@@ -183,7 +194,8 @@ static void frame_apply(double *out, const double *F, const double *o, const dou
 void pn_synth_identity_make(pn_synth_identity *id, const pn_synth_skeleton *skel, uint64_t seed,
                             int index) {
     PN_ASSERT(skel->nbones <= PN_SYNTH_MAX_BONES);
-    PN_ASSERT(skel->n_len_groups <= PN_SYNTH_MAX_GROUPS && skel->n_rad_groups <= PN_SYNTH_MAX_GROUPS);
+    PN_ASSERT(skel->n_len_groups <= PN_SYNTH_MAX_GROUPS &&
+              skel->n_rad_groups <= PN_SYNTH_MAX_GROUPS);
     memset(id, 0, sizeof *id);
     id->skel = skel;
     id->nb = skel->nbones;
@@ -266,7 +278,7 @@ void pn_synth_identity_make(pn_synth_identity *id, const pn_synth_skeleton *skel
     id->cut_y = skel->cut_y * id->len_f[skel->bones[0].len_group];
 }
 
-/* ---- poses ------------------------------------------------------------------------------------ */
+/* ---- poses ----------------------------------------------------------------------------------- */
 
 void pn_synth_pose_rest(pn_synth_pose *p) { memset(p, 0, sizeof *p); }
 
@@ -322,12 +334,12 @@ void pn_synth_bone_transforms(double *A, double *t, const pn_synth_identity *id,
         for (int i = 0; i < 3; i++)
             for (int j = 0; j < 3; j++) Ft[i * 3 + j] = F[j * 3 + i];
         matmul3(W, F, Q);
-        matmul3(W, W, Ft);                                   /* W = F Q Fᵀ */
+        matmul3(W, W, Ft); /* W = F Q Fᵀ */
         const double *h = id->head[b];
-        double c[3];                                         /* c = h - W h */
+        double c[3]; /* c = h - W h */
         for (int i = 0; i < 3; i++)
             c[i] = h[i] - (W[i * 3] * h[0] + W[i * 3 + 1] * h[1] + W[i * 3 + 2] * h[2]);
-        if (fl == 0 && ab == 0 && tw == 0) {                 /* a joint at rest is exactly I */
+        if (fl == 0 && ab == 0 && tw == 0) { /* a joint at rest is exactly I */
             static const double I[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
             memcpy(W, I, sizeof W);
             c[0] = c[1] = c[2] = 0;
@@ -339,8 +351,8 @@ void pn_synth_bone_transforms(double *A, double *t, const pn_synth_identity *id,
             memcpy(tb, c, sizeof c);
         } else {
             const double *Ap = A + par * 9, *tp = t + par * 3;
-            matmul3(Ab, Ap, W);                              /* A_b = A_p W */
-            for (int i = 0; i < 3; i++)                      /* t_b = A_p c + t_p */
+            matmul3(Ab, Ap, W);         /* A_b = A_p W */
+            for (int i = 0; i < 3; i++) /* t_b = A_p c + t_p */
                 tb[i] = Ap[i * 3] * c[0] + Ap[i * 3 + 1] * c[1] + Ap[i * 3 + 2] * c[2] + tp[i];
         }
     }

@@ -9,7 +9,7 @@
 #include <math.h>
 #include <string.h>
 
-static int is_ancestor(const pn_synth_skeleton *sk, int a, int b) {   /* a is b or above it */
+static int is_ancestor(const pn_synth_skeleton *sk, int a, int b) { /* a is b or above it */
     for (; b >= 0; b = sk->bones[b].parent)
         if (b == a) return 1;
     return 0;
@@ -29,7 +29,8 @@ static int bone_class(const pn_synth_identity *id, const double *p, double tau) 
     double db[PN_SYNTH_MAX_BONES];
     int best = pn_synth_bone_distances(id, p, db), cur = best;
     for (int b = 0; b < id->nb; b++)
-        if (db[b] - db[best] < tau && !is_ancestor(id->skel, cur, b) && !is_ancestor(id->skel, b, cur))
+        if (db[b] - db[best] < tau && !is_ancestor(id->skel, cur, b) &&
+            !is_ancestor(id->skel, b, cur))
             cur = lca(id->skel, cur, b);
     return cur;
 }
@@ -52,7 +53,9 @@ pn_status pn_synth_skin_init(pn_synth_skin *s, const pn_mesh *rest, const pn_syn
         pn_synth_skin_free(s);
         return PN_FAIL(PN_ERR_NOMEM, "synth: out of memory for skinning weights (%d vertices)", nv);
     }
-    s->nv = nv; s->nf = nf; s->nb = nb;
+    s->nv = nv;
+    s->nf = nf;
+    s->nb = nb;
     double delta = id->skel->skin_delta * id->scale, db[PN_SYNTH_MAX_BONES];
     for (int v = 0; v < nv; v++) {
         int best = pn_synth_bone_distances(id, &rest->V[3 * v], db);
@@ -62,7 +65,7 @@ pn_status pn_synth_skin_init(pn_synth_skin *s, const pn_mesh *rest, const pn_syn
             w[b] = x < 1 ? (1 - x * x) * (1 - x * x) : 0;
             sum += w[b];
         }
-        for (int b = 0; b < nb; b++) w[b] /= sum;   /* sum >= 1: the nearest bone has φ(0) = 1 */
+        for (int b = 0; b < nb; b++) w[b] /= sum; /* sum >= 1: the nearest bone has φ(0) = 1 */
     }
     int *vcls = pn_malloc_array((size_t)nv + 1, sizeof(int));
     if (!vcls) {

@@ -20,10 +20,10 @@
 #include "synth/skeleton.h"
 
 typedef struct pn_synth_skin {
-    int      nv, nf, nb;
-    double  *W;        /* nv × nb weights, rows sum to 1 */
-    int32_t *bone;     /* nf dominant bone per face */
-    int32_t *label;    /* nf part label per face (index into skel->parts) */
+    int nv, nf, nb;
+    double *W;      /* nv × nb weights, rows sum to 1 */
+    int32_t *bone;  /* nf dominant bone per face */
+    int32_t *label; /* nf part label per face (index into skel->parts) */
 } pn_synth_skin;
 
 /* Computes weights and labels for the rest mesh `rest` of identity id.  Fills a zeroed *s (free

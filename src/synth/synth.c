@@ -1,9 +1,10 @@
 /* src/synth/synth.c — template surfaces with checks, and the dataset writer (see synth.h).
  *
- * Surface: grid spacing h = L_est / grid_ratio from the skeleton's typical area scaled by the identity
- * (L = sqrt(2 A / (√3 n)) is the edge of n vertices of equilateral triangles covering area A),
- * then L from the polygonised area, remeshing to L, topology and quality checks.
- * Shape legend: nv, nf of a template; poses share its F.
+ * Surface: grid spacing h = L_est / grid_ratio from the skeleton's typical area scaled by the
+ * identity (L = sqrt(2 A / (√3 n)) is the edge of n vertices of equilateral triangles covering area
+ * A), a topology check of the polygonised surface (finer grid on failure), L from its area,
+ * remeshing to L, topology and quality checks of the result. Shape legend: nv, nf of a template;
+ * poses share its F.
  */
 #include "synth/synth.h"
 #include "synth/field.h"
@@ -45,9 +46,11 @@ static const char *surface_problem(const pn_mesh *m, const pn_synth_identity *id
     int want_loops = id->skel->open ? 1 : 0;
     if (!t.manifold || !t.oriented || t.n_components != 1 || t.genus != 0 ||
         t.n_boundary_loops != want_loops || t.n_degenerate || t.n_duplicate_faces) {
-        snprintf(buf, n, "manifold %d, oriented %d, %d components, genus %d, %d boundary loops "
-                 "(want %d), %d degenerate faces", t.manifold, t.oriented, t.n_components, t.genus,
-                 t.n_boundary_loops, want_loops, t.n_degenerate);
+        snprintf(buf, n,
+                 "manifold %d, oriented %d, %d components, genus %d, %d boundary loops "
+                 "(want %d), %d degenerate faces",
+                 t.manifold, t.oriented, t.n_components, t.genus, t.n_boundary_loops, want_loops,
+                 t.n_degenerate);
         return buf;
     }
     pn_synth_quality q;
@@ -73,6 +76,22 @@ pn_status pn_synth_surface(pn_mesh *m, const pn_synth_identity *id, int target_n
     for (int attempt = 0; attempt < 4; attempt++, h *= 0.8) {
         pn_status s = pn_synth_polygonise(m, id, h, shifts[variant]);
         if (s) return s;
+        /* the grid may bridge a narrow gap (a handle) or split a thin part (a second component):
+         * check before remeshing, retry on a finer grid */
+        pn_mesh_topology t;
+        if ((s = pn_mesh_topology_compute(&t, m))) {
+            pn_mesh_free(m);
+            return s;
+        }
+        if (t.genus != 0 || t.n_boundary_loops != (id->skel->open ? 1 : 0) || t.n_components != 1) {
+            snprintf(buf, sizeof buf,
+                     "the polygonised surface has genus %d, %d boundary loops, "
+                     "%d components",
+                     t.genus, t.n_boundary_loops, t.n_components);
+            why = buf;
+            pn_mesh_free(m);
+            continue;
+        }
         /* remeshing lands about 5 % below the equilateral count: aim 5 % above */
         double L = sqrt(2 * mesh_area(m) / (sqrt(3.0) * 1.05 * n));
         if ((s = pn_synth_remesh(m, id, L, 8, PN_SYNTH_MIN_ANGLE_DEG + 5))) return s;
@@ -87,14 +106,14 @@ pn_status pn_synth_surface(pn_mesh *m, const pn_synth_identity *id, int target_n
                    id->skel->name, id->scale, n, why);
 }
 
-/* ---- dataset ------------------------------------------------------------------------------ */
+/* ---- dataset --------------------------------------------------------------------------------- */
 
 typedef struct subject_out {
-    char     id[16];
-    int      nv, nf, nv_r, nf_r;
-    double   L, L_r, min_angle, scale;
+    char id[16];
+    int nv, nf, nv_r, nf_r;
+    double L, L_r, min_angle, scale;
     pn_status s;
-    char     err[512];
+    char err[512];
 } subject_out;
 
 typedef struct names {
@@ -109,12 +128,16 @@ static void subject_id(const names *nm, int i, char *buf, size_t n) {
 
 /* Name of target k of a subject (named poses, random poses; no sequence frames). */
 static void pose_name(const names *nm, int k, char *buf, size_t n) {
-    if (k < nm->skel->n_named) snprintf(buf, n, "%s", nm->skel->named[k].name);
-    else snprintf(buf, n, "p%0*d", nm->pose_w, k - nm->skel->n_named);
+    if (k < nm->skel->n_named)
+        snprintf(buf, n, "%s", nm->skel->named[k].name);
+    else
+        snprintf(buf, n, "p%0*d", nm->pose_w, k - nm->skel->n_named);
 }
 
 /* Sequences of subject i: global sequence j lives on subject n-1-(j mod n), as its (j / n)-th. */
-static int seq_subject(const names *nm, int j) { return nm->c->identities - 1 - j % nm->c->identities; }
+static int seq_subject(const names *nm, int j) {
+    return nm->c->identities - 1 - j % nm->c->identities;
+}
 
 static pn_status write_mesh(const char *dir, const char *sub, const char *sid, const char *name,
                             const pn_mesh *m) {
@@ -138,7 +161,8 @@ static pn_status write_masks(const char *dir, const char *sid, const pn_synth_sk
     pn_status s = PN_OK;
     for (int p = 0; p < skel->nparts && !s; p++) {
         int64_t k = 0;
-        for (int f = 0; f < nf; f++) if (label[f] == p) idx[k++] = f;
+        for (int f = 0; f < nf; f++)
+            if (label[f] == p) idx[k++] = f;
         char path[4096];
         snprintf(path, sizeof path, "%s/masks/%s_%s.npy", dir, sid, skel->parts[p]);
         s = pn_npy_write(path, PN_NPY_INT32, idx, 1, &k);
@@ -150,8 +174,8 @@ static pn_status write_masks(const char *dir, const char *sid, const pn_synth_sk
 /* Random pose k of subject i (k < poses), or endpoint e of its q-th sequence when poses < 2. */
 static void subject_rng(pn_rng *r, const names *nm, int i, int stream) {
     uint64_t key[3] = {nm->c->seed, (uint64_t)i, (uint64_t)stream};
-    pn_rng_init(r, pn_hash64(pn_hash64(PN_HASH_INIT, nm->skel->name, strlen(nm->skel->name)),
-                             key, sizeof key));
+    pn_rng_init(r, pn_hash64(pn_hash64(PN_HASH_INIT, nm->skel->name, strlen(nm->skel->name)), key,
+                             sizeof key));
 }
 
 static pn_status make_subject(const names *nm, const char *dir, int i, subject_out *o) {
@@ -178,12 +202,17 @@ static pn_status make_subject(const names *nm, const char *dir, int i, subject_o
     PN_TRY(write_mesh(dir, "templates", o->id, "rest", &rest));
     PN_TRY(write_labels(dir, "labels", o->id, skin.label, rest.nf));
     PN_TRY(write_masks(dir, o->id, skel, skin.label, rest.nf));
-    if (!(poses = pn_malloc_array((size_t)nt + 1, sizeof *poses))) { s = PN_ERR_NOMEM; goto fail; }
+    if (!(poses = pn_malloc_array((size_t)nt + 1, sizeof *poses))) {
+        s = PN_ERR_NOMEM;
+        goto fail;
+    }
     pn_rng r;
     subject_rng(&r, nm, i, 0);
     for (int k = 0; k < nt; k++) {
-        if (k < skel->n_named) pn_synth_pose_named(&poses[k], skel, k);
-        else pn_synth_pose_random(&poses[k], skel, &r);
+        if (k < skel->n_named)
+            pn_synth_pose_named(&poses[k], skel, k);
+        else
+            pn_synth_pose_random(&poses[k], skel, &r);
     }
     for (int k = 0; k < nt; k++) {
         pn_synth_skin_apply(posed.V, &skin, &rest, &id, &poses[k]);
@@ -242,7 +271,7 @@ fail:
     return s;
 }
 
-/* ---- manifest --------------------------------------------------------------------------- */
+/* ---- manifest -------------------------------------------------------------------------------- */
 
 static char *dupf(const char *fmt, const char *a, const char *b) {
     char buf[512];
@@ -250,8 +279,12 @@ static char *dupf(const char *fmt, const char *a, const char *b) {
     return pn_strdup(buf);
 }
 
-static int jnum(cJSON *o, const char *k, double v) { return cJSON_AddNumberToObject(o, k, v) != NULL; }
-static int jstr(cJSON *o, const char *k, const char *v) { return cJSON_AddStringToObject(o, k, v) != NULL; }
+static int jnum(cJSON *o, const char *k, double v) {
+    return cJSON_AddNumberToObject(o, k, v) != NULL;
+}
+static int jstr(cJSON *o, const char *k, const char *v) {
+    return cJSON_AddStringToObject(o, k, v) != NULL;
+}
 
 /* The "generator" object: parameters, per-subject statistics, sequence endpoints, remeshed
  * variants.  Returns compact JSON text (free with cJSON_free) or NULL for memory. */
@@ -273,10 +306,10 @@ static char *generator_json(const names *nm, const subject_out *out) {
         ok = cJSON_AddItemToArray(arr, cJSON_CreateString(nm->skel->named[k].name));
     arr = ok && arr ? cJSON_AddArrayToObject(g, "subject_stats") : NULL;
     for (int i = 0; arr && ok && i < c->identities; i++) {
-        ok = (o = cJSON_CreateObject()) && cJSON_AddItemToArray(arr, o) && jstr(o, "id", out[i].id) &&
-             jnum(o, "scale", out[i].scale) && jnum(o, "vertices", out[i].nv) &&
-             jnum(o, "faces", out[i].nf) && jnum(o, "edge_length", out[i].L) &&
-             jnum(o, "min_angle_deg", out[i].min_angle);
+        ok = (o = cJSON_CreateObject()) && cJSON_AddItemToArray(arr, o) &&
+             jstr(o, "id", out[i].id) && jnum(o, "scale", out[i].scale) &&
+             jnum(o, "vertices", out[i].nv) && jnum(o, "faces", out[i].nf) &&
+             jnum(o, "edge_length", out[i].L) && jnum(o, "min_angle_deg", out[i].min_angle);
     }
     arr = ok && arr ? cJSON_AddArrayToObject(g, "sequence_endpoints") : NULL;
     int *count = pn_calloc((size_t)c->identities, sizeof(int));
@@ -355,8 +388,10 @@ static pn_status write_manifest(const names *nm, const char *dir, const subject_
         if (!(sub->targets = pn_calloc((size_t)ntot + 1, sizeof *sub->targets))) goto fail;
         sub->n_targets = ntot;
         for (int k = 0; k < ntot; k++) {
-            if (k < nt) pose_name(nm, k, pn, sizeof pn);
-            else snprintf(pn, sizeof pn, "seq%d-f%02d", (k - nt) / c->frames, (k - nt) % c->frames);
+            if (k < nt)
+                pose_name(nm, k, pn, sizeof pn);
+            else
+                snprintf(pn, sizeof pn, "seq%d-f%02d", (k - nt) / c->frames, (k - nt) % c->frames);
             if (!(sub->targets[k].path = dupf("poses/%s_%s.ply", out[i].id, pn))) goto fail;
             if (!(sub->targets[k].name = dupf("%s_%s", out[i].id, pn))) goto fail;
         }
@@ -386,7 +421,8 @@ static pn_status write_manifest(const names *nm, const char *dir, const subject_
     for (int p = 0; p < skel->nparts; p++)
         for (int i = 0; i < n; i++) {
             pn_dataset_mask *mk = &d.masks[d.n_masks++];
-            if (!(mk->name = pn_strdup(skel->parts[p])) || !(mk->subject_id = pn_strdup(out[i].id)) ||
+            if (!(mk->name = pn_strdup(skel->parts[p])) ||
+                !(mk->subject_id = pn_strdup(out[i].id)) ||
                 !(mk->file = dupf("masks/%s_%s.npy", out[i].id, skel->parts[p])))
                 goto fail;
         }
@@ -407,11 +443,13 @@ fail:
 pn_status pn_synth_generate(const pn_synth_config *c, const char *out_dir) {
     if (c->identities < 1 || c->poses < 0 || c->sequences < 0 || c->frames < 2 ||
         c->vertices < 100 || c->remeshed < 0 || c->seed >= ((uint64_t)1 << 53))
-        return PN_FAIL(PN_ERR_INVALID, "synth: bad configuration (identities %d >= 1, poses %d >= 0, "
+        return PN_FAIL(PN_ERR_INVALID,
+                       "synth: bad configuration (identities %d >= 1, poses %d >= 0, "
                        "sequences %d >= 0, frames %d >= 2, vertices %d >= 100, seed < 2^53)",
                        c->identities, c->poses, c->sequences, c->frames, c->vertices);
     names nm = {c, pn_synth_skeleton_get(c->kind), 2, 3};
-    while (c->identities >= 100 && nm.sid_w < 9 && c->identities > (int)pow(10, nm.sid_w)) nm.sid_w++;
+    while (c->identities >= 100 && nm.sid_w < 9 && c->identities > (int)pow(10, nm.sid_w))
+        nm.sid_w++;
     while (c->poses > (int)pow(10, nm.pose_w) && nm.pose_w < 9) nm.pose_w++;
     static const char *const subdirs[] = {"", "templates", "poses", "labels", "masks", "remeshed"};
     char path[4096];
@@ -426,10 +464,10 @@ pn_status pn_synth_generate(const pn_synth_config *c, const char *out_dir) {
     pn_progress pr;
     if (c->progress) pn_progress_init(&pr, "synth", c->identities);
     int done = 0;
-    #pragma omp parallel for schedule(dynamic, 1)
+#pragma omp parallel for schedule(dynamic, 1)
     for (int i = 0; i < c->identities; i++) {
         out[i].s = make_subject(&nm, out_dir, i, &out[i]);
-        #pragma omp critical(pn_synth_progress)
+#pragma omp critical(pn_synth_progress)
         {
             done++;
             if (c->progress) pn_progress_update(&pr, done, NULL);

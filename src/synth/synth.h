@@ -37,15 +37,15 @@
 
 typedef struct pn_synth_config {
     pn_synth_kind kind;
-    int      identities;   /* subjects (>= 1) */
-    int      poses;        /* random poses per subject (named poses come in addition) */
-    int      sequences;    /* motion sequences in total, on subjects from the last one down */
-    int      frames;       /* frames per sequence (>= 2) */
-    int      vertices;     /* target vertex count of a template (about; ±10 %) */
-    int      remeshed;     /* poses per subject also written on the remeshed variant (0: none;
-                              the remeshed rest mesh is written whenever remeshed > 0) */
-    uint64_t seed;         /* < 2^53 (it is recorded as a JSON number) */
-    int      progress;     /* 1: progress on stderr (core/progress.h) */
+    int identities; /* subjects (>= 1) */
+    int poses;      /* random poses per subject (named poses come in addition) */
+    int sequences;  /* motion sequences in total, on subjects from the last one down */
+    int frames;     /* frames per sequence (>= 2) */
+    int vertices;   /* target vertex count of a template (about; ±10 %) */
+    int remeshed;   /* poses per subject also written on the remeshed variant (0: none;
+                       the remeshed rest mesh is written whenever remeshed > 0) */
+    uint64_t seed;  /* < 2^53 (it is recorded as a JSON number) */
+    int progress;   /* 1: progress on stderr (core/progress.h) */
 } pn_synth_config;
 
 /* Defaults: 6 identities, 40 poses, 4 sequences of 10 frames, the skeleton's vertex count (1000
@@ -53,10 +53,11 @@ typedef struct pn_synth_config {
 void pn_synth_config_default(pn_synth_config *c, pn_synth_kind kind);
 
 /* Surface of identity id: about target_nv vertices; variant 0 is the template triangulation,
- * variant 1 the remeshed one (another grid offset, 1.3× the vertices).  Checks the result: one
- * component, manifold, oriented, genus 0, one boundary loop (open skeletons) or none, no face
- * below PN_SYNTH_MIN_ANGLE_DEG / PN_SYNTH_MIN_AREA_REL; retries on a finer grid up to 3 times,
- * then fails with PN_ERR_NUMERIC saying what is wrong.  Coordinates are rounded to float32 (the
+ * variant 1 the remeshed one (another grid offset, 1.3× the vertices).  Checks the polygonised
+ * surface (one component, genus 0, the expected boundary) and the result (also manifold,
+ * oriented, no degenerate face, none below PN_SYNTH_MIN_ANGLE_DEG / PN_SYNTH_MIN_AREA_REL);
+ * retries on a 0.8× finer grid up to 3 times, then fails with PN_ERR_NUMERIC saying what is
+ * wrong.  Coordinates are rounded to float32 (the
  * precision written).  *L_out (may be NULL) gets the target edge length.  Fills a zeroed *m. */
 pn_status pn_synth_surface(pn_mesh *m, const pn_synth_identity *id, int target_nv, int variant,
                            double *L_out);

@@ -1,0 +1,182 @@
+/* src/edit/edit.c — the editing context (cached source encodings, D(f, 0)) and the operations.
+ *
+ * Residual decoding: V = X + (D(f,Z) - D(f,0)) + t with t the anchor translation of edit.h; since
+ * the anchor is a translation per component, D(f,Z) and D(f,0) may each carry any anchor: the
+ * difference is re-anchored here.  Shapes: see edit.h.
+ */
+#include "edit/edit.h"
+
+#include <math.h>
+#include <string.h>
+
+void pn_edit_free(pn_edit *e) {
+    if (!e) return;
+    pn_model_mesh_free(&e->mm);
+    pn_model_ws_free(&e->ws);
+    pn_model_source_free(&e->src);
+    pn_free(e->V0);
+    pn_free(e->Z);
+    pn_free(e->w);
+    pn_free(e->D);
+    pn_free(e->acc);
+    memset(e, 0, sizeof *e);
+}
+
+static pn_status check_ops(const pn_model *M, const pn_mesh *m, const pn_operators *op,
+                           const char *what, int need_poisson) {
+    if (op->nv != m->nv || op->nf != m->nf)
+        return PN_FAIL(PN_ERR_INVALID, "%s has %d vertices and %d faces, its operators %d and %d",
+                       what, m->nv, m->nf, op->nv, op->nf);
+    if (op->K < M->cfg.k_eig)
+        return PN_FAIL(PN_ERR_INVALID, "%s: the operators have %d eigenpairs, the model was "
+                       "trained with k_eig = %d (rebuild them with K = %d)", what, op->K,
+                       M->cfg.k_eig, M->cfg.k_eig);
+    if (need_poisson && !op->poisson.comp)
+        return PN_FAIL(PN_ERR_INVALID, "%s: the operators have no Poisson system", what);
+    return PN_OK;
+}
+
+pn_status pn_edit_init(pn_edit *e, pn_model *M, const pn_mesh *X, const pn_operators *op) {
+    pn_status s;
+    memset(e, 0, sizeof *e);
+    if ((s = check_ops(M, X, op, "source", 1)) != PN_OK) return s;
+    e->M = M;
+    e->X = X;
+    e->op = op;
+    e->nv = X->nv;
+    e->nf = X->nf;
+    e->r = M->cfg.latent;
+    PN_TRY(pn_model_mesh_init(&e->mm, M, X, op));
+    double t0 = pn_now();
+    PN_TRY(pn_model_encode_source(M, &e->ws, &e->mm, &e->src));
+    e->t_encode = pn_now() - t0;
+    e->V0 = pn_malloc_array((size_t)e->nv * 3, sizeof *e->V0);
+    e->D = pn_malloc_array((size_t)e->nv * 3, sizeof *e->D);
+    e->w = pn_malloc_array((size_t)e->nv, sizeof *e->w);
+    e->Z = pn_calloc((size_t)e->nf * (size_t)e->r, sizeof *e->Z);
+    e->acc = pn_malloc_array(8 * (size_t)op->poisson.ncomp, sizeof *e->acc);
+    if (!e->V0 || !e->D || !e->w || !e->Z || !e->acc) { s = PN_ERR_NOMEM; goto fail; }
+    PN_TRY(pn_model_decode(M, &e->ws, &e->mm, &e->src, e->Z, NULL, e->V0, NULL));
+    return PN_OK;
+fail:
+    pn_edit_free(e);
+    return s;
+}
+
+pn_status pn_edit_code(pn_edit *e, const pn_mesh *Y, const pn_operators *opY, pn_real *z) {
+    pn_status s;
+    if ((s = check_ops(e->M, Y, opY, "target", 0)) != PN_OK) return s;
+    pn_model_mesh mY;
+    if ((s = pn_model_mesh_init(&mY, e->M, Y, opY)) != PN_OK) return s;
+    pn_model_mesh_align_signs(&mY, &e->mm, e->M->cfg.spectral_s);
+    s = pn_model_encode_code(e->M, &e->ws, &e->src, &mY, z);
+    pn_model_mesh_free(&mY);
+    return s;
+}
+
+/* V <- V + t per component so that sum_v w_v (V_v - X_v) = 0 (uniform weights where w is NULL
+ * or sums to 0 on the component).  acc: 8 ncomp scratch. */
+static void anchor(const pn_edit *e, const double *w, double *V) {
+    const pn_poisson *P = &e->op->poisson;
+    const int nc = P->ncomp, nv = e->nv;
+    const double *X = e->X->V;
+    double *acc = e->acc, *accu = acc + 3L * nc, *ws = acc + 6L * nc, *wu = acc + 7L * nc;
+    memset(acc, 0, 8 * (size_t)nc * sizeof *acc);
+    for (int v = 0; v < nv; v++) {
+        int c = P->comp[v];
+        double wv = w ? w[v] : 1.0;
+        for (int k = 0; k < 3; k++) {
+            double d = X[3 * v + k] - V[3 * v + k];
+            acc[3 * c + k] += wv * d;
+            accu[3 * c + k] += d;
+        }
+        ws[c] += wv;
+        wu[c] += 1;
+    }
+    for (int v = 0; v < nv; v++) {
+        int c = P->comp[v];
+        for (int k = 0; k < 3; k++)
+            V[3 * v + k] += ws[c] > 0 ? acc[3 * c + k] / ws[c] : accu[3 * c + k] / wu[c];
+    }
+}
+
+pn_status pn_edit_decode(pn_edit *e, const pn_real *Z, const double *w, pn_edit_mode mode,
+                         double *V) {
+    pn_status s;
+    double t0 = pn_now();
+    if (mode == PN_EDIT_PLAIN) {
+        s = pn_model_decode(e->M, &e->ws, &e->mm, &e->src, Z, w, V, NULL);
+        e->t_decode = pn_now() - t0;
+        return s;
+    }
+    if ((s = pn_model_decode(e->M, &e->ws, &e->mm, &e->src, Z, NULL, e->D, NULL)) != PN_OK)
+        return s;
+    const double *X = e->X->V;
+    for (long i = 0; i < 3L * e->nv; i++) {
+        double d = e->D[i] - e->V0[i];
+        V[i] = d == 0 ? X[i] : X[i] + d;
+    }
+    /* a zero difference keeps X bit for bit: skip the anchor then */
+    int moved = 0;
+    for (long i = 0; i < 3L * e->nv && !moved; i++) moved = V[i] != X[i];
+    if (moved) anchor(e, w, V);
+    e->t_decode = pn_now() - t0;
+    return PN_OK;
+}
+
+void pn_edit_field_lerp(pn_real *Z, int nf, int r, const pn_real *zA, const pn_real *zB,
+                        double alpha, const double *m) {
+    for (int t = 0; t < nf; t++) {
+        double a = alpha * (m ? m[t] : 1.0);
+        pn_real *row = Z + (long)t * r;
+        for (int k = 0; k < r; k++) {
+            double za = zA ? (double)zA[k] : 0.0;
+            row[k] = (pn_real)(a == 0 ? za : a == 1 ? (double)zB[k] : za + a * ((double)zB[k] - za));
+        }
+    }
+}
+
+void pn_edit_field_add(pn_real *Z, int nf, int r, const pn_real *z, double c, const double *m) {
+    for (int t = 0; t < nf; t++) {
+        double a = c * (m ? m[t] : 1.0);
+        if (a == 0) continue;
+        pn_real *row = Z + (long)t * r;
+        for (int k = 0; k < r; k++) row[k] = (pn_real)((double)row[k] + a * (double)z[k]);
+    }
+}
+
+int pn_edit_anchor_weights(const pn_mesh *X, const double *const *masks, int n_masks, double *w) {
+    for (int v = 0; v < X->nv; v++) w[v] = 1.0;
+    for (int t = 0; t < X->nf; t++) {
+        double s = 0;
+        for (int j = 0; j < n_masks; j++) s += masks[j] ? masks[j][t] : 1.0;
+        double wt = 1.0 - (s > 1 ? 1 : s < 0 ? 0 : s);
+        for (int c = 0; c < 3; c++) {
+            int v = X->F[3 * t + c];
+            if (wt < w[v]) w[v] = wt;
+        }
+    }
+    for (int v = 0; v < X->nv; v++)
+        if (w[v] > 0) return 1;
+    return 0;
+}
+
+pn_status pn_edit_deform(pn_edit *e, const pn_real *z, pn_edit_mode mode, double *V) {
+    pn_edit_field_lerp(e->Z, e->nf, e->r, NULL, z, 1.0, NULL);
+    return pn_edit_decode(e, e->Z, NULL, mode, V);
+}
+
+pn_status pn_edit_partial(pn_edit *e, const pn_real *zA, const pn_real *zB, double alpha,
+                          const double *m, pn_edit_mode mode, double *V) {
+    pn_edit_field_lerp(e->Z, e->nf, e->r, zA, zB, alpha, m);
+    int any = m ? pn_edit_anchor_weights(e->X, &m, 1, e->w) : 0;
+    return pn_edit_decode(e, e->Z, any ? e->w : NULL, mode, V);
+}
+
+pn_status pn_edit_mix(pn_edit *e, int n, const pn_real *const *codes, const double *const *masks,
+                      pn_edit_mode mode, double *V) {
+    memset(e->Z, 0, (size_t)e->nf * (size_t)e->r * sizeof *e->Z);
+    for (int j = 0; j < n; j++) pn_edit_field_add(e->Z, e->nf, e->r, codes[j], 1.0, masks[j]);
+    int any = pn_edit_anchor_weights(e->X, masks, n, e->w);
+    return pn_edit_decode(e, e->Z, any ? e->w : NULL, mode, V);
+}

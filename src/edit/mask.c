@@ -1,0 +1,384 @@
+/* src/edit/mask.c — face masks: reading, geometric selections, set operations, soft masks.
+ *
+ * Conventions and the soft-mask diffusion (M + tau L) u = M m0, tau = h^2 / 8, are in mask.h.
+ * Shape legend: nv, nf of the mesh; vertex arrays nv, face arrays nf.
+ */
+#include "edit/mask.h"
+#include "core/fileio.h"
+#include "data/npy.h"
+#include "geom/cotan.h"
+#include "linalg/chol.h"
+
+#include <ctype.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+int pn_mask_rule_parse(const char *name) {
+    if (!strcmp(name, "any")) return PN_MASK_ANY;
+    if (!strcmp(name, "all")) return PN_MASK_ALL;
+    if (!strcmp(name, "majority")) return PN_MASK_MAJORITY;
+    return -1;
+}
+
+pn_status pn_mask_check(const double *m, int nf, const char *name, int allow_empty) {
+    int n = 0;
+    for (int t = 0; t < nf; t++) {
+        if (!isfinite(m[t]) || m[t] < 0 || m[t] > 1)
+            return PN_FAIL(PN_ERR_INVALID, "%s: face %d has weight %g, outside [0, 1]", name, t,
+                           m[t]);
+        n += m[t] > 0;
+    }
+    if (!n && !allow_empty)
+        return PN_FAIL(PN_ERR_INVALID, "%s selects no face of the %d", name, nf);
+    return PN_OK;
+}
+
+int pn_mask_count(const double *m, int nf) {
+    int n = 0;
+    for (int t = 0; t < nf; t++) n += m[t] >= 0.5;
+    return n;
+}
+
+int pn_mask_is_binary(const double *m, int nf) {
+    for (int t = 0; t < nf; t++)
+        if (m[t] != 0 && m[t] != 1) return 0;
+    return 1;
+}
+
+void pn_mask_from_vertices(const pn_mesh *X, const double *vm, pn_mask_rule rule, double *m) {
+    for (int t = 0; t < X->nf; t++) {
+        int k = 0;
+        for (int c = 0; c < 3; c++) k += vm[X->F[3 * t + c]] >= 0.5;
+        m[t] = rule == PN_MASK_ANY ? k >= 1 : rule == PN_MASK_ALL ? k == 3 : k >= 2;
+    }
+}
+
+/* Values a (n) -> per-element weights w (len): either n == len weights in [0, 1], or integral
+ * indices in [0, len).  what = "face" / "vertex". */
+static pn_status values_to_weights(const char *path, const double *a, long n, int len,
+                                   const char *what, int is_float, double *w) {
+    int weights = n == len;
+    for (long i = 0; weights && i < n; i++) weights = a[i] >= 0 && a[i] <= 1;
+    if (!weights && is_float && n == len) {   /* per-element weights out of range */
+        for (long i = 0; i < n; i++)
+            if (!(a[i] >= 0 && a[i] <= 1))
+                return PN_FAIL(PN_ERR_INVALID, "%s: %s %ld has weight %g, outside [0, 1]", path,
+                               what, i, a[i]);
+    }
+    if (weights) {
+        memcpy(w, a, (size_t)len * sizeof *w);
+        return PN_OK;
+    }
+    for (int i = 0; i < len; i++) w[i] = 0;
+    for (long i = 0; i < n; i++) {
+        if (a[i] != floor(a[i]))
+            return PN_FAIL(PN_ERR_INVALID, "%s: element %ld is %g: neither a %s index nor a "
+                           "weight of a %d-entry per-%s mask (the file has %ld entries)", path,
+                           i, a[i], what, len, what, n);
+        if (a[i] < 0 || a[i] >= len)
+            return PN_FAIL(PN_ERR_INVALID, "%s: element %ld: %s index %.0f out of range [0, %d)",
+                           path, i, what, a[i], len);
+        w[(long)a[i]] = 1;
+    }
+    return PN_OK;
+}
+
+static pn_status read_text_indices(const char *path, double **out, long *n) {
+    unsigned char *buf = NULL;
+    size_t size = 0;
+    pn_status s = pn_read_file(path, (size_t)1 << 30, &buf, &size);
+    if (s != PN_OK) return s;
+    long cap = 64, k = 0;
+    double *a = pn_malloc_array((size_t)cap, sizeof *a);
+    char *p = (char *)buf, *end = (char *)buf + size;
+    int line = 1;
+    while (a && p < end) {
+        if (*p == '#') { while (p < end && *p != '\n') p++; continue; }
+        if (*p == '\n') line++;
+        if (isspace((unsigned char)*p) || *p == ',') { p++; continue; }
+        char tmp[32];
+        int j = 0;
+        while (p < end && j < 31 && !isspace((unsigned char)*p) && *p != ',' && *p != '#')
+            tmp[j++] = *p++;
+        tmp[j] = 0;
+        char *e;
+        long v = strtol(tmp, &e, 10);
+        if (*e || e == tmp) {
+            pn_free(a);
+            pn_free(buf);
+            return PN_FAIL(PN_ERR_FORMAT, "%s: line %d: '%s' is not an index", path, line, tmp);
+        }
+        if (k == cap) {
+            double *na = pn_realloc(a, (size_t)(cap *= 2) * sizeof *a);
+            if (!na) { pn_free(a); a = NULL; break; }
+            a = na;
+        }
+        a[k++] = (double)v;
+    }
+    pn_free(buf);
+    if (!a) return PN_ERR_NOMEM;
+    *out = a;
+    *n = k;
+    return PN_OK;
+}
+
+static pn_status read_painted(const char *path, const pn_mesh *X, pn_mask_rule rule,
+                              const uint8_t *rgb, int tol, double *m) {
+    pn_mesh P;
+    pn_status s = pn_mesh_read(&P, path);
+    if (s != PN_OK) return s;
+    if (P.nv != X->nv) {
+        s = PN_FAIL(PN_ERR_INVALID, "%s: painted mesh has %d vertices, the source %d", path, P.nv,
+                    X->nv);
+        goto done;
+    }
+    if (!P.vcolor) {
+        s = PN_FAIL(PN_ERR_INVALID, "%s: no vertex colours to read a painted mask from", path);
+        goto done;
+    }
+    uint8_t base[3] = {0, 0, 0};
+    if (!rgb) {   /* the most frequent colour (first in vertex order among ties) */
+        int best = 0;
+        for (int v = 0, bc = 0; v < P.nv; v += 1 + P.nv / 512) {
+            int c = 0;
+            for (int u = 0; u < P.nv; u++)
+                c += !memcmp(P.vcolor + 3 * u, P.vcolor + 3 * v, 3);
+            if (c > bc) { bc = c; best = v; }
+        }
+        memcpy(base, P.vcolor + 3 * best, 3);
+    }
+    double *vm = pn_malloc_array((size_t)P.nv, sizeof *vm);
+    if (!vm) { s = PN_ERR_NOMEM; goto done; }
+    for (int v = 0; v < P.nv; v++) {
+        int d = 0;
+        for (int c = 0; c < 3; c++) {
+            int x = abs((int)P.vcolor[3 * v + c] - (int)(rgb ? rgb[c] : base[c]));
+            if (x > d) d = x;
+        }
+        vm[v] = rgb ? d <= tol : d > tol;
+    }
+    pn_mask_from_vertices(X, vm, rule, m);
+    pn_free(vm);
+done:
+    pn_mesh_free(&P);
+    return s;
+}
+
+static int ends_with(const char *s, const char *suf) {
+    size_t a = strlen(s), b = strlen(suf);
+    if (a < b) return 0;
+    for (size_t i = 0; i < b; i++)
+        if (tolower((unsigned char)s[a - b + i]) != suf[i]) return 0;
+    return 1;
+}
+
+pn_status pn_mask_read(const char *path, const pn_mesh *X, int vertex, pn_mask_rule rule,
+                       const uint8_t *rgb, int tol, double *m) {
+    if (ends_with(path, ".ply") || ends_with(path, ".obj"))
+        return read_painted(path, X, rule, rgb, tol, m);
+    double *a = NULL;
+    long n = 0;
+    pn_npy arr = {0};
+    pn_status s;
+    int is_float = 0;
+    if (ends_with(path, ".npy")) {
+        if ((s = pn_npy_read(&arr, path, PN_NPY_AS_STORED)) != PN_OK) return s;
+        is_float = arr.dtype == PN_NPY_FLOAT32 || arr.dtype == PN_NPY_FLOAT64;
+        pn_npy_free(&arr);
+        if ((s = pn_npy_read(&arr, path, PN_NPY_FLOAT64)) != PN_OK) return s;
+        if (arr.ndim > 1) {
+            s = PN_FAIL(PN_ERR_INVALID, "%s: a mask is a 1-D array, this one has %d axes", path,
+                        arr.ndim);
+            pn_npy_free(&arr);
+            return s;
+        }
+        a = arr.data;
+        n = (long)arr.n;
+    } else if ((s = read_text_indices(path, &a, &n)) != PN_OK) {
+        return s;
+    }
+    if (!vertex && n == X->nv && n != X->nf) {
+        int flags = n > 2;
+        for (long i = 0; flags && i < n; i++) flags = a[i] == 0 || a[i] == 1;
+        if (flags) {
+            s = PN_FAIL(PN_ERR_INVALID, "%s: %ld 0/1 entries, one per vertex (the mesh has %d "
+                        "faces): pass it as a vertex mask (--vertex)", path, n, X->nf);
+            goto done;
+        }
+    }
+    if (vertex) {
+        double *vm = pn_malloc_array((size_t)X->nv, sizeof *vm);
+        if (!vm) { s = PN_ERR_NOMEM; goto done; }
+        s = values_to_weights(path, a, n, X->nv, "vertex", is_float, vm);
+        if (s == PN_OK) pn_mask_from_vertices(X, vm, rule, m);
+        pn_free(vm);
+    } else {
+        s = values_to_weights(path, a, n, X->nf, "face", is_float, m);
+    }
+done:
+    if (arr.data) pn_npy_free(&arr);
+    else pn_free(a);
+    return s;
+}
+
+pn_status pn_mask_write(const char *path, const double *m, int nf, int flags) {
+    if (!pn_mask_is_binary(m, nf)) {
+        int64_t shape[1] = {nf};
+        return pn_npy_write(path, PN_NPY_FLOAT64, m, 1, shape);
+    }
+    if (flags) {
+        uint8_t *b = pn_malloc_array((size_t)nf + 1, 1);
+        if (!b) return PN_ERR_NOMEM;
+        for (int t = 0; t < nf; t++) b[t] = m[t] != 0;
+        int64_t shape[1] = {nf};
+        pn_status s = pn_npy_write(path, PN_NPY_UINT8, b, 1, shape);
+        pn_free(b);
+        return s;
+    }
+    int64_t *idx = pn_malloc_array((size_t)nf + 1, sizeof *idx);
+    if (!idx) return PN_ERR_NOMEM;
+    int64_t k = 0;
+    for (int t = 0; t < nf; t++)
+        if (m[t] != 0) idx[k++] = t;
+    int64_t shape[1] = {k};
+    pn_status s = pn_npy_write(path, PN_NPY_INT64, idx, 1, shape);
+    pn_free(idx);
+    return s;
+}
+
+pn_status pn_mask_sphere(const pn_mesh *X, const double c[3], double radius, pn_mask_rule rule,
+                         double *m) {
+    double *vm = pn_malloc_array((size_t)X->nv, sizeof *vm);
+    if (!vm) return PN_ERR_NOMEM;
+    for (int v = 0; v < X->nv; v++) {
+        double d2 = 0;
+        for (int k = 0; k < 3; k++) d2 += (X->V[3 * v + k] - c[k]) * (X->V[3 * v + k] - c[k]);
+        vm[v] = d2 <= radius * radius;
+    }
+    pn_mask_from_vertices(X, vm, rule, m);
+    pn_free(vm);
+    return PN_OK;
+}
+
+pn_status pn_mask_geodesic_disc(const pn_mesh *X, int v0, double radius, pn_mask_rule rule,
+                                double *m) {
+    if (v0 < 0 || v0 >= X->nv)
+        return PN_FAIL(PN_ERR_INVALID, "vertex %d out of range [0, %d)", v0, X->nv);
+    uint8_t *src = pn_calloc((size_t)X->nv, 1);
+    double *d = pn_malloc_array((size_t)X->nv, sizeof *d);
+    pn_status s = PN_ERR_NOMEM;
+    if (src && d) {
+        src[v0] = 1;
+        if ((s = pn_edit_edge_distances(X, src, d)) == PN_OK) {
+            for (int v = 0; v < X->nv; v++) d[v] = d[v] <= radius;
+            pn_mask_from_vertices(X, d, rule, m);
+        }
+    }
+    pn_free(src);
+    pn_free(d);
+    return s;
+}
+
+void pn_mask_from_labels(const int32_t *labels, int nf, int value, double *m) {
+    for (int t = 0; t < nf; t++) m[t] = labels[t] == value;
+}
+
+void pn_mask_union(const double *a, const double *b, int nf, double *out) {
+    for (int t = 0; t < nf; t++) out[t] = a[t] > b[t] ? a[t] : b[t];
+}
+void pn_mask_difference(const double *a, const double *b, int nf, double *out) {
+    for (int t = 0; t < nf; t++) out[t] = a[t] < 1 - b[t] ? a[t] : 1 - b[t];
+}
+void pn_mask_intersection(const double *a, const double *b, int nf, double *out) {
+    for (int t = 0; t < nf; t++) out[t] = a[t] < b[t] ? a[t] : b[t];
+}
+void pn_mask_complement(const double *a, int nf, double *out) {
+    for (int t = 0; t < nf; t++) out[t] = 1 - a[t];
+}
+
+pn_status pn_mask_grow(const pn_mesh *X, const double *m, double d, double *out) {
+    uint8_t *src = pn_calloc((size_t)X->nv, 1);
+    double *dist = pn_malloc_array((size_t)X->nv, sizeof *dist);
+    pn_status s = PN_ERR_NOMEM;
+    if (src && dist) {
+        for (int t = 0; t < X->nf; t++)
+            if (m[t] >= 0.5)
+                for (int c = 0; c < 3; c++) src[X->F[3 * t + c]] = 1;
+        if ((s = pn_edit_edge_distances(X, src, dist)) == PN_OK)
+            for (int t = 0; t < X->nf; t++) {
+                const int32_t *q = X->F + 3 * t;
+                out[t] = dist[q[0]] <= d && dist[q[1]] <= d && dist[q[2]] <= d ? 1 : m[t];
+            }
+    }
+    pn_free(src);
+    pn_free(dist);
+    return s;
+}
+
+static double face_area(const pn_mesh *X, int t) {
+    const double *a = X->V + 3 * X->F[3 * t], *b = X->V + 3 * X->F[3 * t + 1],
+                 *c = X->V + 3 * X->F[3 * t + 2];
+    double u[3], v[3];
+    for (int k = 0; k < 3; k++) { u[k] = b[k] - a[k]; v[k] = c[k] - a[k]; }
+    double x = u[1] * v[2] - u[2] * v[1], y = u[2] * v[0] - u[0] * v[2],
+           z = u[0] * v[1] - u[1] * v[0];
+    return 0.5 * sqrt(x * x + y * y + z * z);
+}
+
+pn_status pn_mask_soften(const pn_mesh *X, const double *m, double h, double *out) {
+    PN_ASSERT(h > 0);
+    const int nv = X->nv, nf = X->nf;
+    pn_status s;
+    pn_csr L = {0}, A = {0};
+    pn_chol ch = {0};
+    double *mass = pn_malloc_array((size_t)nv, sizeof *mass);
+    double *u = pn_calloc((size_t)nv, sizeof *u), *aw = pn_calloc((size_t)nv, sizeof *aw);
+    int *ri = NULL, *ci = NULL;
+    double *val = NULL;
+    if (!mass || !u || !aw) { s = PN_ERR_NOMEM; goto fail; }
+    for (int t = 0; t < nf; t++) {
+        double a = face_area(X, t);
+        for (int c = 0; c < 3; c++) {
+            u[X->F[3 * t + c]] += a * m[t];
+            aw[X->F[3 * t + c]] += a;
+        }
+    }
+    for (int v = 0; v < nv; v++) u[v] = aw[v] > 0 ? u[v] / aw[v] : 0;
+    PN_TRY(pn_cotan_laplacian(&L, X));
+    PN_TRY(pn_lumped_mass(X, 1e-8, mass));
+    const double tau = h * h / 8;
+    long nnz = L.nnz + nv;
+    ri = pn_malloc_array((size_t)nnz, sizeof *ri);
+    ci = pn_malloc_array((size_t)nnz, sizeof *ci);
+    val = pn_malloc_array((size_t)nnz, sizeof *val);
+    if (!ri || !ci || !val) { s = PN_ERR_NOMEM; goto fail; }
+    long k = 0;
+    for (int i = 0; i < nv; i++) {
+        for (long p = L.rowptr[i]; p < L.rowptr[i + 1]; p++) {
+            ri[k] = i; ci[k] = L.col[p]; val[k++] = tau * L.val[p];
+        }
+        ri[k] = i; ci[k] = i; val[k++] = mass[i];
+    }
+    PN_TRY(pn_csr_from_triplets(&A, nv, nv, nnz, ri, ci, val));
+    PN_TRY(pn_chol_factor(&ch, &A));
+    for (int v = 0; v < nv; v++) u[v] *= mass[v];
+    PN_TRY(pn_chol_solve(&ch, u, 1));
+    for (int t = 0; t < nf; t++) {
+        double x = (u[X->F[3 * t]] + u[X->F[3 * t + 1]] + u[X->F[3 * t + 2]]) / 3;
+        out[t] = x < 0 ? 0 : x > 1 ? 1 : x;
+    }
+    s = PN_OK;
+fail:
+    if (s != PN_OK) pn_error_prefix("soft mask (width %g): ", h);
+    pn_chol_free(&ch);
+    pn_csr_free(&A);
+    pn_csr_free(&L);
+    pn_free(mass);
+    pn_free(u);
+    pn_free(aw);
+    pn_free(ri);
+    pn_free(ci);
+    pn_free(val);
+    return s;
+}

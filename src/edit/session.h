@@ -1,0 +1,50 @@
+/* src/edit/session.h — files to an editing context: a model file, a source mesh file, its
+ * operators through the on-disk cache, target codes from mesh files, masks from files, and
+ * writing results as binary PLY with the mask as vertex colours.  What the editing commands
+ * (`pandas deform|interp|partial|mix|transfer|stats`) and embedding programs share.
+ *
+ * Shape legend: nv, nf of the source; r = model latent; masks nf doubles in [0, 1].
+ * Ownership: the session owns its model, mesh, operators and pn_edit (free with
+ * pn_edit_session_free, idempotent on a zeroed struct).  Operators are built with K = the model's
+ * k_eig and cached in cache_dir (NULL = pn_operators_cache_dir_default, "" = no cache).
+ */
+#ifndef PN_EDIT_SESSION_H
+#define PN_EDIT_SESSION_H
+
+#include "edit/edit.h"
+#include "edit/mask.h"
+
+typedef struct pn_edit_session {
+    pn_model     M;
+    pn_mesh      X;
+    pn_operators op;
+    pn_edit      e;
+    char         cache[1024];   /* "" = no cache */
+    int          open;
+} pn_edit_session;
+
+/* Loads the model and the source mesh, builds (or loads) its operators and encodes it.  Errors
+ * name the file: an unreadable model or mesh, a mesh the model cannot use. */
+pn_status pn_edit_session_open(pn_edit_session *s, const char *model_path, const char *source_path,
+                               const char *cache_dir);
+void pn_edit_session_free(pn_edit_session *s);
+
+/* z (r, written) = code of the target mesh file (any connectivity) relative to this source. */
+pn_status pn_edit_session_code(pn_edit_session *s, const char *target_path, pn_real *z);
+
+/* Reads a mask file for the source (pn_mask_read with vertex/rule), checks it (range, not empty:
+ * "MASK selects no face of the 1574") and, when soft_width > 0, softens it (pn_mask_soften).
+ * m: nf, caller-allocated. */
+pn_status pn_edit_session_mask(const pn_edit_session *s, const char *path, int vertex,
+                               pn_mask_rule rule, double soft_width, double *m);
+
+/* Vertex colours (nv x 3) showing a face mask: base grey blended towards orange by the largest
+ * mask value of each vertex's faces (m NULL = all grey). */
+void pn_edit_mask_colors(const pn_mesh *X, const double *m, uint8_t *rgb);
+
+/* Writes V (nv x 3) on the source connectivity as binary PLY at path, coloured by mask m when
+ * m is not NULL. */
+pn_status pn_edit_session_write(const pn_edit_session *s, const double *V, const double *m,
+                                const char *path);
+
+#endif
