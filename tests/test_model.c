@@ -117,7 +117,7 @@ static pn_status fixture_init(fixture *fx, const pn_model *M, int levels, int K)
         deform(&fx->X, &fx->Y[b], 0.3 + 0.4 * b);
         PN_TRY(pn_operators_init(&fx->oY[b], &fx->Y[b], &o));
         PN_TRY(pn_model_mesh_init(&fx->mY[b], M, &fx->Y[b], &fx->oY[b]));
-        pn_model_mesh_align_signs(&fx->mY[b], &fx->mX, M->cfg.spectral_s);
+        pn_model_mesh_align_signs(&fx->mY[b], &fx->mX);
     }
     return PN_OK;
 fail:
@@ -205,7 +205,7 @@ PN_TEST(model, eigenvector_signs_aligned_to_source) {
     double d = 0;
     for (int k = 0; k < 4; k++) d += fabs((double)z0[k] - z1[k]);
     CHECK(t, d > 1e-6, "the spectral code depends on the sign (difference %g)", d);
-    int flipped = pn_model_mesh_align_signs(&fx.mY[0], &fx.mX, M.cfg.spectral_s);
+    int flipped = pn_model_mesh_align_signs(&fx.mY[0], &fx.mX);
     CHECK(t, flipped == 1, "one vector flipped back (got %d)", flipped);
     CHECK_OK(t, pn_model_encode_code(&M, &ws, &src, &fx.mY[0], z1));
     d = 0;

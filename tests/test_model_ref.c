@@ -84,7 +84,7 @@ static void model_against_reference(pn_test_ctx *t, double rtol) {
     }
     if (ok) {
         for (int i = 1; i < 3; i++)
-            CHECK(t, pn_model_mesh_align_signs(&mm[i], &mm[0], c.spectral_s) == 0,
+            CHECK(t, pn_model_mesh_align_signs(&mm[i], &mm[0]) == 0,
                   "fixture targets are already sign-aligned");
         pn_model_ws ws = {0};
         const pn_model_mesh *tg[2] = {&mm[1], &mm[2]};

@@ -129,7 +129,7 @@ static double mean_mse(pn_test_ctx *t, const char *model_path, const char *dir) 
         CHECK_OK(t, pn_operators_init(&oY, &Y, &oo));
         oo.poisson = 1;
         CHECK_OK(t, pn_model_mesh_init(&mY, &M, &Y, &oY));
-        pn_model_mesh_align_signs(&mY, &mX, M.cfg.spectral_s);
+        pn_model_mesh_align_signs(&mY, &mX);
         pn_model_losses l;
         CHECK_OK(t, pn_model_eval(&M, &ws, &mX, &mY, &l));
         sum += l.mse_vertex;

@@ -118,8 +118,8 @@ def main():
         lam, phi, mass, gx, gy, area = ref.operators(M, F, K, rng)
         nrm = f32(vertex_normals(M, F))
         ops[tag] = dict(lam=lam, phi=phi, mass=mass, gx=gx, gy=gy, area=area, nrm=nrm)
-    for tag, M in meshes[1:]:                # align target eigenvector signs with X (k < s)
-        for k in range(s):
+    for tag, M in meshes[1:]:                # align target eigenvector signs with X (every k)
+        for k in range(K):
             if np.sum(ops["X"]["mass"] * ops[tag]["phi"][:, k] * ops["X"]["phi"][:, k]) < 0:
                 ops[tag]["phi"][:, k] *= -1
     for tag, M in meshes:

@@ -107,7 +107,7 @@ int pn_cmd_eval(int argc, char **argv) {
             break;
         }
         if (pn_model_mesh_init(&mY, &M, p.Y, p.ops_Y) != PN_OK) { rc = cli_fail(); break; }
-        pn_model_mesh_align_signs(&mY, &mX[p.subject], M.cfg.spectral_s);
+        pn_model_mesh_align_signs(&mY, &mX[p.subject]);
         double hd = NAN, cd = NAN;
         if (pn_model_eval(&M, &ws, &mX[p.subject], &mY, &l) != PN_OK) rc = cli_fail();
         else {   /* ws.U: the centred prediction, ws.Yc: the centred target */

@@ -68,7 +68,7 @@ pn_status pn_edit_code(pn_edit *e, const pn_mesh *Y, const pn_operators *opY, pn
     if ((s = check_ops(e->M, Y, opY, "target", 0)) != PN_OK) return s;
     pn_model_mesh mY;
     if ((s = pn_model_mesh_init(&mY, e->M, Y, opY)) != PN_OK) return s;
-    pn_model_mesh_align_signs(&mY, &e->mm, e->M->cfg.spectral_s);
+    pn_model_mesh_align_signs(&mY, &e->mm);
     s = pn_model_encode_code(e->M, &e->ws, &e->src, &mY, z);
     pn_model_mesh_free(&mY);
     return s;

@@ -155,23 +155,9 @@ void pn_model_mesh_free(pn_model_mesh *mm) {
     memset(mm, 0, sizeof *mm);
 }
 
-int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src, int s) {
-    const int nv = src->op->nv, Kt = tgt->op->K, Ks = src->op->K;
-    if (tgt->op->nv != nv) return 0;
-    int flipped = 0;
-    for (int k = 0; k < s && k < Kt && k < Ks; k++) {
-        double dot = 0;   /* <phi_Y^k, phi_X^k>_{M_X} */
-        for (int v = 0; v < nv; v++)
-            dot += src->op->mass[v] * tgt->op->evecs[(long)v * Kt + k] *
-                   src->op->evecs[(long)v * Ks + k];
-        if (dot >= 0) continue;
-        flipped++;
-        for (int v = 0; v < nv; v++) {
-            tgt->nn.evecs[(long)v * Kt + k] = -tgt->nn.evecs[(long)v * Kt + k];
-            tgt->nn.evecs_m[(long)v * Kt + k] = -tgt->nn.evecs_m[(long)v * Kt + k];
-        }
-    }
-    return flipped;
+int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src) {
+    if (tgt->nn.nv != src->nn.nv || tgt->nn.K > src->nn.K) return 0;   /* unregistered */
+    return pn_nn_ops_align_signs(&tgt->nn, &src->nn);
 }
 
 /* ---- workspace ------------------------------------------------------------------------------ */

@@ -92,11 +92,12 @@ typedef struct pn_model_mesh {
 pn_status pn_model_mesh_init(pn_model_mesh *mm, const pn_model *M, const pn_mesh *mesh,
                              const pn_operators *op);
 void pn_model_mesh_free(pn_model_mesh *mm);
-/* Registered target: flips the target's eigenvectors k < s whose M_X-inner product with the
- * source's is negative, so the spectral code compares like with like (reference-spec §4.3).
- * Does nothing when the vertex counts differ (unregistered: the bundle's own sign rule stands).
- * Returns the number of flipped vectors. */
-int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src, int s);
+/* Registered target: flips the target's eigenvectors whose M_X-inner product with the source's
+ * is negative (pn_nn_ops_align_signs), so the spectral code compares like with like
+ * (reference-spec §4.3; the diffusion layers do not depend on the signs).  Does nothing when the
+ * vertex counts differ (unregistered: the bundle's own sign rule stands).  Returns the number of
+ * flipped vectors. */
+int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src);
 
 /* Workspace for one source mesh size; grows as needed.  Zero it before first use. */
 typedef struct pn_model_ws {

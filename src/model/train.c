@@ -335,7 +335,7 @@ static pn_status validate(trainer *T, double *mse) {
         if ((s = pn_loader_get(&T->Lval, i, &p)) != PN_OK) return s;
         if ((s = pn_model_mesh_init(&mY, &T->M, p.Y, p.ops_Y)) != PN_OK) return s;
         pn_model_mesh *mX = &T->mX[p.subject];
-        pn_model_mesh_align_signs(&mY, mX, T->M.cfg.spectral_s);
+        pn_model_mesh_align_signs(&mY, mX);
         s = pn_model_eval(&T->M, &T->ws, mX, &mY, &l);
         pn_model_mesh_free(&mY);
         if (s != PN_OK) { pn_error_prefix("validation, %s: ", p.name); return s; }
@@ -447,7 +447,7 @@ static pn_status run_batch(trainer *T, int bi, pn_model_losses *l, const char **
         if ((s = pn_loader_get(&T->Ltr, T->plan.pairs[start + b], &p)) != PN_OK) goto fail;
         *who = p.name;
         if ((s = pn_model_mesh_init(&mY, &T->M, p.Y, p.ops_Y)) != PN_OK) goto fail;
-        pn_model_mesh_align_signs(&mY, mX, T->M.cfg.spectral_s);
+        pn_model_mesh_align_signs(&mY, mX);
         s = pn_model_step_target(&T->M, &T->ws, &mY, &T->st.rng, l);
         pn_model_mesh_free(&mY);
         if (s != PN_OK) goto fail;
