@@ -1,7 +1,7 @@
 /* tests/test_nn_util.h — helpers of the network tests: reference fixtures, operators, FD checks.
  *
  * Fixtures (tests/data/ref_*.bin, written by tools/make_reference.py; format in
- * docs/formats-nn.md) are tables of named f64 / i32 arrays.  pn_ref_load reads one; a missing
+ * docs/formats.md) are tables of named f64 / i32 arrays.  pn_ref_load reads one; a missing
  * file or a version mismatch fails the test with the hint to run `make fixtures`.
  */
 #ifndef PN_TESTS_TEST_NN_UTIL_H

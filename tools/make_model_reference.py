@@ -10,7 +10,7 @@ from tools/make_reference.py, the feature field [f_t, z_Y - z_X], the per-face d
 (Linear -> GroupNorm -> ReLU)^2 -> Linear(9), J = I + o, the Poisson solve of reference-spec §5
 (one pinned vertex, dense solve, centred output), the per-vertex MSE on centred shapes and the
 normal loss of §5.9, averaged over two registered targets.  Every input the C side reads is
-float32-representable.  Format: the PNREF tables of make_reference.py (docs/formats-nn.md).
+float32-representable.  Format: the PNREF tables of make_reference.py (docs/formats.md).
 """
 import importlib.util
 import os

@@ -12,7 +12,7 @@ vertices, faces or the global mass-weighted mean), GroupNorm (torch.nn.GroupNorm
 spectral aggregation (reference-spec §4.3) and torch.optim.Adam / AdamW.  All values that the C side
 reads as inputs are rounded to float32 first, so the float build sees them exactly.
 
-File format (docs/formats-nn.md): magic b"PNREF\\0\\0\\0", u32 version, u32 count, then `count` arrays:
+File format (docs/formats.md): magic b"PNREF\\0\\0\\0", u32 version, u32 count, then `count` arrays:
 u32 name length, name (UTF-8), u32 dtype (0 = f64, 1 = i32), u32 ndim, u32 dims[ndim], values LE.
 """
 import math

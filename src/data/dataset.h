@@ -161,7 +161,7 @@ typedef struct pn_dataset_report {
 pn_status pn_dataset_check(const pn_dataset *d, pn_dataset_report *r, const char *progress);
 void pn_dataset_report_free(pn_dataset_report *r);
 
-/* ---- manifest (src/data/manifest.c; the format is in docs/formats-data.md) ------------------ */
+/* ---- manifest (src/data/manifest.c; the format is in docs/formats.md) ------------------ */
 
 #define PN_MANIFEST_VERSION 1
 #define PN_MANIFEST_MAX_BYTES ((size_t)256 << 20)

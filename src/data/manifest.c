@@ -2,7 +2,7 @@
  *
  * Structure problems (wrong types, a split or sequence naming an unknown subject, a subject in two
  * splits) fail the parse with the entry named; file problems (missing meshes, bad registration)
- * are left to pn_dataset_check, which reports them per file.  Format: docs/formats-data.md.
+ * are left to pn_dataset_check, which reports them per file.  Format: docs/formats.md.
  */
 #include "data/dataset.h"
 #include "core/fileio.h"

@@ -1,4 +1,4 @@
-/* src/geom/opcache.c — on-disk cache of operator bundles: <dir>/<key>.pnops (docs/formats-geom.md).
+/* src/geom/opcache.c — on-disk cache of operator bundles: <dir>/<key>.pnops (docs/formats.md).
  *
  * File = 64-byte header (magic, version, key, payload size, payload checksum, sizes, mesh hash)
  * + payload (options, eigen diagnostics, normals, frames, mass, L, eigenpairs, gradX, gradY), all

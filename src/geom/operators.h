@@ -14,7 +14,7 @@
  * Cache.  pn_operators_load_or_build looks for <dir>/<key>.pnops, where the 64-bit key hashes
  * the vertex bytes (nv x 3 doubles), the face bytes (nf x 3 int32), every option below and the
  * format version.  A file is trusted only when its magic, version, key, sizes, options and
- * payload checksum all match (docs/formats-geom.md); otherwise — missing, truncated, corrupt,
+ * payload checksum all match (docs/formats.md); otherwise — missing, truncated, corrupt,
  * stale — the bundle is rebuilt and the file rewritten atomically (temporary name + rename, so
  * concurrent processes filling one cache are safe: the last complete file wins).  The file holds
  * mass, L, eigenpairs, gradX/gradY, normals and frames (the expensive or reference-defined
