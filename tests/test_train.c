@@ -302,7 +302,7 @@ PN_TEST(train, cli_train_then_eval) {
     const char *pandas = getenv("PN_PANDAS");
     if (!pandas) { pn_test_skip(t, "PN_PANDAS not set (make test sets it)"); return; }
     const char *dir = pn_test_tmp_path(t, "set");
-    char cache[1700], m[1700], cmd[8192], out[16384];
+    char cache[1700], m[1700], cmd[32768], out[16384];
     snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
     snprintf(m, sizeof m, "%s", pn_test_tmp_path(t, "m.safetensors"));
     if (!write_set(t, dir)) return;
@@ -325,6 +325,33 @@ PN_TEST(train, cli_train_then_eval) {
         double id = strtod(last_b + strlen("\"identity_mse_vertex\": "), NULL);
         CHECK(t, mse * 5 < id, "trained MSE %.3g vs identity %.3g", mse, id);
     }
+    /* --render of the editing commands: a strip of the source and each result */
+    char png[1800], gif[1800], mask[1800], tmpl[1800], pose[1800];
+    snprintf(png, sizeof png, "%s", pn_test_tmp_path(t, "partial.png"));
+    snprintf(gif, sizeof gif, "%s", pn_test_tmp_path(t, "stats.gif"));
+    snprintf(mask, sizeof mask, "%s", pn_test_tmp_path(t, "top.npy"));
+    snprintf(tmpl, sizeof tmpl, "%s/templates/s1_rest.ply", dir);
+    snprintf(pose, sizeof pose, "%s/poses/s1_p5.ply", dir);
+    snprintf(cmd, sizeof cmd, "%s mask --mesh %s --sphere 0,1,0,0.8 --out %s > /dev/null 2>&1 && "
+             "%s partial --model %s --source %s --target %s --mask %s --steps 3 --out %s/p "
+             "--cache %s --render %s --quiet && %s stats --model %s --source %s --out %s/s "
+             "--cache %s --render %s --modes 1 --samples 3 %s/poses/s1_p*.ply > /dev/null",
+             pandas, tmpl, mask, pandas, m, tmpl, pose, mask, pn_test_tmpdir(t), cache, png,
+             pandas, m, tmpl, pn_test_tmpdir(t), cache, gif, dir);
+    CHECK(t, system(cmd) == 0, "mask, partial --render, stats --render: %s", cmd);
+    unsigned char *img;
+    size_t nimg;
+    if (pn_read_file(png, 1 << 24, &img, &nimg) == PN_OK) {
+        /* PNG signature, then IHDR: width = 4 panels (source + 3 steps) of 260 pixels */
+        CHECK(t, nimg > 24 && !memcmp(img, "\x89PNG\r\n\x1a\n", 8) && !memcmp(img + 12, "IHDR", 4) &&
+                     (img[16] << 24 | img[17] << 16 | img[18] << 8 | img[19]) == 4 * 260,
+              "partial --render wrote a 4-panel PNG");
+        pn_free(img);
+    } else CHECK(t, false, "no figure: %s", pn_last_error());
+    if (pn_read_file(gif, 1 << 24, &img, &nimg) == PN_OK) {
+        CHECK(t, nimg > 6 && !memcmp(img, "GIF89a", 6), "stats --render wrote a GIF");
+        pn_free(img);
+    } else CHECK(t, false, "no animation: %s", pn_last_error());
     char best[1800];
     snprintf(best, sizeof best, "%s", m);
     strcpy(best + strlen(best) - strlen(".safetensors"), ".best.safetensors");

@@ -33,6 +33,18 @@ bool cli_opt(int argc, char **argv, int *i, const char *opt, const char **val, i
 /* True for -h / --help. */
 bool cli_is_help(const char *arg);
 
+/* `--render FILE` of the editing commands: a strip (PNG) or an animation (FILE ending in .gif) of
+ * the source X and the n vertex sets V[i] (nv x 3 each, X's connectivity) with their captions
+ * (may be NULL), the face mask (nf values, >= 0.5 drawn in colour; may be NULL) on every result
+ * panel.  Returns 0, or 1 after printing the error. */
+int cli_render_results(const char *path, const pn_mesh *X, const double *const *V, int n,
+                       const char *const *captions, const double *mask);
+
+/* Writes root as indented JSON to path atomically, and prints "summary: PATH" unless quiet.
+ * Returns 0, or 1 after printing the error. */
+struct cJSON;
+int cli_write_json(const char *path, const struct cJSON *root, int quiet);
+
 /* Writes a JSON string literal (with escapes) to f. */
 void cli_json_string(FILE *f, const char *s);
 

@@ -62,6 +62,8 @@ static const char help_common[] =
     "  --report            locality report of the last step (needs --mask); errors against\n"
     "                      --reference FILE (default: the target when it is registered to X)\n"
     "  --cache DIR         operator cache (default $PANDAS_CACHE or ~/.cache/pandas/ops; \"\" none)\n"
+    "  --render FILE       also draw the source and every step in one strip (PNG), or an\n"
+    "                      animation when FILE ends in .gif, the mask in colour\n"
     "  --quiet             print only errors\n"
     "\n"
     "Errors: a mask of the wrong size, an empty mask or weights outside [0, 1], a model trained\n"
@@ -82,19 +84,6 @@ static void print_help(kind k) {
               stdout);
     if (k != K_DEFORM && k != K_TRANSFER)
         fputs("  --from FILE         start pose Y1 instead of X (same identity)\n", stdout);
-}
-
-static int write_json(cJSON *root, const char *path) {
-    char *text = cJSON_Print(root);
-    pn_atomic_file a;
-    pn_status s = text ? pn_atomic_open(&a, path) : PN_FAIL(PN_ERR_NOMEM, "JSON summary");
-    if (s == PN_OK) {
-        fputs(text, a.f);
-        fputc('\n', a.f);
-        s = pn_atomic_commit(&a);
-    }
-    free(text);
-    return s == PN_OK ? 0 : cli_fail();
 }
 
 /* Adds the locality report to obj and prints it. */
@@ -156,6 +145,7 @@ int pn_cmd_interp(int argc, char **argv) {
            : !strcmp(cmd, "transfer") ? K_TRANSFER : K_INTERP;
     const char *model = NULL, *source = NULL, *target = NULL, *from = NULL, *out = NULL;
     const char *mask_path = NULL, *cache = NULL, *pose_source = NULL, *reference = NULL;
+    const char *render = NULL;
     long steps = k == K_INTERP ? 10 : 1;
     int vertex = 0, colors = 1, report = 0, quiet = 0, bad = 0;
     pn_mask_rule rule = PN_MASK_MAJORITY;
@@ -167,6 +157,7 @@ int pn_cmd_interp(int argc, char **argv) {
 #define STR(o, var) if (cli_opt(argc, argv, &i, o, &v, &bad)) { if (bad) return 2; var = v; continue; }
         STR("--model", model) STR("--source", source) STR("--target", target) STR("--out", out)
         STR("--mask", mask_path) STR("--cache", cache) STR("--reference", reference)
+        STR("--render", render)
         if (k != K_DEFORM && k != K_TRANSFER) { STR("--from", from) }
         if (k == K_TRANSFER) { STR("--pose-source", pose_source) }
 #undef STR
@@ -209,8 +200,12 @@ int pn_cmd_interp(int argc, char **argv) {
     double *m = mask_path ? pn_malloc_array((size_t)nf, sizeof *m) : NULL;
     double *region = mask_path ? pn_malloc_array((size_t)nf, sizeof *region) : NULL;
     double *V = pn_malloc_array((size_t)n3, sizeof *V);
+    double *all = render ? pn_malloc_array((size_t)(n3 * steps), sizeof *all) : NULL;   /* --render */
     cJSON *root = cJSON_CreateObject();
-    if (!zA || !zB || !V || (mask_path && (!m || !region)) || !root) { rc = cli_fail(); goto done; }
+    if (!zA || !zB || !V || (mask_path && (!m || !region)) || !root || (render && !all)) {
+        rc = cli_fail();
+        goto done;
+    }
     if (mask_path) {
         if (pn_edit_session_mask(&S, mask_path, vertex, rule, 0, region) != PN_OK) {
             rc = cli_fail();
@@ -256,6 +251,7 @@ int pn_cmd_interp(int argc, char **argv) {
             goto done;
         }
         t_dec += S.e.t_decode;
+        if (all) memcpy(all + n3 * s, V, (size_t)n3 * sizeof *V);
         cJSON *f = cJSON_CreateObject();
         cJSON_AddStringToObject(f, "file", path);
         cJSON_AddNumberToObject(f, "alpha", alpha);
@@ -263,6 +259,22 @@ int pn_cmd_interp(int argc, char **argv) {
         if (!quiet) printf("%s  alpha %.3f\n", path, alpha);
     }
     cJSON_AddNumberToObject(root, "decode_ms_mean", 1e3 * t_dec / (double)steps);
+    if (render) {
+        const double **Vs = pn_malloc_array((size_t)steps, sizeof *Vs);
+        char (*cap)[32] = pn_malloc_array((size_t)steps, sizeof *cap);
+        const char **caps = pn_malloc_array((size_t)steps, sizeof *caps);
+        if (!Vs || !cap || !caps) rc = cli_fail();
+        for (long s = 0; !rc && s < steps; s++) {
+            Vs[s] = all + n3 * s;
+            snprintf(cap[s], sizeof cap[s], "alpha %.2f", steps == 1 ? 1.0 : (double)s / (double)(steps - 1));
+            caps[s] = cap[s];
+        }
+        if (!rc) rc = cli_render_results(render, &S.X, Vs, (int)steps, caps, region);
+        pn_free(Vs); pn_free(cap); pn_free(caps);
+        if (rc) goto done;
+        cJSON_AddStringToObject(root, "render", render);
+        if (!quiet) printf("figure: %s\n", render);
+    }
     if (report) {
         pn_edit_locality L;
         pn_mesh R = {0};
@@ -288,12 +300,12 @@ int pn_cmd_interp(int argc, char **argv) {
     {
         char path[4096];
         snprintf(path, sizeof path, "%s/summary.json", out);
-        rc = write_json(root, path);
-        if (!rc && !quiet) printf("summary: %s (decode %.2f ms per step)\n", path, 1e3 * t_dec / steps);
+        rc = cli_write_json(path, root, quiet);
+        if (!rc && !quiet) printf("decode %.2f ms per step\n", 1e3 * t_dec / steps);
     }
 done:
     cJSON_Delete(root);
-    pn_free(zA); pn_free(zB); pn_free(m); pn_free(region); pn_free(V);
+    pn_free(zA); pn_free(zB); pn_free(m); pn_free(region); pn_free(V); pn_free(all);
     pn_edit_session_free(&B);
     pn_edit_session_free(&S);
     return rc;

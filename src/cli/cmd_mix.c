@@ -31,6 +31,8 @@ static const char help[] =
     "  --plain | --residual decoding mode (default residual: X + D(f,Z) - D(f,0))\n"
     "  --no-colors         plain grey output\n"
     "  --cache DIR         operator cache (\"\" = none)\n"
+    "  --render FILE       also draw the source and the mix, the union of the masks in colour in one strip (PNG),\n"
+    "                      or an animation when FILE ends in .gif\n"
     "  --out DIR           output folder (created)\n"
     "\n"
     "Example (thumb of one pose, index finger of another):\n"
@@ -39,6 +41,7 @@ static const char help[] =
 
 int pn_cmd_mix(int argc, char **argv) {
     const char *cmd = argv[0], *v, *model = NULL, *source = NULL, *out = NULL, *cache = NULL;
+    const char *render = NULL;
     const char *poses[MAX_POSES], *masks[MAX_POSES];
     int n = 0, vertex = 0, colors = 1, bad = 0;
     pn_mask_rule rule = PN_MASK_MAJORITY;
@@ -51,6 +54,7 @@ int pn_cmd_mix(int argc, char **argv) {
         if (cli_opt(argc, argv, &i, "--source", &v, &bad)) { if (bad) return 2; source = v; continue; }
         if (cli_opt(argc, argv, &i, "--out", &v, &bad)) { if (bad) return 2; out = v; continue; }
         if (cli_opt(argc, argv, &i, "--cache", &v, &bad)) { if (bad) return 2; cache = v; continue; }
+        if (cli_opt(argc, argv, &i, "--render", &v, &bad)) { if (bad) return 2; render = v; continue; }
         if (cli_opt(argc, argv, &i, "--pose", &v, &bad)) {
             if (bad) return 2;
             if (n == MAX_POSES) return cli_usage_error(cmd, "at most %d poses", MAX_POSES);
@@ -141,20 +145,15 @@ int pn_cmd_mix(int argc, char **argv) {
     cJSON_AddStringToObject(root, "file", path);
     cJSON_AddNumberToObject(root, "decode_ms", 1e3 * S.e.t_decode);
     printf("%s\n", path);
-    snprintf(path, sizeof path, "%s/summary.json", out);
-    {
-        char *text = cJSON_Print(root);
-        pn_atomic_file a;
-        pn_status s = text ? pn_atomic_open(&a, path) : PN_FAIL(PN_ERR_NOMEM, "JSON summary");
-        if (s == PN_OK) {
-            fputs(text, a.f);
-            fputc('\n', a.f);
-            s = pn_atomic_commit(&a);
-        }
-        free(text);
-        if (s != PN_OK) rc = cli_fail();
-        else printf("summary: %s\n", path);
+    if (render) {
+        const double *Vs[1] = {V};
+        const char *caps[1] = {"mix"};
+        if ((rc = cli_render_results(render, &S.X, Vs, 1, caps, uni)) != 0) goto done;
+        cJSON_AddStringToObject(root, "render", render);
+        printf("figure: %s\n", render);
     }
+    snprintf(path, sizeof path, "%s/summary.json", out);
+    rc = cli_write_json(path, root, 0);
 done:
     cJSON_Delete(root);
     pn_free(codes); pn_free(m); pn_free(uni); pn_free(V);

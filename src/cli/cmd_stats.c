@@ -28,13 +28,15 @@ static const char help[] =
     "                      --vertex-mask, --rule, --soft W as for `pandas partial`\n"
     "  --plain | --residual decoding mode (default residual)\n"
     "  --cache DIR         operator cache (\"\" = none)\n"
+    "  --render FILE       also draw the mean and the samples of mode 1, the mask in colour in one strip (PNG),\n"
+    "                      or an animation when FILE ends in .gif\n"
     "\n"
     "Example: pandas stats --model hand.safetensors --source templates/h01_rest.ply \\\n"
     "         --out stats/ poses/h01_*.ply\n";
 
 int pn_cmd_stats(int argc, char **argv) {
     const char *cmd = argv[0], *v, *model = NULL, *source = NULL, *out = NULL, *cache = NULL;
-    const char *mask_path = NULL;
+    const char *mask_path = NULL, *render = NULL;
     const char **poses = pn_calloc((size_t)argc + 1, sizeof *poses);
     int n = 0, vertex = 0, bad = 0;
     long modes = 3, samples = 5;
@@ -47,6 +49,7 @@ int pn_cmd_stats(int argc, char **argv) {
         if (cli_is_help(a)) { fputs(help, stdout); pn_free(poses); return 0; }
 #define STR(o, var) if (cli_opt(argc, argv, &i, o, &v, &bad)) { if (bad) goto usage; var = v; continue; }
         STR("--model", model) STR("--source", source) STR("--out", out) STR("--cache", cache)
+        STR("--render", render)
         STR("--mask", mask_path)
 #undef STR
         if (cli_opt(argc, argv, &i, "--modes", &v, &bad)) {
@@ -90,8 +93,14 @@ int pn_cmd_stats(int argc, char **argv) {
     pn_real *codes = pn_calloc((size_t)n * (size_t)r, sizeof *codes), *z = pn_calloc((size_t)r, sizeof *z);
     double *m = mask_path ? pn_malloc_array((size_t)nf, sizeof *m) : NULL;
     double *V = pn_malloc_array((size_t)S.X.nv * 3, sizeof *V);
+    double *saved = render ? pn_malloc_array((size_t)S.X.nv * 3 * 64, sizeof *saved) : NULL;
+    double saved_c[64];
+    int nsaved = 0;
     cJSON *root = cJSON_CreateObject(), *files;
-    if (!codes || !z || !V || (mask_path && !m) || !root) { rc = cli_fail(); goto done; }
+    if (!codes || !z || !V || (mask_path && !m) || !root || (render && !saved)) {
+        rc = cli_fail();
+        goto done;
+    }
     if (mask_path && pn_edit_session_mask(&S, mask_path, vertex, rule, soft, m) != PN_OK) {
         rc = cli_fail();
         goto done;
@@ -125,6 +134,10 @@ int pn_cmd_stats(int argc, char **argv) {
             pn_edit_stats_sample(&st, k, c, z);
             if (pn_edit_partial(&S.e, NULL, z, 1.0, m, mode, V) != PN_OK ||
                 pn_edit_session_write(&S, V, m, path) != PN_OK) { rc = cli_fail(); goto done; }
+            if (render && k < 1 && nsaved < 64) {   /* keep the mean and mode 1 for --render */
+                memcpy(saved + 3L * S.X.nv * nsaved, V, sizeof(double) * 3 * (size_t)S.X.nv);
+                saved_c[nsaved++] = c;
+            }
             cJSON *f = cJSON_CreateObject();
             cJSON_AddStringToObject(f, "file", path);
             cJSON_AddNumberToObject(f, "mode", k + 1);
@@ -133,21 +146,29 @@ int pn_cmd_stats(int argc, char **argv) {
             printf("%s\n", path);
         }
     }
+    if (render) {   /* the mean and every sample of the first mode */
+        const char *caps[64];
+        char cap[64][32];
+        int nr = 0;
+        for (int q = 0; q < nsaved && nr < 64; q++, nr++) {
+            snprintf(cap[nr], sizeof cap[nr], q == 0 ? "mean" : "mode 1, c %.2g", saved_c[q]);
+            caps[nr] = cap[nr];
+        }
+        const double *Vs[64];
+        for (int q = 0; q < nr; q++) Vs[q] = saved + 3L * S.X.nv * q;
+        if ((rc = cli_render_results(render, &S.X, Vs, nr, caps, m)) != 0) goto done;
+        cJSON_AddStringToObject(root, "render", render);
+        printf("figure: %s\n", render);
+    }
     {
         char path[4096];
         snprintf(path, sizeof path, "%s/summary.json", out);
-        char *text = cJSON_Print(root);
-        pn_atomic_file a;
-        pn_status s = text ? pn_atomic_open(&a, path) : PN_FAIL(PN_ERR_NOMEM, "JSON summary");
-        if (s == PN_OK) { fputs(text, a.f); fputc('\n', a.f); s = pn_atomic_commit(&a); }
-        free(text);
-        if (s != PN_OK) rc = cli_fail();
-        else printf("summary: %s\n", path);
+        rc = cli_write_json(path, root, 0);
     }
 done:
     cJSON_Delete(root);
     pn_edit_stats_free(&st);
-    pn_free(codes); pn_free(z); pn_free(m); pn_free(V);
+    pn_free(codes); pn_free(z); pn_free(m); pn_free(V); pn_free(saved);
     pn_edit_session_free(&S);
     pn_free(poses);
     return rc;

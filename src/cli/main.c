@@ -1,5 +1,8 @@
 /* src/cli/main.c — `pandas <command> [options]`: dispatch, help, version, shared helpers. */
 #include "cli/cli.h"
+#include "core/fileio.h"
+
+#include <cjson/cJSON.h>
 
 #include <errno.h>
 #include <math.h>
@@ -131,4 +134,19 @@ void cli_json_string(FILE *f, const char *s) {
         }
     }
     fputc('"', f);
+}
+
+int cli_write_json(const char *path, const struct cJSON *root, int quiet) {
+    char *text = cJSON_Print(root);
+    pn_atomic_file a;
+    pn_status s = text ? pn_atomic_open(&a, path) : PN_FAIL(PN_ERR_NOMEM, "%s: JSON summary", path);
+    if (s == PN_OK) {
+        fputs(text, a.f);
+        fputc('\n', a.f);
+        s = pn_atomic_commit(&a);
+    }
+    free(text);
+    if (s != PN_OK) return cli_fail();
+    if (!quiet) printf("summary: %s\n", path);
+    return 0;
 }
