@@ -16,16 +16,9 @@
 #include <string.h>
 
 /* Runs a shell command line (stdout + stderr into out); returns its exit status. */
+/* Runs a shell command line (stdout + stderr into out); returns its exit status. */
 static int run(pn_test_ctx *t, const char *line, char *out, size_t n) {
-    char cmd[8400];
-    snprintf(cmd, sizeof cmd, "export PANDAS_QUIET=1; (%s) 2>&1; echo \"rc=$?\"", line);
-    FILE *p = popen(cmd, "r");
-    if (!CHECK(t, p != NULL, "popen")) return -1;
-    size_t k = fread(out, 1, n - 1, p);
-    out[k] = 0;
-    pclose(p);
-    char *rc = strstr(out, "rc=");
-    return rc ? atoi(rc + 3) : -1;
+    return pn_test_run(t, line, out, n);
 }
 
 static double max_diff_files(pn_test_ctx *t, const char *a, const char *b) {

@@ -14,15 +14,8 @@
 
 static int run(pn_test_ctx *t, const char *args, char *out, size_t n) {
     char cmd[8400];
-    snprintf(cmd, sizeof cmd, "PANDAS_QUIET=1 %s %s 2>&1; echo \"rc=$?\"", getenv("PN_PANDAS"),
-             args);
-    FILE *p = popen(cmd, "r");
-    if (!CHECK(t, p != NULL, "popen")) return -1;
-    size_t k = fread(out, 1, n - 1, p);
-    out[k] = 0;
-    pclose(p);
-    char *rc = strstr(out, "rc=");
-    return rc ? atoi(rc + 3) : -1;
+    snprintf(cmd, sizeof cmd, "%s %s", getenv("PN_PANDAS"), args);
+    return pn_test_run(t, cmd, out, n);
 }
 
 PN_TEST(geom, cli_prepare_info_ops) {

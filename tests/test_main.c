@@ -204,6 +204,23 @@ const char *pn_test_tmp_path(pn_test_ctx *t, const char *name) {
     return b;
 }
 
+int pn_test_run(pn_test_ctx *t, const char *line, char *out, size_t n) {
+    size_t len = strlen(line) + 64;
+    char *cmd = malloc(len);
+    if (!CHECK(t, cmd != NULL, "out of memory")) return -1;
+    snprintf(cmd, len, "export PANDAS_QUIET=1; (%s) 2>&1; echo \"rc=$?\"", line);
+    FILE *p = popen(cmd, "r");
+    free(cmd);
+    if (!CHECK(t, p != NULL, "popen")) return -1;
+    size_t k = fread(out, 1, n - 1, p);
+    out[k] = 0;
+    pclose(p);
+    char *rc = strstr(out, "rc="), *next;
+    while (rc && (next = strstr(rc + 3, "rc="))) rc = next;   /* the last one is ours */
+    if (rc) *rc = 0;
+    return rc ? atoi(rc + 3) : -1;
+}
+
 bool pn_test_write_file(pn_test_ctx *t, const char *path, const void *data, size_t n) {
     FILE *f = fopen(path, "wb");
     bool ok = f && fwrite(data, 1, n, f) == n;

@@ -12,14 +12,8 @@
 
 static int run(pn_test_ctx *t, const char *args, char *out, size_t n) {
     char cmd[8448];
-    snprintf(cmd, sizeof cmd, "PANDAS_QUIET=1 %s render %s 2>&1; echo \"rc=$?\"", getenv("PN_PANDAS"), args);
-    FILE *p = popen(cmd, "r");
-    if (!CHECK(t, p != NULL, "popen")) return -1;
-    size_t k = fread(out, 1, n - 1, p);
-    out[k] = 0;
-    pclose(p);
-    char *rc = strstr(out, "rc=");
-    return rc ? atoi(rc + 3) : -1;
+    snprintf(cmd, sizeof cmd, "%s render %s", getenv("PN_PANDAS"), args);
+    return pn_test_run(t, cmd, out, n);
 }
 
 static int lines_of(const char *s) {
@@ -86,7 +80,7 @@ PN_TEST(render, cli_end_to_end) {
     }
     snprintf(args, sizeof args, "%s --mask %s --out %s", pa, pbad, po);
     rc = run(t, args, out, sizeof out);
-    CHECK(t, rc == 1 && lines_of(out) == 2 && !strncmp(out, "pandas: ", 8) && strstr(out, "bad.npy"),
+    CHECK(t, rc == 1 && lines_of(out) == 1 && !strncmp(out, "pandas: ", 8) && strstr(out, "bad.npy"),
           "bad mask: one line naming the file, exit 1; got rc %d:\n%s", rc, out);
     snprintf(args, sizeof args, "%s/missing.ply --out %s", pn_test_tmpdir(t), po);
     rc = run(t, args, out, sizeof out);

@@ -271,15 +271,8 @@ PN_TEST(synth, config_errors) {
 
 static int run_env(pn_test_ctx *t, const char *env, const char *args, char *out, size_t n) {
     char cmd[4096];
-    snprintf(cmd, sizeof cmd, "PANDAS_QUIET=1 %s %s synth %s 2>&1; echo \"rc=$?\"", env,
-             getenv("PN_PANDAS"), args);
-    FILE *p = popen(cmd, "r");
-    if (!CHECK(t, p != NULL, "popen")) return -1;
-    size_t k = fread(out, 1, n - 1, p);
-    out[k] = 0;
-    pclose(p);
-    char *rc = strstr(out, "rc=");
-    return rc ? atoi(rc + 3) : -1;
+    snprintf(cmd, sizeof cmd, "%s %s synth %s", env, getenv("PN_PANDAS"), args);
+    return pn_test_run(t, cmd, out, n);
 }
 
 static int run(pn_test_ctx *t, const char *args, char *out, size_t n) {

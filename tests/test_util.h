@@ -95,6 +95,10 @@ const char *pn_test_shared_data(pn_test_ctx *t, const char *rel);
 const char *pn_test_tmpdir(pn_test_ctx *t);
 const char *pn_test_tmp_path(pn_test_ctx *t, const char *name);
 
+/* Runs a shell command line with PANDAS_QUIET=1, stdout and stderr captured into out (n bytes,
+ * NUL-terminated); returns the command's exit status (-1 when it could not run). */
+int pn_test_run(pn_test_ctx *t, const char *line, char *out, size_t n);
+
 /* Writes bytes to a file (for fixtures built in tests); returns false (and fails) on error. */
 bool pn_test_write_file(pn_test_ctx *t, const char *path, const void *data, size_t n);
 

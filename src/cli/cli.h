@@ -8,6 +8,7 @@
 #define PN_CLI_CLI_H
 
 #include "core/pn.h"
+#include "edit/mask.h"
 
 #include <stdio.h>
 
@@ -32,6 +33,11 @@ bool cli_parse_double(const char *cmd, const char *opt, const char *text, double
 bool cli_opt(int argc, char **argv, int *i, const char *opt, const char **val, int *bad);
 /* True for -h / --help. */
 bool cli_is_help(const char *arg);
+
+/* The mask options of the editing commands: --soft W, --rule any|all|majority, --vertex-mask.  True when argv[*i] was one of them (its value
+ * consumed); *bad = 1 after printing a usage error. */
+bool cli_mask_opt(int argc, char **argv, int *i, pn_mask_rule *rule, int *vertex, double *soft,
+                  int *bad);
 
 /* `--render FILE` of the editing commands: a strip (PNG) or an animation (FILE ending in .gif) of
  * the source X and the n vertex sets V[i] (nv x 3 each, X's connectivity) with their captions

@@ -153,6 +153,10 @@ int pn_cmd_interp(int argc, char **argv) {
     double soft = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
+        if (cli_mask_opt(argc, argv, &i, &rule, &vertex, &soft, &bad)) {
+            if (bad) return 2;
+            continue;
+        }
         if (cli_is_help(a)) { print_help(k); return 0; }
 #define STR(o, var) if (cli_opt(argc, argv, &i, o, &v, &bad)) { if (bad) return 2; var = v; continue; }
         STR("--model", model) STR("--source", source) STR("--target", target) STR("--out", out)
@@ -165,18 +169,6 @@ int pn_cmd_interp(int argc, char **argv) {
             if (bad || !cli_parse_int(cmd, "--steps", v, 1, 100000, &steps)) return 2;
             continue;
         }
-        if (cli_opt(argc, argv, &i, "--soft", &v, &bad)) {
-            if (bad || !cli_parse_double(cmd, "--soft", v, 0, 1e30, &soft)) return 2;
-            continue;
-        }
-        if (cli_opt(argc, argv, &i, "--rule", &v, &bad)) {
-            if (bad) return 2;
-            int r = pn_mask_rule_parse(v);
-            if (r < 0) return cli_usage_error(cmd, "--rule: '%s' is not any, all or majority", v);
-            rule = (pn_mask_rule)r;
-            continue;
-        }
-        if (!strcmp(a, "--vertex-mask")) { vertex = 1; continue; }
         if (!strcmp(a, "--plain")) { mode = PN_EDIT_PLAIN; continue; }
         if (!strcmp(a, "--residual")) { mode = PN_EDIT_RESIDUAL; continue; }
         if (!strcmp(a, "--no-colors")) { colors = 0; continue; }

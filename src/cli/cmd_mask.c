@@ -144,22 +144,14 @@ int pn_cmd_mask(int argc, char **argv) {
             tol = (int)x;
             continue;
         }
-        if (cli_opt(argc, argv, &i, "--rule", &v, &bad)) {
+        if (cli_mask_opt(argc, argv, &i, &rule, &vertex, &soft, &bad)) {
             if (bad) return 2;
-            int r = pn_mask_rule_parse(v);
-            if (r < 0) return cli_usage_error(cmd, "--rule: '%s' is not any, all or majority", v);
-            rule = (pn_mask_rule)r;
-            continue;
-        }
-        if (cli_opt(argc, argv, &i, "--soft", &v, &bad)) {
-            if (bad || !cli_parse_double(cmd, "--soft", v, 0, 1e30, &soft)) return 2;
             continue;
         }
         if (cli_opt(argc, argv, &i, "--grow", &v, &bad)) {
             if (bad || !cli_parse_double(cmd, "--grow", v, 0, 1e30, &grow)) return 2;
             continue;
         }
-        if (!strcmp(argv[i], "--vertex-mask")) { vertex = 1; continue; }
         if (!strcmp(argv[i], "--flags")) { flags = 1; continue; }
         if (!strcmp(argv[i], "--json")) { json = 1; continue; }
         if (!strcmp(argv[i], "--invert")) { invert = 1; continue; }

@@ -49,6 +49,10 @@ int pn_cmd_mix(int argc, char **argv) {
     double soft = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
+        if (cli_mask_opt(argc, argv, &i, &rule, &vertex, &soft, &bad)) {
+            if (bad) return 2;
+            continue;
+        }
         if (cli_is_help(a)) { fputs(help, stdout); return 0; }
         if (cli_opt(argc, argv, &i, "--model", &v, &bad)) { if (bad) return 2; model = v; continue; }
         if (cli_opt(argc, argv, &i, "--source", &v, &bad)) { if (bad) return 2; source = v; continue; }
@@ -69,18 +73,6 @@ int pn_cmd_mix(int argc, char **argv) {
             masks[n - 1] = v;
             continue;
         }
-        if (cli_opt(argc, argv, &i, "--soft", &v, &bad)) {
-            if (bad || !cli_parse_double(cmd, "--soft", v, 0, 1e30, &soft)) return 2;
-            continue;
-        }
-        if (cli_opt(argc, argv, &i, "--rule", &v, &bad)) {
-            if (bad) return 2;
-            int r = pn_mask_rule_parse(v);
-            if (r < 0) return cli_usage_error(cmd, "--rule: '%s' is not any, all or majority", v);
-            rule = (pn_mask_rule)r;
-            continue;
-        }
-        if (!strcmp(a, "--vertex-mask")) { vertex = 1; continue; }
         if (!strcmp(a, "--plain")) { mode = PN_EDIT_PLAIN; continue; }
         if (!strcmp(a, "--residual")) { mode = PN_EDIT_RESIDUAL; continue; }
         if (!strcmp(a, "--no-colors")) { colors = 0; continue; }

@@ -46,6 +46,10 @@ int pn_cmd_stats(int argc, char **argv) {
     if (!poses) return cli_fail();
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
+        if (cli_mask_opt(argc, argv, &i, &rule, &vertex, &soft, &bad)) {
+            if (bad) goto usage;
+            continue;
+        }
         if (cli_is_help(a)) { fputs(help, stdout); pn_free(poses); return 0; }
 #define STR(o, var) if (cli_opt(argc, argv, &i, o, &v, &bad)) { if (bad) goto usage; var = v; continue; }
         STR("--model", model) STR("--source", source) STR("--out", out) STR("--cache", cache)
@@ -64,18 +68,6 @@ int pn_cmd_stats(int argc, char **argv) {
             if (bad || !cli_parse_double(cmd, "--sigmas", v, 0, 100, &sig)) goto usage;
             continue;
         }
-        if (cli_opt(argc, argv, &i, "--soft", &v, &bad)) {
-            if (bad || !cli_parse_double(cmd, "--soft", v, 0, 1e30, &soft)) goto usage;
-            continue;
-        }
-        if (cli_opt(argc, argv, &i, "--rule", &v, &bad)) {
-            if (bad) goto usage;
-            int r = pn_mask_rule_parse(v);
-            if (r < 0) { cli_usage_error(cmd, "--rule: '%s' is not any, all or majority", v); goto usage; }
-            rule = (pn_mask_rule)r;
-            continue;
-        }
-        if (!strcmp(a, "--vertex-mask")) { vertex = 1; continue; }
         if (!strcmp(a, "--plain")) { mode = PN_EDIT_PLAIN; continue; }
         if (!strcmp(a, "--residual")) { mode = PN_EDIT_RESIDUAL; continue; }
         if (a[0] == '-' && a[1]) { cli_usage_error(cmd, "unknown option '%s'", a); goto usage; }

@@ -2,6 +2,7 @@
  * source and the meshes a command wrote, the mask (if any) in colour, one camera for all panels
  * (src/render/render.h).  A .gif FILE gives an animation instead of a strip. */
 #include "cli/cli.h"
+#include "edit/mask.h"
 #include "render/render.h"
 
 #include <string.h>
@@ -46,4 +47,23 @@ done:
     pn_free(fc);
     pn_free(on);
     return rc;
+}
+
+bool cli_mask_opt(int argc, char **argv, int *i, pn_mask_rule *rule, int *vertex, double *soft,
+                  int *bad) {
+    const char *cmd = argv[0], *v;
+    if (!strcmp(argv[*i], "--vertex-mask")) { *vertex = 1; return true; }
+    if (cli_opt(argc, argv, i, "--soft", &v, bad)) {
+        if (!*bad && !cli_parse_double(cmd, "--soft", v, 0, 1e30, soft)) *bad = 1;
+        return true;
+    }
+    if (cli_opt(argc, argv, i, "--rule", &v, bad)) {
+        int r = *bad ? 0 : pn_mask_rule_parse(v);
+        if (!*bad && r < 0) {
+            cli_usage_error(cmd, "--rule: '%s' is not any, all or majority", v);
+            *bad = 1;
+        } else if (!*bad) *rule = (pn_mask_rule)r;
+        return true;
+    }
+    return false;
 }
