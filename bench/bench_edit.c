@@ -3,7 +3,9 @@
  * 10-step partial interpolation, and, for reference, the source encoding done once; on mh_hand
  * (800 v) and mh_body (2000 v) with the paper's model size (width 128, 4 blocks, K = 64,
  * l = r = 64, decoder 4 x 128; random weights: the cost does not depend on training).
- * Keys: edit/<mesh>/{decode,partial10,encode_source,solve} (solve: the Poisson solve alone).  Medians (the machine is noisy).
+ * Keys: edit/<mesh>/{decode_full,decode,partial10,encode_source,solve}: decode_full codes every
+ * face, decode and partial10 use a sphere mask (the decoder runs on its faces only); solve: the
+ * Poisson solve alone.  Medians (the machine is noisy).
  * GFLOP counts the decoder's dense products only (2 nf (2l w + (n-1) w^2 + 9 w)).
  */
 #include "bench_util.h"
@@ -83,14 +85,23 @@ static void bench_mesh(pn_bench_ctx *b, const char *rel, const char *name) {
     char key[128];
     const double w = c.dec_width, l = c.latent;
     double gflop = 2.0 * X.nf * (2 * l * w + (c.dec_layers - 1) * w * w + 9 * w) * 1e-9;
-    dec_arg a = {&e, z, m, V, 1};
-    double ms = pn_bench_median_ms(decode_fn, &a, 15);
-    snprintf(key, sizeof key, "edit/%s/decode", name);
+    /* a decode runs the decoder only on faces with a non-zero code (model.h): report the full
+     * field (every face) and the masked one, whose cost scales with the mask */
+    int nmask = 0;
+    for (int t = 0; t < X.nf; t++) nmask += m[t] != 0;
+    dec_arg full = {&e, z, NULL, V, 1};
+    double ms = pn_bench_median_ms(decode_fn, &full, 15);
+    snprintf(key, sizeof key, "edit/%s/decode_full", name);
     pn_bench_report(b, key, ms, gflop, pn_bench_peak_rss_mib());
+    dec_arg a = {&e, z, m, V, 1};
+    ms = pn_bench_median_ms(decode_fn, &a, 15);
+    snprintf(key, sizeof key, "edit/%s/decode", name);
+    printf("    mask: %d of %d faces\n", nmask, X.nf);
+    pn_bench_report(b, key, ms, gflop * nmask / X.nf, pn_bench_peak_rss_mib());
     a.steps = 10;
     ms = pn_bench_median_ms(decode_fn, &a, 5);
     snprintf(key, sizeof key, "edit/%s/partial10", name);
-    pn_bench_report(b, key, ms, 10 * gflop, pn_bench_peak_rss_mib());
+    pn_bench_report(b, key, ms, 10 * gflop * nmask / X.nf, pn_bench_peak_rss_mib());
     snprintf(key, sizeof key, "edit/%s/encode_source", name);
     pn_bench_report(b, key, enc_ms, 0, pn_bench_peak_rss_mib());
     /* the Poisson solve alone (the rest of a decode is the decoder MLP) */

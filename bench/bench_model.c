@@ -91,7 +91,7 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
             bm_free(&b);
             return;
         }
-        pn_model_mesh_align_signs(&b.mY[i], &b.mX, cfg.spectral_s);
+        pn_model_mesh_align_signs(&b.mY[i], &b.mX);
         b.tg[i] = &b.mY[i];
     }
     const int nv = b.X.nv, nf = b.X.nf, K = cfg.k_eig;

@@ -173,7 +173,7 @@ void pn_model_ws_free(pn_model_ws *ws) {
         pn_free(ws->lin[i]); pn_free(ws->xhat[i]); pn_free(ws->rstd[i]); pn_free(ws->act[i]);
     }
     pn_free(ws->ga); pn_free(ws->gb); pn_free(ws->J); pn_free(ws->dJ); pn_free(ws->U);
-    pn_free(ws->dU); pn_free(ws->Yc); pn_free(ws->cacc);
+    pn_free(ws->dU); pn_free(ws->Yc); pn_free(ws->cacc); pn_free(ws->active);
     memset(ws, 0, sizeof *ws);
 }
 
@@ -209,6 +209,7 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
     GET(ws->J, (long)nf * 9, D); GET(ws->dJ, (long)nf * 9, D);
     GET(ws->U, (long)nv * 3, D); GET(ws->dU, (long)nv * 3, D); GET(ws->Yc, (long)nv * 3, D);
     GET(ws->cacc, (long)nv * 6, D);   /* also the anchor sums (6 ncomp <= 6 nv) */
+    GET(ws->active, nf, sizeof(int));
 #undef GET
     if (!ok) {
         pn_model_ws_free(ws);
@@ -476,6 +477,7 @@ void pn_model_source_free(pn_model_source *s) {
     if (!s) return;
     pn_free(s->f);
     pn_free(s->zX);
+    pn_free(s->J0);
     memset(s, 0, sizeof *s);
 }
 
@@ -489,13 +491,20 @@ pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_me
     out->l = out->r = l;
     out->f = pn_malloc_array((size_t)nf * l, sizeof *out->f);
     out->zX = pn_malloc_array((size_t)l, sizeof *out->zX);
-    if (!out->f || !out->zX) { pn_model_source_free(out); return PN_ERR_NOMEM; }
+    out->J0 = pn_malloc_array((size_t)nf * 9, sizeof *out->J0);
+    if (!out->f || !out->zX || !out->J0) { pn_model_source_free(out); return PN_ERR_NOMEM; }
     pn_diffnet_forward(&M->enc, M->P.data, &ws->wsF, src->x, &src->nn, NULL, out->f);
     pn_diffnet_forward(&M->enc_def, M->P.data, &ws->wsDX, src->x, &src->nn, NULL, out->zX);
     if (!all_finite(out->f, (long)nf * l) || !all_finite(out->zX, l)) {
         pn_model_source_free(out);
         return PN_FAIL(PN_ERR_NUMERIC, "model: non-finite source encoding");
     }
+    for (int t = 0; t < nf; t++) {                                      /* J0 = I + D(f, 0) */
+        memcpy(ws->field + (long)t * 2 * l, out->f + (long)t * l, (size_t)l * sizeof(pn_real));
+        memset(ws->field + (long)t * 2 * l + l, 0, (size_t)l * sizeof(pn_real));
+    }
+    decoder_forward(M, ws, nf);
+    memcpy(out->J0, ws->J, 9L * nf * sizeof *out->J0);
     return PN_OK;
 }
 
@@ -517,14 +526,26 @@ pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src
     if ((st = ws_reserve(ws, M, src)) != PN_OK) return st;
     const int nv = src->nn.nv, nf = src->nn.nf, l = s->l;
     PN_ASSERT(s->nf == nf);
+    /* the decoder on the faces with a non-zero code only (gathered in order), J0 elsewhere */
+    int *act = ws->active, na = 0;
     for (int t = 0; t < nf; t++) {
-        memcpy(ws->field + (long)t * 2 * l, s->f + (long)t * l, (size_t)l * sizeof(pn_real));
-        memcpy(ws->field + (long)t * 2 * l + l, Z + (long)t * l, (size_t)l * sizeof(pn_real));
+        const pn_real *z = Z + (long)t * l;
+        int nz = !s->J0;
+        for (int c = 0; c < l && !nz; c++) nz = z[c] != 0;
+        if (!nz) continue;
+        memcpy(ws->field + (long)na * 2 * l, s->f + (long)t * l, (size_t)l * sizeof(pn_real));
+        memcpy(ws->field + (long)na * 2 * l + l, z, (size_t)l * sizeof(pn_real));
+        act[na++] = t;
     }
-    decoder_forward(M, ws, nf);
-    if (J_out) memcpy(J_out, ws->J, 9L * nf * sizeof *J_out);
+    double *J = ws->dJ;   /* the full field of Jacobians (dJ is free outside training) */
+    if (s->J0) memcpy(J, s->J0, 9L * nf * sizeof *J);
+    if (na > 0) {
+        decoder_forward(M, ws, na);
+        for (int q = 0; q < na; q++) memcpy(J + 9L * act[q], ws->J + 9L * q, 9 * sizeof *J);
+    }
+    if (J_out) memcpy(J_out, J, 9L * nf * sizeof *J_out);
     const pn_poisson *P = &src->op->poisson;
-    if ((st = pn_poisson_solve(P, ws->J, ws->U, 1)) != PN_OK) return st;
+    if ((st = pn_poisson_solve(P, J, ws->U, 1)) != PN_OK) return st;
     /* anchor (D4): per component c, t_c = sum_v w_v (X_v - U_v) / sum_v w_v; a component whose
      * weights sum to 0 (nothing of it anchored) uses the uniform weights (its centroid). */
     const double *X = src->mesh->V;

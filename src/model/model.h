@@ -112,6 +112,7 @@ typedef struct pn_model_ws {
     double  *J, *dJ;                 /* nf x 9 */
     double  *U, *dU, *Yc;            /* nv x 3 */
     double  *cacc;                   /* 6 nv: per-component sums (Yc doubles as 2 ncomp) */
+    int     *active;                 /* nf: faces a decode runs the decoder on */
     const struct pn_model_mesh *src; /* step in progress: its source (borrowed), B, targets done */
     int      B, done;
 } pn_model_ws;
@@ -153,11 +154,15 @@ void pn_model_identity_losses(const pn_model *M, const pn_model_mesh *src,
 
 /* ---- inference (eval mode) ------------------------------------------------------------------ */
 
-/* Source encodings, computed once per source and reused by every decode (f: nf x l, zX: r). */
+/* Source encodings, computed once per source and reused by every decode (f: nf x l, zX: r), and
+ * the Jacobians of the zero field D(f, 0) (J0: nf x 9): a decode runs the decoder only on the
+ * faces whose code is not zero and takes J0 elsewhere, so a partial edit costs in proportion to
+ * its mask. */
 typedef struct pn_model_source {
     int      nf, l, r;
     pn_real *f;
     pn_real *zX;
+    double  *J0;
 } pn_model_source;
 pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                                  pn_model_source *out);
@@ -165,7 +170,8 @@ void pn_model_source_free(pn_model_source *s);
 /* z (r, written) = Enc_D(tgt) - zX: the code of a target (any connectivity). */
 pn_status pn_model_encode_code(pn_model *M, pn_model_ws *ws, const pn_model_source *s,
                                const pn_model_mesh *tgt, pn_real *z);
-/* Decodes the feature field [f_t, Z_t] (Z: nf x r, per-face codes) on the source.
+/* Decodes the feature field [f_t, Z_t] (Z: nf x r, per-face codes) on the source (the decoder
+ * only on faces with a non-zero Z_t; J0 on the others).
  * V (nv x 3, written) = U + t with the anchor translation t (per connected component) that
  * minimises sum_v w_v |U_v + t - X_v|^2: w = NULL gives the centroid of X (full deformation),
  * a vertex weight (e.g. 1 outside an edited region) keeps that region in place.  J_out (nf x 9,
