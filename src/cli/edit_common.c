@@ -1,6 +1,7 @@
-/* src/cli/render_out.c — the `--render FILE` option of the editing commands: a strip of the
- * source and the meshes a command wrote, the mask (if any) in colour, one camera for all panels
- * (src/render/render.h).  A .gif FILE gives an animation instead of a strip. */
+/* src/cli/edit_common.c — what the editing commands (interp, partial, deform, transfer, mix,
+ * stats, mask) share: the mask options (--soft, --rule, --vertex-mask) and `--render FILE`, a
+ * strip of the source and the meshes a command wrote with the mask in colour and one camera for
+ * all panels (src/render/render.h), or an animation when FILE ends in .gif. */
 #include "cli/cli.h"
 #include "edit/mask.h"
 #include "render/render.h"
