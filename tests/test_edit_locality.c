@@ -4,6 +4,7 @@
  * small fraction of the inside one; residual decoding is at least as local as plain decoding; a
  * soft mask lowers the normal-angle change at the border. */
 #include "test_util.h"
+#include "geom/primitives.h"
 #include "core/fileio.h"
 #include "edit/edit.h"
 #include "edit/locality.h"
@@ -16,36 +17,6 @@
 #include <string.h>
 
 #define PIVOT 0.8
-
-static pn_status ellipsoid(pn_mesh *m, int nu, int nvv, double a, double b, double c) {
-    int nv = nu * (nvv - 1) + 2, nf = 2 * nu * (nvv - 1);
-    pn_status s = pn_mesh_alloc(m, nv, nf, 0);
-    if (s != PN_OK) return s;
-    m->V[1] = b;
-    m->V[3 * (nv - 1) + 1] = -b;
-    for (int j = 1; j < nvv; j++)
-        for (int i = 0; i < nu; i++) {
-            double th = M_PI * j / nvv, ph = 2 * M_PI * i / nu;
-            double *p = m->V + 3 * (1 + (j - 1) * nu + i);
-            p[0] = a * sin(th) * cos(ph); p[1] = b * cos(th); p[2] = c * sin(th) * sin(ph);
-        }
-    int f = 0, base = 1 + (nvv - 2) * nu;
-    for (int i = 0; i < nu; i++) {
-        int32_t *q = m->F + 3 * f++;
-        q[0] = 0; q[1] = 1 + (i + 1) % nu; q[2] = 1 + i;
-        q = m->F + 3 * f++;
-        q[0] = nv - 1; q[1] = base + i; q[2] = base + (i + 1) % nu;
-    }
-    for (int j = 1; j + 1 < nvv; j++)
-        for (int i = 0; i < nu; i++) {
-            int a0 = 1 + (j - 1) * nu + i, a1 = 1 + (j - 1) * nu + (i + 1) % nu;
-            int32_t *q = m->F + 3 * f++;
-            q[0] = a0; q[1] = a1; q[2] = a1 + nu;
-            q = m->F + 3 * f++;
-            q[0] = a0; q[1] = a1 + nu; q[2] = a0 + nu;
-        }
-    return PN_OK;
-}
 
 /* The finger (y > PIVOT) rotates about z through the pivot by angle th, blended over 0.15. */
 static void bend(const pn_mesh *X, pn_mesh *Y, double th) {
@@ -84,7 +55,7 @@ PN_TEST(edit_locality, single_finger) {
     snprintf(path, sizeof path, "%s/poses", dir);
     CHECK_OK(t, pn_mkdir_p(path));
     pn_mesh X, Y;
-    CHECK_OK(t, ellipsoid(&X, 12, 16, 0.3, 1.2, 0.25));
+    CHECK_OK(t, pn_uv_ellipsoid(&X, 12, 16, 0.3, 1.2, 0.25, 0));
     snprintf(path, sizeof path, "%s/templates/s1_rest.ply", dir);
     CHECK_OK(t, pn_mesh_write(&X, path, NULL, NULL));
     CHECK_OK(t, pn_mesh_copy(&Y, &X));

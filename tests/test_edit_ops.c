@@ -4,42 +4,12 @@
  * no mask, an all-zeros one gives X; complementary masks mix to the pose; transfer onto the same
  * identity equals deform; the mean of one pose is it; PCA recovers known modes; clear errors. */
 #include "test_util.h"
+#include "geom/primitives.h"
 #include "edit/edit.h"
 #include "edit/mask.h"
 
 #include <math.h>
 #include <string.h>
-
-/* Latitude/longitude closed surface with radii a, b, c (nu around, nvv rings + poles). */
-static pn_status ellipsoid(pn_mesh *m, int nu, int nvv, double a, double b, double c) {
-    int nv = nu * (nvv - 1) + 2, nf = 2 * nu * (nvv - 1);
-    pn_status s = pn_mesh_alloc(m, nv, nf, 0);
-    if (s != PN_OK) return s;
-    m->V[1] = b;
-    m->V[3 * (nv - 1) + 1] = -b;
-    for (int j = 1; j < nvv; j++)
-        for (int i = 0; i < nu; i++) {
-            double th = M_PI * j / nvv, ph = 2 * M_PI * i / nu + 0.3 * j;
-            double *p = m->V + 3 * (1 + (j - 1) * nu + i);
-            p[0] = a * sin(th) * cos(ph); p[1] = b * cos(th); p[2] = c * sin(th) * sin(ph);
-        }
-    int f = 0, base = 1 + (nvv - 2) * nu;
-    for (int i = 0; i < nu; i++) {
-        int32_t *q = m->F + 3 * f++;
-        q[0] = 0; q[1] = 1 + (i + 1) % nu; q[2] = 1 + i;
-        q = m->F + 3 * f++;
-        q[0] = nv - 1; q[1] = base + i; q[2] = base + (i + 1) % nu;
-    }
-    for (int j = 1; j + 1 < nvv; j++)
-        for (int i = 0; i < nu; i++) {
-            int a0 = 1 + (j - 1) * nu + i, a1 = 1 + (j - 1) * nu + (i + 1) % nu;
-            int32_t *q = m->F + 3 * f++;
-            q[0] = a0; q[1] = a1; q[2] = a1 + nu;
-            q = m->F + 3 * f++;
-            q[0] = a0; q[1] = a1 + nu; q[2] = a0 + nu;
-        }
-    return PN_OK;
-}
 
 typedef struct fixture {
     pn_model M;
@@ -63,7 +33,7 @@ static bool setup(pn_test_ctx *t, fixture *fx) {
     for (long i = 0; i < nw; i++)
         fx->M.P.data[fx->M.dec_w[last] + i] = (pn_real)(0.05 * pn_rng_normal(&rng));
     for (int i = 0; i < 9; i++) fx->M.P.data[fx->M.dec_b[last] + i] = (pn_real)(0.02 * i);
-    CHECK_OK(t, ellipsoid(&fx->X, 12, 8, 0.6, 1.0, 0.4));
+    CHECK_OK(t, pn_uv_ellipsoid(&fx->X, 12, 8, 0.6, 1.0, 0.4, 0.3));
     CHECK_OK(t, pn_mesh_copy(&fx->Y, &fx->X));
     for (int v = 0; v < fx->Y.nv; v++) {   /* bend the upper part */
         double *p = fx->Y.V + 3 * v, a = 0.6 * (p[1] > 0 ? p[1] : 0), x = p[0], y = p[1];
@@ -258,7 +228,7 @@ PN_TEST(edit, errors_name_the_problem) {
     pn_edit e2;
     CHECK_FAILS(t, pn_edit_init(&e2, &fx.M, &fx.X, &small), PN_ERR_INVALID, "k_eig = 10");
     pn_mesh other;
-    CHECK_OK(t, ellipsoid(&other, 10, 6, 1, 1, 1));
+    CHECK_OK(t, pn_uv_ellipsoid(&other, 10, 6, 1, 1, 1, 0.3));
     CHECK_FAILS(t, pn_edit_init(&e2, &fx.M, &other, &fx.oX), PN_ERR_INVALID, "its operators");
     pn_real z[16];
     CHECK_FAILS(t, pn_edit_code(&fx.e, &other, &fx.oY, z), PN_ERR_INVALID, "target has");

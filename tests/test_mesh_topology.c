@@ -132,3 +132,26 @@ PN_TEST(mesh, topology_disc_components_and_defects) {
           tp.n_duplicate_faces, tp.n_degenerate);
     pn_mesh_free(&m);
 }
+
+#include "geom/primitives.h"
+
+PN_TEST(mesh, uv_ellipsoid_closed_sphere) {
+    pn_mesh m;
+    pn_mesh_topology tp;
+    CHECK_OK(t, pn_uv_ellipsoid(&m, 12, 8, 0.5, 1.0, 0.4, 0.3));
+    CHECK_OK(t, pn_mesh_topology_compute(&tp, &m));
+    CHECK(t, m.nv == 12 * 7 + 2 && m.nf == 2 * 12 * 7, "counts %d v %d f", m.nv, m.nf);
+    CHECK(t, tp.closed && tp.oriented && tp.genus == 0 && tp.n_degenerate == 0 &&
+                 tp.n_components == 1, "closed %d oriented %d genus %d", tp.closed, tp.oriented,
+          tp.genus);
+    /* outward: the signed volume sum_f x_a . (x_b x x_c) / 6 is positive and close to 4/3 pi abc */
+    double vol = 0;
+    for (int f = 0; f < m.nf; f++) {
+        const double *a = m.V + 3 * m.F[3 * f], *b = m.V + 3 * m.F[3 * f + 1], *c = m.V + 3 * m.F[3 * f + 2];
+        vol += (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) +
+                a[2] * (b[0] * c[1] - b[1] * c[0])) / 6;
+    }
+    double want = 4.0 / 3.0 * M_PI * 0.5 * 1.0 * 0.4;
+    CHECK(t, vol > 0.85 * want && vol < want, "volume %.4f of %.4f (inscribed polytope)", vol, want);
+    pn_mesh_free(&m);
+}

@@ -2,6 +2,7 @@
  * the model beats the identity baseline by that factor; an interrupted run (even killed during a
  * checkpoint write) resumes to bit-identical losses; non-finite losses stop with a named error. */
 #include "test_util.h"
+#include "geom/primitives.h"
 #include "core/fileio.h"
 #include "model/model.h"
 #include "model/model_io.h"
@@ -14,39 +15,6 @@
 #include <string.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
-/* A UV sphere-like closed mesh (latitude/longitude grid with poles), radii a, b, c. */
-static pn_status make_ellipsoid(pn_mesh *m, int nu, int nvv, double a, double b, double c) {
-    int nv = nu * (nvv - 1) + 2, nf = 2 * nu * (nvv - 1);
-    pn_status s = pn_mesh_alloc(m, nv, nf, 0);
-    if (s != PN_OK) return s;
-    m->V[0] = 0; m->V[1] = b; m->V[2] = 0;
-    m->V[3 * (nv - 1)] = 0; m->V[3 * (nv - 1) + 1] = -b; m->V[3 * (nv - 1) + 2] = 0;
-    for (int j = 1; j < nvv; j++)
-        for (int i = 0; i < nu; i++) {
-            double th = M_PI * j / nvv, ph = 2 * M_PI * i / nu + 0.3 * j;
-            double *p = m->V + 3 * (1 + (j - 1) * nu + i);
-            p[0] = a * sin(th) * cos(ph); p[1] = b * cos(th); p[2] = c * sin(th) * sin(ph);
-        }
-    int f = 0;
-    for (int i = 0; i < nu; i++) {   /* caps */
-        int32_t *q = m->F + 3 * f++;
-        q[0] = 0; q[1] = 1 + (i + 1) % nu; q[2] = 1 + i;
-        q = m->F + 3 * f++;
-        int base = 1 + (nvv - 2) * nu;
-        q[0] = nv - 1; q[1] = base + i; q[2] = base + (i + 1) % nu;
-    }
-    for (int j = 1; j + 1 < nvv; j++)
-        for (int i = 0; i < nu; i++) {
-            int a0 = 1 + (j - 1) * nu + i, a1 = 1 + (j - 1) * nu + (i + 1) % nu;
-            int b0 = a0 + nu, b1 = a1 + nu;
-            int32_t *q = m->F + 3 * f++;
-            q[0] = a0; q[1] = a1; q[2] = b1;
-            q = m->F + 3 * f++;
-            q[0] = a0; q[1] = b1; q[2] = b0;
-        }
-    return PN_OK;
-}
 
 /* Pose k of a subject: bend the upper half around z by an angle, plus a bulge. */
 static void pose(const pn_mesh *X, pn_mesh *Y, double bend, double bulge) {
@@ -68,7 +36,7 @@ static bool write_set(pn_test_ctx *t, const char *dir) {
     CHECK_OK(t, pn_mkdir_p(path));
     for (int s = 1; s <= 2; s++) {
         pn_mesh X, Y;
-        if (make_ellipsoid(&X, 12, 8, 0.5 + 0.1 * s, 1.0, 0.4) != PN_OK) return false;
+        if (pn_uv_ellipsoid(&X, 12, 8, 0.5 + 0.1 * s, 1.0, 0.4, 0.3) != PN_OK) return false;
         snprintf(path, sizeof path, "%s/templates/s%d_rest.ply", dir, s);
         CHECK_OK(t, pn_mesh_write(&X, path, NULL, NULL));
         CHECK_OK(t, pn_mesh_copy(&Y, &X));
@@ -277,7 +245,7 @@ PN_TEST(train, non_finite_loss_is_a_named_error) {
     pn_operators_opts oo;
     pn_operators_opts_default(&oo);
     oo.K = 8;
-    CHECK_OK(t, make_ellipsoid(&X, 8, 6, 0.5, 1, 0.4));
+    CHECK_OK(t, pn_uv_ellipsoid(&X, 8, 6, 0.5, 1, 0.4, 0.3));
     CHECK_OK(t, pn_operators_init(&oX, &X, &oo));
     CHECK_OK(t, pn_mesh_copy(&Y, &X));
     for (long k = 0; k < 3L * Y.nv; k++) Y.V[k] *= 1e200;   /* finite, but its square is not */

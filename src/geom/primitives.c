@@ -146,3 +146,36 @@ pn_status pn_tetrahedron(pn_mesh *m) {
     memcpy(m->F, F, sizeof F);
     return PN_OK;
 }
+
+pn_status pn_uv_ellipsoid(pn_mesh *m, int nu, int nlat, double a, double b, double c, double twist) {
+    PN_ASSERT(nu >= 3 && nlat >= 2);
+    const int nv = nu * (nlat - 1) + 2, nf = 2 * nu * (nlat - 1), base = 1 + (nlat - 2) * nu;
+    pn_status s = pn_mesh_alloc(m, nv, nf, 0);
+    if (s != PN_OK) return s;
+    m->V[1] = b;                 /* north pole: vertex 0; south pole: vertex nv - 1 */
+    m->V[3 * (nv - 1) + 1] = -b;
+    for (int j = 1; j < nlat; j++)
+        for (int i = 0; i < nu; i++) {
+            double th = M_PI * j / nlat, ph = 2 * M_PI * i / nu + twist * j;
+            double *p = m->V + 3 * (1 + (j - 1) * nu + i);
+            p[0] = a * sin(th) * cos(ph);
+            p[1] = b * cos(th);
+            p[2] = c * sin(th) * sin(ph);
+        }
+    int f = 0;
+    for (int i = 0; i < nu; i++) {   /* the two caps */
+        int32_t *q = m->F + 3 * f++;
+        q[0] = 0; q[1] = 1 + (i + 1) % nu; q[2] = 1 + i;
+        q = m->F + 3 * f++;
+        q[0] = nv - 1; q[1] = base + i; q[2] = base + (i + 1) % nu;
+    }
+    for (int j = 1; j + 1 < nlat; j++)   /* the bands between rings */
+        for (int i = 0; i < nu; i++) {
+            int a0 = 1 + (j - 1) * nu + i, a1 = 1 + (j - 1) * nu + (i + 1) % nu;
+            int32_t *q = m->F + 3 * f++;
+            q[0] = a0; q[1] = a1; q[2] = a1 + nu;
+            q = m->F + 3 * f++;
+            q[0] = a0; q[1] = a1 + nu; q[2] = a0 + nu;
+        }
+    return PN_OK;
+}

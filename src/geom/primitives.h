@@ -18,5 +18,9 @@ pn_status pn_icosphere(pn_mesh *m, int level, double radius);              /* 0 
 pn_status pn_grid_patch(pn_mesh *m, int nx, int ny, double sx, double sy); /* nx, ny >= 2 */
 pn_status pn_tetrahedron(pn_mesh *m); /* regular, edge sqrt(8), centred at the origin */
 pn_status pn_subdivide_midpoint(pn_mesh *out, const pn_mesh *in);
+/* Latitude/longitude ellipsoid with semi-axes a (x), b (y, the pole axis), c (z): two poles and
+ * nlat - 1 rings of nu vertices, ring j turned by twist * j radians (so the triangles are not all
+ * aligned): nv = nu (nlat - 1) + 2, nf = 2 nu (nlat - 1), outward faces.  nu >= 3, nlat >= 2. */
+pn_status pn_uv_ellipsoid(pn_mesh *m, int nu, int nlat, double a, double b, double c, double twist);
 
 #endif
