@@ -3,6 +3,7 @@
 #include "test_util.h"
 #include "core/rng.h"
 #include "geom/operators.h"
+#include "geom/primitives.h"
 #include "model/model.h"
 
 #include <math.h>
@@ -10,66 +11,16 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Icosahedron subdivided `levels` times, projected on the unit sphere, then squashed along z by
+/* Icosphere of `levels` subdivisions (src/geom/primitives.h), squashed to semi-axes 1, 0.8 and
  * `squash` (so the eigenvalues are not degenerate). */
 static pn_status make_sphere(pn_mesh *m, int levels, double squash) {
-    static const double ico_v[12][3] = {
-        {-1, 1.618034, 0}, {1, 1.618034, 0}, {-1, -1.618034, 0}, {1, -1.618034, 0},
-        {0, -1, 1.618034}, {0, 1, 1.618034}, {0, -1, -1.618034}, {0, 1, -1.618034},
-        {1.618034, 0, -1}, {1.618034, 0, 1}, {-1.618034, 0, -1}, {-1.618034, 0, 1}};
-    static const int ico_f[20][3] = {
-        {0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-        {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
-        {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
-    int nv = 12, nf = 20;
-    int maxv = 12, maxf = 20;
-    for (int i = 0; i < levels; i++) { maxv += 3 * maxf / 2; maxf *= 4; }
-    double *V = pn_malloc_array((size_t)maxv * 3, sizeof *V);
-    int32_t *F = pn_malloc_array((size_t)maxf * 3, sizeof *F);
-    if (!V || !F) { pn_free(V); pn_free(F); return PN_ERR_NOMEM; }
-    memcpy(V, ico_v, sizeof ico_v);
-    memcpy(F, ico_f, sizeof ico_f);
-    for (int lev = 0; lev < levels; lev++) {
-        int32_t *F2 = pn_malloc_array((size_t)nf * 12, sizeof *F2);
-        int *emid = pn_malloc_array((size_t)nv * nv, sizeof *emid);   /* small meshes only */
-        if (!F2 || !emid) { pn_free(F2); pn_free(emid); pn_free(V); pn_free(F); return PN_ERR_NOMEM; }
-        for (long i = 0; i < (long)nv * nv; i++) emid[i] = -1;
-        int nv2 = nv;
-        for (int f = 0; f < nf; f++) {
-            int c[3];
-            for (int k = 0; k < 3; k++) {
-                int a = F[3 * f + k], b = F[3 * f + (k + 1) % 3];
-                int lo = a < b ? a : b, hi = a < b ? b : a;
-                if (emid[(long)lo * nv + hi] < 0) {
-                    for (int d = 0; d < 3; d++) V[3 * nv2 + d] = 0.5 * (V[3 * a + d] + V[3 * b + d]);
-                    emid[(long)lo * nv + hi] = nv2++;
-                }
-                c[k] = emid[(long)lo * nv + hi];
-            }
-            int32_t *q = F2 + 12 * f;
-            int a = F[3 * f], b = F[3 * f + 1], d = F[3 * f + 2];
-            int32_t tri[12] = {a, c[0], c[2], c[0], b, c[1], c[2], c[1], d, c[0], c[1], c[2]};
-            memcpy(q, tri, sizeof tri);
-        }
-        pn_free(emid);
-        memcpy(F, F2, (size_t)nf * 12 * sizeof *F);
-        pn_free(F2);
-        nv = nv2;
-        nf *= 4;
+    pn_status s = pn_icosphere(m, levels, 1.0);
+    if (s != PN_OK) return s;
+    for (int v = 0; v < m->nv; v++) {
+        m->V[3 * v + 1] *= 0.8;
+        m->V[3 * v + 2] *= squash;
     }
-    pn_status s = pn_mesh_alloc(m, nv, nf, 0);
-    if (s == PN_OK) {
-        for (int v = 0; v < nv; v++) {
-            double *p = V + 3 * v, r = sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
-            m->V[3 * v] = p[0] / r;
-            m->V[3 * v + 1] = 0.8 * p[1] / r;
-            m->V[3 * v + 2] = squash * p[2] / r;
-        }
-        memcpy(m->F, F, (size_t)nf * 3 * sizeof *F);
-    }
-    pn_free(V);
-    pn_free(F);
-    return s;
+    return PN_OK;
 }
 
 /* A smooth non-rigid deformation: bend around z, twist, scale. */
