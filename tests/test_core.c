@@ -193,3 +193,18 @@ PN_TEST(core, progress_lines_and_bar) {
     CHECK(t, buf[0] == '\r' && strstr(buf, "[###############---------------] 2/4"),
           "bar half full: %s", buf);
 }
+
+PN_TEST(core, reserve_grows_and_keeps_contents) {
+    int *a = NULL;
+    long cap = 0;
+    CHECK_OK(t, pn_reserve((void **)&a, &cap, 10, sizeof *a));
+    CHECK(t, a && cap == 1024, "first capacity %ld", cap);
+    for (int i = 0; i < 1024; i++) a[i] = i;
+    CHECK_OK(t, pn_reserve((void **)&a, &cap, 1025, sizeof *a));
+    CHECK(t, cap == 2048 && a[1023] == 1023 && a[0] == 0, "doubled to %ld, contents kept", cap);
+    pn_alloc_fail_after(1);
+    int *keep = a;
+    CHECK_FAILS(t, pn_reserve((void **)&a, &cap, 5000, sizeof *a), PN_ERR_NOMEM, "out of memory");
+    CHECK(t, a == keep && cap == 2048, "unchanged on failure");
+    pn_free(a);
+}

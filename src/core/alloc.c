@@ -70,6 +70,17 @@ char *pn_strdup(const char *s) {
     return d;
 }
 
+pn_status pn_reserve(void **p, long *cap, long need, size_t elem) {
+    if (need <= *cap) return PN_OK;
+    long nc = *cap ? *cap : 1024;
+    while (nc < need) nc *= 2;
+    void *q = pn_realloc(*p, (size_t)nc * elem);
+    if (!q) return PN_ERR_NOMEM;
+    *p = q;
+    *cap = nc;
+    return PN_OK;
+}
+
 long pn_alloc_live(void) { return __atomic_load_n(&live_blocks, __ATOMIC_RELAXED); }
 void pn_alloc_fail_after(long n) { __atomic_store_n(&fail_countdown, n, __ATOMIC_RELAXED); }
 

@@ -59,6 +59,9 @@ void *pn_malloc_array(size_t n, size_t size);
 void *pn_realloc(void *p, size_t size);   /* p == NULL acts as pn_malloc */
 void  pn_free(void *p);
 char *pn_strdup(const char *s);
+/* Growable arrays: makes *p (capacity *cap elements of elem bytes) hold at least need elements,
+ * doubling from 1024; *p and *cap are unchanged on failure (PN_ERR_NOMEM, message recorded). */
+pn_status pn_reserve(void **p, long *cap, long need, size_t elem);
 
 /* Number of blocks currently allocated through pn_malloc & co. (all threads). */
 long  pn_alloc_live(void);

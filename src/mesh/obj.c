@@ -57,14 +57,7 @@ static int keyword_is(const char *s, const char *e, const char *kw) {
 typedef struct { void *p; long n, cap; size_t elem; } vec;
 
 static pn_status vec_reserve(vec *v, long more) {
-    if (v->n + more <= v->cap) return PN_OK;
-    long cap = v->cap ? v->cap : 1024;
-    while (cap < v->n + more) cap *= 2;
-    void *q = pn_realloc(v->p, (size_t)cap * v->elem);
-    if (!q) return PN_ERR_NOMEM;
-    v->p = q;
-    v->cap = cap;
-    return PN_OK;
+    return pn_reserve(&v->p, &v->cap, v->n + more, v->elem);
 }
 
 pn_status pn_obj_parse(pn_mesh *m, const char *name, const unsigned char *data, size_t size) {

@@ -304,14 +304,9 @@ static size_t min_entry_bytes(const element *e, plyfmt fmt) {
 typedef struct { int32_t *F; long n, cap; } tri_buf;
 
 static pn_status tri_push(tri_buf *b, int32_t a, int32_t c, int32_t d, const char *name) {
-    if (b->n == b->cap) {
-        long cap = b->cap ? 2 * b->cap : 1024;
-        if (cap > INT_MAX) return PN_FAIL(PN_ERR_FORMAT, "%s: over %d triangles", name, INT_MAX);
-        int32_t *nf = pn_realloc(b->F, (size_t)cap * 3 * sizeof *nf);
-        if (!nf) return PN_ERR_NOMEM;
-        b->F = nf;
-        b->cap = cap;
-    }
+    if (b->n >= INT_MAX) return PN_FAIL(PN_ERR_FORMAT, "%s: over %d triangles", name, INT_MAX);
+    pn_status s = pn_reserve((void **)&b->F, &b->cap, b->n + 1, 3 * sizeof *b->F);
+    if (s != PN_OK) return s;
     b->F[3 * b->n] = a; b->F[3 * b->n + 1] = c; b->F[3 * b->n + 2] = d;
     b->n++;
     return PN_OK;

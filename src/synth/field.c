@@ -120,21 +120,12 @@ typedef struct mt {
     const float *f; /* node values (float suffices for signs and interpolation) */
     int *eidx;      /* nnodes × 7 vertex ids, -1 = none */
     double *V;
-    int nv, cap_v;
+    int nv;
+    long cap_v;
     int32_t *F;
-    int nf, cap_f;
+    int nf;
+    long cap_f;
 } mt;
-
-static pn_status grow(void **p, int *cap, int need, size_t elem) {
-    if (need <= *cap) return PN_OK;
-    int nc = *cap ? *cap : 1024;
-    while (nc < need) nc *= 2;
-    void *q = pn_realloc(*p, (size_t)nc * elem);
-    if (!q) return PN_ERR_NOMEM;
-    *p = q;
-    *cap = nc;
-    return PN_OK;
-}
 
 static void node_pos(const mt *g, long n, double *p) {
     long i = n % g->nx, j = (n / g->nx) % g->ny, k = n / ((long)g->nx * g->ny);
@@ -160,7 +151,7 @@ static pn_status edge_vertex(mt *g, long base, int ca, int cb, int *out) {
         if (d >> c & 1) nb += stride[c];
     int *slot = &g->eidx[na * 7 + dir_of_bits[d]];
     if (*slot < 0) {
-        pn_status s = grow((void **)&g->V, &g->cap_v, g->nv + 1, 3 * sizeof(double));
+        pn_status s = pn_reserve((void **)&g->V, &g->cap_v, g->nv + 1, 3 * sizeof(double));
         if (s) return s;
         double pa[3], pb[3], fa = g->f[na], fb = g->f[nb], t = fa / (fa - fb);
         node_pos(g, na, pa);
@@ -173,7 +164,7 @@ static pn_status edge_vertex(mt *g, long base, int ca, int cb, int *out) {
 }
 
 static pn_status emit(mt *g, int a, int b, int c) {
-    pn_status s = grow((void **)&g->F, &g->cap_f, g->nf + 1, 3 * sizeof(int32_t));
+    pn_status s = pn_reserve((void **)&g->F, &g->cap_f, g->nf + 1, 3 * sizeof(int32_t));
     if (s) return s;
     g->F[g->nf * 3] = a;
     g->F[g->nf * 3 + 1] = b;

@@ -17,24 +17,16 @@ typedef struct dm {
     const pn_synth_identity *id;
     double L;
     double *V;
-    int nv, cap_v;
+    int nv;
+    long cap_v;
     int32_t *F;
-    int nf, cap_f;
-    int *vf_start, *vf, *deg, *lock, cap_csr, cap_lock;
+    int nf;
+    long cap_f;
+    int *vf_start, *vf, *deg, *lock, cap_csr;
+    long cap_lock;
     unsigned char *bnd;
     int stamp;
 } dm;
-
-static pn_status grow(void **p, int *cap, int need, size_t elem) {
-    if (need <= *cap) return PN_OK;
-    int nc = *cap ? *cap : 1024;
-    while (nc < need) nc *= 2;
-    void *q = pn_realloc(*p, (size_t)nc * elem);
-    if (!q) return PN_ERR_NOMEM;
-    *p = q;
-    *cap = nc;
-    return PN_OK;
-}
 
 static double dist2(const double *a, const double *b) {
     double x = a[0] - b[0], y = a[1] - b[1], z = a[2] - b[2];
@@ -154,9 +146,9 @@ static int edge_faces(const dm *d, int a, int b, int *fs, int *opp) {
 }
 
 static pn_status add_vertex(dm *d, const double *p) {
-    pn_status s = grow((void **)&d->V, &d->cap_v, d->nv + 1, 3 * sizeof(double));
+    pn_status s = pn_reserve((void **)&d->V, &d->cap_v, d->nv + 1, 3 * sizeof(double));
     if (s) return s;
-    if ((s = grow((void **)&d->lock, &d->cap_lock, d->nv + 1, sizeof(int)))) return s;
+    if ((s = pn_reserve((void **)&d->lock, &d->cap_lock, d->nv + 1, sizeof(int)))) return s;
     memcpy(&d->V[3 * d->nv], p, 3 * sizeof(double));
     d->lock[d->nv] = d->stamp;
     d->nv++;
@@ -164,7 +156,7 @@ static pn_status add_vertex(dm *d, const double *p) {
 }
 
 static pn_status add_face(dm *d, int a, int b, int c) {
-    pn_status s = grow((void **)&d->F, &d->cap_f, d->nf + 1, 3 * sizeof(int32_t));
+    pn_status s = pn_reserve((void **)&d->F, &d->cap_f, d->nf + 1, 3 * sizeof(int32_t));
     if (s) return s;
     d->F[3 * d->nf] = a;
     d->F[3 * d->nf + 1] = b;
@@ -528,13 +520,13 @@ pn_status pn_synth_remesh(pn_mesh *m, const pn_synth_identity *id, double L, int
     m->F = NULL;
     pn_status s;
     int n;
-    PN_TRY(grow((void **)&d.lock, &d.cap_lock, d.nv + 1, sizeof(int)));
+    PN_TRY(pn_reserve((void **)&d.lock, &d.cap_lock, d.nv + 1, sizeof(int)));
     memset(d.lock, 0, (size_t)d.cap_lock * sizeof(int));
     double hi = 4.0 / 3.0 * L, lo = 4.0 / 5.0 * L;
     PN_TRY(compact(&d, 1));
     for (int it = 0; it < iters; it++) {
         for (int r = 0; r < 4; r++) {
-            PN_TRY(grow((void **)&d.lock, &d.cap_lock, d.nv + 1, sizeof(int)));
+            PN_TRY(pn_reserve((void **)&d.lock, &d.cap_lock, d.nv + 1, sizeof(int)));
             PN_TRY(pass_begin(&d));
             PN_TRY(split_pass(&d, hi, &n));
             if (!n) break;
