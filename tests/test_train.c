@@ -167,9 +167,24 @@ static int read_losses(const char *path, double *loss, int max) {
     return n;
 }
 
+/* The n step losses of two runs' logs must be bit-identical (what exact resume means). */
+static void check_same_losses(pn_test_ctx *t, const char *model_a, const char *model_b, int n,
+                              const char *what) {
+    char la[1800], lb[1800];
+    double LA[64], LB[64];
+    PN_ASSERT(n <= 64);
+    snprintf(la, sizeof la, "%s.log.jsonl", model_a);
+    snprintf(lb, sizeof lb, "%s.log.jsonl", model_b);
+    int na = read_losses(la, LA, n), nb = read_losses(lb, LB, n);
+    CHECK(t, na == n && nb == n, "logged %d and %d steps", na, nb);
+    int same = 0;
+    for (int i = 0; i < n && i < na && i < nb; i++) same += LA[i] == LB[i];
+    CHECK(t, same == n, "%d of %d step losses bit-identical %s", same, n, what);
+}
+
 PN_TEST(train, resume_is_exact) {
     const char *dir = pn_test_tmp_path(t, "set");
-    char cache[1700], a[1700], b[1700], la[1800], lb[1800];
+    char cache[1700], a[1700], b[1700];
     snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
     snprintf(a, sizeof a, "%s", pn_test_tmp_path(t, "a.safetensors"));
     snprintf(b, sizeof b, "%s", pn_test_tmp_path(t, "b.safetensors"));
@@ -187,14 +202,7 @@ PN_TEST(train, resume_is_exact) {
     o.steps = 30;
     o.resume = 1;
     CHECK_OK(t, pn_train(&o, &r));
-    double LA[30], LB[30];
-    snprintf(la, sizeof la, "%s.log.jsonl", a);
-    snprintf(lb, sizeof lb, "%s.log.jsonl", b);
-    int na = read_losses(la, LA, 30), nb = read_losses(lb, LB, 30);
-    CHECK(t, na == 30 && nb == 30, "logged %d and %d steps", na, nb);
-    int same = 0;
-    for (int i = 0; i < 30 && i < na && i < nb; i++) same += LA[i] == LB[i];
-    CHECK(t, same == 30, "%d of 30 step losses bit-identical after resume", same);
+    check_same_losses(t, a, b, 30, "after resume");
     /* resuming with other model options is refused with a clear message */
     o.model.width = 10;
     CHECK_FAILS(t, pn_train(&o, &r), PN_ERR_INVALID, "same options");
@@ -204,7 +212,7 @@ PN_TEST(train, kill_during_checkpoint_then_resume_is_exact) {
     const char *pandas = getenv("PN_PANDAS");
     if (!pandas) { pn_test_skip(t, "PN_PANDAS not set (make test sets it)"); return; }
     const char *dir = pn_test_tmp_path(t, "set");
-    char cache[1700], a[1700], b[1700], la[1800], lb[1800];
+    char cache[1700], a[1700], b[1700];
     snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
     snprintf(a, sizeof a, "%s", pn_test_tmp_path(t, "a.safetensors"));
     snprintf(b, sizeof b, "%s", pn_test_tmp_path(t, "b.safetensors"));
@@ -224,14 +232,7 @@ PN_TEST(train, kill_during_checkpoint_then_resume_is_exact) {
     snprintf(cmd, sizeof cmd, "%s train --data %s --out %s --cache %s %s --resume > /dev/null 2>&1",
              pandas, dir, b, cache, common);
     CHECK(t, system(cmd) == 0, "resumed run: %s", cmd);
-    double LA[20], LB[20];
-    snprintf(la, sizeof la, "%s.log.jsonl", a);
-    snprintf(lb, sizeof lb, "%s.log.jsonl", b);
-    int na = read_losses(la, LA, 20), nb = read_losses(lb, LB, 20);
-    CHECK(t, na == 20 && nb == 20, "logged %d and %d steps", na, nb);
-    int same = 0;
-    for (int i = 0; i < 20 && i < na && i < nb; i++) same += LA[i] == LB[i];
-    CHECK(t, same == 20, "%d of 20 step losses bit-identical after kill -9 and resume", same);
+    check_same_losses(t, a, b, 20, "after kill -9 and resume");
 }
 
 PN_TEST(train, non_finite_loss_is_a_named_error) {
