@@ -8,6 +8,7 @@
 #define PN_CLI_CLI_H
 
 #include "core/pn.h"
+#include "cli/opts.h"
 #include "edit/mask.h"
 
 #include <stdio.h>
@@ -21,23 +22,31 @@
 
 /* Prints "pandas: <last error>" (and its source location when PANDAS_DEBUG is set); returns 1. */
 int cli_fail(void);
-/* Prints "pandas <cmd>: <message>" and "try 'pandas <cmd> --help'"; returns 2. */
+/* Prints the one line "pandas <cmd>: <message> (try 'pandas <cmd> --help')"; returns 2. */
 int cli_usage_error(const char *cmd, const char *fmt, ...) PN_PRINTF(2, 3);
 
-/* Option-value parsing with range checks; on error print a usage error and return false. */
-bool cli_parse_int(const char *cmd, const char *opt, const char *text, long lo, long hi, long *out);
-bool cli_parse_double(const char *cmd, const char *opt, const char *text, double lo, double hi,
-                      double *out);
-/* True when argv[*i] is opt; then *val = argv[*i + 1] (advancing *i) or a usage error when missing
- * (*val = NULL and *bad = 1). */
-bool cli_opt(int argc, char **argv, int *i, const char *opt, const char **val, int *bad);
 /* True for -h / --help. */
 bool cli_is_help(const char *arg);
 
-/* The mask options of the editing commands: --soft W, --rule any|all|majority, --vertex-mask.  True when argv[*i] was one of them (its value
- * consumed); *bad = 1 after printing a usage error. */
-bool cli_mask_opt(int argc, char **argv, int *i, pn_mask_rule *rule, int *vertex, double *soft,
-                  int *bad);
+/* The mask options of the editing commands (--vertex-mask, --rule, --soft W), one table block:
+ * CLI_MASK_OPTIONS(&mo) inside a cli_option table; defaults: face mask, majority, no softening. */
+typedef struct cli_mask_opts { int vertex, rule; double soft; } cli_mask_opts;
+#define CLI_MASK_OPTS_DEFAULT {0, PN_MASK_MAJORITY, 0}
+#define CLI_MASK_OPTIONS(mo)                                                                     \
+    {"--vertex-mask", CLI_FLAG, &(mo)->vertex, NULL,                                             \
+     "mask files list vertices (indices, or one value per vertex)", .set = 1},                   \
+    {"--rule", CLI_ENUM, &(mo)->rule, NULL,                                                      \
+     "vertex -> face rule for vertex and painted masks: a face is in when\n"                     \
+     "any / all / at least 2 of its 3 vertices are", .choices = "any|all|majority"},             \
+    {"--soft", CLI_DBL, &(mo)->soft, "W",                                                        \
+     "soften the mask across its border over width W (mesh units, heat\n"                        \
+     "diffusion; 0 = binary)", .lo = 0, .hi = 1e30}
+
+/* True when path ends in .ply or .obj (any case): a mesh file name. */
+bool cli_is_mesh_name(const char *path);
+/* --out of a command that writes a folder: a mesh file name there is a usage error ("--out
+ * fist.ply: WHAT writes a folder, not one mesh file").  Returns 0, or 2 after the message. */
+int cli_out_folder(const char *cmd, const char *out, const char *what);
 
 /* `--render FILE` of the editing commands: a strip (PNG) or an animation (FILE ending in .gif) of
  * the source X and the n vertex sets V[i] (nv x 3 each, X's connectivity) with their captions

@@ -8,19 +8,17 @@
 #include <math.h>
 #include <string.h>
 
-static const char help[] =
-    "usage: pandas eval --model MODEL.safetensors --data DIR [--split train|val|test|all]\n"
-    "                   [--train IDS] [--val IDS] [--test IDS] [--cache DIR] [--json]\n"
-    "\n"
+static const char description[] =
     "Reconstructs every target of the split from its subject's template (eval mode, full\n"
-    "deformation) and reports, per split and per subject, the mean per-vertex MSE (1/n) sum |y^-y|^2\n"
+    "deformation) and reports, per target and per split, the mean per-vertex MSE (1/n) sum |y^-y|^2\n"
     "(the paper's L^rec) and per-coordinate MSE (1/3n) sum |y^-y|^2 (the reference code's), both on\n"
     "shapes centred per connected component, in squared mesh units, beside the identity baseline\n"
     "y^ = X measured the same way, and the Hausdorff distance (max of the two directed maxima of\n"
     "nearest-vertex distances, not squared) and Chamfer distance (sum of the two mean squared\n"
-    "nearest-vertex distances) between the centred prediction and the centred target.\n"
-    "--split defaults to test; --train/--val/--test override the\n"
-    "dataset's splits with comma-separated subject ids, as for `pandas train`.\n";
+    "nearest-vertex distances) between the centred prediction and the centred target.\n";
+
+static const char outputs[] =
+    "  stdout: one line per target and a summary line, or one JSON object (--json)\n";
 
 static pn_status set_split(pn_dataset *d, const char *ids, pn_split sp, int *touched) {
     if (!ids) return PN_OK;
@@ -43,31 +41,30 @@ static pn_status set_split(pn_dataset *d, const char *ids, pn_split sp, int *tou
 }
 
 int pn_cmd_eval(int argc, char **argv) {
-    const char *cmd = argv[0], *model = NULL, *data = NULL, *cache = NULL, *v;
+    const char *model = NULL, *data = NULL, *cache = NULL;
     const char *ids[3] = {NULL, NULL, NULL};
-    pn_split split = PN_SPLIT_TEST;
-    int json = 0, bad = 0;
-    for (int i = 1; i < argc; i++) {
-        if (cli_is_help(argv[i])) { fputs(help, stdout); return 0; }
-        if (cli_opt(argc, argv, &i, "--model", &v, &bad)) { if (bad) return 2; model = v; continue; }
-        if (cli_opt(argc, argv, &i, "--data", &v, &bad)) { if (bad) return 2; data = v; continue; }
-        if (cli_opt(argc, argv, &i, "--cache", &v, &bad)) { if (bad) return 2; cache = v; continue; }
-        if (cli_opt(argc, argv, &i, "--train", &v, &bad)) { if (bad) return 2; ids[0] = v; continue; }
-        if (cli_opt(argc, argv, &i, "--val", &v, &bad)) { if (bad) return 2; ids[1] = v; continue; }
-        if (cli_opt(argc, argv, &i, "--test", &v, &bad)) { if (bad) return 2; ids[2] = v; continue; }
-        if (cli_opt(argc, argv, &i, "--split", &v, &bad)) {
-            if (bad) return 2;
-            if (!strcmp(v, "train")) split = PN_SPLIT_TRAIN;
-            else if (!strcmp(v, "val")) split = PN_SPLIT_VAL;
-            else if (!strcmp(v, "test")) split = PN_SPLIT_TEST;
-            else if (!strcmp(v, "all")) split = PN_SPLIT_ALL;
-            else return cli_usage_error(cmd, "--split: '%s' is not train, val, test or all", v);
-            continue;
-        }
-        if (!strcmp(argv[i], "--json")) { json = 1; continue; }
-        return cli_usage_error(cmd, "unknown option '%s'", argv[i]);
-    }
-    if (!model || !data) return cli_usage_error(cmd, "--model and --data are required");
+    int split_i = 2, json = 0;
+    const cli_option t[] = {
+        {"--model", CLI_STR, &model, "FILE", "trained model (.safetensors)", .flags = CLI_REQ},
+        {"--data", CLI_STR, &data, "DIR", "dataset folder", .flags = CLI_REQ},
+        {"--split", CLI_ENUM, &split_i, NULL, "the targets to reconstruct", .choices = "train|val|test|all"},
+        {"--train", CLI_STR, &ids[0], "IDS", "comma-separated subject ids overriding the train split,\n"
+         "as for `pandas train`", .flags = 0},
+        {"--val", CLI_STR, &ids[1], "IDS", "the same for the val split", .flags = 0},
+        {"--test", CLI_STR, &ids[2], "IDS", "the same for the test split", .flags = 0},
+        {"--cache", CLI_STR, &cache, "DIR", "operator cache (\"\" = none)",
+         .def = "$PANDAS_CACHE or ~/.cache/pandas/ops"},
+        {"--json", CLI_FLAG, &json, NULL, "print one JSON object instead of the table", .set = 1},
+        {0}};
+    const cli_command c = {"eval",
+        "eval --model MODEL.safetensors --data DIR [--split train|val|test|all]\n"
+        "                   [--train IDS] [--val IDS] [--test IDS] [--cache DIR] [--json]",
+        description, t, NULL, outputs,
+        "  pandas eval --model hand.safetensors --data ../shared/data/mh_hand --split test\n"};
+    int prc;
+    if (!cli_parse(&c, argc, argv, &prc)) return prc;
+    static const pn_split splits[4] = {PN_SPLIT_TRAIN, PN_SPLIT_VAL, PN_SPLIT_TEST, PN_SPLIT_ALL};
+    const pn_split split = splits[split_i];
     pn_model M;
     pn_dataset d;
     pn_loader L;

@@ -16,7 +16,7 @@ static void usage(FILE *f) {
     for (size_t i = 0; i < sizeof topics / sizeof topics[0]; i++)
         fprintf(f, "  %-9s %s\n", topics[i].name, topics[i].summary);
     fprintf(f, "\nEvery topic takes --json (machine-readable output on stdout) and --help.\n"
-               "Example: pandas info mesh hand.ply --json\n");
+               "\nExample:\n  pandas info mesh hand.ply --json\n");
 }
 
 int pn_cmd_info(int argc, char **argv) {

@@ -1,6 +1,7 @@
 /* src/cli/cmd_interp.c — `pandas interp`, and through it `deform`, `partial` and `transfer`:
  * a path in the feature field Z_t = zA + alpha m_t (zB - zA), decoded on the source, written as one
- * binary PLY per step plus summary.json (edit/edit.h; reference-spec §7).
+ * binary PLY per step plus summary.json, or as one mesh file when --out names one and there is a
+ * single step (edit/edit.h; reference-spec §7).
  */
 #include "cli/cli.h"
 #include "core/fileio.h"
@@ -12,78 +13,132 @@
 #include <stdlib.h>
 #include <string.h>
 
-static const char help_interp[] =
-    "usage: pandas interp --model M.safetensors --source X.ply --target Y.ply --out DIR\n"
-    "                     [--from Y1.ply] [--steps N] [--mask FILE [--soft W]] [options]\n"
-    "\n"
+#define TRY(e) do { pn_status s_ = (e); if (s_ != PN_OK) return s_; } while (0)
+
+typedef enum { K_INTERP, K_PARTIAL, K_DEFORM, K_TRANSFER } kind;
+
+typedef struct interp_args {
+    kind k;
+    const char *cmd, *model, *source, *target, *from, *out, *mask, *cache, *pose_source;
+    const char *reference, *render;
+    int steps, colors, report, quiet, mode;
+    cli_mask_opts mo;
+} interp_args;
+
+static const char *const usage_of[] = {
+    "interp --model M.safetensors --source X.ply --target Y.ply --out DIR\n"
+    "                     [--from Y1.ply] [--steps N] [--mask FILE [--soft W]] [options]",
+    "partial --model M.safetensors --source X.ply --target Y.ply --mask FILE\n"
+    "                      --out DIR|FILE.ply [--from Y1.ply] [--steps N] [--soft W] [--report]",
+    "deform --model M.safetensors --source X.ply --target Y.ply --out DIR|FILE.ply [options]",
+    "transfer --model M.safetensors --source XA.ply --pose-source XB.ply\n"
+    "                       --target YB.ply --out DIR|FILE.ply [--mask FILE] [--steps N] [options]",
+};
+
+static const char *const description_of[] = {
     "Interpolates linearly in the feature field from the source X (or from the pose --from Y1 of\n"
     "the same identity) to the pose Y: Z_t = zA + alpha (zB - zA), alpha = 0, 1/(N-1), ..., 1, and\n"
     "decodes each step on X's connectivity.  Y may have any connectivity.  Residual decoding\n"
-    "(default) returns X exactly at alpha = 0 from X; --plain decodes the field directly.\n";
-static const char help_partial[] =
-    "usage: pandas partial --model M.safetensors --source X.ply --target Y.ply --mask FILE\n"
-    "                      --out DIR [--from Y1.ply] [--steps N] [--soft W] [--report] [options]\n"
-    "\n"
+    "(default) returns X exactly at alpha = 0 from X; --plain decodes the field directly.  With\n"
+    "--mask, the interpolation is restricted to the mask (as `pandas partial`).\n",
     "Partial deformation / interpolation: the interpolation of `pandas interp` restricted to the\n"
     "faces of a mask, Z_t = zA + alpha m_t (zB - zA), anchored so that the unmasked region stays in\n"
     "place.  --steps 1 (default) writes the full partial deformation (alpha = 1).  --report adds the\n"
     "locality of the last step: mean displacement inside / outside the mask and by edge distance\n"
-    "from its border, and the change of the normal angle across the border (printed and in\n"
-    "summary.json).\n";
-static const char help_deform[] =
-    "usage: pandas deform --model M.safetensors --source X.ply --target Y.ply --out DIR [options]\n"
-    "\n"
+    "from its border, and the change of the normal angle across the border (printed, and in\n"
+    "summary.json when --out is a folder).\n",
     "Reconstructs the pose Y (any connectivity) on the source X: Z_t = z = Enc_D(Y) - Enc_D(X)\n"
     "everywhere, decoded plainly (D(f, z), the paper's reconstruction; --residual for\n"
-    "X + D(f, z) - D(f, 0)).  Writes DIR/deform_000.ply and DIR/summary.json.\n";
-static const char help_transfer[] =
-    "usage: pandas transfer --model M.safetensors --source XA.ply --pose-source XB.ply\n"
-    "                       --target YB.ply --out DIR [--mask FILE] [--steps N] [options]\n"
-    "\n"
+    "X + D(f, z) - D(f, 0)).\n",
     "Motion transfer: the code of pose YB of identity B, z = Enc_D(YB) - Enc_D(XB), applied to\n"
     "identity A: Decode(f(XA), alpha m z) on XA (m = 1 without --mask; the mask is on XA).  XA and\n"
-    "XB may differ in connectivity.  --steps N interpolates alpha from 0 to 1 (default 1: alpha=1).\n";
-static const char help_common[] =
-    "\n"
-    "Options:\n"
-    "  --model FILE        trained model (.safetensors, `pandas train`)\n"
-    "  --source FILE       source / neutral mesh X (PLY or OBJ) the model decodes on\n"
-    "  --target FILE       the pose to reach (any connectivity)\n"
-    "  --out DIR           output folder (created): <command>_NNN.ply per step + summary.json\n"
-    "  --steps N           number of steps, alpha = k/(N-1) (default 10 for interp, 1 otherwise)\n"
-    "  --mask FILE         face mask: .npy (face indices, or 0/1 / weights per face), .txt indices,\n"
-    "                      or a painted .ply (vertex colours); see `pandas mask --help`\n"
-    "  --vertex-mask       the mask file lists vertices (indices or one value per vertex)\n"
-    "  --rule any|all|majority  vertex -> face rule for vertex masks (default majority)\n"
-    "  --soft W            soften the mask across its border over width W (mesh units, heat\n"
-    "                      diffusion); the locality report still uses the binary border\n"
-    "  --plain | --residual decoding mode (default residual; deform: plain)\n"
-    "  --no-colors         do not colour the output vertices by the mask\n"
-    "  --report            locality report of the last step (needs --mask); errors against\n"
-    "                      --reference FILE (default: the target when it is registered to X)\n"
-    "  --cache DIR         operator cache (default $PANDAS_CACHE or ~/.cache/pandas/ops; \"\" none)\n"
-    "  --render FILE       also draw the source and every step in one strip (PNG), or an\n"
-    "                      animation when FILE ends in .gif, the mask in colour\n"
-    "  --quiet             print only errors\n"
-    "\n"
+    "XB may differ in connectivity.  --steps N interpolates alpha from 0 to 1 (default 1: alpha=1).\n",
+};
+
+static const char notes[] =
     "Errors: a mask of the wrong size, an empty mask or weights outside [0, 1], a model trained\n"
     "with more eigenpairs than the operators, meshes the model cannot read are reported with the\n"
-    "file name.  Example:\n"
+    "file name (exit 1); bad usage exits 2.  Mask files: docs/formats.md, \"Face masks\".\n";
+
+static const char outputs[] =
+    "  --out DIR           DIR/<command>_NNN.ply, one binary PLY per step (coloured by the mask\n"
+    "                      unless --no-colors), and DIR/summary.json (files, alphas, timings,\n"
+    "                      the locality report)\n"
+    "  --out FILE.ply|.obj with one step: that mesh file only (OBJ keeps the colours as\n"
+    "                      `v x y z r g b`); a name ending in .ply/.obj with several steps is an\n"
+    "                      error\n"
+    "  --render FILE       the figure (PNG strip, or GIF animation)\n";
+
+static const char *const example_of[] = {
+    "  pandas interp --model hand.safetensors --source templates/h01_rest.ply \\\n"
+    "      --target poses/h01_fist.ply --steps 10 --out interp/ --render interp.gif\n",
     "  pandas partial --model hand.safetensors --source templates/h01_rest.ply \\\n"
-    "         --target poses/h01_fist.ply --mask index.npy --steps 5 --soft 0.01 --out out/\n";
+    "      --target poses/h01_fist.ply --mask index.npy --steps 5 --soft 0.01 --out out/\n",
+    "  pandas deform --model hand.safetensors --source templates/h01_rest.ply \\\n"
+    "      --target poses/h01_fist.ply --out fist.ply\n",
+    "  pandas transfer --model hand.safetensors --source templates/h01_rest.ply \\\n"
+    "      --pose-source templates/h02_rest.ply --target poses/h02_fist.ply --out h01_fist.ply\n",
+};
 
-typedef enum { K_INTERP, K_PARTIAL, K_DEFORM, K_TRANSFER } kind;
-
-static void print_help(kind k) {
-    const char *h = k == K_INTERP ? help_interp : k == K_PARTIAL ? help_partial
-                  : k == K_DEFORM ? help_deform : help_transfer;
-    fputs(h, stdout);
-    fputs(help_common, stdout);
+/* Parses the options of kind a->k into a; 1 to go on, else 0 with *rc the exit status. */
+static int parse_args(interp_args *a, int argc, char **argv, int *rc) {
+    const kind k = a->k;
+    cli_option o[40];
+    int n = 0;
+    o[n++] = (cli_option){"--model", CLI_STR, &a->model, "FILE", "trained model (.safetensors, `pandas train`)", .flags = CLI_REQ};
+    o[n++] = (cli_option){"--source", CLI_STR, &a->source, "FILE",
+        k == K_TRANSFER ? "identity A: the neutral mesh XA the result is decoded on"
+                        : "source / neutral mesh X (PLY or OBJ) the model decodes on", .flags = CLI_REQ};
     if (k == K_TRANSFER)
-        fputs("  --pose-source FILE  the neutral mesh XB of the identity the pose comes from\n",
-              stdout);
-    if (k != K_DEFORM && k != K_TRANSFER)
-        fputs("  --from FILE         start pose Y1 instead of X (same identity)\n", stdout);
+        o[n++] = (cli_option){"--pose-source", CLI_STR, &a->pose_source, "FILE",
+                              "identity B: the neutral mesh XB the pose comes from", .flags = CLI_REQ};
+    o[n++] = (cli_option){"--target", CLI_STR, &a->target, "FILE",
+        k == K_TRANSFER ? "the pose YB of identity B (XB's connectivity or any)"
+                        : "the pose to reach (any connectivity)", .flags = CLI_REQ};
+    if (k == K_INTERP || k == K_PARTIAL)
+        o[n++] = (cli_option){"--from", CLI_STR, &a->from, "FILE", "start pose Y1 instead of X (same identity)", .flags = 0};
+    o[n++] = (cli_option){"--out", CLI_STR, &a->out, "DIR|FILE",
+        k == K_INTERP ? "output folder (created); a mesh file name with --steps 1 (see Outputs)"
+                      : "output folder (created), or a mesh file with one step (see Outputs)", .flags = CLI_REQ};
+    o[n++] = (cli_option){"--steps", CLI_INT, &a->steps, "N", "number of steps, alpha = k/(N-1) (N = 1: alpha = 1)",
+                          .lo = 1, .hi = 100000};
+    o[n++] = (cli_option){"--mask", CLI_STR, &a->mask, "FILE",
+        "face mask: .npy (face indices, 0/1 or weights per face), text index\n"
+        "list, or a painted PLY/OBJ (vertex colours); see `pandas mask --help`",
+        .flags = k == K_PARTIAL ? CLI_REQ : 0};
+    cli_option mopts[] = {CLI_MASK_OPTIONS(&a->mo)};
+    for (int i = 0; i < 3; i++) o[n++] = mopts[i];
+    o[n++] = (cli_option){"--plain", CLI_FLAG, &a->mode, NULL,
+        k == K_DEFORM ? "decode the field directly: D(f, z) (default for deform)"
+                      : "decode the field directly: D(f, z)", .set = PN_EDIT_PLAIN};
+    o[n++] = (cli_option){"--residual", CLI_FLAG, &a->mode, NULL,
+        k == K_DEFORM ? "X + D(f, z) - D(f, 0)"
+                      : "X + D(f, z) - D(f, 0), exactly X at alpha 0 (default)", .set = PN_EDIT_RESIDUAL};
+    o[n++] = (cli_option){"--no-colors", CLI_FLAG, &a->colors, NULL, "do not colour the output vertices by the mask", .set = 0};
+    if (k != K_DEFORM) {
+        o[n++] = (cli_option){"--report", CLI_FLAG, &a->report, NULL,
+            "locality report of the last step (needs --mask)", .set = 1};
+        o[n++] = (cli_option){"--reference", CLI_STR, &a->reference, "FILE",
+            "the report's errors against this mesh (default: the target when\n"
+            "it is registered to X)", .flags = 0};
+    }
+    o[n++] = (cli_option){"--cache", CLI_STR, &a->cache, "DIR",
+        "operator cache (\"\" = none)", .def = "$PANDAS_CACHE or ~/.cache/pandas/ops"};
+    o[n++] = (cli_option){"--render", CLI_STR, &a->render, "FILE",
+        "also draw the source and every step in one strip (PNG), or an\n"
+        "animation when FILE ends in .gif, the mask in colour", .flags = 0};
+    o[n++] = (cli_option){"--quiet", CLI_FLAG, &a->quiet, NULL, "print only errors", .set = 1};
+    o[n++] = (cli_option){0};
+    const cli_command c = {a->cmd, usage_of[k], description_of[k], o, notes, outputs, example_of[k]};
+    if (!cli_parse(&c, argc, argv, rc)) return 0;
+    *rc = 2;
+    if (a->report && !a->mask) return cli_usage_error(a->cmd, "--report needs --mask"), 0;
+    if (a->mo.soft > 0 && !a->mask) return cli_usage_error(a->cmd, "--soft needs --mask"), 0;
+    if (cli_is_mesh_name(a->out) && a->steps > 1)
+        return cli_usage_error(a->cmd, "--out %s: %d steps make a sequence: give a folder",
+                               a->out, a->steps), 0;
+    *rc = 0;
+    return 1;
 }
 
 /* Adds the locality report to obj and prints it. */
@@ -139,166 +194,176 @@ static void add_locality(cJSON *obj, const pn_edit_locality *L, int quiet) {
                    (i - L->n_side + 1) * L->bin_width, L->bin_count[i], L->bin_mean[i]);
 }
 
-int pn_cmd_interp(int argc, char **argv) {
-    const char *cmd = argv[0], *v;
-    kind k = !strcmp(cmd, "partial") ? K_PARTIAL : !strcmp(cmd, "deform") ? K_DEFORM
-           : !strcmp(cmd, "transfer") ? K_TRANSFER : K_INTERP;
-    const char *model = NULL, *source = NULL, *target = NULL, *from = NULL, *out = NULL;
-    const char *mask_path = NULL, *cache = NULL, *pose_source = NULL, *reference = NULL;
-    const char *render = NULL;
-    long steps = k == K_INTERP ? 10 : 1;
-    int vertex = 0, colors = 1, report = 0, quiet = 0, bad = 0;
-    pn_mask_rule rule = PN_MASK_MAJORITY;
-    pn_edit_mode mode = k == K_DEFORM ? PN_EDIT_PLAIN : PN_EDIT_RESIDUAL;
-    double soft = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (cli_mask_opt(argc, argv, &i, &rule, &vertex, &soft, &bad)) {
-            if (bad) return 2;
-            continue;
-        }
-        if (cli_is_help(a)) { print_help(k); return 0; }
-#define STR(o, var) if (cli_opt(argc, argv, &i, o, &v, &bad)) { if (bad) return 2; var = v; continue; }
-        STR("--model", model) STR("--source", source) STR("--target", target) STR("--out", out)
-        STR("--mask", mask_path) STR("--cache", cache) STR("--reference", reference)
-        STR("--render", render)
-        if (k != K_DEFORM && k != K_TRANSFER) { STR("--from", from) }
-        if (k == K_TRANSFER) { STR("--pose-source", pose_source) }
-#undef STR
-        if (cli_opt(argc, argv, &i, "--steps", &v, &bad)) {
-            if (bad || !cli_parse_int(cmd, "--steps", v, 1, 100000, &steps)) return 2;
-            continue;
-        }
-        if (!strcmp(a, "--plain")) { mode = PN_EDIT_PLAIN; continue; }
-        if (!strcmp(a, "--residual")) { mode = PN_EDIT_RESIDUAL; continue; }
-        if (!strcmp(a, "--no-colors")) { colors = 0; continue; }
-        if (!strcmp(a, "--report")) { report = 1; continue; }
-        if (!strcmp(a, "--quiet")) { quiet = 1; continue; }
-        return cli_usage_error(cmd, "unknown option '%s'", a);
-    }
-    if (!model || !source || !target || !out)
-        return cli_usage_error(cmd, "--model, --source, --target and --out are required");
-    if (k == K_PARTIAL && !mask_path) return cli_usage_error(cmd, "--mask is required");
-    if (k == K_TRANSFER && !pose_source) return cli_usage_error(cmd, "--pose-source is required");
-    if (report && !mask_path) return cli_usage_error(cmd, "--report needs --mask");
-    if (soft > 0 && !mask_path) return cli_usage_error(cmd, "--soft needs --mask");
 
+/* The state of one run: codes, masks, the vertices of every step (for --render), the summary. */
+typedef struct interp_run {
     pn_edit_session S, B;
-    memset(&B, 0, sizeof B);
-    if (pn_edit_session_open(&S, model, source, cache) != PN_OK) return cli_fail();
-    int rc = 0, r = S.e.r, nf = S.X.nf;
-    long n3 = 3L * S.X.nv;
-    pn_real *zA = pn_calloc((size_t)r, sizeof *zA), *zB = pn_calloc((size_t)r, sizeof *zB);
-    double *m = mask_path ? pn_malloc_array((size_t)nf, sizeof *m) : NULL;
-    double *region = mask_path ? pn_malloc_array((size_t)nf, sizeof *region) : NULL;
-    double *V = pn_malloc_array((size_t)n3, sizeof *V);
-    double *all = render ? pn_malloc_array((size_t)(n3 * steps), sizeof *all) : NULL;   /* --render */
-    cJSON *root = cJSON_CreateObject();
-    if (!zA || !zB || !V || (mask_path && (!m || !region)) || !root || (render && !all)) {
-        rc = cli_fail();
-        goto done;
-    }
-    if (mask_path) {
-        if (pn_edit_session_mask(&S, mask_path, vertex, rule, 0, region) != PN_OK) {
-            rc = cli_fail();
-            goto done;
-        }
-        memcpy(m, region, (size_t)nf * sizeof *m);
-        if (soft > 0 && pn_mask_soften(&S.X, region, soft, m) != PN_OK) { rc = cli_fail(); goto done; }
-    }
-    if (k == K_TRANSFER) {
-        if (pn_edit_session_open(&B, model, pose_source, cache) != PN_OK ||
-            pn_edit_session_code(&B, target, zB) != PN_OK) { rc = cli_fail(); goto done; }
-    } else if (pn_edit_session_code(&S, target, zB) != PN_OK) {
-        rc = cli_fail();
-        goto done;
-    }
-    if (from && pn_edit_session_code(&S, from, zA) != PN_OK) { rc = cli_fail(); goto done; }
-    if (pn_mkdir_p(out) != PN_OK) { rc = cli_fail(); goto done; }
+    pn_real *zA, *zB;
+    double *m, *region, *V, *all;
+    cJSON *root;
+    double t_dec;
+} interp_run;
 
-    cJSON_AddStringToObject(root, "command", cmd);
-    cJSON_AddStringToObject(root, "model", model);
-    cJSON_AddStringToObject(root, "source", source);
-    cJSON_AddStringToObject(root, "target", target);
-    if (from) cJSON_AddStringToObject(root, "from", from);
-    if (pose_source) cJSON_AddStringToObject(root, "pose_source", pose_source);
-    cJSON_AddStringToObject(root, "mode", mode == PN_EDIT_PLAIN ? "plain" : "residual");
-    if (mask_path) {
-        cJSON_AddStringToObject(root, "mask", mask_path);
-        cJSON_AddNumberToObject(root, "mask_faces", pn_mask_count(region, nf));
-        cJSON_AddNumberToObject(root, "soft_width", soft);
+static void run_free(interp_run *r) {
+    cJSON_Delete(r->root);
+    pn_free(r->zA); pn_free(r->zB); pn_free(r->m); pn_free(r->region); pn_free(r->V);
+    pn_free(r->all);
+    pn_edit_session_free(&r->B);
+    pn_edit_session_free(&r->S);
+}
+
+/* Opens the sessions, reads the mask and the codes, allocates; PN_OK or the error. */
+static pn_status run_prepare(interp_run *r, const interp_args *a) {
+    pn_edit_session *S = &r->S;
+    TRY(pn_edit_session_open(S, a->model, a->source, a->cache));
+    const int rr = S->e.r, nf = S->X.nf;
+    const long n3 = 3L * S->X.nv;
+    r->zA = pn_calloc((size_t)rr, sizeof *r->zA);
+    r->zB = pn_calloc((size_t)rr, sizeof *r->zB);
+    r->V = pn_malloc_array((size_t)n3, sizeof *r->V);
+    if (a->mask) {
+        r->m = pn_malloc_array((size_t)nf, sizeof *r->m);
+        r->region = pn_malloc_array((size_t)nf, sizeof *r->region);
+    }
+    if (a->render) r->all = pn_malloc_array((size_t)(n3 * a->steps), sizeof *r->all);
+    r->root = cJSON_CreateObject();
+    if (!r->zA || !r->zB || !r->V || (a->mask && (!r->m || !r->region)) || !r->root ||
+        (a->render && !r->all))
+        return PN_FAIL(PN_ERR_NOMEM, "out of memory");
+    if (a->mask) {
+        TRY(pn_edit_session_mask(S, a->mask, a->mo.vertex, (pn_mask_rule)a->mo.rule, 0,
+                                        r->region));
+        memcpy(r->m, r->region, (size_t)nf * sizeof *r->m);
+        if (a->mo.soft > 0) TRY(pn_mask_soften(&S->X, r->region, a->mo.soft, r->m));
+    }
+    if (a->k == K_TRANSFER) {
+        TRY(pn_edit_session_open(&r->B, a->model, a->pose_source, a->cache));
+        TRY(pn_edit_session_code(&r->B, a->target, r->zB));
+    } else {
+        TRY(pn_edit_session_code(S, a->target, r->zB));
+    }
+    if (a->from) TRY(pn_edit_session_code(S, a->from, r->zA));
+    return PN_OK;
+}
+
+static void summary_header(interp_run *r, const interp_args *a) {
+    cJSON *root = r->root;
+    const int nf = r->S.X.nf;
+    cJSON_AddStringToObject(root, "command", a->cmd);
+    cJSON_AddStringToObject(root, "model", a->model);
+    cJSON_AddStringToObject(root, "source", a->source);
+    cJSON_AddStringToObject(root, "target", a->target);
+    if (a->from) cJSON_AddStringToObject(root, "from", a->from);
+    if (a->pose_source) cJSON_AddStringToObject(root, "pose_source", a->pose_source);
+    cJSON_AddStringToObject(root, "mode", a->mode == PN_EDIT_PLAIN ? "plain" : "residual");
+    if (a->mask) {
+        cJSON_AddStringToObject(root, "mask", a->mask);
+        cJSON_AddNumberToObject(root, "mask_faces", pn_mask_count(r->region, nf));
+        cJSON_AddNumberToObject(root, "soft_width", a->mo.soft);
     }
     cJSON_AddNumberToObject(root, "faces", nf);
-    cJSON_AddNumberToObject(root, "vertices", S.X.nv);
-    cJSON_AddNumberToObject(root, "encode_source_ms", 1e3 * S.e.t_encode);
-    cJSON *files = cJSON_AddArrayToObject(root, "steps");
-    double t_dec = 0;
-    for (long s = 0; s < steps; s++) {
-        double alpha = steps == 1 ? 1.0 : (double)s / (double)(steps - 1);
+    cJSON_AddNumberToObject(root, "vertices", r->S.X.nv);
+    cJSON_AddNumberToObject(root, "encode_source_ms", 1e3 * r->S.e.t_encode);
+}
+
+static double alpha_of(int s, int steps) { return steps == 1 ? 1.0 : (double)s / (double)(steps - 1); }
+
+/* Decodes and writes every step (to the folder, or to the one file). */
+static pn_status write_steps(interp_run *r, const interp_args *a, int to_file) {
+    const long n3 = 3L * r->S.X.nv;
+    cJSON *files = cJSON_AddArrayToObject(r->root, "steps");
+    for (int s = 0; s < a->steps; s++) {
+        double alpha = alpha_of(s, a->steps);
         char path[4096];
-        snprintf(path, sizeof path, "%s/%s_%03ld.ply", out, cmd, s);
-        if (pn_edit_partial(&S.e, from ? zA : NULL, zB, alpha, m, mode, V) != PN_OK ||
-            pn_edit_session_write(&S, V, colors ? m : NULL, path) != PN_OK) {
-            rc = cli_fail();
-            goto done;
-        }
-        t_dec += S.e.t_decode;
-        if (all) memcpy(all + n3 * s, V, (size_t)n3 * sizeof *V);
+        if (to_file) snprintf(path, sizeof path, "%s", a->out);
+        else snprintf(path, sizeof path, "%s/%s_%03d.ply", a->out, a->cmd, s);
+        TRY(pn_edit_partial(&r->S.e, a->from ? r->zA : NULL, r->zB, alpha, r->m,
+                                   (pn_edit_mode)a->mode, r->V));
+        TRY(pn_edit_session_write(&r->S, r->V, a->colors ? r->m : NULL, path));
+        r->t_dec += r->S.e.t_decode;
+        if (r->all) memcpy(r->all + n3 * s, r->V, (size_t)n3 * sizeof *r->V);
         cJSON *f = cJSON_CreateObject();
         cJSON_AddStringToObject(f, "file", path);
         cJSON_AddNumberToObject(f, "alpha", alpha);
         cJSON_AddItemToArray(files, f);
-        if (!quiet) printf("%s  alpha %.3f\n", path, alpha);
+        if (!a->quiet) printf("%s  alpha %.3f\n", path, alpha);
     }
-    cJSON_AddNumberToObject(root, "decode_ms_mean", 1e3 * t_dec / (double)steps);
-    if (render) {
-        const double **Vs = pn_malloc_array((size_t)steps, sizeof *Vs);
-        char (*cap)[32] = pn_malloc_array((size_t)steps, sizeof *cap);
-        const char **caps = pn_malloc_array((size_t)steps, sizeof *caps);
-        if (!Vs || !cap || !caps) rc = cli_fail();
-        for (long s = 0; !rc && s < steps; s++) {
-            Vs[s] = all + n3 * s;
-            snprintf(cap[s], sizeof cap[s], "alpha %.2f", steps == 1 ? 1.0 : (double)s / (double)(steps - 1));
-            caps[s] = cap[s];
-        }
-        if (!rc) rc = cli_render_results(render, &S.X, Vs, (int)steps, caps, region);
-        pn_free(Vs); pn_free(cap); pn_free(caps);
-        if (rc) goto done;
-        cJSON_AddStringToObject(root, "render", render);
-        if (!quiet) printf("figure: %s\n", render);
+    cJSON_AddNumberToObject(r->root, "decode_ms_mean", 1e3 * r->t_dec / (double)a->steps);
+    return PN_OK;
+}
+
+/* --render: the source and every step; 0 or 1 (printed). */
+static int render_steps(interp_run *r, const interp_args *a) {
+    const long n3 = 3L * r->S.X.nv;
+    const double **Vs = pn_malloc_array((size_t)a->steps, sizeof *Vs);
+    char (*cap)[32] = pn_malloc_array((size_t)a->steps, sizeof *cap);
+    const char **caps = pn_malloc_array((size_t)a->steps, sizeof *caps);
+    int rc = !Vs || !cap || !caps ? cli_fail() : 0;
+    for (int s = 0; !rc && s < a->steps; s++) {
+        Vs[s] = r->all + n3 * s;
+        snprintf(cap[s], sizeof cap[s], "alpha %.2f", alpha_of(s, a->steps));
+        caps[s] = cap[s];
     }
-    if (report) {
-        pn_edit_locality L;
-        pn_mesh R = {0};
-        const char *rp = reference ? reference : k != K_TRANSFER ? target : NULL;
-        if (rp && pn_mesh_read(&R, rp) != PN_OK) { rc = cli_fail(); goto done; }
-        if (rp && R.nv != S.X.nv) {
-            if (reference) {
-                pn_mesh_free(&R);
-                PN_FAIL(PN_ERR_INVALID, "%s: %d vertices, the source has %d (not registered)",
-                        rp, R.nv, S.X.nv);
-                rc = cli_fail();
-                goto done;
-            }
-            pn_mesh_free(&R);
-            rp = NULL;
-        }
-        pn_status ls = pn_edit_locality_compute(&S.X, V, rp ? R.V : NULL, region, 0, 8, &L);
-        if (rp) cJSON_AddStringToObject(root, "reference", rp);
+    if (!rc) rc = cli_render_results(a->render, &r->S.X, Vs, a->steps, caps, r->region);
+    pn_free(Vs); pn_free(cap); pn_free(caps);
+    if (rc) return rc;
+    cJSON_AddStringToObject(r->root, "render", a->render);
+    if (!a->quiet) printf("figure: %s\n", a->render);
+    return 0;
+}
+
+/* --report: locality of the last step against the reference (the target when registered). */
+static pn_status report_locality(interp_run *r, const interp_args *a) {
+    pn_edit_locality L;
+    pn_mesh R = {0};
+    const char *rp = a->reference ? a->reference : a->k != K_TRANSFER ? a->target : NULL;
+    if (rp) TRY(pn_mesh_read(&R, rp));
+    if (rp && R.nv != r->S.X.nv) {
+        const int nv = R.nv;
         pn_mesh_free(&R);
-        if (ls != PN_OK) { rc = cli_fail(); goto done; }
-        add_locality(root, &L, quiet);
+        if (a->reference)
+            return PN_FAIL(PN_ERR_INVALID, "%s: %d vertices, the source has %d (not registered)",
+                           rp, nv, r->S.X.nv);
+        rp = NULL;
     }
-    {
+    pn_status ls = pn_edit_locality_compute(&r->S.X, r->V, rp ? R.V : NULL, r->region, 0, 8, &L);
+    if (rp) cJSON_AddStringToObject(r->root, "reference", rp);
+    pn_mesh_free(&R);
+    if (ls != PN_OK) return ls;
+    add_locality(r->root, &L, a->quiet);
+    return PN_OK;
+}
+
+int pn_cmd_interp(int argc, char **argv) {
+    interp_args a = {0};
+    a.cmd = argv[0];
+    a.k = !strcmp(a.cmd, "partial") ? K_PARTIAL : !strcmp(a.cmd, "deform") ? K_DEFORM
+        : !strcmp(a.cmd, "transfer") ? K_TRANSFER : K_INTERP;
+    a.steps = a.k == K_INTERP ? 10 : 1;
+    a.colors = 1;
+    a.mode = a.k == K_DEFORM ? PN_EDIT_PLAIN : PN_EDIT_RESIDUAL;
+    a.mo = (cli_mask_opts)CLI_MASK_OPTS_DEFAULT;
+    int rc;
+    if (!parse_args(&a, argc, argv, &rc)) return rc;
+    const int to_file = cli_is_mesh_name(a.out);
+    interp_run r;
+    memset(&r, 0, sizeof r);
+    rc = 0;
+    if (run_prepare(&r, &a) != PN_OK || (!to_file && pn_mkdir_p(a.out) != PN_OK)) {
+        rc = cli_fail();
+        goto done;
+    }
+    summary_header(&r, &a);
+    if (write_steps(&r, &a, to_file) != PN_OK) { rc = cli_fail(); goto done; }
+    if (a.render && (rc = render_steps(&r, &a)) != 0) goto done;
+    if (a.report && report_locality(&r, &a) != PN_OK) { rc = cli_fail(); goto done; }
+    if (!to_file) {
         char path[4096];
-        snprintf(path, sizeof path, "%s/summary.json", out);
-        rc = cli_write_json(path, root, quiet);
-        if (!rc && !quiet) printf("decode %.2f ms per step\n", 1e3 * t_dec / steps);
+        snprintf(path, sizeof path, "%s/summary.json", a.out);
+        rc = cli_write_json(path, r.root, a.quiet);
     }
+    if (!rc && !a.quiet) printf("decode %.2f ms per step\n", 1e3 * r.t_dec / a.steps);
 done:
-    cJSON_Delete(root);
-    pn_free(zA); pn_free(zB); pn_free(m); pn_free(region); pn_free(V); pn_free(all);
-    pn_edit_session_free(&B);
-    pn_edit_session_free(&S);
+    run_free(&r);
     return rc;
 }

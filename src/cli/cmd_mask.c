@@ -2,6 +2,7 @@
  * selections or dataset parts, combine masks, soften them, and write .npy (edit/mask.h).
  */
 #include "cli/cli.h"
+#include "core/fileio.h"
 #include "data/dataset.h"
 #include "data/npy.h"
 #include "edit/mask.h"
@@ -9,44 +10,96 @@
 
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
-static const char help[] =
-    "usage: pandas mask --mesh X.ply --out MASK.npy SELECTION [[--union|--minus|--intersect]\n"
-    "                   SELECTION]... [--invert] [--soft W] [--flags] [--preview P.ply] [--json]\n"
-    "\n"
+static int is_dir(const char *path) {
+    struct stat st;
+    return stat(path, &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+typedef struct mask_args {
+    const char *mesh, *out, *preview, *data, *subject, *color;
+    int tol, flags, json, invert;
+    double grow;
+    cli_mask_opts mo;
+    cli_list sel;   /* selections and the operators between them, in command-line order */
+} mask_args;
+
+static const char description[] =
     "Builds a face mask for the mesh X and writes it as .npy: a binary mask as an int64 list of\n"
     "face indices (the reference code's convention; --flags: uint8 0/1 per face), a soft mask as\n"
-    "float64 weights per face.  Selections combine left to right (the first sets the mask; each\n"
-    "later one is united with it unless preceded by --minus or --intersect).\n"
-    "\n"
-    "Selections:\n"
-    "  --from FILE         a mask file: .npy (face indices, 0/1 or weights per face), .txt (face\n"
-    "                      indices, whitespace/comma separated, # comments), or a copy of X painted\n"
-    "                      in vertex colours (.ply/.obj, e.g. MeshLab / Blender vertex paint): the\n"
-    "                      vertices whose colour is --color RRGGBB (within --tol, default 16), or,\n"
-    "                      without --color, all vertices not of the most frequent colour\n"
-    "  --sphere X,Y,Z,R    vertices within distance R of the point\n"
-    "  --sphere-at V,R     vertices within distance R of vertex V\n"
-    "  --disc V,R          geodesic disc: vertices within edge-path distance R of vertex V\n"
-    "  --part NAME         faces of a part of a dataset's label file (--dataset DIR, --subject ID;\n"
-    "                      default: the first subject)\n"
-    "  --named NAME        a named mask of the dataset manifest (same --dataset, --subject)\n"
-    "  --all               every face\n"
-    "Vertex selections become faces by --rule any|all|majority (default majority: at least 2 of\n"
-    "the 3 vertices); --vertex-mask reads --from files as vertex indices / per-vertex values.\n"
-    "\n"
-    "Output:\n"
-    "  --out FILE          .npy (or .txt: face indices, one per line)\n"
-    "  --invert            complement (1 - m)\n"
-    "  --grow D            add the faces within edge distance D of the mask (before --soft)\n"
-    "  --soft W            soften across the border over width W (mesh units): heat diffusion\n"
-    "                      (M + W^2/8 L) u = M m0, face = mean of its vertices; written as weights\n"
-    "  --flags             write a binary mask as 0/1 per face instead of indices\n"
-    "  --preview FILE.ply  X coloured by the mask (orange = 1)\n"
-    "  --json              print a JSON summary instead of the text line\n"
-    "\n"
-    "Example: pandas mask --mesh templates/s01_rest.ply --dataset . --part index --minus \\\n"
-    "         --sphere-at 120,0.01 --soft 0.02 --out index_soft.npy\n";
+    "float64 weights per face.  Selections combine left to right: the first sets the mask; each\n"
+    "later one is united with it, or subtracted / intersected when --minus / --intersect comes\n"
+    "before it.  Vertex selections become faces by --rule (default majority: at least 2 of the\n"
+    "3 vertices).  Mask files are read as every editing command reads --mask (docs/formats.md,\n"
+    "\"Face masks\").\n";
+
+static const char outputs[] =
+    "  --out FILE          FILE.npy (int64 face indices, uint8 flags with --flags, float64\n"
+    "                      weights when soft), or FILE.txt (face indices, one per line); written\n"
+    "                      atomically; a folder is an error\n"
+    "  --preview FILE      X coloured by the mask (orange = 1), PLY or OBJ\n"
+    "  stdout              \"FILE: N of NF faces (binary|soft, weight sum S)\", or JSON (--json)\n";
+
+static int parse_args(mask_args *a, int argc, char **argv, int *rc) {
+    const cli_option o[] = {
+        {"--mesh", CLI_STR, &a->mesh, "FILE", "the mesh X the mask is for (PLY/OBJ)", .flags = CLI_REQ},
+        {"--out", CLI_STR, &a->out, "FILE", "the mask file to write: .npy or .txt", .flags = CLI_REQ},
+        CLI_HEADING("Selections (in order; at least one):"),
+        {"--from", CLI_LIST, &a->sel, "FILE", "a mask file: .npy (face indices, 0/1 or weights per\n"
+         "face), text indices, or a copy of X painted in vertex colours (PLY/OBJ,\n"
+         "e.g. MeshLab / Blender vertex paint): the vertices of colour --color\n"
+         "(within --tol) or, without --color, all not of the most frequent colour", .flags = 0},
+        {"--sphere", CLI_LIST, &a->sel, "X,Y,Z,R", "vertices within distance R of the point", .flags = 0},
+        {"--sphere-at", CLI_LIST, &a->sel, "V,R", "vertices within distance R of vertex V", .flags = 0},
+        {"--disc", CLI_LIST, &a->sel, "V,R", "geodesic disc: vertices within edge-path distance R of vertex V",
+         .flags = 0},
+        {"--part", CLI_LIST, &a->sel, "NAME", "faces of a part of the dataset's label file (--data)", .flags = 0},
+        {"--named", CLI_LIST, &a->sel, "NAME", "a named mask of the dataset manifest (--data)", .flags = 0},
+        {"--all", CLI_LIST, &a->sel, NULL, "every face", .flags = CLI_NOVAL},
+        {"--union", CLI_LIST, &a->sel, NULL, "unite the next selection (the default)", .flags = CLI_NOVAL},
+        {"--minus", CLI_LIST, &a->sel, NULL, "subtract the next selection", .flags = CLI_NOVAL},
+        {"--intersect", CLI_LIST, &a->sel, NULL, "intersect with the next selection", .flags = CLI_NOVAL},
+        CLI_HEADING("Selection options:"),
+        {"--data", CLI_STR, &a->data, "DIR", "dataset folder for --part / --named", .flags = 0},
+        {"--dataset", CLI_STR, &a->data, "DIR", "old spelling of --data", .flags = CLI_HIDDEN},
+        {"--subject", CLI_STR, &a->subject, "ID", "subject of --part / --named", .def = "the first subject"},
+        {"--color", CLI_STR, &a->color, "COLOR", "painted colour of --from PLY/OBJ: #RRGGBB, RRGGBB,\n"
+         "R,G,B (0..255) or r,g,b (fractions in [0, 1])", .def = "not the most frequent colour"},
+        {"--tol", CLI_INT, &a->tol, "T", "colour tolerance (max channel difference, 0..255)", .lo = 0, .hi = 255},
+        CLI_MASK_OPTIONS(&a->mo),
+        CLI_HEADING("Output options:"),
+        {"--invert", CLI_FLAG, &a->invert, NULL, "complement (1 - m)", .set = 1},
+        {"--grow", CLI_DBL, &a->grow, "D", "add the faces within edge distance D of the mask (before\n"
+         "--soft)", .lo = 0, .hi = 1e30},
+        {"--flags", CLI_FLAG, &a->flags, NULL, "write a binary mask as uint8 0/1 per face instead of indices",
+         .set = 1},
+        {"--preview", CLI_STR, &a->preview, "FILE", "also write X coloured by the mask", .flags = 0},
+        {"--json", CLI_FLAG, &a->json, NULL, "print a JSON summary instead of the text line", .set = 1},
+        {0}};
+    const cli_command c = {"mask",
+        "mask --mesh X.ply --out MASK.npy SELECTION [[--union|--minus|--intersect]\n"
+        "                   SELECTION]... [--invert] [--grow D] [--soft W] [--flags] [--json]",
+        description, o, NULL, outputs,
+        "  pandas mask --mesh templates/s01_rest.ply --data . --part index --minus \\\n"
+        "      --sphere-at 120,0.01 --soft 0.02 --out index_soft.npy\n"};
+    if (!cli_parse(&c, argc, argv, rc)) return 0;
+    *rc = 2;
+    size_t ol = strlen(a->out);
+    if (is_dir(a->out) || (ol && a->out[ol - 1] == '/'))
+        return cli_usage_error("mask", "--out %s is a folder: name the mask file to write (.npy "
+                               "or .txt)", a->out), 0;
+    uint8_t rgb[3];
+    if (a->color && !cli_color_parse(a->color, rgb))
+        return cli_usage_error("mask", "--color: '%s' is not a colour (#RRGGBB, RRGGBB, R,G,B "
+                               "in 0..255 or r,g,b in [0, 1])", a->color), 0;
+    int n_sel = 0;
+    for (int i = 0; i < a->sel.n; i++) n_sel += a->sel.v[i].val || !strcmp(a->sel.v[i].opt, "--all");
+    if (!n_sel)
+        return cli_usage_error("mask", "no selection (--from, --sphere, --disc, --part, ...)"), 0;
+    *rc = 0;
+    return 1;
+}
 
 typedef enum { OP_UNION, OP_MINUS, OP_INTERSECT } combine_op;
 
@@ -60,14 +113,6 @@ static int parse_reals(const char *cmd, const char *opt, const char *s, double *
         }
         s = e + 1;
     }
-    return 1;
-}
-
-static int parse_rgb(const char *cmd, const char *s, uint8_t rgb[3]) {
-    char *e;
-    unsigned long x = strtoul(s, &e, 16);
-    if (strlen(s) != 6 || *e) return cli_usage_error(cmd, "--color: '%s' is not RRGGBB", s), 0;
-    rgb[0] = (uint8_t)(x >> 16); rgb[1] = (uint8_t)(x >> 8); rgb[2] = (uint8_t)x;
     return 1;
 }
 
@@ -117,149 +162,137 @@ static pn_status dataset_mask(const char *dir, const char *subject, const char *
     return s;
 }
 
-int pn_cmd_mask(int argc, char **argv) {
-    const char *cmd = argv[0], *v, *mesh = NULL, *out = NULL, *preview = NULL;
-    const char *dataset = NULL, *subject = NULL;
-    int bad = 0, vertex = 0, flags = 0, json = 0, invert = 0, tol = 16, have = 0, rc = 0;
-    double soft = 0, grow = 0;
-    uint8_t rgb[3];
-    const uint8_t *color = NULL;
-    pn_mask_rule rule = PN_MASK_MAJORITY;
-    /* first pass: options that the selections depend on */
-    for (int i = 1; i < argc; i++) {
-        if (cli_is_help(argv[i])) { fputs(help, stdout); return 0; }
-        if (cli_opt(argc, argv, &i, "--mesh", &v, &bad)) { if (bad) return 2; mesh = v; continue; }
-        if (cli_opt(argc, argv, &i, "--out", &v, &bad)) { if (bad) return 2; out = v; continue; }
-        if (cli_opt(argc, argv, &i, "--preview", &v, &bad)) { if (bad) return 2; preview = v; continue; }
-        if (cli_opt(argc, argv, &i, "--dataset", &v, &bad)) { if (bad) return 2; dataset = v; continue; }
-        if (cli_opt(argc, argv, &i, "--subject", &v, &bad)) { if (bad) return 2; subject = v; continue; }
-        if (cli_opt(argc, argv, &i, "--color", &v, &bad)) {
-            if (bad || !parse_rgb(cmd, v, rgb)) return 2;
-            color = rgb;
-            continue;
-        }
-        if (cli_opt(argc, argv, &i, "--tol", &v, &bad)) {
-            long x;
-            if (bad || !cli_parse_int(cmd, "--tol", v, 0, 255, &x)) return 2;
-            tol = (int)x;
-            continue;
-        }
-        if (cli_mask_opt(argc, argv, &i, &rule, &vertex, &soft, &bad)) {
-            if (bad) return 2;
-            continue;
-        }
-        if (cli_opt(argc, argv, &i, "--grow", &v, &bad)) {
-            if (bad || !cli_parse_double(cmd, "--grow", v, 0, 1e30, &grow)) return 2;
-            continue;
-        }
-        if (!strcmp(argv[i], "--flags")) { flags = 1; continue; }
-        if (!strcmp(argv[i], "--json")) { json = 1; continue; }
-        if (!strcmp(argv[i], "--invert")) { invert = 1; continue; }
+
+/* One selection item into sel (nf); 0, 2 after a usage error, or 1 after the error is recorded
+ * (the caller prints it). */
+static int select_one(const mask_args *a, const cli_item *it, const pn_mesh *X, double *sel) {
+    const char *o = it->opt, *v = it->val;
+    const pn_mask_rule rule = (pn_mask_rule)a->mo.rule;
+    double p[4];
+    pn_status st = PN_OK;
+    if (!strcmp(o, "--from")) {
+        uint8_t rgb[3];
+        int has_rgb = a->color && cli_color_parse(a->color, rgb);
+        st = pn_mask_read(v, X, a->mo.vertex, rule, has_rgb ? rgb : NULL, a->tol, sel);
+        if (st == PN_OK) st = pn_mask_check(sel, X->nf, v, 1);
+    } else if (!strcmp(o, "--sphere")) {
+        if (!parse_reals("mask", o, v, p, 4)) return 2;
+        st = pn_mask_sphere(X, p, p[3], rule, sel);
+    } else if (!strcmp(o, "--sphere-at") || !strcmp(o, "--disc")) {
+        if (!parse_reals("mask", o, v, p, 2)) return 2;
+        int vi = (int)p[0];
+        if (p[0] != vi || vi < 0 || vi >= X->nv)
+            return cli_usage_error("mask", "%s: vertex %g is not in [0, %d)", o, p[0], X->nv);
+        if (!strcmp(o, "--disc")) st = pn_mask_geodesic_disc(X, vi, p[1], rule, sel);
+        else st = pn_mask_sphere(X, X->V + 3 * vi, p[1], rule, sel);
+    } else if (!strcmp(o, "--part") || !strcmp(o, "--named")) {
+        if (!a->data) return cli_usage_error("mask", "%s needs --data DIR", o);
+        st = dataset_mask(a->data, a->subject, v, !strcmp(o, "--part"), X, sel);
+    } else {   /* --all */
+        for (int t = 0; t < X->nf; t++) sel[t] = 1;
     }
-    if (!mesh || !out) return cli_usage_error(cmd, "--mesh and --out are required");
-    pn_mesh X;
-    if (pn_mesh_read(&X, mesh) != PN_OK) return cli_fail();
-    const int nf = X.nf;
-    double *m = pn_calloc((size_t)nf, sizeof *m), *sel = pn_calloc((size_t)nf, sizeof *sel);
-    if (!m || !sel) { rc = cli_fail(); goto done; }
+    return st == PN_OK ? 0 : 1;
+}
+
+/* Applies the selections in order into m (nf); also writes their description ("--sphere-at
+ * 0,0.5 --minus --part index") into desc.  0, 1 (error recorded) or 2 (usage, printed). */
+static int apply_selections(const mask_args *a, const pn_mesh *X, double *m, double *sel,
+                            char *desc, size_t nd) {
     combine_op op = OP_UNION;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        pn_status st = PN_OK;
-        int is_sel = 1;
-        double p[4];
-        if (!strcmp(a, "--union")) { op = OP_UNION; continue; }
-        if (!strcmp(a, "--minus")) { op = OP_MINUS; continue; }
-        if (!strcmp(a, "--intersect")) { op = OP_INTERSECT; continue; }
-        if (cli_opt(argc, argv, &i, "--from", &v, &bad)) {
-            st = pn_mask_read(v, &X, vertex, rule, color, tol, sel);
-            if (st == PN_OK) st = pn_mask_check(sel, nf, v, 1);
-        } else if (cli_opt(argc, argv, &i, "--sphere", &v, &bad)) {
-            if (!parse_reals(cmd, "--sphere", v, p, 4)) { rc = 2; goto done; }
-            st = pn_mask_sphere(&X, p, p[3], rule, sel);
-        } else if (cli_opt(argc, argv, &i, "--sphere-at", &v, &bad) ||
-                   cli_opt(argc, argv, &i, "--disc", &v, &bad)) {
-            int disc = !strcmp(argv[i - 1], "--disc");
-            if (!parse_reals(cmd, argv[i - 1], v, p, 2)) { rc = 2; goto done; }
-            int vi = (int)p[0];
-            if (p[0] != vi || vi < 0 || vi >= X.nv) {
-                rc = cli_usage_error(cmd, "%s: vertex %g is not in [0, %d)", argv[i - 1], p[0], X.nv);
-                goto done;
-            }
-            if (disc) st = pn_mask_geodesic_disc(&X, vi, p[1], rule, sel);
-            else st = pn_mask_sphere(&X, X.V + 3 * vi, p[1], rule, sel);
-        } else if (cli_opt(argc, argv, &i, "--part", &v, &bad) ||
-                   cli_opt(argc, argv, &i, "--named", &v, &bad)) {
-            if (!dataset) { rc = cli_usage_error(cmd, "%s needs --dataset DIR", argv[i - 1]); goto done; }
-            st = dataset_mask(dataset, subject, v, !strcmp(argv[i - 1], "--part"), &X, sel);
-        } else if (!strcmp(a, "--all")) {
-            for (int t = 0; t < nf; t++) sel[t] = 1;
-        } else {
-            is_sel = 0;
-            /* options of the first pass (with their values) and unknown ones */
-            static const char *const with_value[] = {"--mesh", "--out", "--preview", "--dataset",
-                "--subject", "--color", "--tol", "--rule", "--soft", "--grow"};
-            int known = 0;
-            for (size_t k = 0; k < sizeof with_value / sizeof *with_value; k++)
-                if (!strcmp(a, with_value[k])) { known = 1; i++; break; }
-            if (!known && strcmp(a, "--vertex-mask") && strcmp(a, "--flags") &&
-                strcmp(a, "--json") && strcmp(a, "--invert")) {
-                rc = cli_usage_error(cmd, "unknown option '%s'", a);
-                goto done;
-            }
-        }
-        if (bad) { rc = 2; goto done; }
-        if (st != PN_OK) { rc = cli_fail(); goto done; }
-        if (!is_sel) continue;
-        if (!have) memcpy(m, sel, (size_t)nf * sizeof *m);
-        else if (op == OP_UNION) pn_mask_union(m, sel, nf, m);
-        else if (op == OP_MINUS) pn_mask_difference(m, sel, nf, m);
-        else pn_mask_intersection(m, sel, nf, m);
+    int have = 0;
+    desc[0] = 0;
+    for (int i = 0; i < a->sel.n; i++) {
+        const cli_item *it = &a->sel.v[i];
+        size_t l = strlen(desc);
+        snprintf(desc + l, nd - l, "%s%s%s%s", l ? " " : "", it->opt, it->val ? " " : "",
+                 it->val ? it->val : "");
+        if (!strcmp(it->opt, "--union")) { op = OP_UNION; continue; }
+        if (!strcmp(it->opt, "--minus")) { op = OP_MINUS; continue; }
+        if (!strcmp(it->opt, "--intersect")) { op = OP_INTERSECT; continue; }
+        int rc = select_one(a, it, X, sel);
+        if (rc) return rc;
+        if (!have) memcpy(m, sel, (size_t)X->nf * sizeof *m);
+        else if (op == OP_UNION) pn_mask_union(m, sel, X->nf, m);
+        else if (op == OP_MINUS) pn_mask_difference(m, sel, X->nf, m);
+        else pn_mask_intersection(m, sel, X->nf, m);
         have = 1;
         op = OP_UNION;
     }
-    if (!have) { rc = cli_usage_error(cmd, "no selection (--from, --sphere, --disc, --part, ...)"); goto done; }
-    if (invert) pn_mask_complement(m, nf, m);
-    if (grow > 0 && pn_mask_grow(&X, m, grow, m) != PN_OK) { rc = cli_fail(); goto done; }
-    if (pn_mask_check(m, nf, out, 0) != PN_OK) { rc = cli_fail(); goto done; }
-    if (soft > 0 && pn_mask_soften(&X, m, soft, m) != PN_OK) { rc = cli_fail(); goto done; }
-    size_t ol = strlen(out);
-    if (ol > 4 && !strcmp(out + ol - 4, ".txt")) {
-        if (!pn_mask_is_binary(m, nf)) { rc = cli_usage_error(cmd, "a soft mask cannot be a .txt index list"); goto done; }
-        FILE *f = fopen(out, "w");
-        if (!f) { PN_FAIL(PN_ERR_IO, "%s: cannot write", out); rc = cli_fail(); goto done; }
-        for (int t = 0; t < nf; t++)
-            if (m[t] != 0) fprintf(f, "%d\n", t);
-        if (fclose(f) != 0) { PN_FAIL(PN_ERR_IO, "%s: write failed", out); rc = cli_fail(); goto done; }
-    } else if (pn_mask_write(out, m, nf, flags) != PN_OK) {
-        rc = cli_fail();
-        goto done;
-    }
-    if (preview) {
-        uint8_t *col = pn_malloc_array((size_t)X.nv * 3, 1);
-        if (!col) { rc = cli_fail(); goto done; }
-        pn_edit_mask_colors(&X, m, col);
-        pn_status st = pn_mesh_write(&X, preview, col, NULL);
-        pn_free(col);
-        if (st != PN_OK) { rc = cli_fail(); goto done; }
-    }
+    return 0;
+}
+
+/* Writes m to path: a .txt index list (binary masks only) or .npy. */
+static pn_status write_mask(const char *path, const double *m, int nf, int flags) {
+    size_t ol = strlen(path);
+    if (ol <= 4 || strcmp(path + ol - 4, ".txt")) return pn_mask_write(path, m, nf, flags);
+    if (!pn_mask_is_binary(m, nf))
+        return PN_FAIL(PN_ERR_INVALID, "%s: a soft mask cannot be a .txt index list (write .npy)",
+                       path);
+    pn_atomic_file f;
+    pn_status s = pn_atomic_open(&f, path);
+    if (s != PN_OK) return s;
+    for (int t = 0; t < nf; t++)
+        if (m[t] != 0) fprintf(f.f, "%d\n", t);
+    return pn_atomic_commit(&f);
+}
+
+static void print_summary(const mask_args *a, const double *m, int nf) {
     double sum = 0;
     for (int t = 0; t < nf; t++) sum += m[t];
     int bin = pn_mask_is_binary(m, nf);
-    if (json) {
+    if (a->json) {
         printf("{\"mask\": ");
-        cli_json_string(stdout, out);
+        cli_json_string(stdout, a->out);
         printf(", \"mesh\": ");
-        cli_json_string(stdout, mesh);
+        cli_json_string(stdout, a->mesh);
         printf(", \"faces\": %d, \"selected\": %d, \"weight_sum\": %.9g, \"binary\": %s, "
-               "\"soft_width\": %g}\n", nf, pn_mask_count(m, nf), sum, bin ? "true" : "false", soft);
+               "\"soft_width\": %g}\n", nf, pn_mask_count(m, nf), sum, bin ? "true" : "false",
+               a->mo.soft);
     } else {
-        printf("%s: %d of %d faces (%s, weight sum %.6g)%s%s\n", out, pn_mask_count(m, nf), nf,
-               bin ? "binary" : "soft", sum, preview ? "; preview " : "", preview ? preview : "");
+        printf("%s: %d of %d faces (%s, weight sum %.6g)%s%s\n", a->out, pn_mask_count(m, nf), nf,
+               bin ? "binary" : "soft", sum, a->preview ? "; preview " : "",
+               a->preview ? a->preview : "");
     }
+}
+
+int pn_cmd_mask(int argc, char **argv) {
+    mask_args A = {0};
+    A.tol = 16;
+    A.mo = (cli_mask_opts)CLI_MASK_OPTS_DEFAULT;
+    int rc;
+    if (!parse_args(&A, argc, argv, &rc)) { cli_list_free(&A.sel); return rc; }
+    pn_mesh X;
+    if (pn_mesh_read(&X, A.mesh) != PN_OK) { cli_list_free(&A.sel); return cli_fail(); }
+    const int nf = X.nf;
+    double *m = pn_calloc((size_t)nf, sizeof *m), *sel = pn_calloc((size_t)nf, sizeof *sel);
+    char desc[2048], name[2600];
+    rc = !m || !sel ? cli_fail() : apply_selections(&A, &X, m, sel, desc, sizeof desc);
+    if (rc == 1) rc = cli_fail();
+    if (rc) goto done;
+    if (A.invert) pn_mask_complement(m, nf, m);
+    snprintf(name, sizeof name, "%s: the selection (%s%s)", A.mesh, desc, A.invert ? " --invert" : "");
+    if ((A.grow > 0 && pn_mask_grow(&X, m, A.grow, m) != PN_OK) ||
+        pn_mask_check(m, nf, name, 0) != PN_OK ||
+        (A.mo.soft > 0 && pn_mask_soften(&X, m, A.mo.soft, m) != PN_OK) ||
+        write_mask(A.out, m, nf, A.flags) != PN_OK) {
+        rc = cli_fail();
+        goto done;
+    }
+    if (A.preview) {
+        uint8_t *col = pn_malloc_array((size_t)X.nv * 3, 1);
+        pn_status st = PN_ERR_NOMEM;
+        if (col) {
+            pn_edit_mask_colors(&X, m, col);
+            st = pn_mesh_write(&X, A.preview, col, NULL);
+        }
+        pn_free(col);
+        if (st != PN_OK) { rc = cli_fail(); goto done; }
+    }
+    print_summary(&A, m, nf);
 done:
     pn_free(m);
     pn_free(sel);
     pn_mesh_free(&X);
+    cli_list_free(&A.sel);
     return rc;
 }

@@ -24,31 +24,21 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-static const char help[] =
-    "usage: pandas prepare DIR-or-FILE... [--cache DIR] [-k K] [--threads N] [--force]\n"
-    "\n"
+static const char description[] =
     "Builds the per-mesh operator bundle (cotan Laplacian, mass, K eigenpairs, tangent gradients,\n"
-    "frames; see `pandas info ops`) of every mesh and stores it in the operator cache, so "
-    "training\n"
+    "frames; see `pandas info ops`) of every mesh and stores it in the operator cache, so training\n"
     "and inference start without recomputing them.  Bundles already cached (same vertex and face\n"
     "bytes, same K and options, same format version) are skipped; invalid cache files (corrupt,\n"
-    "truncated, stale) are rebuilt.\n"
-    "\n"
-    "  DIR           a dataset folder (templates/ + poses/ or expressions/, or a dataset.json):\n"
-    "                every template and target; or a plain folder: its .ply/.obj files\n"
-    "  FILE          a mesh file (PLY/OBJ)\n"
-    "  --cache DIR   cache folder (default $PANDAS_CACHE, else $XDG_CACHE_HOME/pandas/ops, else\n"
-    "                ~/.cache/pandas/ops); one file <key>.pnops per bundle (docs/formats.md)\n"
-    "  -k K          eigenpairs per mesh (default 64, as the reference k_eig)\n"
-    "  --threads N   worker processes (default: the number of CPUs), each with one BLAS thread\n"
-    "  --force       rebuild and rewrite even bundles that are cached\n"
-    "\n"
+    "truncated, stale) are rebuilt.\n";
+
+static const char notes[] =
     "Prints a progress bar on a terminal (plain lines otherwise; none with PANDAS_QUIET) and a\n"
     "summary: meshes built, already cached, failed, time, cache folder.\n"
     "Exit status: 0 when every bundle is in the cache, 1 when some failed (each failure is\n"
-    "printed with the file and the cause), 2 for bad usage.\n"
-    "Examples: pandas prepare ../shared/data/mh_hand\n"
-    "          pandas prepare meshes/*.ply --cache /tmp/ops -k 32 --threads 2\n";
+    "printed with the file and the cause), 2 for bad usage.\n";
+
+static const char outputs[] =
+    "  one file <key>.pnops per bundle in the cache folder (docs/formats.md)\n";
 
 /* One mesh to prepare: a dataset item or a plain file path. */
 typedef struct job {
@@ -189,53 +179,50 @@ static int run_job(const job *j, const pn_operators_opts *o, const char *dir, in
 }
 
 int pn_cmd_prepare(int argc, char **argv) {
-    const char *cache = NULL, *val = NULL;
-    int bad = 0, force = 0, nargs = 0;
+    const char *cache = NULL;
+    int force = 0;
     long threads = sysconf(_SC_NPROCESSORS_ONLN);
     if (threads < 1) threads = 1;
+    cli_list inputs = {0};
     pn_operators_opts o;
     pn_operators_opts_default(&o);
-    for (int i = 1; i < argc; i++) {
-        if (cli_is_help(argv[i])) {
-            fputs(help, stdout);
-            return 0;
-        }
-        if (!strcmp(argv[i], "--force"))
-            force = 1;
-        else if (cli_opt(argc, argv, &i, "--cache", &cache, &bad)) {
-            if (bad) return 2;
-        } else if (cli_opt(argc, argv, &i, "-k", &val, &bad)) {
-            long k;
-            if (bad || !cli_parse_int(argv[0], "-k", val, 1, 100000, &k)) return 2;
-            o.K = (int)k;
-        } else if (cli_opt(argc, argv, &i, "--threads", &val, &bad)) {
-            if (bad || !cli_parse_int(argv[0], "--threads", val, 1, 256, &threads)) return 2;
-        } else if (argv[i][0] == '-' && argv[i][1])
-            return cli_usage_error(argv[0], "unknown option '%s'", argv[i]);
-        else
-            nargs++;
-    }
-    if (!nargs) return cli_usage_error(argv[0], "no dataset folder or mesh file given");
+    const cli_option t[] = {
+        {"DIR-or-FILE...", CLI_LIST, &inputs, NULL, "dataset folders (templates/ + poses/ or expressions/, or\n"
+         "a dataset.json: every template and target), plain folders (their\n"
+         ".ply/.obj files) or mesh files (PLY/OBJ)", .flags = CLI_REQ},
+        {"--cache", CLI_STR, &cache, "DIR", "cache folder",
+         .def = "$PANDAS_CACHE, else $XDG_CACHE_HOME/pandas/ops, else ~/.cache/pandas/ops"},
+        {"--k-eig", CLI_INT, &o.K, "K", "eigenpairs per mesh (as the reference k_eig)", .lo = 1, .hi = 100000},
+        {"-k", CLI_INT, &o.K, "K", "short for --k-eig", .flags = CLI_HIDDEN, .lo = 1, .hi = 100000},
+        {"--threads", CLI_LONG, &threads, "N", "worker processes, each with one BLAS thread", .lo = 1,
+         .hi = 256, .def = "the number of CPUs"},
+        {"--force", CLI_FLAG, &force, NULL, "rebuild and rewrite even bundles that are cached", .set = 1},
+        {0}};
+    const cli_command cmd = {"prepare", "prepare DIR-or-FILE... [--cache DIR] [--k-eig K] [--threads N] [--force]",
+        description, t, notes, outputs,
+        "  pandas prepare ../shared/data/mh_hand\n"
+        "  pandas prepare meshes/*.ply --cache /tmp/ops --k-eig 32 --threads 2\n"};
+    int rc;
+    if (!cli_parse(&cmd, argc, argv, &rc)) { cli_list_free(&inputs); return rc; }
+    const int nargs = inputs.n;
     char dir[4096];
     if (cache)
         snprintf(dir, sizeof dir, "%s", cache);
-    else if (pn_operators_cache_dir_default(dir, sizeof dir) != PN_OK)
+    else if (pn_operators_cache_dir_default(dir, sizeof dir) != PN_OK) {
+        cli_list_free(&inputs);
         return cli_fail();
-    if (pn_mkdir_p(dir) != PN_OK) return cli_fail();
-
+    }
+    if (pn_mkdir_p(dir) != PN_OK) { cli_list_free(&inputs); return cli_fail(); }
     joblist L = {0};
     L.ds = pn_calloc((size_t)nargs, sizeof *L.ds);
-    if (!L.ds) return cli_fail();
-    for (int i = 1; i < argc; i++) {
-        if (argv[i][0] == '-' && argv[i][1]) {
-            if (strcmp(argv[i], "--force")) i++; /* skip the option's value */
-            continue;
-        }
-        if (add_arg(&L, argv[i], nargs) != PN_OK) {
+    if (!L.ds) { cli_list_free(&inputs); return cli_fail(); }
+    for (int i = 0; i < nargs; i++)
+        if (add_arg(&L, inputs.v[i].val, nargs) != PN_OK) {
             joblist_free(&L);
+            cli_list_free(&inputs);
             return cli_fail();
         }
-    }
+    cli_list_free(&inputs);
     if (threads > L.n) threads = L.n > 0 ? L.n : 1;
     /* One BLAS thread per process: ARPACK's matrix-vector products are too small to gain from
      * threads, and on a busy machine OpenBLAS threads waiting for each other cost 10x. */

@@ -1,9 +1,10 @@
 /* src/cli/cmd_render.c — `pandas render MESH... --out FILE.png|.gif`: figures of meshes (grid or
  * strip with captions, masks, part labels, heat maps with a colour bar) and animations.
  * Everything is drawn by src/render/ (software rasteriser); this file parses options and reads
- * the meshes, masks (.npy) and fields. */
+ * the meshes, masks (the editing commands' reader, edit/mask.h) and fields. */
 #include "cli/cli.h"
 #include "data/npy.h"
+#include "edit/mask.h"
 #include "mesh/mesh.h"
 #include "render/render.h"
 
@@ -11,64 +12,120 @@
 #include <string.h>
 #include <strings.h>
 
-static void usage(FILE *f) {
-    fprintf(f,
-"usage: pandas render MESH... --out FILE.png|FILE.gif [options]\n"
-"\n"
-"Draws the meshes (PLY/OBJ) side by side, all from the same camera and at the same scale, with\n"
-"captions; .png writes one figure (a strip, or a grid with --cols), .gif an animation with one\n"
-"frame per mesh (e.g. an interpolation sequence).  Software rendering: no GPU, no display.\n"
-"\n"
-"Layout:\n"
-"  --out FILE          output file, .png or .gif (required)\n"
-"  --cols N            panels per row (default: all meshes in one row)\n"
-"  --size WxH          size of one panel in pixels (default 480x480)\n"
-"  --captions A,B,...  one caption per mesh (default: the file names without folder and\n"
-"                      extension); --no-captions for none\n"
-"  --delay CS          GIF: hundredths of a second per frame (default 10)\n"
-"Camera (one camera frames all meshes together):\n"
-"  --azimuth DEG       turn around the up axis (default 0: look along -z for y up)\n"
-"  --elevation DEG     look down from above (default 10)\n"
-"  --up AXIS           x, y, z, -x, -y or -z (default y)\n"
-"  --fov DEG           vertical field of view (default 20); 0 = orthographic\n"
-"  --distance D        eye distance from the centre in mesh units (default: fit the meshes)\n"
-"Look:\n"
-"  --flat | --unlit    flat shading / no lighting (default: smooth shading)\n"
-"  --wireframe         draw the triangle edges\n"
-"  --ssaa N            N x N samples per pixel, 1..8 (default 3)\n"
-"  --background RRGGBB background colour (default ffffff); --transparent for none\n"
-"  --color RRGGBB      mesh colour (default cdc8be)\n"
-"Colours (a face colouring and a field may be combined; a field wins where both apply):\n"
-"  --mask FILE.npy     face mask (0/1 per face, or face indices): masked faces in --mask-color\n"
-"  --mask-color RRGGBB (default d55e00)\n"
-"  --labels FILE.npy   one integer label per face: a qualitative palette (parts)\n"
-"  --scalar FILE.npy   one value per vertex (or per face): a heat map with a colour bar\n"
-"  --error-to MESH     heat map of the per-vertex distance to MESH (same vertex count): the\n"
-"                      error of a prediction, or a displacement norm\n"
-"  --range LO:HI       colour-map range (default: min:max over the coloured panels)\n"
-"  --colormap NAME     viridis (default), magma or gray\n"
-"  --colorbar-label T  title of the colour bar (default: \"distance\" with --error-to)\n"
-"  --no-colorbar       no colour bar\n"
-"  --mask-panels LIST  1-based panels that take --mask/--labels (default all), e.g. 3 or 2,3\n"
-"  --field-panels LIST panels that take --scalar/--error-to (default all)\n"
-"\n"
-"Output: FILE only (written under a temporary name, then renamed); the same inputs give the\n"
-"same bytes.\n"
-"\n"
-"Examples:\n"
-"  pandas render rest.ply fist.ply --out hands.png\n"
-"  pandas render src.ply tgt.ply pred.ply pred.ply --error-to tgt.ply --field-panels 4 \\\n"
-"      --captions source,target,prediction,error --out grid.png\n"
-"  pandas render rest.ply --mask index.npy --up x --azimuth 90 --out mask.png\n"
-"  pandas render frame_*.ply --out interp.gif --delay 8\n");
+static int ends_with(const char *s, const char *suf);
+
+typedef struct render_args {
+    pn_render_opts o;
+    const char *out, *captions, *mask, *labels, *scalar, *error_to, *mask_panels, *field_panels;
+    const char *size, *range;
+    int cols, delay, no_captions, shading, up, colormap, transparent, no_colorbar;
+    uint8_t mask_rgb[3];
+    cli_list meshes;
+    cli_mask_opts mo;
+} render_args;
+
+static const char description[] =
+    "Draws the meshes (PLY/OBJ) side by side, all from the same camera and at the same scale, with\n"
+    "captions; .png writes one figure (a strip, or a grid with --cols), .gif an animation with one\n"
+    "frame per mesh (e.g. an interpolation sequence).  Software rendering: no GPU, no display.\n";
+
+static const char outputs[] =
+    "  FILE only (written under a temporary name, then renamed); the same inputs give the same\n"
+    "  bytes.\n";
+
+static const char examples[] =
+    "  pandas render rest.ply fist.ply --out hands.png\n"
+    "  pandas render src.ply tgt.ply pred.ply pred.ply --error-to tgt.ply --field-panels 4 \\\n"
+    "      --captions source,target,prediction,error --out grid.png\n"
+    "  pandas render rest.ply --mask index.npy --up x --azimuth 90 --out mask.png\n"
+    "  pandas render frame_*.ply --out interp.gif --delay 8\n";
+
+/* Applies the options that are not plain destinations of the table (size, up axis, shading,
+ * range, colormap); 1, or 0 after a usage error. */
+static int finish_options(render_args *a) {
+    pn_render_opts *o = &a->o;
+    if (a->size) {
+        int w, h;
+        char extra;
+        if (sscanf(a->size, "%dx%d%c", &w, &h, &extra) != 2 || w < 16 || h < 16 || w > 8192 || h > 8192)
+            return cli_usage_error("render", "--size: '%s' is not WxH with 16 <= W, H <= 8192", a->size), 0;
+        o->width = w;
+        o->height = h;
+    }
+    if (a->range) {
+        char extra;
+        if (sscanf(a->range, "%lf:%lf%c", &o->range_min, &o->range_max, &extra) != 2 ||
+            !(o->range_min < o->range_max))
+            return cli_usage_error("render", "--range: '%s' is not LO:HI with LO < HI", a->range), 0;
+    }
+    o->up_axis = a->up % 3;
+    o->up_negative = a->up >= 3 && a->up < 6;
+    o->shading = (pn_render_shading)a->shading;
+    o->colormap = a->colormap == 3 ? PN_RENDER_GRAY : (pn_render_colormap)a->colormap;
+    if (a->transparent) o->background[3] = 0;
+    if (a->no_colorbar) o->colorbar = 0;
+    if (!a->out) return cli_usage_error("render", "--out FILE.png or FILE.gif is required"), 0;
+    if (!a->meshes.n) return cli_usage_error("render", "no mesh given"), 0;
+    if (!ends_with(a->out, ".gif") && !ends_with(a->out, ".png"))
+        return cli_usage_error("render", "--out: '%s' should end in .png or .gif", a->out), 0;
+    if (a->mask && a->labels) return cli_usage_error("render", "give at most one of --mask and --labels"), 0;
+    if (a->scalar && a->error_to)
+        return cli_usage_error("render", "give at most one of --scalar and --error-to"), 0;
+    return 1;
 }
 
-static int parse_rgb(const char *cmd, const char *opt, const char *s, uint8_t rgb[3]) {
-    if (s[0] == '#') s++;
-    char *end;
-    unsigned long v = strtoul(s, &end, 16);
-    if (strlen(s) != 6 || *end) return cli_usage_error(cmd, "%s: '%s' is not a colour RRGGBB", opt, s), 0;
-    rgb[0] = (uint8_t)(v >> 16); rgb[1] = (uint8_t)(v >> 8); rgb[2] = (uint8_t)v;
+static int parse_args(render_args *a, int argc, char **argv, int *rc) {
+    pn_render_opts *o = &a->o;
+    const cli_option t[] = {
+        {"MESH...", CLI_LIST, &a->meshes, NULL, "the meshes, one panel (or frame) each", .flags = 0},
+        CLI_HEADING("Layout:"),
+        {"--out", CLI_STR, &a->out, "FILE", "output file, .png or .gif", .flags = CLI_REQ},
+        {"--cols", CLI_INT, &a->cols, "N", "panels per row", .lo = 1, .hi = 1000, .def = "all in one row"},
+        {"--size", CLI_STR, &a->size, "WxH", "size of one panel in pixels", .def = "480x480"},
+        {"--captions", CLI_STR, &a->captions, "A,B,...", "one caption per mesh", .def = "the file names"},
+        {"--no-captions", CLI_FLAG, &a->no_captions, NULL, "no captions", .set = 1},
+        {"--delay", CLI_INT, &a->delay, "CS", "GIF: hundredths of a second per frame", .lo = 0, .hi = 65535},
+        CLI_HEADING("Camera (one camera frames all meshes together):"),
+        {"--azimuth", CLI_DBL, &o->azimuth_deg, "DEG", "turn around the up axis (0: look along -z for y up)",
+         .lo = -3600, .hi = 3600},
+        {"--elevation", CLI_DBL, &o->elevation_deg, "DEG", "look down from above", .lo = -90, .hi = 90},
+        {"--up", CLI_ENUM, &a->up, "AXIS", "x, y, z, -x, -y or -z", .choices = "x|y|z|-x|-y|-z|+x|+y|+z"},
+        {"--fov", CLI_DBL, &o->fov_deg, "DEG", "vertical field of view; 0 = orthographic", .lo = 0, .hi = 170},
+        {"--distance", CLI_DBL, &o->distance, "D", "eye distance from the centre in mesh units",
+         .lo = 0, .hi = 1e12, .def = "fit the meshes"},
+        CLI_HEADING("Look:"),
+        {"--flat", CLI_FLAG, &a->shading, NULL, "flat shading (default: smooth)", .set = PN_RENDER_FLAT},
+        {"--unlit", CLI_FLAG, &a->shading, NULL, "no lighting (exact colours)", .set = PN_RENDER_UNLIT},
+        {"--wireframe", CLI_FLAG, &o->wireframe, NULL, "draw the triangle edges", .set = 1},
+        {"--ssaa", CLI_INT, &o->supersample, "N", "N x N samples per pixel", .lo = 1, .hi = 8},
+        {"--background", CLI_COLOR, o->background, NULL, "background colour", .flags = 0},
+        {"--transparent", CLI_FLAG, &a->transparent, NULL, "transparent background", .set = 1},
+        {"--color", CLI_COLOR, o->base_rgb, NULL, "mesh colour (#RRGGBB, RRGGBB, R,G,B or r,g,b)", .flags = 0},
+        CLI_HEADING("Colours (a face colouring and a field may be combined; a field wins where both apply):"),
+        {"--mask", CLI_STR, &a->mask, "FILE", "face mask, read as the editing commands read --mask\n"
+         "(indices, 0/1 or weights per face, text list, painted PLY/OBJ);\n"
+         "faces with weight >= 0.5 in --mask-color", .flags = 0},
+        CLI_MASK_OPTIONS(&a->mo),
+        {"--mask-color", CLI_COLOR, a->mask_rgb, NULL, "colour of the masked faces", .flags = 0},
+        {"--labels", CLI_STR, &a->labels, "FILE.npy", "one integer label per face: a qualitative palette",
+         .flags = 0},
+        {"--scalar", CLI_STR, &a->scalar, "FILE.npy", "one value per vertex (or per face): a heat map", .flags = 0},
+        {"--error-to", CLI_STR, &a->error_to, "MESH", "heat map of the per-vertex distance to MESH (same\n"
+         "vertex count): the error of a prediction, or a displacement norm", .flags = 0},
+        {"--range", CLI_STR, &a->range, "LO:HI", "colour-map range", .def = "min:max over the coloured panels"},
+        {"--colormap", CLI_ENUM, &a->colormap, "NAME", "viridis, magma or gray", .choices = "viridis|magma|gray|grey"},
+        {"--colorbar-label", CLI_STR, &o->colorbar_label, "T", "title of the colour bar",
+         .def = "\"distance\" with --error-to"},
+        {"--no-colorbar", CLI_FLAG, &a->no_colorbar, NULL, "no colour bar", .set = 1},
+        {"--mask-panels", CLI_STR, &a->mask_panels, "LIST", "1-based panels that take --mask/--labels, e.g. 2,3",
+         .def = "all"},
+        {"--field-panels", CLI_STR, &a->field_panels, "LIST", "panels that take --scalar/--error-to",
+         .def = "all"},
+        {0}};
+    const cli_command c = {"render", "render MESH... --out FILE.png|FILE.gif [options]", description,
+                           t, NULL, outputs, examples};
+    if (!cli_parse(&c, argc, argv, rc)) return 0;
+    if (!finish_options(a)) return (*rc = 2), 0;
     return 1;
 }
 
@@ -129,235 +186,160 @@ static void job_free(job *j) {
     memset(j, 0, sizeof *j);
 }
 
-int pn_cmd_render(int argc, char **argv) {
-    const char *cmd = argv[0];
-    pn_render_opts o;
-    pn_render_opts_default(&o);
-    const char *out = NULL, *captions = NULL, *mask_path = NULL, *labels_path = NULL;
-    const char *scalar_path = NULL, *error_to = NULL, *mask_panels = NULL, *field_panels = NULL;
-    long cols = 0, delay = 10;
-    int no_captions = 0;
-    uint8_t mask_rgb[3] = {0xd5, 0x5e, 0x00};
-    const char **paths = calloc((size_t)argc, sizeof *paths);
-    int np = 0;
-    if (!paths) { fprintf(stderr, "pandas render: out of memory\n"); return 1; }
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i], *v = NULL;
-        int bad = 0;
-        long lv;
-        if (cli_is_help(a)) { usage(stdout); free(paths); return 0; }
-#define FAIL_USAGE() do { free(paths); return 2; } while (0)
-        if (cli_opt(argc, argv, &i, "--out", &v, &bad)) { if (bad) FAIL_USAGE(); out = v; }
-        else if (cli_opt(argc, argv, &i, "--cols", &v, &bad)) {
-            if (bad || !cli_parse_int(cmd, a, v, 1, 1000, &cols)) FAIL_USAGE();
-        } else if (cli_opt(argc, argv, &i, "--delay", &v, &bad)) {
-            if (bad || !cli_parse_int(cmd, a, v, 0, 65535, &delay)) FAIL_USAGE();
-        } else if (cli_opt(argc, argv, &i, "--size", &v, &bad)) {
-            int w, h;
-            char extra;
-            if (bad) FAIL_USAGE();
-            if (sscanf(v, "%dx%d%c", &w, &h, &extra) != 2 || w < 16 || h < 16 || w > 8192 || h > 8192) {
-                cli_usage_error(cmd, "--size: '%s' is not WxH with 16 <= W, H <= 8192", v);
-                FAIL_USAGE();
-            }
-            o.width = w; o.height = h;
-        } else if (cli_opt(argc, argv, &i, "--captions", &v, &bad)) { if (bad) FAIL_USAGE(); captions = v; }
-        else if (!strcmp(a, "--no-captions")) no_captions = 1;
-        else if (cli_opt(argc, argv, &i, "--azimuth", &v, &bad)) {
-            if (bad || !cli_parse_double(cmd, a, v, -3600, 3600, &o.azimuth_deg)) FAIL_USAGE();
-        } else if (cli_opt(argc, argv, &i, "--elevation", &v, &bad)) {
-            if (bad || !cli_parse_double(cmd, a, v, -90, 90, &o.elevation_deg)) FAIL_USAGE();
-        } else if (cli_opt(argc, argv, &i, "--fov", &v, &bad)) {
-            if (bad || !cli_parse_double(cmd, a, v, 0, 170, &o.fov_deg)) FAIL_USAGE();
-        } else if (cli_opt(argc, argv, &i, "--distance", &v, &bad)) {
-            if (bad || !cli_parse_double(cmd, a, v, 0, 1e12, &o.distance)) FAIL_USAGE();
-        } else if (cli_opt(argc, argv, &i, "--up", &v, &bad)) {
-            if (bad) FAIL_USAGE();
-            const char *ax = v[0] == '-' || v[0] == '+' ? v + 1 : v;
-            if (strlen(ax) != 1 || !strchr("xyz", ax[0])) {
-                cli_usage_error(cmd, "--up: '%s' is not one of x y z -x -y -z", v);
-                FAIL_USAGE();
-            }
-            o.up_axis = ax[0] - 'x';
-            o.up_negative = v[0] == '-';
-        } else if (!strcmp(a, "--flat")) o.shading = PN_RENDER_FLAT;
-        else if (!strcmp(a, "--unlit")) o.shading = PN_RENDER_UNLIT;
-        else if (!strcmp(a, "--wireframe")) o.wireframe = 1;
-        else if (cli_opt(argc, argv, &i, "--ssaa", &v, &bad)) {
-            if (bad || !cli_parse_int(cmd, a, v, 1, 8, &lv)) FAIL_USAGE();
-            o.supersample = (int)lv;
-        } else if (!strcmp(a, "--transparent")) o.background[3] = 0;
-        else if (cli_opt(argc, argv, &i, "--background", &v, &bad)) {
-            if (bad || !parse_rgb(cmd, a, v, o.background)) FAIL_USAGE();
-        } else if (cli_opt(argc, argv, &i, "--color", &v, &bad)) {
-            if (bad || !parse_rgb(cmd, a, v, o.base_rgb)) FAIL_USAGE();
-        } else if (cli_opt(argc, argv, &i, "--mask", &v, &bad)) { if (bad) FAIL_USAGE(); mask_path = v; }
-        else if (cli_opt(argc, argv, &i, "--mask-color", &v, &bad)) {
-            if (bad || !parse_rgb(cmd, a, v, mask_rgb)) FAIL_USAGE();
-        } else if (cli_opt(argc, argv, &i, "--labels", &v, &bad)) { if (bad) FAIL_USAGE(); labels_path = v; }
-        else if (cli_opt(argc, argv, &i, "--scalar", &v, &bad)) { if (bad) FAIL_USAGE(); scalar_path = v; }
-        else if (cli_opt(argc, argv, &i, "--error-to", &v, &bad)) { if (bad) FAIL_USAGE(); error_to = v; }
-        else if (cli_opt(argc, argv, &i, "--range", &v, &bad)) {
-            char extra;
-            if (bad) FAIL_USAGE();
-            if (sscanf(v, "%lf:%lf%c", &o.range_min, &o.range_max, &extra) != 2 ||
-                !(o.range_min < o.range_max)) {
-                cli_usage_error(cmd, "--range: '%s' is not LO:HI with LO < HI", v);
-                FAIL_USAGE();
-            }
-        } else if (cli_opt(argc, argv, &i, "--colormap", &v, &bad)) {
-            if (bad) FAIL_USAGE();
-            if (!strcmp(v, "viridis")) o.colormap = PN_RENDER_VIRIDIS;
-            else if (!strcmp(v, "magma")) o.colormap = PN_RENDER_MAGMA;
-            else if (!strcmp(v, "gray") || !strcmp(v, "grey")) o.colormap = PN_RENDER_GRAY;
-            else { cli_usage_error(cmd, "--colormap: '%s' is not viridis, magma or gray", v); FAIL_USAGE(); }
-        } else if (cli_opt(argc, argv, &i, "--colorbar-label", &v, &bad)) {
-            if (bad) FAIL_USAGE();
-            o.colorbar_label = v;
-        } else if (!strcmp(a, "--no-colorbar")) o.colorbar = 0;
-        else if (cli_opt(argc, argv, &i, "--mask-panels", &v, &bad)) { if (bad) FAIL_USAGE(); mask_panels = v; }
-        else if (cli_opt(argc, argv, &i, "--field-panels", &v, &bad)) { if (bad) FAIL_USAGE(); field_panels = v; }
-        else if (a[0] == '-' && a[1]) { cli_usage_error(cmd, "unknown option %s", a); FAIL_USAGE(); }
-        else paths[np++] = a;
-#undef FAIL_USAGE
-    }
-    if (!out) { free(paths); return cli_usage_error(cmd, "--out FILE.png or FILE.gif is required"); }
-    if (np == 0) { free(paths); return cli_usage_error(cmd, "no mesh given"); }
-    int gif = ends_with(out, ".gif");
-    if (!gif && !ends_with(out, ".png")) {
-        free(paths);
-        return cli_usage_error(cmd, "--out: '%s' should end in .png or .gif", out);
-    }
-    if (mask_path && labels_path) {
-        free(paths);
-        return cli_usage_error(cmd, "give at most one of --mask and --labels");
-    }
-    if (scalar_path && error_to) {
-        free(paths);
-        return cli_usage_error(cmd, "give at most one of --scalar and --error-to");
-    }
-
-    job j = {0};
+/* Reads the meshes and decides which panels take the face colouring and the field. */
+static pn_status load_meshes(job *j, const render_args *a, int *usage) {
+    const int np = a->meshes.n;
     pn_status s = PN_OK;
-    int rc = 1;
-    j.meshes = pn_calloc((size_t)np, sizeof *j.meshes);
-    j.items = pn_calloc((size_t)np, sizeof *j.items);
-    j.captions = pn_calloc((size_t)np, sizeof *j.captions);
-    j.dist = pn_calloc((size_t)np, sizeof *j.dist);
-    if (!j.meshes || !j.items || !j.captions || !j.dist) goto fail;
-    j.n = np;
+    j->meshes = pn_calloc((size_t)np, sizeof *j->meshes);
+    j->items = pn_calloc((size_t)np, sizeof *j->items);
+    j->captions = pn_calloc((size_t)np, sizeof *j->captions);
+    j->dist = pn_calloc((size_t)np, sizeof *j->dist);
+    j->msel = pn_calloc((size_t)np, 1);
+    j->fsel = pn_calloc((size_t)np, 1);
+    if (!j->meshes || !j->items || !j->captions || !j->dist || !j->msel || !j->fsel)
+        return PN_FAIL(PN_ERR_NOMEM, "out of memory");
+    j->n = np;
     for (int i = 0; i < np; i++) {
-        PN_TRY(pn_mesh_read(&j.meshes[i], paths[i]));
-        j.items[i].mesh = &j.meshes[i];
+        if ((s = pn_mesh_read(&j->meshes[i], a->meshes.v[i].val)) != PN_OK) return s;
+        j->items[i].mesh = &j->meshes[i];
     }
-    /* which panels take the face colouring (msel) and the field (fsel) */
-    j.msel = pn_calloc((size_t)np, 1);
-    j.fsel = pn_calloc((size_t)np, 1);
-    if (!j.msel || !j.fsel) goto fail;
-    if (!parse_panels(cmd, "--mask-panels", mask_panels, np, j.msel) ||
-        !parse_panels(cmd, "--field-panels", field_panels, np, j.fsel)) {
-        rc = 2;
-        goto done;
+    if (!parse_panels("render", "--mask-panels", a->mask_panels, np, j->msel) ||
+        !parse_panels("render", "--field-panels", a->field_panels, np, j->fsel)) {
+        *usage = 1;
+        return PN_ERR_INVALID;
     }
-    if (!mask_path && !labels_path) memset(j.msel, 0, (size_t)np);
-    if (!scalar_path && !error_to) memset(j.fsel, 0, (size_t)np);
+    if (!a->mask && !a->labels) memset(j->msel, 0, (size_t)np);
+    if (!a->scalar && !a->error_to) memset(j->fsel, 0, (size_t)np);
+    const pn_mesh *m0 = &j->meshes[0];
     for (int i = 0; i < np; i++)
-        if ((j.msel[i] || j.fsel[i]) &&
-            (j.meshes[i].nf != j.meshes[0].nf || j.meshes[i].nv != j.meshes[0].nv)) {
-            s = PN_FAIL(PN_ERR_INVALID, "%s: %d vertices / %d faces, but %s has %d / %d; masks, "
-                        "labels and fields need one connectivity", paths[i], j.meshes[i].nv,
-                        j.meshes[i].nf, paths[0], j.meshes[0].nv, j.meshes[0].nf);
-            goto fail;
-        }
-    int nv = j.meshes[0].nv, nf = j.meshes[0].nf;
-    pn_npy a = {0};
-    if (mask_path) {
-        j.mask = pn_malloc((size_t)nf);
-        j.fcol = pn_malloc((size_t)nf * 3);
-        if (!j.mask || !j.fcol) goto fail;
-        PN_TRY(pn_npy_face_mask_read(mask_path, nf, j.mask, NULL));
-        pn_render_mask_colors(j.fcol, j.mask, nf, mask_rgb, o.base_rgb);
-    } else if (labels_path) {
-        PN_TRY(pn_npy_read_int32(&a, labels_path));
-        j.labels = a.data;   /* take ownership */
-        if (a.n != nf) {
-            s = PN_FAIL(PN_ERR_INVALID, "%s: %lld labels, expected one per face (%d)", labels_path,
-                        (long long)a.n, nf);
-            goto fail;
-        }
-        j.fcol = pn_malloc((size_t)nf * 3);
-        if (!j.fcol) goto fail;
-        pn_render_label_colors(j.fcol, j.labels, nf, o.base_rgb);
-    }
-    if (scalar_path) {
-        PN_TRY(pn_npy_read_double(&a, scalar_path));
-        j.scalar = a.data;   /* take ownership */
-        if (a.n != nv && a.n != nf) {
-            s = PN_FAIL(PN_ERR_INVALID, "%s: %lld values, expected one per vertex (%d) or per "
-                        "face (%d)", scalar_path, (long long)a.n, nv, nf);
-            goto fail;
-        }
-        for (int i = 0; i < np; i++) {
-            if (!j.fsel[i]) continue;
-            if (a.n == nv) j.items[i].vscalar = j.scalar;
-            else j.items[i].fscalar = j.scalar;
-        }
-    } else if (error_to) {
-        PN_TRY(pn_mesh_read(&j.ref, error_to));
-        if (j.ref.nv != nv) {
-            s = PN_FAIL(PN_ERR_INVALID, "%s: %d vertices, but the meshes have %d", error_to,
-                        j.ref.nv, nv);
-            goto fail;
-        }
-        if (!o.colorbar_label) o.colorbar_label = "distance";
-        for (int i = 0; i < np; i++) {
-            if (!j.fsel[i]) continue;
-            if (!(j.dist[i] = pn_malloc((size_t)nv * sizeof *j.dist[i]))) goto fail;
-            pn_render_vertex_distance(j.dist[i], &j.meshes[i], &j.ref);
-            j.items[i].vscalar = j.dist[i];
-        }
-    }
-    if (j.fcol)
-        for (int i = 0; i < np; i++) if (j.msel[i]) j.items[i].fcolor = j.fcol;
+        if ((j->msel[i] || j->fsel[i]) && (j->meshes[i].nf != m0->nf || j->meshes[i].nv != m0->nv))
+            return PN_FAIL(PN_ERR_INVALID, "%s: %d vertices / %d faces, but %s has %d / %d; masks, "
+                           "labels and fields need one connectivity", a->meshes.v[i].val,
+                           j->meshes[i].nv, j->meshes[i].nf, a->meshes.v[0].val, m0->nv, m0->nf);
+    return PN_OK;
+}
 
-    /* captions */
-    if (!no_captions) {
-        if (captions) {
-            j.capbuf = pn_strdup(captions);
-            if (!j.capbuf) goto fail;
-            int k = 0;
-            for (char *p = j.capbuf; k < np; k++) {
-                j.items[k].caption = p;
-                char *c = strchr(p, ',');
-                if (!c) { k++; break; }
-                *c = 0;
-                p = c + 1;
-            }
-            if (k != np || strchr(j.items[np - 1].caption, ',')) {
-                rc = cli_usage_error(cmd, "--captions: %d meshes need %d comma-separated captions", np, np);
-                goto done;
-            }
-        } else {
-            for (int i = 0; i < np; i++) {
-                char b[256];
-                j.captions[i] = pn_strdup(base_name(paths[i], b, sizeof b));
-                if (!j.captions[i]) goto fail;
-                j.items[i].caption = j.captions[i];
-            }
+/* The face colouring (--mask with the editing commands' reader, or --labels). */
+static pn_status face_colours(job *j, const render_args *a) {
+    const pn_mesh *X = &j->meshes[0];
+    const int nf = X->nf;
+    pn_status s = PN_OK;
+    if (a->mask) {
+        double *w = pn_malloc_array((size_t)nf, sizeof *w);
+        j->mask = pn_malloc((size_t)nf);
+        j->fcol = pn_malloc((size_t)nf * 3);
+        if (!w || !j->mask || !j->fcol) s = PN_FAIL(PN_ERR_NOMEM, "out of memory");
+        if (s == PN_OK) s = pn_mask_read(a->mask, X, a->mo.vertex, (pn_mask_rule)a->mo.rule, NULL, 16, w);
+        if (s == PN_OK) s = pn_mask_check(w, nf, a->mask, 1);
+        if (s == PN_OK && a->mo.soft > 0) s = pn_mask_soften(X, w, a->mo.soft, w);
+        for (int f = 0; s == PN_OK && f < nf; f++) j->mask[f] = w[f] >= 0.5;
+        pn_free(w);
+        if (s == PN_OK) pn_render_mask_colors(j->fcol, j->mask, nf, a->mask_rgb, a->o.base_rgb);
+    } else if (a->labels) {
+        pn_npy arr;
+        if ((s = pn_npy_read_int32(&arr, a->labels)) != PN_OK) return s;
+        j->labels = arr.data;   /* take ownership */
+        if (arr.n != nf)
+            return PN_FAIL(PN_ERR_INVALID, "%s: %lld labels, expected one per face (%d)", a->labels,
+                           (long long)arr.n, nf);
+        if (!(j->fcol = pn_malloc((size_t)nf * 3))) return PN_FAIL(PN_ERR_NOMEM, "out of memory");
+        pn_render_label_colors(j->fcol, j->labels, nf, a->o.base_rgb);
+    }
+    if (s == PN_OK && j->fcol)
+        for (int i = 0; i < j->n; i++) if (j->msel[i]) j->items[i].fcolor = j->fcol;
+    return s;
+}
+
+/* The field (--scalar or --error-to). */
+static pn_status field(job *j, render_args *a) {
+    const int nv = j->meshes[0].nv, nf = j->meshes[0].nf;
+    pn_status s;
+    if (a->scalar) {
+        pn_npy arr;
+        if ((s = pn_npy_read_double(&arr, a->scalar)) != PN_OK) return s;
+        j->scalar = arr.data;   /* take ownership */
+        if (arr.n != nv && arr.n != nf)
+            return PN_FAIL(PN_ERR_INVALID, "%s: %lld values, expected one per vertex (%d) or per "
+                           "face (%d)", a->scalar, (long long)arr.n, nv, nf);
+        for (int i = 0; i < j->n; i++) {
+            if (!j->fsel[i]) continue;
+            if (arr.n == nv) j->items[i].vscalar = j->scalar;
+            else j->items[i].fscalar = j->scalar;
+        }
+    } else if (a->error_to) {
+        if ((s = pn_mesh_read(&j->ref, a->error_to)) != PN_OK) return s;
+        if (j->ref.nv != nv)
+            return PN_FAIL(PN_ERR_INVALID, "%s: %d vertices, but the meshes have %d", a->error_to,
+                           j->ref.nv, nv);
+        if (!a->o.colorbar_label) a->o.colorbar_label = "distance";
+        for (int i = 0; i < j->n; i++) {
+            if (!j->fsel[i]) continue;
+            if (!(j->dist[i] = pn_malloc((size_t)nv * sizeof *j->dist[i])))
+                return PN_FAIL(PN_ERR_NOMEM, "out of memory");
+            pn_render_vertex_distance(j->dist[i], &j->meshes[i], &j->ref);
+            j->items[i].vscalar = j->dist[i];
         }
     }
-    s = gif ? pn_render_gif(out, j.items, np, &o, (int)delay)
-            : pn_render_grid(out, j.items, np, cols > 0 ? (int)cols : np, &o);
-    if (s != PN_OK) goto fail;
-    if (!getenv("PANDAS_QUIET")) printf("wrote %s (%d %s%s)\n", out, np, gif ? "frame" : "panel", np == 1 ? "" : "s");
-    rc = 0;
-    goto done;
-fail:
-    if (s == PN_OK) PN_FAIL(PN_ERR_NOMEM, "out of memory");
-    rc = cli_fail();
-done:
+    return PN_OK;
+}
+
+/* Captions: --captions split at commas (one per mesh), else the file names. */
+static pn_status set_captions(job *j, const render_args *a, int *usage) {
+    const int np = j->n;
+    if (a->no_captions) return PN_OK;
+    if (!a->captions) {
+        for (int i = 0; i < np; i++) {
+            char b[256];
+            if (!(j->captions[i] = pn_strdup(base_name(a->meshes.v[i].val, b, sizeof b))))
+                return PN_FAIL(PN_ERR_NOMEM, "out of memory");
+            j->items[i].caption = j->captions[i];
+        }
+        return PN_OK;
+    }
+    if (!(j->capbuf = pn_strdup(a->captions))) return PN_FAIL(PN_ERR_NOMEM, "out of memory");
+    int k = 0;
+    for (char *p = j->capbuf; k < np; k++) {
+        j->items[k].caption = p;
+        char *c = strchr(p, ',');
+        if (!c) { k++; break; }
+        *c = 0;
+        p = c + 1;
+    }
+    if (k != np || strchr(j->items[np - 1].caption, ',')) {
+        cli_usage_error("render", "--captions: %d meshes need %d comma-separated captions", np, np);
+        *usage = 1;
+        return PN_ERR_INVALID;
+    }
+    return PN_OK;
+}
+
+int pn_cmd_render(int argc, char **argv) {
+    render_args a;
+    memset(&a, 0, sizeof a);
+    pn_render_opts_default(&a.o);
+    a.delay = 10;
+    a.up = a.o.up_axis + (a.o.up_negative ? 3 : 0);
+    a.colormap = (int)a.o.colormap;
+    a.shading = (int)a.o.shading;
+    memcpy(a.mask_rgb, (const uint8_t[3]){0xd5, 0x5e, 0x00}, 3);
+    a.mo = (cli_mask_opts)CLI_MASK_OPTS_DEFAULT;
+    int rc;
+    if (!parse_args(&a, argc, argv, &rc)) { cli_list_free(&a.meshes); return rc; }
+    job j = {0};
+    int usage = 0;
+    pn_status s = load_meshes(&j, &a, &usage);
+    if (s == PN_OK) s = face_colours(&j, &a);
+    if (s == PN_OK) s = field(&j, &a);
+    if (s == PN_OK) s = set_captions(&j, &a, &usage);
+    const int np = j.n, gif = ends_with(a.out, ".gif");
+    if (s == PN_OK)
+        s = gif ? pn_render_gif(a.out, j.items, np, &a.o, a.delay)
+                : pn_render_grid(a.out, j.items, np, a.cols > 0 ? a.cols : np, &a.o);
+    rc = usage ? 2 : s != PN_OK ? cli_fail() : 0;
+    if (!rc && !getenv("PANDAS_QUIET"))
+        printf("wrote %s (%d %s%s)\n", a.out, np, gif ? "frame" : "panel", np == 1 ? "" : "s");
     for (int i = 0; i < j.n; i++) pn_free(j.captions[i]);
     job_free(&j);
-    free(paths);
+    cli_list_free(&a.meshes);
     return rc;
 }

@@ -9,162 +9,186 @@
 #include <stdlib.h>
 #include <string.h>
 
-static const char help[] =
-    "usage: pandas stats --model M.safetensors --source X.ply --out DIR POSE.ply... [options]\n"
-    "\n"
+typedef struct stats_args {
+    const char *model, *source, *out, *cache, *mask, *render;
+    int modes, samples, mode, quiet;
+    double sigmas;
+    cli_mask_opts mo;
+    cli_list poses;
+} stats_args;
+
+static const char description[] =
     "Statistics of the poses' codes z^j = Enc_D(Y^j) - Enc_D(X): the mean z-bar and the PCA of\n"
     "the centred codes (LAPACK SVD; sigma_k = s_k / sqrt(N - 1); each mode's sign makes its\n"
-    "largest entry positive).  Writes DIR/mean.ply = Decode(f, m z-bar) and, for each of the first\n"
-    "--modes K modes, DIR/mode_K_SS.ply = Decode(f, m (z-bar + c sigma_k u_k)) for --samples S\n"
-    "values of c evenly spaced in [-C, C] (--sigmas C), m = the mask (or 1), plus\n"
-    "DIR/summary.json (sigmas, explained variance, files with their c).\n"
-    "\n"
-    "Options:\n"
-    "  --model FILE, --source FILE, --out DIR   as for `pandas interp`\n"
-    "  --modes K           modes to sample (default 3; at most N - 1)\n"
-    "  --sigmas C          range of c in standard deviations (default 2)\n"
-    "  --samples S         samples per mode (default 5, odd includes c = 0)\n"
-    "  --mask FILE         restrict the mean and the modes to a face mask (partial statistics);\n"
-    "                      --vertex-mask, --rule, --soft W as for `pandas partial`\n"
-    "  --plain | --residual decoding mode (default residual)\n"
-    "  --cache DIR         operator cache (\"\" = none)\n"
-    "  --render FILE       also draw the mean and the samples of mode 1, the mask in colour in one strip (PNG),\n"
-    "                      or an animation when FILE ends in .gif\n"
-    "\n"
-    "Example: pandas stats --model hand.safetensors --source templates/h01_rest.ply \\\n"
-    "         --out stats/ poses/h01_*.ply\n";
+    "largest entry positive).  Mode K is sampled at --samples S values of c evenly spaced in\n"
+    "[-C, C] (--sigmas C): Decode(f, m (z-bar + c sigma_k u_k)), m = the mask (or 1).\n";
 
-int pn_cmd_stats(int argc, char **argv) {
-    const char *cmd = argv[0], *v, *model = NULL, *source = NULL, *out = NULL, *cache = NULL;
-    const char *mask_path = NULL, *render = NULL;
-    const char **poses = pn_calloc((size_t)argc + 1, sizeof *poses);
-    int n = 0, vertex = 0, bad = 0;
-    long modes = 3, samples = 5;
-    double sig = 2, soft = 0;
-    pn_mask_rule rule = PN_MASK_MAJORITY;
-    pn_edit_mode mode = PN_EDIT_RESIDUAL;
-    if (!poses) return cli_fail();
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (cli_mask_opt(argc, argv, &i, &rule, &vertex, &soft, &bad)) {
-            if (bad) goto usage;
-            continue;
-        }
-        if (cli_is_help(a)) { fputs(help, stdout); pn_free(poses); return 0; }
-#define STR(o, var) if (cli_opt(argc, argv, &i, o, &v, &bad)) { if (bad) goto usage; var = v; continue; }
-        STR("--model", model) STR("--source", source) STR("--out", out) STR("--cache", cache)
-        STR("--render", render)
-        STR("--mask", mask_path)
-#undef STR
-        if (cli_opt(argc, argv, &i, "--modes", &v, &bad)) {
-            if (bad || !cli_parse_int(cmd, "--modes", v, 0, 1000, &modes)) goto usage;
-            continue;
-        }
-        if (cli_opt(argc, argv, &i, "--samples", &v, &bad)) {
-            if (bad || !cli_parse_int(cmd, "--samples", v, 1, 1000, &samples)) goto usage;
-            continue;
-        }
-        if (cli_opt(argc, argv, &i, "--sigmas", &v, &bad)) {
-            if (bad || !cli_parse_double(cmd, "--sigmas", v, 0, 100, &sig)) goto usage;
-            continue;
-        }
-        if (!strcmp(a, "--plain")) { mode = PN_EDIT_PLAIN; continue; }
-        if (!strcmp(a, "--residual")) { mode = PN_EDIT_RESIDUAL; continue; }
-        if (a[0] == '-' && a[1]) { cli_usage_error(cmd, "unknown option '%s'", a); goto usage; }
-        poses[n++] = a;
-    }
-    if (!model || !source || !out || n == 0) {
-        cli_usage_error(cmd, "--model, --source, --out and at least one pose are required");
-        goto usage;
-    }
+static const char outputs[] =
+    "  DIR/mean.ply        Decode(f, m z-bar)\n"
+    "  DIR/mode_K_SS.ply   sample SS of mode K (K = 1 .. --modes, SS = 00 .. S-1)\n"
+    "  DIR/summary.json    sigmas, explained variance, the files with their c\n"
+    "  --render FILE       the mean and the samples of mode 1 (PNG strip or GIF)\n";
+
+static int parse_args(stats_args *a, int argc, char **argv, int *rc) {
+    const cli_option o[] = {
+        {"--model", CLI_STR, &a->model, "FILE", "trained model (.safetensors)", .flags = CLI_REQ},
+        {"--source", CLI_STR, &a->source, "FILE", "source / neutral mesh X", .flags = CLI_REQ},
+        {"POSE.ply...", CLI_LIST, &a->poses, NULL, "the poses (meshes the model can encode)",
+         .flags = CLI_REQ},
+        {"--out", CLI_STR, &a->out, "DIR", "output folder (created)", .flags = CLI_REQ},
+        {"--modes", CLI_INT, &a->modes, "K", "modes to sample (at most N - 1)", .lo = 0, .hi = 1000},
+        {"--sigmas", CLI_DBL, &a->sigmas, "C", "range of c in standard deviations", .lo = 0, .hi = 100},
+        {"--samples", CLI_INT, &a->samples, "S", "samples per mode (odd includes c = 0)", .lo = 1, .hi = 1000},
+        {"--mask", CLI_STR, &a->mask, "FILE", "restrict the mean and the modes to a face mask (partial\n"
+         "statistics)", .flags = 0},
+        CLI_MASK_OPTIONS(&a->mo),
+        {"--plain", CLI_FLAG, &a->mode, NULL, "decode the field directly", .set = PN_EDIT_PLAIN},
+        {"--residual", CLI_FLAG, &a->mode, NULL, "X + D(f, Z) - D(f, 0) (default)", .set = PN_EDIT_RESIDUAL},
+        {"--cache", CLI_STR, &a->cache, "DIR", "operator cache (\"\" = none)",
+         .def = "$PANDAS_CACHE or ~/.cache/pandas/ops"},
+        {"--render", CLI_STR, &a->render, "FILE", "also draw the mean and the samples of mode 1, the\n"
+         "mask in colour, in one strip (PNG), or an animation (.gif)", .flags = 0},
+        {"--quiet", CLI_FLAG, &a->quiet, NULL, "print only errors", .set = 1},
+        {0}};
+    const cli_command c = {"stats",
+        "stats --model M.safetensors --source X.ply --out DIR POSE.ply... [options]",
+        description, o, NULL, outputs,
+        "  pandas stats --model hand.safetensors --source templates/h01_rest.ply \\\n"
+        "      --out stats/ poses/h01_*.ply\n"};
+    if (!cli_parse(&c, argc, argv, rc)) return 0;
+    if ((*rc = cli_out_folder("stats", a->out, "stats")) != 0) return 0;
+    if (a->mo.soft > 0 && !a->mask) return (*rc = cli_usage_error("stats", "--soft needs --mask")), 0;
+    return 1;
+}
+
+/* The state of one run. */
+typedef struct stats_run {
     pn_edit_session S;
-    if (pn_edit_session_open(&S, model, source, cache) != PN_OK) { pn_free(poses); return cli_fail(); }
-    const int nf = S.X.nf, r = S.e.r;
-    int rc = 0;
-    pn_edit_stats st = {0};
-    pn_real *codes = pn_calloc((size_t)n * (size_t)r, sizeof *codes), *z = pn_calloc((size_t)r, sizeof *z);
-    double *m = mask_path ? pn_malloc_array((size_t)nf, sizeof *m) : NULL;
-    double *V = pn_malloc_array((size_t)S.X.nv * 3, sizeof *V);
-    double *saved = render ? pn_malloc_array((size_t)S.X.nv * 3 * 64, sizeof *saved) : NULL;
-    double saved_c[64];
-    int nsaved = 0;
-    cJSON *root = cJSON_CreateObject(), *files;
-    if (!codes || !z || !V || (mask_path && !m) || !root || (render && !saved)) {
-        rc = cli_fail();
-        goto done;
-    }
-    if (mask_path && pn_edit_session_mask(&S, mask_path, vertex, rule, soft, m) != PN_OK) {
-        rc = cli_fail();
-        goto done;
-    }
-    for (int j = 0; j < n; j++)
-        if (pn_edit_session_code(&S, poses[j], codes + (long)j * r) != PN_OK) { rc = cli_fail(); goto done; }
-    if (pn_edit_stats_compute(&st, codes, n, r) != PN_OK) { rc = cli_fail(); goto done; }
-    if (modes > st.k) modes = st.k;
-    if (pn_mkdir_p(out) != PN_OK) { rc = cli_fail(); goto done; }
+    pn_edit_stats st;
+    pn_real *codes, *z;
+    double *m, *V, *saved, saved_c[64];
+    int nsaved;
+    cJSON *root;
+} stats_run;
+
+static void summary_header(stats_run *R, const stats_args *a) {
+    cJSON *root = R->root;
+    const pn_edit_stats *st = &R->st;
     cJSON_AddStringToObject(root, "command", "stats");
-    cJSON_AddStringToObject(root, "model", model);
-    cJSON_AddStringToObject(root, "source", source);
-    cJSON_AddNumberToObject(root, "poses", n);
-    cJSON_AddStringToObject(root, "mode", mode == PN_EDIT_PLAIN ? "plain" : "residual");
-    if (mask_path) cJSON_AddStringToObject(root, "mask", mask_path);
+    cJSON_AddStringToObject(root, "model", a->model);
+    cJSON_AddStringToObject(root, "source", a->source);
+    cJSON_AddNumberToObject(root, "poses", a->poses.n);
+    cJSON_AddStringToObject(root, "mode", a->mode == PN_EDIT_PLAIN ? "plain" : "residual");
+    if (a->mask) cJSON_AddStringToObject(root, "mask", a->mask);
     cJSON *sg = cJSON_AddArrayToObject(root, "sigma"), *ev = cJSON_AddArrayToObject(root, "explained");
-    for (int k = 0; k < st.k; k++) {
-        cJSON_AddItemToArray(sg, cJSON_CreateNumber(st.sigma[k]));
-        cJSON_AddItemToArray(ev, cJSON_CreateNumber(st.total_var > 0 ? st.sigma[k] * st.sigma[k] / st.total_var : 0));
+    for (int k = 0; k < st->k; k++) {
+        cJSON_AddItemToArray(sg, cJSON_CreateNumber(st->sigma[k]));
+        cJSON_AddItemToArray(ev, cJSON_CreateNumber(st->total_var > 0 ? st->sigma[k] * st->sigma[k] /
+                                                    st->total_var : 0));
     }
-    files = cJSON_AddArrayToObject(root, "files");
-    printf("%d poses, %d modes; sigma:", n, st.k);
-    for (int k = 0; k < st.k && k < 8; k++) printf(" %.4g", st.sigma[k]);
-    printf("%s\n", st.k > 8 ? " ..." : "");
+    if (a->quiet) return;
+    printf("%d poses, %d modes; sigma:", a->poses.n, st->k);
+    for (int k = 0; k < st->k && k < 8; k++) printf(" %.4g", st->sigma[k]);
+    printf("%s\n", st->k > 8 ? " ..." : "");
+}
+
+/* Decodes and writes the mean and the samples of the first `modes` modes. */
+static pn_status write_samples(stats_run *R, const stats_args *a, int modes) {
+    cJSON *files = cJSON_AddArrayToObject(R->root, "files");
+    const long n3 = 3L * R->S.X.nv;
+    const double sig = a->sigmas;
     for (int k = -1; k < modes; k++) {
-        for (long s = 0; s < (k < 0 ? 1 : samples); s++) {
-            double c = k < 0 || samples == 1 ? 0 : -sig + 2 * sig * (double)s / (double)(samples - 1);
+        for (int s = 0; s < (k < 0 ? 1 : a->samples); s++) {
+            double c = k < 0 || a->samples == 1 ? 0 : -sig + 2 * sig * s / (double)(a->samples - 1);
             char path[4096];
-            if (k < 0) snprintf(path, sizeof path, "%s/mean.ply", out);
-            else snprintf(path, sizeof path, "%s/mode_%d_%02ld.ply", out, k + 1, s);
-            pn_edit_stats_sample(&st, k, c, z);
-            if (pn_edit_partial(&S.e, NULL, z, 1.0, m, mode, V) != PN_OK ||
-                pn_edit_session_write(&S, V, m, path) != PN_OK) { rc = cli_fail(); goto done; }
-            if (render && k < 1 && nsaved < 64) {   /* keep the mean and mode 1 for --render */
-                memcpy(saved + 3L * S.X.nv * nsaved, V, sizeof(double) * 3 * (size_t)S.X.nv);
-                saved_c[nsaved++] = c;
+            if (k < 0) snprintf(path, sizeof path, "%s/mean.ply", a->out);
+            else snprintf(path, sizeof path, "%s/mode_%d_%02d.ply", a->out, k + 1, s);
+            pn_edit_stats_sample(&R->st, k, c, R->z);
+            pn_status st = pn_edit_partial(&R->S.e, NULL, R->z, 1.0, R->m, (pn_edit_mode)a->mode, R->V);
+            if (st == PN_OK) st = pn_edit_session_write(&R->S, R->V, R->m, path);
+            if (st != PN_OK) return st;
+            if (R->saved && k < 1 && R->nsaved < 64) {   /* the mean and mode 1, for --render */
+                memcpy(R->saved + n3 * R->nsaved, R->V, sizeof(double) * (size_t)n3);
+                R->saved_c[R->nsaved++] = c;
             }
             cJSON *f = cJSON_CreateObject();
             cJSON_AddStringToObject(f, "file", path);
             cJSON_AddNumberToObject(f, "mode", k + 1);
             cJSON_AddNumberToObject(f, "c", c);
             cJSON_AddItemToArray(files, f);
-            printf("%s\n", path);
+            if (!a->quiet) printf("%s\n", path);
         }
     }
-    if (render) {   /* the mean and every sample of the first mode */
-        const char *caps[64];
-        char cap[64][32];
-        int nr = 0;
-        for (int q = 0; q < nsaved && nr < 64; q++, nr++) {
-            snprintf(cap[nr], sizeof cap[nr], q == 0 ? "mean" : "mode 1, c %.2g", saved_c[q]);
-            caps[nr] = cap[nr];
+    return PN_OK;
+}
+
+/* --render: the mean and every sample of the first mode; 0 or 1 (printed). */
+static int render_samples(stats_run *R, const stats_args *a) {
+    const char *caps[64];
+    char cap[64][32];
+    const double *Vs[64];
+    for (int q = 0; q < R->nsaved; q++) {
+        snprintf(cap[q], sizeof cap[q], q == 0 ? "mean" : "mode 1, c %.2g", R->saved_c[q]);
+        caps[q] = cap[q];
+        Vs[q] = R->saved + 3L * R->S.X.nv * q;
+    }
+    int rc = cli_render_results(a->render, &R->S.X, Vs, R->nsaved, caps, R->m);
+    if (rc) return rc;
+    cJSON_AddStringToObject(R->root, "render", a->render);
+    if (!a->quiet) printf("figure: %s\n", a->render);
+    return 0;
+}
+
+int pn_cmd_stats(int argc, char **argv) {
+    stats_args A = {0};
+    A.modes = 3;
+    A.samples = 5;
+    A.sigmas = 2;
+    A.mode = PN_EDIT_RESIDUAL;
+    A.mo = (cli_mask_opts)CLI_MASK_OPTS_DEFAULT;
+    int rc;
+    if (!parse_args(&A, argc, argv, &rc)) { cli_list_free(&A.poses); return rc; }
+    stats_run R;
+    memset(&R, 0, sizeof R);
+    rc = 0;
+    const int n = A.poses.n;
+    if (pn_edit_session_open(&R.S, A.model, A.source, A.cache) != PN_OK) { rc = cli_fail(); goto done; }
+    const int nf = R.S.X.nf, r = R.S.e.r;
+    R.codes = pn_calloc((size_t)n * (size_t)r, sizeof *R.codes);
+    R.z = pn_calloc((size_t)r, sizeof *R.z);
+    R.m = A.mask ? pn_malloc_array((size_t)nf, sizeof *R.m) : NULL;
+    R.V = pn_malloc_array((size_t)R.S.X.nv * 3, sizeof *R.V);
+    R.saved = A.render ? pn_malloc_array((size_t)R.S.X.nv * 3 * 64, sizeof *R.saved) : NULL;
+    R.root = cJSON_CreateObject();
+    if (!R.codes || !R.z || !R.V || (A.mask && !R.m) || !R.root || (A.render && !R.saved)) {
+        rc = cli_fail();
+        goto done;
+    }
+    if (A.mask && pn_edit_session_mask(&R.S, A.mask, A.mo.vertex, (pn_mask_rule)A.mo.rule,
+                                       A.mo.soft, R.m) != PN_OK) {
+        rc = cli_fail();
+        goto done;
+    }
+    for (int j = 0; j < n; j++)
+        if (pn_edit_session_code(&R.S, A.poses.v[j].val, R.codes + (long)j * r) != PN_OK) {
+            rc = cli_fail();
+            goto done;
         }
-        const double *Vs[64];
-        for (int q = 0; q < nr; q++) Vs[q] = saved + 3L * S.X.nv * q;
-        if ((rc = cli_render_results(render, &S.X, Vs, nr, caps, m)) != 0) goto done;
-        cJSON_AddStringToObject(root, "render", render);
-        printf("figure: %s\n", render);
+    if (pn_edit_stats_compute(&R.st, R.codes, n, r) != PN_OK || pn_mkdir_p(A.out) != PN_OK) {
+        rc = cli_fail();
+        goto done;
     }
-    {
-        char path[4096];
-        snprintf(path, sizeof path, "%s/summary.json", out);
-        rc = cli_write_json(path, root, 0);
-    }
+    summary_header(&R, &A);
+    if (write_samples(&R, &A, A.modes < R.st.k ? A.modes : R.st.k) != PN_OK) { rc = cli_fail(); goto done; }
+    if (A.render && (rc = render_samples(&R, &A)) != 0) goto done;
+    char path[4096];
+    snprintf(path, sizeof path, "%s/summary.json", A.out);
+    rc = cli_write_json(path, R.root, A.quiet);
 done:
-    cJSON_Delete(root);
-    pn_edit_stats_free(&st);
-    pn_free(codes); pn_free(z); pn_free(m); pn_free(V); pn_free(saved);
-    pn_edit_session_free(&S);
-    pn_free(poses);
+    cJSON_Delete(R.root);
+    pn_edit_stats_free(&R.st);
+    pn_free(R.codes); pn_free(R.z); pn_free(R.m); pn_free(R.V); pn_free(R.saved);
+    pn_edit_session_free(&R.S);
+    cli_list_free(&A.poses);
     return rc;
-usage:
-    pn_free(poses);
-    return 2;
 }

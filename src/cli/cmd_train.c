@@ -5,174 +5,114 @@
 #include <math.h>
 #include <string.h>
 
-static const char help[] =
-    "usage: pandas train --data DIR --out MODEL.safetensors [--epochs N | --steps N | --time S]\n"
-    "                    [options]\n"
-    "\n"
+static const char description[] =
     "Trains the PaNDaS model on the (template, target) pairs of DIR's training subjects: every\n"
     "step takes --batch targets of one subject, encodes its template once, accumulates the\n"
     "gradients and makes one Adam update.  DIR is a dataset folder (templates/ + poses/ or\n"
     "expressions/, optional dataset.json; see `pandas info dataset`).  Operators of every mesh are\n"
-    "built once and cached (--cache), so a restart does not recompute them.\n"
-    "\n"
-    "Stopping (the first reached; default --epochs 100):\n"
-    "  --epochs N          epochs in all (a resumed run counts the epochs already done)\n"
-    "  --steps N           steps in all\n"
-    "  --time S            seconds of this run\n"
-    "Optimisation:\n"
-    "  --lr X              learning rate (1e-4)\n"
-    "  --batch B           targets of one subject per step (1)\n"
-    "  --optimizer adam|adamw   (adam, the paper; the reference code uses adamw)\n"
-    "  --weight-decay W    (0; the reference code: 1e-4 with adamw)\n"
-    "  --clip X            clip the gradient norm at X (off)\n"
-    "  --seed S            initialisation, batch order and dropout (0)\n"
-    "  --threads T         OpenMP/OpenBLAS threads (default: OMP_NUM_THREADS or all cores)\n"
-    "Model (recorded in the checkpoint; --resume needs the same):\n"
-    "  --config paper|reference-code   start from the paper's settings (default) or the public\n"
-    "                      code's (xyz input, mean aggregation, per-coordinate MSE, no normal loss)\n"
-    "  --width C           DiffusionNet width (128)      --blocks N       blocks (4)\n"
-    "  --k-eig K           eigenpairs per mesh (64)      --latent L       l = r (64)\n"
-    "  --aggregation spectral|mean   global code: the paper's spectral projection on the first\n"
-    "                      --spectral-s eigenvectors (4), or the mass-weighted mean\n"
-    "  --input xyz|xyz+normals       encoder input (xyz+normals)\n"
-    "  --normal-loss W     weight of the normal loss (1e-5; 0 = off)\n"
-    "  --loss mse-vertex|mse-coord   reconstruction loss: per-vertex (paper) or per-coordinate\n"
-    "  --decoder-width W (128)  --decoder-layers N (4)  --decoder-groups G (4)  --dropout P (0.5)\n"
-    "Data and files:\n"
-    "  --train IDS --val IDS --test IDS   comma-separated subject ids overriding the splits of\n"
-    "                      the manifest (e.g. --train h01,h02,h03 --test h04)\n"
-    "  --val-every N       validate every N epochs (1; 0 = never); the best model is kept as\n"
-    "                      MODEL.best.safetensors\n"
-    "  --checkpoint-every N   write MODEL and MODEL.state every N epochs (1)\n"
-    "  --checkpoint-steps N   and every N steps (off)\n"
-    "  --resume            continue exactly from MODEL.state (same options)\n"
-    "  --cache DIR         operator cache (default $PANDAS_CACHE, $XDG_CACHE_HOME/pandas/ops or\n"
-    "                      ~/.cache/pandas/ops; \"\" = none)\n"
-    "  --budget MB         RAM for target meshes and operators (2048); the rest is re-read\n"
-    "\n"
-    "Outputs: MODEL (safetensors: tensors named as the reference modules, configuration and\n"
-    "provenance in __metadata__, readable with Python's safetensors or numpy), MODEL.best.safetensors,\n"
-    "MODEL.state (training state for --resume), MODEL.log.jsonl (every step's losses and every\n"
-    "validation).  All are written atomically.\n"
-    "\n"
-    "Example (a small model in a few minutes on 2 cores):\n"
-    "  pandas train --data hands/ --out hand.safetensors --width 32 --blocks 2 --k-eig 32 \\\n"
-    "      --latent 32 --epochs 20\n";
+    "built once and cached (--cache), so a restart does not recompute them.  Stopping: the first\n"
+    "of --epochs / --steps / --time reached (--epochs 100 when none is given).\n";
+
+static const char outputs[] =
+    "  MODEL               safetensors: tensors named as the reference modules, configuration and\n"
+    "                      provenance in __metadata__ (readable with Python's safetensors or numpy)\n"
+    "  MODEL.best.safetensors   the best validation model\n"
+    "  MODEL.state         training state for --resume\n"
+    "  MODEL.log.jsonl     every step's losses and every validation\n"
+    "  All are written atomically.\n";
+
+/* Applies --config (before the table, so that other model options refine it); 1, or 0 after a
+ * usage error. */
+static int apply_config(pn_train_options *o, int argc, char **argv) {
+    const char *c = cli_peek(argc, argv, "--config");
+    if (!c || !strcmp(c, "paper")) return 1;
+    if (strcmp(c, "reference-code"))
+        return cli_usage_error("train", "--config: '%s' is not paper or reference-code", c), 0;
+    o->model = pn_model_config_reference_code();
+    o->adamw = 1;
+    o->weight_decay = 1e-4;
+    return 1;
+}
 
 int pn_cmd_train(int argc, char **argv) {
     pn_train_options o;
     pn_train_options_default(&o);
-    const char *cmd = argv[0], *v = NULL;
-    int bad = 0, have_stop = 0;
-    long x;
-    double d;
-    /* --config first, so that other model options refine it */
-    for (int i = 1; i < argc; i++)
-        if (!strcmp(argv[i], "--config") && i + 1 < argc) {
-            if (!strcmp(argv[i + 1], "paper")) o.model = pn_model_config_default();
-            else if (!strcmp(argv[i + 1], "reference-code")) {
-                o.model = pn_model_config_reference_code();
-                o.adamw = 1;
-                o.weight_decay = 1e-4;
-            } else return cli_usage_error(cmd, "--config: '%s' is not paper or reference-code",
-                                          argv[i + 1]);
-        }
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (cli_is_help(a)) { fputs(help, stdout); return 0; }
-#define INT_OPT(name, lo, hi, dst)                                                             \
-    if (cli_opt(argc, argv, &i, name, &v, &bad)) {                                              \
-        if (bad || !cli_parse_int(cmd, name, v, lo, hi, &x)) return 2;                         \
-        dst = x;                                                                               \
-        continue;                                                                              \
-    }
-#define DBL_OPT(name, lo, hi, dst)                                                             \
-    if (cli_opt(argc, argv, &i, name, &v, &bad)) {                                              \
-        if (bad || !cli_parse_double(cmd, name, v, lo, hi, &d)) return 2;                      \
-        dst = d;                                                                               \
-        continue;                                                                              \
-    }
-#define STR_OPT(name, dst)                                                                     \
-    if (cli_opt(argc, argv, &i, name, &v, &bad)) {                                              \
-        if (bad) return 2;                                                                     \
-        dst = v;                                                                               \
-        continue;                                                                              \
-    }
-        STR_OPT("--data", o.data_dir)
-        STR_OPT("--out", o.out)
-        if (!strcmp(a, "--epochs") || !strcmp(a, "--steps") || !strcmp(a, "--time")) have_stop = 1;
-        INT_OPT("--epochs", 1, 100000000, o.epochs)
-        INT_OPT("--steps", 1, 1000000000, o.steps)
-        DBL_OPT("--time", 0.001, 1e9, o.time_limit)
-        DBL_OPT("--lr", 1e-12, 10, o.lr)
-        INT_OPT("--batch", 1, 4096, o.batch)
-        INT_OPT("--seed", 0, 2147483647, o.seed)
-        INT_OPT("--threads", 1, 1024, o.threads)
-        INT_OPT("--val-every", 0, 1000000, o.val_every)
-        INT_OPT("--checkpoint-every", 0, 1000000, o.checkpoint_epochs)
-        INT_OPT("--checkpoint-steps", 0, 1000000000, o.checkpoint_steps)
-        DBL_OPT("--weight-decay", 0, 10, o.weight_decay)
-        DBL_OPT("--clip", 0, 1e12, o.clip)
-        INT_OPT("--width", 1, 4096, o.model.width)
-        INT_OPT("--blocks", 1, 16, o.model.n_block)
-        INT_OPT("--k-eig", 1, 4096, o.model.k_eig)
-        INT_OPT("--latent", 1, 4096, o.model.latent)
-        INT_OPT("--spectral-s", 1, 4096, o.model.spectral_s)
-        INT_OPT("--decoder-width", 1, 4096, o.model.dec_width)
-        INT_OPT("--decoder-layers", 1, 7, o.model.dec_layers)
-        INT_OPT("--decoder-groups", 1, 4096, o.model.dec_groups)
-        DBL_OPT("--dropout", 0, 0.99, o.model.dropout)
-        DBL_OPT("--normal-loss", 0, 1e6, o.model.normal_loss)
-        STR_OPT("--cache", o.cache_dir)
-        STR_OPT("--train", o.train_subjects)
-        STR_OPT("--val", o.val_subjects)
-        STR_OPT("--test", o.test_subjects)
-        if (cli_opt(argc, argv, &i, "--budget", &v, &bad)) {
-            if (bad || !cli_parse_int(cmd, "--budget", v, 0, 1L << 40, &x)) return 2;
-            o.budget_bytes = (size_t)x << 20;
-            continue;
-        }
-        if (cli_opt(argc, argv, &i, "--config", &v, &bad)) continue;   /* handled above */
-        if (cli_opt(argc, argv, &i, "--aggregation", &v, &bad)) {
-            if (bad) return 2;
-            if (!strcmp(v, "spectral")) o.model.aggregation = PN_AGG_SPECTRAL;
-            else if (!strcmp(v, "mean")) o.model.aggregation = PN_AGG_MEAN;
-            else return cli_usage_error(cmd, "--aggregation: '%s' is not spectral or mean", v);
-            continue;
-        }
-        if (cli_opt(argc, argv, &i, "--input", &v, &bad)) {
-            if (bad) return 2;
-            if (!strcmp(v, "xyz")) o.model.input_normals = 0;
-            else if (!strcmp(v, "xyz+normals")) o.model.input_normals = 1;
-            else return cli_usage_error(cmd, "--input: '%s' is not xyz or xyz+normals", v);
-            continue;
-        }
-        if (cli_opt(argc, argv, &i, "--loss", &v, &bad)) {
-            if (bad) return 2;
-            if (!strcmp(v, "mse-vertex")) o.model.loss = PN_LOSS_MSE_VERTEX;
-            else if (!strcmp(v, "mse-coord")) o.model.loss = PN_LOSS_MSE_COORD;
-            else return cli_usage_error(cmd, "--loss: '%s' is not mse-vertex or mse-coord", v);
-            continue;
-        }
-        if (cli_opt(argc, argv, &i, "--optimizer", &v, &bad)) {
-            if (bad) return 2;
-            if (!strcmp(v, "adam")) o.adamw = 0;
-            else if (!strcmp(v, "adamw")) o.adamw = 1;
-            else return cli_usage_error(cmd, "--optimizer: '%s' is not adam or adamw", v);
-            continue;
-        }
-        if (!strcmp(a, "--resume")) { o.resume = 1; continue; }
-#undef INT_OPT
-#undef DBL_OPT
-#undef STR_OPT
-        return cli_usage_error(cmd, "unknown option '%s'", a);
-    }
-    if (!o.data_dir) return cli_usage_error(cmd, "--data DIR is required");
-    if (!o.out) return cli_usage_error(cmd, "--out MODEL.safetensors is required");
-    if (!have_stop) o.epochs = 100;
-    if (o.model.spectral_s > o.model.k_eig)
-        return cli_usage_error(cmd, "--spectral-s %d exceeds --k-eig %d", o.model.spectral_s,
-                               o.model.k_eig);
+    if (!apply_config(&o, argc, argv)) return 2;
+    pn_model_config *m = &o.model;
+    int config = 0, agg = (int)m->aggregation, loss = (int)m->loss;
+    long seed = (long)o.seed, budget = (long)(o.budget_bytes >> 20);
+    if (!cli_peek(argc, argv, "--epochs") && !cli_peek(argc, argv, "--steps") &&
+        !cli_peek(argc, argv, "--time"))
+        o.epochs = 100;
+    const cli_option t[] = {
+        {"--data", CLI_STR, &o.data_dir, "DIR", "dataset folder", .flags = CLI_REQ},
+        {"--out", CLI_STR, &o.out, "MODEL", "model file (.safetensors); see Outputs", .flags = CLI_REQ},
+        CLI_HEADING("Stopping (the first reached):"),
+        {"--epochs", CLI_LONG, &o.epochs, "N", "epochs in all (a resumed run counts the epochs done)",
+         .lo = 1, .hi = 100000000, .def = "100 when no --steps/--time"},
+        {"--steps", CLI_LONG, &o.steps, "N", "steps in all", .lo = 1, .hi = 1000000000, .def = "no limit"},
+        {"--time", CLI_DBL, &o.time_limit, "S", "seconds of this run", .lo = 0.001, .hi = 1e9, .def = "no limit"},
+        CLI_HEADING("Optimisation:"),
+        {"--lr", CLI_DBL, &o.lr, "X", "learning rate", .lo = 1e-12, .hi = 10},
+        {"--batch", CLI_INT, &o.batch, "B", "targets of one subject per step", .lo = 1, .hi = 4096},
+        {"--optimizer", CLI_ENUM, &o.adamw, NULL, "adam (the paper) or adamw (the reference code)",
+         .choices = "adam|adamw"},
+        {"--weight-decay", CLI_DBL, &o.weight_decay, "W", "(the reference code: 1e-4 with adamw)",
+         .lo = 0, .hi = 10},
+        {"--clip", CLI_DBL, &o.clip, "X", "clip the gradient norm at X (0 = off)", .lo = 0, .hi = 1e12},
+        {"--seed", CLI_LONG, &seed, "S", "initialisation, batch order and dropout", .lo = 0, .hi = 2147483647},
+        {"--threads", CLI_INT, &o.threads, "T", "OpenMP/OpenBLAS threads", .lo = 1, .hi = 1024,
+         .def = "OMP_NUM_THREADS or all cores"},
+        CLI_HEADING("Model (recorded in the checkpoint; --resume needs the same):"),
+        {"--config", CLI_ENUM, &config, NULL, "start from the paper's settings or the public code's (xyz\n"
+         "input, mean aggregation, per-coordinate MSE, no normal loss, AdamW)",
+         .choices = "paper|reference-code", .def = "paper"},
+        {"--width", CLI_INT, &m->width, "C", "DiffusionNet width", .lo = 1, .hi = 4096},
+        {"--blocks", CLI_INT, &m->n_block, "N", "DiffusionNet blocks", .lo = 1, .hi = 16},
+        {"--k-eig", CLI_INT, &m->k_eig, "K", "eigenpairs per mesh", .lo = 1, .hi = 4096},
+        {"--latent", CLI_INT, &m->latent, "L", "l = r", .lo = 1, .hi = 4096},
+        {"--aggregation", CLI_ENUM, &agg, NULL, "global code: the paper's spectral projection on the\n"
+         "first --spectral-s eigenvectors, or the mass-weighted mean", .choices = "spectral|mean"},
+        {"--spectral-s", CLI_INT, &m->spectral_s, "S", "eigenvectors of the spectral aggregation",
+         .lo = 1, .hi = 4096},
+        {"--input", CLI_ENUM, &m->input_normals, NULL, "encoder input", .choices = "xyz|xyz+normals"},
+        {"--normal-loss", CLI_DBL, &m->normal_loss, "W", "weight of the normal loss (0 = off)", .lo = 0, .hi = 1e6},
+        {"--loss", CLI_ENUM, &loss, NULL, "reconstruction loss: per-vertex (paper) or per-coordinate",
+         .choices = "mse-vertex|mse-coord"},
+        {"--decoder-width", CLI_INT, &m->dec_width, "W", "decoder hidden width", .lo = 1, .hi = 4096},
+        {"--decoder-layers", CLI_INT, &m->dec_layers, "N", "decoder hidden layers", .lo = 1, .hi = 7},
+        {"--decoder-groups", CLI_INT, &m->dec_groups, "G", "GroupNorm groups", .lo = 1, .hi = 4096},
+        {"--dropout", CLI_DBL, &m->dropout, "P", "DiffusionNet MiniMLP dropout", .lo = 0, .hi = 0.99},
+        CLI_HEADING("Data and files:"),
+        {"--train", CLI_STR, &o.train_subjects, "IDS", "comma-separated subject ids overriding the\n"
+         "manifest's train split (e.g. --train h01,h02,h03 --test h04)", .flags = 0},
+        {"--val", CLI_STR, &o.val_subjects, "IDS", "the same for the val split", .flags = 0},
+        {"--test", CLI_STR, &o.test_subjects, "IDS", "the same for the test split", .flags = 0},
+        {"--val-every", CLI_INT, &o.val_every, "N", "validate every N epochs (0 = never); the best model\n"
+         "is kept as MODEL.best.safetensors", .lo = 0, .hi = 1000000},
+        {"--checkpoint-every", CLI_INT, &o.checkpoint_epochs, "N", "write MODEL and MODEL.state every N epochs",
+         .lo = 0, .hi = 1000000},
+        {"--checkpoint-steps", CLI_LONG, &o.checkpoint_steps, "N", "and every N steps (0 = off)",
+         .lo = 0, .hi = 1000000000},
+        {"--resume", CLI_FLAG, &o.resume, NULL, "continue exactly from MODEL.state (same options)", .set = 1},
+        {"--cache", CLI_STR, &o.cache_dir, "DIR", "operator cache (\"\" = none)",
+         .def = "$PANDAS_CACHE, $XDG_CACHE_HOME/pandas/ops or ~/.cache/pandas/ops"},
+        {"--budget", CLI_LONG, &budget, "MB", "RAM for target meshes and operators; the rest is re-read",
+         .lo = 0, .hi = 1099511627776.0},
+        {0}};
+    const cli_command c = {"train",
+        "train --data DIR --out MODEL.safetensors [--epochs N | --steps N | --time S]\n"
+        "                    [options]", description, t, NULL, outputs,
+        "  pandas train --data hands/ --out hand.safetensors --width 32 --blocks 2 --k-eig 32 \\\n"
+        "      --latent 32 --epochs 20\n"};
+    int rc;
+    if (!cli_parse(&c, argc, argv, &rc)) return rc;
+    m->aggregation = (pn_aggregation)agg;
+    m->loss = (pn_loss_kind)loss;
+    o.seed = (uint64_t)seed;
+    o.budget_bytes = (size_t)budget << 20;
+    if (m->spectral_s > m->k_eig)
+        return cli_usage_error("train", "--spectral-s %d exceeds --k-eig %d", m->spectral_s, m->k_eig);
     pn_train_result r;
     if (pn_train(&o, &r) != PN_OK) return cli_fail();
     printf("trained %ld steps (%ld epochs) in %.1f s, %.2f samples/s\n", r.steps, r.epochs,

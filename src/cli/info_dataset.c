@@ -6,40 +6,24 @@
 #include <stdlib.h>
 #include <string.h>
 
-static const char help[] =
-    "usage: pandas info dataset DIR [options]\n"
-    "\n"
+static const char description[] =
     "Opens a dataset and prints what it holds: subjects (template, target count, vertex and\n"
     "face counts), splits (subjects and targets per split), sequences (ground-truth\n"
     "intermediate frames), part names and masks.  Then it reads every file and checks it: every\n"
     "template and target present and a valid mesh, every target registered to its template\n"
-    "(same vertex count and identical faces), labels / masks (.npy) with one entry per template\n"
-    "face, sequence frames that exist.  Problems are listed per file.\n"
+    "(same vertex count and identical faces), labels with one entry per template face, masks\n"
+    "read as the editing commands read --mask, sequence frames that exist.  Problems are listed\n"
+    "per file.\n"
     "\n"
     "DIR is the reference layout: DIR/templates/<subject>_<name>.ply and\n"
     "DIR/poses/<subject>_<pose>.ply (or expressions/ or targets/), described by DIR/dataset.json\n"
     "when present (otherwise the manifest is generated: splits by subject, the last subject\n"
     "test, the one before val; sequences from <base>-tNNN frames).  Subject key = file name up\n"
-    "to its first '_', matched exactly.\n"
-    "\n"
-    "  --json              JSON on stdout instead of text\n"
-    "  --no-check          print the manifest only (do not read the meshes)\n"
-    "  --targets NAME      targets folder of the reference layout (default: from dataset.json,\n"
-    "                      else poses/, expressions/ or targets/)\n"
-    "  --templates NAME    templates folder (default templates/)\n"
-    "  --ignore-manifest   scan the folders even when DIR/dataset.json exists\n"
-    "  --write-manifest    write what was read or generated to DIR/dataset.json, to edit\n"
-    "                      (splits, sequences, masks); reference and coma layouts only\n"
-    "  --layout L          reference (default), flat, coma or dfaust: read another layout in\n"
-    "                      place (flat: DIR is the templates folder, --targets the targets\n"
-    "                      folder; coma: DIR/<subject>/<expression>/<frame>.ply, first frame of\n"
-    "                      the first expression as neutral; dfaust: DIR is a registrations_*.hdf5\n"
-    "                      file or their folder, 20 of the first 100 frames of each motion)\n"
-    "\n"
+    "to its first '_', matched exactly.\n";
+
+static const char notes[] =
     "Exit status: 0 when everything checks, 1 when a file has a problem or the dataset cannot be\n"
-    "opened, 2 for bad usage.\n"
-    "Examples: pandas info dataset ../shared/data/mh_hand\n"
-    "          pandas info dataset ../shared/data/ict_face --json --no-check\n";
+    "opened, 2 for bad usage.\n";
 
 static void print_text(const pn_dataset *d, const char *dir, const pn_dataset_report *r) {
     int ns[4], nt[4];
@@ -146,23 +130,34 @@ static void print_json(const pn_dataset *d, const char *dir, const pn_dataset_re
 }
 
 int pn_info_dataset(int argc, char **argv) {
-    const char *cmd = argv[0], *dir = NULL, *layout = "reference", *v;
+    const char *cmd = argv[0], *dir = NULL;
+    static const char *const layouts[4] = {"reference", "flat", "coma", "dfaust"};
     pn_dataset_options o = {0};
-    int json = 0, check = 1, bad = 0, write = 0;
-    for (int i = 1; i < argc; i++) {
-        if (cli_is_help(argv[i])) { fputs(help, stdout); return 0; }
-        if (!strcmp(argv[i], "--json")) json = 1;
-        else if (!strcmp(argv[i], "--no-check")) check = 0;
-        else if (!strcmp(argv[i], "--ignore-manifest")) o.ignore_manifest = 1;
-        else if (!strcmp(argv[i], "--write-manifest")) write = 1;
-        else if (cli_opt(argc, argv, &i, "--targets", &v, &bad)) { if (bad) return 2; o.targets_dir = v; }
-        else if (cli_opt(argc, argv, &i, "--templates", &v, &bad)) { if (bad) return 2; o.templates_dir = v; }
-        else if (cli_opt(argc, argv, &i, "--layout", &v, &bad)) { if (bad) return 2; layout = v; }
-        else if (argv[i][0] == '-') return cli_usage_error(cmd, "unknown option %s", argv[i]);
-        else if (dir) return cli_usage_error(cmd, "one DIR only (got %s and %s)", dir, argv[i]);
-        else dir = argv[i];
-    }
-    if (!dir) return cli_usage_error(cmd, "which dataset? (pandas info dataset DIR)");
+    int json = 0, no_check = 0, write = 0, layout_i = 0;
+    const cli_option t[] = {
+        {"DIR", CLI_STR, &dir, NULL, "the dataset folder (or file, for --layout dfaust)", .flags = CLI_REQ},
+        {"--json", CLI_FLAG, &json, NULL, "JSON on stdout instead of text", .set = 1},
+        {"--no-check", CLI_FLAG, &no_check, NULL, "print the manifest only (do not read the meshes)", .set = 1},
+        {"--targets", CLI_STR, &o.targets_dir, "NAME", "targets folder of the reference layout",
+         .def = "from dataset.json, else poses/, expressions/ or targets/"},
+        {"--templates", CLI_STR, &o.templates_dir, "NAME", "templates folder", .def = "templates/"},
+        {"--ignore-manifest", CLI_FLAG, &o.ignore_manifest, NULL, "scan the folders even when DIR/dataset.json exists",
+         .set = 1},
+        {"--write-manifest", CLI_FLAG, &write, NULL, "write what was read or generated to DIR/dataset.json, to\n"
+         "edit (splits, sequences, masks); reference and coma layouts only", .set = 1},
+        {"--layout", CLI_ENUM, &layout_i, "L", "read another layout in place (flat: DIR is the templates\n"
+         "folder, --targets the targets folder; coma: DIR/<subject>/<expression>/\n"
+         "<frame>.ply, first frame of the first expression as neutral; dfaust:\n"
+         "DIR is a registrations_*.hdf5 file or their folder, 20 of the first\n"
+         "100 frames of each motion)", .choices = "reference|flat|coma|dfaust"},
+        {0}};
+    const cli_command c = {"info dataset", "info dataset DIR [options]", description, t, notes, NULL,
+        "  pandas info dataset ../shared/data/mh_hand\n"
+        "  pandas info dataset ../shared/data/ict_face --json --no-check\n"};
+    int prc;
+    if (!cli_parse(&c, argc, argv, &prc)) return prc;
+    const char *layout = layouts[layout_i];
+    const int check = !no_check;
     pn_dataset d;
     pn_status s;
     if (!strcmp(layout, "reference")) s = pn_dataset_open(&d, dir, &o);

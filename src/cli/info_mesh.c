@@ -5,22 +5,18 @@
 #include <math.h>
 #include <string.h>
 
-static const char help[] =
-    "usage: pandas info mesh FILE... [--json]\n"
-    "\n"
+static const char description[] =
     "Reads each mesh (PLY ascii/binary, OBJ) and prints: vertices, faces, edges, bounding box,\n"
     "total area, mean edge length, boundary edges and loops, connected components, Euler\n"
     "characteristic, whether it is a closed / oriented manifold, its genus (oriented manifolds,\n"
     "summed over components; a disc has genus 0 and one boundary loop), polygons that were\n"
     "fan-triangulated, vertex colours, and warnings: zero-area faces, duplicate faces,\n"
     "unreferenced vertices, non-manifold edges/vertices, inconsistent orientation, several\n"
-    "components.\n"
-    "\n"
-    "  --json   print a JSON array with one object per file instead of text\n"
-    "\n"
+    "components.\n";
+
+static const char notes[] =
     "Exit status: 0 when every file was read, 1 when one could not be (the error names the file,\n"
-    "the element or line, and what is wrong), 2 for bad usage.\n"
-    "Example: pandas info mesh ../shared/data/mh_hand/templates/h01_rest.ply\n";
+    "the element or line, and what is wrong), 2 for bad usage.\n";
 
 typedef struct { const char *key; int count; const char *text; } warning;
 
@@ -92,22 +88,23 @@ static void print_json(const char *path, const pn_mesh *m, const pn_mesh_topolog
 }
 
 int pn_info_mesh(int argc, char **argv) {
-    int json = 0, nfiles = 0;
-    for (int i = 1; i < argc; i++) {
-        if (cli_is_help(argv[i])) { fputs(help, stdout); return 0; }
-        if (!strcmp(argv[i], "--json")) json = 1;
-        else if (argv[i][0] == '-' && argv[i][1])
-            return cli_usage_error(argv[0], "unknown option '%s'", argv[i]);
-        else nfiles++;
-    }
-    if (!nfiles) return cli_usage_error(argv[0], "no mesh file given");
+    int json = 0;
+    cli_list files = {0};
+    const cli_option opts[] = {
+        {"FILE...", CLI_LIST, &files, NULL, "the meshes", .flags = CLI_REQ},
+        {"--json", CLI_FLAG, &json, NULL, "print a JSON array with one object per file instead of text", .set = 1},
+        {0}};
+    const cli_command c = {"info mesh", "info mesh FILE... [--json]", description, opts, notes, NULL,
+                           "  pandas info mesh ../shared/data/mh_hand/templates/h01_rest.ply\n"};
+    int prc;
+    if (!cli_parse(&c, argc, argv, &prc)) { cli_list_free(&files); return prc; }
     int rc = 0, first = 1;
     if (json) printf("[");
-    for (int i = 1; i < argc; i++) {
-        if (argv[i][0] == '-' && argv[i][1]) continue;
+    for (int k = 0; k < files.n; k++) {
+        const char *path = files.v[k].val;
         pn_mesh m;
         pn_mesh_topology t;
-        if (pn_mesh_read(&m, argv[i]) != PN_OK) { rc = cli_fail(); continue; }
+        if (pn_mesh_read(&m, path) != PN_OK) { rc = cli_fail(); continue; }
         if (pn_mesh_topology_compute(&t, &m) != PN_OK) {
             rc = cli_fail();
             pn_mesh_free(&m);
@@ -115,14 +112,15 @@ int pn_info_mesh(int argc, char **argv) {
         }
         if (json) {
             printf("%s\n", first ? "" : ",");
-            print_json(argv[i], &m, &t);
+            print_json(path, &m, &t);
         } else {
             if (!first) putchar('\n');
-            print_text(argv[i], &m, &t);
+            print_text(path, &m, &t);
         }
         first = 0;
         pn_mesh_free(&m);
     }
     if (json) printf("\n]\n");
+    cli_list_free(&files);
     return rc;
 }

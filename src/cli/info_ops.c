@@ -10,10 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-static const char help[] =
-    "usage: pandas info ops MESH [-k K] [--cache DIR | --no-cache] [--eig auto|dense|arpack] "
-    "[--json]\n"
-    "\n"
+static const char description[] =
     "Builds the per-mesh operator bundle of MESH (PLY/OBJ), or loads it from the operator cache,\n"
     "and prints: vertices, faces, K, the cache key and file, the cotan Laplacian's nnz, the mass\n"
     "(= surface area), the eigensolver used (ARPACK shift-invert or dense LAPACK), its attempts,\n"
@@ -22,19 +19,11 @@ static const char help[] =
     "M-orthonormality error, degenerate faces / isolated vertices / components, the time of each\n"
     "stage (frames, laplacian, eig_factor, eigensolve, gradients, poisson, cache, total; for a\n"
     "bundle loaded from the cache the eigen stages are 0 and 'cache' is the load time) and every\n"
-    "eigenvalue.\n"
-    "\n"
-    "  -k K          eigenpairs (default 64)\n"
-    "  --cache DIR   operator cache folder (default $PANDAS_CACHE, else "
-    "$XDG_CACHE_HOME/pandas/ops,\n"
-    "                else ~/.cache/pandas/ops); the bundle is written there when built\n"
-    "  --no-cache    build in memory only (nothing read or written)\n"
-    "  --eig M       auto (default: dense LAPACK up to 400 vertices, ARPACK above), dense, arpack\n"
-    "  --json        one JSON object on stdout instead of text\n"
-    "\n"
+    "eigenvalue.\n";
+
+static const char notes[] =
     "Exit status: 0 on success, 1 when the mesh cannot be read or an operator fails (the message\n"
-    "says which and why), 2 for bad usage.\n"
-    "Example: pandas info ops ../shared/data/mh_hand/templates/h01_rest.ply --no-cache\n";
+    "says which and why), 2 for bad usage.\n";
 
 static void print_text(const char *path, const pn_operators *op, const char *cache_file) {
     const pn_operators_info *in = &op->info;
@@ -104,44 +93,28 @@ static void print_json(const char *path, const pn_operators *op, const char *cac
 }
 
 int pn_info_ops(int argc, char **argv) {
-    int json = 0, no_cache = 0, bad = 0;
-    const char *mesh_path = NULL, *cache = NULL, *val = NULL;
+    int json = 0, no_cache = 0, eig = PN_EIGS_AUTO;
+    const char *mesh_path = NULL, *cache = NULL;
     pn_operators_opts o;
     pn_operators_opts_default(&o);
-    for (int i = 1; i < argc; i++) {
-        if (cli_is_help(argv[i])) {
-            fputs(help, stdout);
-            return 0;
-        }
-        if (!strcmp(argv[i], "--json"))
-            json = 1;
-        else if (!strcmp(argv[i], "--no-cache"))
-            no_cache = 1;
-        else if (cli_opt(argc, argv, &i, "--cache", &cache, &bad)) {
-            if (bad) return 2;
-        } else if (cli_opt(argc, argv, &i, "-k", &val, &bad)) {
-            long k;
-            if (bad) return 2;
-            if (!cli_parse_int(argv[0], "-k", val, 1, 100000, &k)) return 2;
-            o.K = (int)k;
-        } else if (cli_opt(argc, argv, &i, "--eig", &val, &bad)) {
-            if (bad) return 2;
-            if (!strcmp(val, "auto"))
-                o.eig_method = PN_EIGS_AUTO;
-            else if (!strcmp(val, "dense"))
-                o.eig_method = PN_EIGS_DENSE;
-            else if (!strcmp(val, "arpack"))
-                o.eig_method = PN_EIGS_ARPACK;
-            else
-                return cli_usage_error(argv[0], "--eig: '%s' is not auto, dense or arpack", val);
-        } else if (argv[i][0] == '-' && argv[i][1])
-            return cli_usage_error(argv[0], "unknown option '%s'", argv[i]);
-        else if (mesh_path)
-            return cli_usage_error(argv[0], "one mesh at a time ('%s')", argv[i]);
-        else
-            mesh_path = argv[i];
-    }
-    if (!mesh_path) return cli_usage_error(argv[0], "no mesh file given");
+    const cli_option t[] = {
+        {"MESH", CLI_STR, &mesh_path, NULL, "the mesh (PLY/OBJ)", .flags = CLI_REQ},
+        {"--k-eig", CLI_INT, &o.K, "K", "eigenpairs", .lo = 1, .hi = 100000},
+        {"-k", CLI_INT, &o.K, "K", "short for --k-eig", .flags = CLI_HIDDEN, .lo = 1, .hi = 100000},
+        {"--cache", CLI_STR, &cache, "DIR", "operator cache folder; the bundle is written there when built",
+         .def = "$PANDAS_CACHE, else $XDG_CACHE_HOME/pandas/ops, else ~/.cache/pandas/ops"},
+        {"--no-cache", CLI_FLAG, &no_cache, NULL, "build in memory only (nothing read or written)", .set = 1},
+        {"--eig", CLI_ENUM, &eig, NULL, "eigensolver: auto = dense LAPACK up to 400 vertices, ARPACK above",
+         .choices = "auto|dense|arpack"},
+        {"--json", CLI_FLAG, &json, NULL, "one JSON object on stdout instead of text", .set = 1},
+        {0}};
+    const cli_command c = {"info ops",
+        "info ops MESH [--k-eig K] [--cache DIR | --no-cache] [--eig auto|dense|arpack] [--json]",
+        description, t, notes, NULL,
+        "  pandas info ops ../shared/data/mh_hand/templates/h01_rest.ply --no-cache\n"};
+    int prc;
+    if (!cli_parse(&c, argc, argv, &prc)) return prc;
+    o.eig_method = (pn_eigs_method)eig;
     if (no_cache && cache)
         return cli_usage_error(argv[0], "--cache and --no-cache exclude each other");
     char dir[4096], file[4200];

@@ -4,11 +4,10 @@
 
 #include <cjson/cJSON.h>
 
-#include <errno.h>
-#include <math.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 typedef struct { const char *name; int (*fn)(int, char **); const char *summary; } command;
 
@@ -76,48 +75,21 @@ int cli_usage_error(const char *cmd, const char *fmt, ...) {
     va_start(ap, fmt);
     vfprintf(stderr, fmt, ap);
     va_end(ap);
-    fprintf(stderr, "\ntry 'pandas %s --help'\n", cmd);
+    fprintf(stderr, " (try 'pandas %s --help')\n", cmd);
     return 2;
 }
 
 bool cli_is_help(const char *arg) { return !strcmp(arg, "-h") || !strcmp(arg, "--help"); }
 
-bool cli_opt(int argc, char **argv, int *i, const char *opt, const char **val, int *bad) {
-    if (strcmp(argv[*i], opt) != 0) return false;
-    if (*i + 1 >= argc) {
-        cli_usage_error(argv[0], "option %s needs a value", opt);
-        *val = NULL;
-        *bad = 1;
-        return true;
-    }
-    *val = argv[++*i];
-    return true;
+bool cli_is_mesh_name(const char *path) {
+    size_t n = strlen(path);
+    return n > 4 && (!strcasecmp(path + n - 4, ".ply") || !strcasecmp(path + n - 4, ".obj"));
 }
 
-bool cli_parse_int(const char *cmd, const char *opt, const char *text, long lo, long hi,
-                   long *out) {
-    char *end;
-    errno = 0;
-    long v = strtol(text, &end, 10);
-    if (errno || end == text || *end || v < lo || v > hi) {
-        cli_usage_error(cmd, "%s: '%s' is not an integer in [%ld, %ld]", opt, text, lo, hi);
-        return false;
-    }
-    *out = v;
-    return true;
-}
-
-bool cli_parse_double(const char *cmd, const char *opt, const char *text, double lo, double hi,
-                      double *out) {
-    char *end;
-    errno = 0;
-    double v = strtod(text, &end);
-    if (errno || end == text || *end || !isfinite(v) || v < lo || v > hi) {
-        cli_usage_error(cmd, "%s: '%s' is not a number in [%g, %g]", opt, text, lo, hi);
-        return false;
-    }
-    *out = v;
-    return true;
+int cli_out_folder(const char *cmd, const char *out, const char *what) {
+    if (!cli_is_mesh_name(out)) return 0;
+    return cli_usage_error(cmd, "--out %s: %s writes a folder, not one mesh file (give a folder "
+                           "name)", out, what);
 }
 
 void cli_json_string(FILE *f, const char *s) {
