@@ -64,6 +64,7 @@ pn_status pn_mesh_read(pn_mesh *m, const char *path);
 
 /* Writes binary little-endian PLY (path ending in .ply) or OBJ (.obj).  vcolor (nv x 3) and
  * fcolor (nf x 3, PLY only) are optional RGB colours; pass NULL to use m->vcolor / no face colour.
+ * OBJ keeps vertex colours as `v x y z r g b` (fractions in [0, 1]), which pn_mesh_read reads.
  * The file is written under a temporary name and renamed, so a failure never leaves a half file. */
 pn_status pn_mesh_write(const pn_mesh *m, const char *path, const uint8_t *vcolor,
                         const uint8_t *fcolor);

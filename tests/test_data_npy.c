@@ -117,28 +117,3 @@ PN_TEST(data, npy_endian_fortran_bool) {
     CHECK_FAILS(t, pn_npy_parse(&a, "c.npy", buf, n, 0), PN_ERR_FORMAT, "'<c16' is not supported");
     CHECK_FAILS(t, pn_npy_read(&a, pn_test_tmp_path(t, "missing.npy"), 0), PN_ERR_IO, "missing.npy");
 }
-
-PN_TEST(data, npy_face_mask) {
-    const int nf = 6;
-    uint8_t m[6];
-    int c = -1;
-    const char *p = pn_test_tmp_path(t, "flags.npy");
-    const int32_t flags[6] = {0, 1, 1, 0, 0, 1};
-    CHECK_OK(t, pn_npy_write(p, PN_NPY_INT32, flags, 1, (int64_t[]){6}));
-    CHECK_OK(t, pn_npy_face_mask_read(p, nf, m, &c));
-    CHECK(t, c == 3 && m[1] && m[2] && m[5] && !m[0] && !m[3], "0/1 flags: %d selected", c);
-    const int64_t idx[2] = {4, 0};
-    p = pn_test_tmp_path(t, "idx.npy");
-    CHECK_OK(t, pn_npy_write(p, PN_NPY_INT64, idx, 1, (int64_t[]){2}));
-    CHECK_OK(t, pn_npy_face_mask_read(p, nf, m, &c));
-    CHECK(t, c == 2 && m[4] && m[0] && !m[1], "index list: %d selected", c);
-    const int64_t bad[3] = {1, 2, 6};
-    p = pn_test_tmp_path(t, "bad.npy");
-    CHECK_OK(t, pn_npy_write(p, PN_NPY_INT64, bad, 1, (int64_t[]){3}));
-    CHECK_FAILS(t, pn_npy_face_mask_read(p, nf, m, &c), PN_ERR_FORMAT,
-                "element 2: face index 6 out of range [0, 6)");
-    const uint8_t b2[12] = {0};
-    p = pn_test_tmp_path(t, "2d.npy");
-    CHECK_OK(t, pn_npy_write(p, PN_NPY_BOOL, b2, 2, (int64_t[]){2, 6}));
-    CHECK_FAILS(t, pn_npy_face_mask_read(p, nf, m, &c), PN_ERR_FORMAT, "must be 1-D");
-}

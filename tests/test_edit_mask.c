@@ -4,6 +4,7 @@
  * errors, set operations, soft masks (range, plateau, monotone across the border), and locality
  * numbers of displacement fields constructed by hand. */
 #include "test_util.h"
+#include "core/fileio.h"
 #include "data/npy.h"
 #include "edit/locality.h"
 #include "edit/mask.h"
@@ -156,7 +157,7 @@ PN_TEST(edit_mask, files_and_errors) {
     badv[2] = 2.5;
     CHECK_OK(t, pn_npy_write(p_bad, PN_NPY_FLOAT64, badv, 1, shape));
     CHECK_FAILS(t, pn_mask_read(p_bad, &X, 0, PN_MASK_ALL, NULL, 0, w), PN_ERR_INVALID,
-                "neither a face index");
+                "3 weights, but the mesh has 50 faces");
     for (int f = 0; f < X.nf; f++) m[f] = 2;   /* float per face, out of range */
     shape[0] = X.nf;
     CHECK_OK(t, pn_npy_write(p_bad, PN_NPY_FLOAT64, m, 1, shape));
@@ -265,5 +266,95 @@ PN_TEST(edit_mask, locality_of_known_fields) {
     for (int f = 0; f < nf; f++) reg[f] = 0;
     CHECK_FAILS(t, pn_edit_locality_compute(&X, V, NULL, reg, 0.1, 4, &L), PN_ERR_INVALID, "no border");
     pn_free(reg); pn_free(V);
+    pn_mesh_free(&X);
+}
+
+/* The mask-file rules of docs/formats.md "Face masks" (issue 17): wrong-size flag masks, bool
+ * arrays, duplicate indices and per-vertex arrays are errors that name the file and the counts;
+ * (n, 1) / (1, n) arrays, files without extension (chosen by content) and painted OBJ files are
+ * read. */
+PN_TEST(edit_mask, file_rules) {
+    pn_mesh X;
+    CHECK_OK(t, grid(&X, 6, 0.1));   /* 36 vertices, 50 faces */
+    const int nf = X.nf;
+    double *m = pn_malloc_array((size_t)nf, 8), *w = pn_malloc_array((size_t)nf, 8);
+    uint8_t u[64] = {0};
+    char p[1700];
+    left_of(&X, 0.2, m);
+    for (int f = 0; f < nf; f++) u[f] = (uint8_t)m[f];
+    /* a 0/1 uint8 array of 55 entries on a 50-face mesh: not the index list {0, 1} */
+    snprintf(p, sizeof p, "%s", pn_test_tmp_path(t, "long.npy"));
+    CHECK_OK(t, pn_npy_write(p, PN_NPY_UINT8, u, 1, (int64_t[]){55}));
+    CHECK_FAILS(t, pn_mask_read(p, &X, 0, PN_MASK_ALL, NULL, 0, w), PN_ERR_INVALID,
+                "long.npy: a 0/1 mask of 55 entries, but the mesh has 50 faces");
+    /* bool arrays: only one per face */
+    snprintf(p, sizeof p, "%s", pn_test_tmp_path(t, "bool.npy"));
+    CHECK_OK(t, pn_npy_write(p, PN_NPY_BOOL, u, 1, (int64_t[]){49}));
+    CHECK_FAILS(t, pn_mask_read(p, &X, 0, PN_MASK_ALL, NULL, 0, w), PN_ERR_INVALID,
+                "a bool mask of 49 entries, but the mesh has 50 faces");
+    CHECK_OK(t, pn_npy_write(p, PN_NPY_BOOL, u, 1, (int64_t[]){50}));
+    CHECK_OK(t, pn_mask_read(p, &X, 0, PN_MASK_ALL, NULL, 0, w));
+    check_close(t, "bool flags", w, m, nf, 0, 0);
+    /* a per-vertex 0/1 array without --vertex-mask names the option */
+    snprintf(p, sizeof p, "%s", pn_test_tmp_path(t, "vert.npy"));
+    CHECK_OK(t, pn_npy_write(p, PN_NPY_UINT8, u, 1, (int64_t[]){36}));
+    CHECK_FAILS(t, pn_mask_read(p, &X, 0, PN_MASK_ALL, NULL, 0, w), PN_ERR_INVALID,
+                "one entry per vertex (36): pass --vertex-mask");
+    /* duplicate indices (npy and text) */
+    snprintf(p, sizeof p, "%s", pn_test_tmp_path(t, "dup.npy"));
+    const int64_t dup[4] = {7, 3, 9, 3};
+    CHECK_OK(t, pn_npy_write(p, PN_NPY_INT64, dup, 1, (int64_t[]){4}));
+    CHECK_FAILS(t, pn_mask_read(p, &X, 0, PN_MASK_ALL, NULL, 0, w), PN_ERR_INVALID,
+                "dup.npy: element 3: face index 3 listed twice");
+    snprintf(p, sizeof p, "%s", pn_test_tmp_path(t, "dup.txt"));
+    CHECK(t, pn_test_write_file(t, p, "4 5 4\n", 6), "write dup.txt");
+    CHECK_FAILS(t, pn_mask_read(p, &X, 0, PN_MASK_ALL, NULL, 0, w), PN_ERR_INVALID,
+                "face index 4 listed twice");
+    /* (n, 1) and (1, n) are 1-D; (2, n) is not */
+    snprintf(p, sizeof p, "%s", pn_test_tmp_path(t, "col.npy"));
+    CHECK_OK(t, pn_npy_write(p, PN_NPY_UINT8, u, 2, (int64_t[]){50, 1}));
+    CHECK_OK(t, pn_mask_read(p, &X, 0, PN_MASK_ALL, NULL, 0, w));
+    check_close(t, "(n, 1)", w, m, nf, 0, 0);
+    CHECK_OK(t, pn_npy_write(p, PN_NPY_UINT8, u, 2, (int64_t[]){1, 50}));
+    CHECK_OK(t, pn_mask_read(p, &X, 0, PN_MASK_ALL, NULL, 0, w));
+    check_close(t, "(1, n)", w, m, nf, 0, 0);
+    CHECK_OK(t, pn_npy_write(p, PN_NPY_UINT8, u, 2, (int64_t[]){2, 25}));
+    CHECK_FAILS(t, pn_mask_read(p, &X, 0, PN_MASK_ALL, NULL, 0, w), PN_ERR_INVALID,
+                "shape (2, 25)");
+    /* file type by content: .npy and a text list without extension */
+    snprintf(p, sizeof p, "%s", pn_test_tmp_path(t, "mask_no_ext"));
+    CHECK_OK(t, pn_mask_write(p, m, nf, 0));
+    CHECK_OK(t, pn_mask_read(p, &X, 0, PN_MASK_ALL, NULL, 0, w));
+    check_close(t, ".npy without extension", w, m, nf, 0, 0);
+    snprintf(p, sizeof p, "%s", pn_test_tmp_path(t, "list.dat"));
+    CHECK(t, pn_test_write_file(t, p, "# two\n1,2\n", 10), "write list.dat");
+    CHECK_OK(t, pn_mask_read(p, &X, 0, PN_MASK_ALL, NULL, 0, w));
+    CHECK(t, pn_mask_count(w, nf) == 2 && w[1] == 1 && w[2] == 1, "text list.dat: %d faces",
+          pn_mask_count(w, nf));
+    /* a painted OBJ (written with its colours as v x y z r g b), read without extension */
+    uint8_t col[36 * 3];
+    for (int v = 0; v < 36; v++) {
+        int on = X.V[3 * v] < 0.15;
+        col[3 * v] = on ? 255 : 120; col[3 * v + 1] = on ? 0 : 120; col[3 * v + 2] = on ? 0 : 120;
+    }
+    snprintf(p, sizeof p, "%s", pn_test_tmp_path(t, "paint.obj"));
+    CHECK_OK(t, pn_mesh_write(&X, p, col, NULL));
+    pn_mesh P;
+    if (CHECK(t, pn_mesh_read(&P, p) == PN_OK, "read back %s", p)) {
+        CHECK(t, P.vcolor && !memcmp(P.vcolor, col, sizeof col), "OBJ keeps the vertex colours");
+        pn_mesh_free(&P);
+    }
+    unsigned char *bytes = NULL;
+    size_t nb = 0;
+    CHECK_OK(t, pn_read_file(p, 1 << 20, &bytes, &nb));
+    snprintf(p, sizeof p, "%s", pn_test_tmp_path(t, "painted"));
+    CHECK(t, pn_test_write_file(t, p, bytes, nb), "write painted");
+    pn_free(bytes);
+    const uint8_t red[3] = {255, 0, 0};
+    CHECK_OK(t, pn_mask_read(p, &X, 0, PN_MASK_ALL, red, 16, w));
+    CHECK(t, pn_mask_count(w, nf) == 10, "painted OBJ, all rule: %d faces (want 10)",
+          pn_mask_count(w, nf));
+    pn_free(m);
+    pn_free(w);
     pn_mesh_free(&X);
 }

@@ -129,6 +129,16 @@ static void print_json(const pn_dataset *d, const char *dir, const pn_dataset_re
     printf("}\n");
 }
 
+/* A named mask of the manifest, read as every editing command reads --mask (edit/mask.h). */
+static pn_status check_mask(const char *path, const pn_mesh *X) {
+    double *m = pn_malloc_array((size_t)X->nf + 1, sizeof *m);
+    if (!m) return PN_FAIL(PN_ERR_NOMEM, "out of memory");
+    pn_status s = pn_mask_read(path, X, 0, PN_MASK_MAJORITY, NULL, 16, m);
+    if (s == PN_OK) s = pn_mask_check(m, X->nf, path, 0);
+    pn_free(m);
+    return s;
+}
+
 int pn_info_dataset(int argc, char **argv) {
     const char *cmd = argv[0], *dir = NULL;
     static const char *const layouts[4] = {"reference", "flat", "coma", "dfaust"};
@@ -184,7 +194,7 @@ int pn_info_dataset(int argc, char **argv) {
     pn_dataset_report r;
     int rc = 0;
     if (check) {
-        if (pn_dataset_check(&d, &r, json ? NULL : "checking") != PN_OK) {
+        if (pn_dataset_check_masks(&d, &r, json ? NULL : "checking", check_mask) != PN_OK) {
             pn_dataset_free(&d);
             return cli_fail();
         }

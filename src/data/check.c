@@ -2,7 +2,7 @@
  *
  * A target is registered to its template when it has the same vertex count and the identical
  * face list (pn_mesh_same_connectivity); labels are one int per template face in [0, n_parts);
- * masks are face-index lists or 0/1 per face (npy.h).
+ * masks are checked by the caller's reader (pn_dataset_check_masks), else only read as .npy.
  */
 #include "data/import.h"
 #include "data/npy.h"
@@ -65,6 +65,11 @@ static pn_status check_labels(const pn_dataset *d, const char *rel, int nf) {
 }
 
 pn_status pn_dataset_check(const pn_dataset *d, pn_dataset_report *r, const char *progress) {
+    return pn_dataset_check_masks(d, r, progress, NULL);
+}
+
+pn_status pn_dataset_check_masks(const pn_dataset *d, pn_dataset_report *r, const char *progress,
+                                 pn_dataset_mask_check mask_check) {
     pn_status s = PN_OK;
     memset(r, 0, sizeof *r);
     r->subject_nv = pn_calloc((size_t)(d->n_subjects ? d->n_subjects : 1), sizeof *r->subject_nv);
@@ -110,9 +115,12 @@ pn_status pn_dataset_check(const pn_dataset *d, pn_dataset_report *r, const char
             if (!have_x) {
                 st = PN_FAIL(PN_ERR_INVALID, "%s: not checked (template unreadable)", mk->file);
             } else if ((st = pn_path_join(p, sizeof p, d->root, mk->file)) == PN_OK) {
-                uint8_t *mask = pn_malloc((size_t)X.nf);
-                st = mask ? pn_npy_face_mask_read(p, X.nf, mask, NULL) : PN_ERR_NOMEM;
-                pn_free(mask);
+                if (mask_check) {
+                    st = mask_check(p, &X);
+                } else {
+                    pn_npy a;
+                    if ((st = pn_npy_read(&a, p, PN_NPY_FLOAT64)) == PN_OK) pn_npy_free(&a);
+                }
                 if (st != PN_OK && st != PN_ERR_NOMEM) pn_error_prefix("mask \"%s\": ", mk->name);
             }
             if ((s = record(r, mk->file, st)) != PN_OK) { pn_mesh_free(&X); goto fail; }

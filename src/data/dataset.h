@@ -152,13 +152,20 @@ typedef struct pn_dataset_report {
 
 /* Reads every file the dataset names and checks it: every template and target present and a
  * valid mesh, every target registered to its template (same vertex count and identical faces),
- * every label/mask .npy present with one valid entry per template face (labels in
- * [0, n_parts) when parts are named), every sequence frame naming an item of its subject, every
+ * every label .npy present with one valid entry per template face (labels in [0, n_parts) when
+ * parts are named), every mask present (and valid, see pn_dataset_check_masks), every sequence frame naming an item of its subject, every
  * split/sequence/mask subject existing, every subject in at most one split.  Problems are
  * collected (not fatal) into *r, one per file; the function fails only for memory.
  * progress: optional label for a progress bar on stderr (NULL = none).  Free with
  * pn_dataset_report_free. */
 pn_status pn_dataset_check(const pn_dataset *d, pn_dataset_report *r, const char *progress);
+/* The same, with the named masks checked by mask_check(path, template): the caller's mask
+ * reader (the `pandas` CLI passes edit/mask.h's, the one reader of the editing commands; data/
+ * cannot include it).  mask_check NULL (pn_dataset_check): a mask only has to be a readable .npy
+ * array.  mask_check returns PN_OK or an error naming the file. */
+typedef pn_status (*pn_dataset_mask_check)(const char *path, const pn_mesh *tmpl);
+pn_status pn_dataset_check_masks(const pn_dataset *d, pn_dataset_report *r, const char *progress,
+                                 pn_dataset_mask_check mask_check);
 void pn_dataset_report_free(pn_dataset_report *r);
 
 /* ---- manifest (src/data/manifest.c; the format is in docs/formats.md) ------------------ */

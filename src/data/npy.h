@@ -6,8 +6,7 @@
  * spaces and '\n' so that the data starts at a multiple of 64 bytes, then the raw elements.
  * Shape legend: ndim <= PN_NPY_MAX_DIMS axes, n = product of the shape (1 for a 0-d array).
  *
- * Face masks (the reference code's convention, also used by dataset manifests): a mask file is
- * either a 0/1 (or bool) array with one entry per face, or a list of face indices.
+ * Face masks are read by edit/mask.h (pn_mask_read), the one mask reader.
  */
 #ifndef PN_DATA_NPY_H
 #define PN_DATA_NPY_H
@@ -63,14 +62,5 @@ void pn_npy_free(pn_npy *a);
  * under a temporary name and renamed.  Fails with PN_ERR_IO naming the path. */
 pn_status pn_npy_write(const char *path, pn_npy_dtype dtype, const void *data, int ndim,
                        const int64_t *shape);
-
-/* Reads a face mask for a mesh of nf faces into mask[nf] (1 = selected, 0 = not; caller
- * allocates).  The file holds either one 0/1 or bool entry per face (1-D of length nf, integer,
- * float or bool) or a 1-D list of face indices in [0, nf) (duplicates allowed).  An integer
- * array of length nf whose values are all 0 or 1 is read as per-face flags (only ambiguous when
- * nf <= 2).  *n_selected (may be NULL) receives the number of selected faces.  Errors name the
- * file and the offending element ("mask.npy: element 4: face index 9000 out of range [0, 1574)").
- */
-pn_status pn_npy_face_mask_read(const char *path, int nf, uint8_t *mask, int *n_selected);
 
 #endif

@@ -14,6 +14,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#define PN_TRY_OK(e) do { pn_status s_ = (e); if (s_ != PN_OK) return s_; } while (0)
+
 int pn_mask_rule_parse(const char *name) {
     if (!strcmp(name, "any")) return PN_MASK_ANY;
     if (!strcmp(name, "all")) return PN_MASK_ALL;
@@ -54,44 +56,81 @@ void pn_mask_from_vertices(const pn_mesh *X, const double *vm, pn_mask_rule rule
     }
 }
 
-/* Values a (n) -> per-element weights w (len): either n == len weights in [0, 1], or integral
- * indices in [0, len).  what = "face" / "vertex". */
-static pn_status values_to_weights(const char *path, const double *a, long n, int len,
-                                   const char *what, int is_float, double *w) {
-    int weights = n == len;
-    for (long i = 0; weights && i < n; i++) weights = a[i] >= 0 && a[i] <= 1;
-    if (!weights && is_float && n == len) {   /* per-element weights out of range */
-        for (long i = 0; i < n; i++)
-            if (!(a[i] >= 0 && a[i] <= 1))
-                return PN_FAIL(PN_ERR_INVALID, "%s: %s %ld has weight %g, outside [0, 1]", path,
-                               what, i, a[i]);
-    }
-    if (weights) {
-        memcpy(w, a, (size_t)len * sizeof *w);
-        return PN_OK;
-    }
+/* What the values of a mask file are: bool array, integer array, float array, or a text list. */
+typedef enum { VALS_BOOL, VALS_INT, VALS_FLOAT, VALS_TEXT } vals_kind;
+
+/* The hint appended when a file's length matches the other element count ("; it has one entry
+ * per vertex (802): pass --vertex-mask"), or "". */
+static const char *length_hint(long n, int vertex, int nv, int nf, char *buf, size_t size) {
+    buf[0] = 0;
+    if (!vertex && n == nv && nv != nf)
+        snprintf(buf, size, "; it has one entry per vertex (%d): pass --vertex-mask to read it as "
+                 "a vertex mask", nv);
+    else if (vertex && n == nf && nv != nf)
+        snprintf(buf, size, "; it has one entry per face (%d): drop --vertex-mask", nf);
+    return buf;
+}
+
+/* An index list a (n) -> 0/1 weights w (len): integral, in [0, len), no duplicates. */
+static pn_status indices_to_weights(const char *path, const double *a, long n, int len,
+                                    const char *what, const char *hint, double *w) {
     for (int i = 0; i < len; i++) w[i] = 0;
     for (long i = 0; i < n; i++) {
         if (a[i] != floor(a[i]))
-            return PN_FAIL(PN_ERR_INVALID, "%s: element %ld is %g: neither a %s index nor a "
-                           "weight of a %d-entry per-%s mask (the file has %ld entries)", path,
-                           i, a[i], what, len, what, n);
+            return PN_FAIL(PN_ERR_INVALID, "%s: element %ld is %g: not a %s index (%ld entries "
+                           "are neither %d per-%s weights nor %s indices)%s", path, i, a[i], what,
+                           n, len, what, what, hint);
         if (a[i] < 0 || a[i] >= len)
-            return PN_FAIL(PN_ERR_INVALID, "%s: element %ld: %s index %.0f out of range [0, %d)",
-                           path, i, what, a[i], len);
+            return PN_FAIL(PN_ERR_INVALID, "%s: element %ld: %s index %.0f out of range [0, %d)%s",
+                           path, i, what, a[i], len, hint);
+        if (w[(long)a[i]] != 0)
+            return PN_FAIL(PN_ERR_INVALID, "%s: element %ld: %s index %.0f listed twice (an index "
+                           "list names each %s once)", path, i, what, a[i], what);
         w[(long)a[i]] = 1;
     }
     return PN_OK;
 }
 
-static pn_status read_text_indices(const char *path, double **out, long *n) {
-    unsigned char *buf = NULL;
-    size_t size = 0;
-    pn_status s = pn_read_file(path, (size_t)1 << 30, &buf, &size);
-    if (s != PN_OK) return s;
+/* Values a (n) of kind k -> per-element weights w (len = nf, or nv with vertex = 1), by the rules
+ * of mask.h / docs/formats.md "Face masks". */
+static pn_status values_to_weights(const char *path, const double *a, long n, vals_kind k,
+                                   int vertex, int nv, int nf, double *w) {
+    const int len = vertex ? nv : nf;
+    const char *what = vertex ? "vertex" : "face";
+    char hint[160];
+    length_hint(n, vertex, nv, nf, hint, sizeof hint);
+    if (k == VALS_TEXT) return indices_to_weights(path, a, n, len, what, hint, w);
+    int zero_one = 1, unit = 1, integral = 1;
+    long bad = -1;
+    for (long i = 0; i < n; i++) {
+        zero_one &= a[i] == 0 || a[i] == 1;
+        integral &= a[i] == floor(a[i]);
+        if (!(a[i] >= 0 && a[i] <= 1) && bad < 0) bad = i;
+    }
+    unit = bad < 0;
+    if (n == len && (zero_one || k == VALS_FLOAT)) {   /* per-element flags or weights */
+        if (!unit)
+            return PN_FAIL(PN_ERR_INVALID, "%s: %s %ld has weight %g, outside [0, 1]", path, what,
+                           bad, a[bad]);
+        memcpy(w, a, (size_t)len * sizeof *w);
+        return PN_OK;
+    }
+    if (k == VALS_BOOL || (zero_one && n > 0))
+        return PN_FAIL(PN_ERR_INVALID, "%s: a %s mask of %ld entries, but the mesh has %d %ss "
+                       "(a flag mask has one 0/1 entry per %s: made for another mesh?)%s", path,
+                       k == VALS_BOOL ? "bool" : "0/1", n, len, what, what, hint);
+    if (k == VALS_FLOAT && !integral)
+        return PN_FAIL(PN_ERR_INVALID, "%s: %ld weights, but the mesh has %d %ss (a soft mask has "
+                       "one weight per %s)%s", path, n, len, what, what, hint);
+    return indices_to_weights(path, a, n, len, what, hint, w);
+}
+
+/* Whitespace- or comma-separated integers with '#' comments, from buf (size). */
+static pn_status parse_text_indices(const char *path, const unsigned char *buf, size_t size,
+                                    double **out, long *n) {
     long cap = 64, k = 0;
     double *a = pn_malloc_array((size_t)cap, sizeof *a);
-    char *p = (char *)buf, *end = (char *)buf + size;
+    const char *p = (const char *)buf, *end = (const char *)buf + size;
     int line = 1;
     while (a && p < end) {
         if (*p == '#') { while (p < end && *p != '\n') p++; continue; }
@@ -106,7 +145,6 @@ static pn_status read_text_indices(const char *path, double **out, long *n) {
         long v = strtol(tmp, &e, 10);
         if (*e || e == tmp) {
             pn_free(a);
-            pn_free(buf);
             return PN_FAIL(PN_ERR_FORMAT, "%s: line %d: '%s' is not an index", path, line, tmp);
         }
         if (k == cap) {
@@ -116,17 +154,18 @@ static pn_status read_text_indices(const char *path, double **out, long *n) {
         }
         a[k++] = (double)v;
     }
-    pn_free(buf);
     if (!a) return PN_ERR_NOMEM;
     *out = a;
     *n = k;
     return PN_OK;
 }
 
-static pn_status read_painted(const char *path, const pn_mesh *X, pn_mask_rule rule,
-                              const uint8_t *rgb, int tol, double *m) {
+/* A copy of X painted in vertex colours, from the file's bytes (obj: an OBJ, else a PLY). */
+static pn_status read_painted(const char *path, const unsigned char *buf, size_t size, int obj,
+                              const pn_mesh *X, pn_mask_rule rule, const uint8_t *rgb, int tol,
+                              double *m) {
     pn_mesh P;
-    pn_status s = pn_mesh_read(&P, path);
+    pn_status s = obj ? pn_obj_parse(&P, path, buf, size) : pn_ply_parse(&P, path, buf, size);
     if (s != PN_OK) return s;
     if (P.nv != X->nv) {
         s = PN_FAIL(PN_ERR_INVALID, "%s: painted mesh has %d vertices, the source %d", path, P.nv,
@@ -165,59 +204,70 @@ done:
     return s;
 }
 
-static int ends_with(const char *s, const char *suf) {
-    size_t a = strlen(s), b = strlen(suf);
-    if (a < b) return 0;
-    for (size_t i = 0; i < b; i++)
-        if (tolower((unsigned char)s[a - b + i]) != suf[i]) return 0;
-    return 1;
+/* The kind of mask file in bytes (by content, not by name): .npy magic, PLY magic, an OBJ (a
+ * text whose first token starts with a letter), else a text index list. */
+typedef enum { FILE_NPY, FILE_PLY, FILE_OBJ, FILE_TEXT } file_kind;
+
+static file_kind sniff(const unsigned char *b, size_t n) {
+    if (n >= 6 && !memcmp(b, "\x93NUMPY", 6)) return FILE_NPY;
+    if (n >= 4 && !memcmp(b, "ply", 3) && (b[3] == '\n' || b[3] == '\r')) return FILE_PLY;
+    for (size_t i = 0; i < n; i++) {   /* first token outside comments */
+        if (b[i] == '#') { while (i < n && b[i] != '\n') i++; continue; }
+        if (isspace(b[i])) continue;
+        return isalpha(b[i]) ? FILE_OBJ : FILE_TEXT;
+    }
+    return FILE_TEXT;
+}
+
+/* The values of an .npy mask as doubles (n), its kind; shapes (n), (n, 1), (1, n). */
+static pn_status read_npy_values(const char *path, const unsigned char *buf, size_t size,
+                                 pn_npy *arr, vals_kind *k) {
+    PN_TRY_OK(pn_npy_parse(arr, path, buf, size, PN_NPY_AS_STORED));
+    pn_npy_dtype t = arr->dtype;
+    int axes = 0;
+    for (int d = 0; d < arr->ndim; d++) axes += arr->shape[d] != 1;
+    char shape[128] = "";
+    for (int d = 0; d < arr->ndim; d++)
+        snprintf(shape + strlen(shape), sizeof shape - strlen(shape), "%s%lld", d ? ", " : "",
+                 (long long)arr->shape[d]);
+    pn_npy_free(arr);
+    if (axes > 1 || arr->ndim > 2)
+        return PN_FAIL(PN_ERR_INVALID, "%s: a mask is a 1-D array (n), (n, 1) or (1, n); this one "
+                       "has shape (%s)", path, shape);
+    *k = t == PN_NPY_BOOL ? VALS_BOOL : t == PN_NPY_FLOAT32 || t == PN_NPY_FLOAT64 ? VALS_FLOAT
+       : VALS_INT;
+    return pn_npy_parse(arr, path, buf, size, PN_NPY_FLOAT64);
 }
 
 pn_status pn_mask_read(const char *path, const pn_mesh *X, int vertex, pn_mask_rule rule,
                        const uint8_t *rgb, int tol, double *m) {
-    if (ends_with(path, ".ply") || ends_with(path, ".obj"))
-        return read_painted(path, X, rule, rgb, tol, m);
+    unsigned char *buf = NULL;
+    size_t size = 0;
+    PN_TRY_OK(pn_read_file(path, PN_NPY_MAX_FILE_BYTES, &buf, &size));
+    file_kind fk = sniff(buf, size);
+    if (fk == FILE_PLY || fk == FILE_OBJ) {
+        pn_status s = read_painted(path, buf, size, fk == FILE_OBJ, X, rule, rgb, tol, m);
+        pn_free(buf);
+        return s;
+    }
     double *a = NULL;
     long n = 0;
     pn_npy arr = {0};
-    pn_status s;
-    int is_float = 0;
-    if (ends_with(path, ".npy")) {
-        if ((s = pn_npy_read(&arr, path, PN_NPY_AS_STORED)) != PN_OK) return s;
-        is_float = arr.dtype == PN_NPY_FLOAT32 || arr.dtype == PN_NPY_FLOAT64;
-        pn_npy_free(&arr);
-        if ((s = pn_npy_read(&arr, path, PN_NPY_FLOAT64)) != PN_OK) return s;
-        if (arr.ndim > 1) {
-            s = PN_FAIL(PN_ERR_INVALID, "%s: a mask is a 1-D array, this one has %d axes", path,
-                        arr.ndim);
-            pn_npy_free(&arr);
-            return s;
-        }
-        a = arr.data;
-        n = (long)arr.n;
-    } else if ((s = read_text_indices(path, &a, &n)) != PN_OK) {
-        return s;
-    }
-    if (!vertex && n == X->nv && n != X->nf) {
-        int flags = n > 2;
-        for (long i = 0; flags && i < n; i++) flags = a[i] == 0 || a[i] == 1;
-        if (flags) {
-            s = PN_FAIL(PN_ERR_INVALID, "%s: %ld 0/1 entries, one per vertex (the mesh has %d "
-                        "faces): pass it as a vertex mask (--vertex)", path, n, X->nf);
-            goto done;
-        }
-    }
+    vals_kind k = VALS_TEXT;
+    pn_status s = fk == FILE_NPY ? read_npy_values(path, buf, size, &arr, &k)
+                                 : parse_text_indices(path, buf, size, &a, &n);
+    pn_free(buf);
+    if (s != PN_OK) return s;
+    if (fk == FILE_NPY) { a = arr.data; n = (long)arr.n; }
     if (vertex) {
         double *vm = pn_malloc_array((size_t)X->nv, sizeof *vm);
-        if (!vm) { s = PN_ERR_NOMEM; goto done; }
-        s = values_to_weights(path, a, n, X->nv, "vertex", is_float, vm);
+        s = vm ? values_to_weights(path, a, n, k, 1, X->nv, X->nf, vm) : PN_ERR_NOMEM;
         if (s == PN_OK) pn_mask_from_vertices(X, vm, rule, m);
         pn_free(vm);
     } else {
-        s = values_to_weights(path, a, n, X->nf, "face", is_float, m);
+        s = values_to_weights(path, a, n, k, 0, X->nv, X->nf, m);
     }
-done:
-    if (arr.data) pn_npy_free(&arr);
+    if (fk == FILE_NPY) pn_npy_free(&arr);
     else pn_free(a);
     return s;
 }

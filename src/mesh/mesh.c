@@ -85,7 +85,11 @@ pn_status pn_mesh_read(pn_mesh *m, const char *path) {
 
 pn_status pn_mesh_write(const pn_mesh *m, const char *path, const uint8_t *vcolor,
                         const uint8_t *fcolor) {
-    if (ends_with_ci(path, ".obj")) return pn_obj_write(m, path);
+    if (ends_with_ci(path, ".obj")) {   /* colours as `v x y z r g b` */
+        pn_mesh c = *m;
+        if (vcolor) c.vcolor = (uint8_t *)vcolor;
+        return pn_obj_write(&c, path);
+    }
     if (ends_with_ci(path, ".ply")) return pn_ply_write(m, path, vcolor ? vcolor : m->vcolor, fcolor);
     return PN_FAIL(PN_ERR_INVALID, "%s: cannot choose a mesh format (name it *.ply or *.obj)", path);
 }
