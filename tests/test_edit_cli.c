@@ -14,8 +14,8 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
-/* Runs a shell command line (stdout + stderr into out); returns its exit status. */
 /* Runs a shell command line (stdout + stderr into out); returns its exit status. */
 static int run(pn_test_ctx *t, const char *line, char *out, size_t n) {
     return pn_test_run(t, line, out, n);
@@ -36,14 +36,11 @@ static double max_diff_files(pn_test_ctx *t, const char *a, const char *b) {
     return d;
 }
 
-PN_TEST(edit, cli_commands) {
-    if (!getenv("PN_PANDAS")) {
-        pn_test_skip(t, "PN_PANDAS not set (make test sets it)");
-        return;
-    }
-    char dir[1024], a[8000], out[65536], p1[1200], p2[1200];
-    snprintf(dir, sizeof dir, "%s", pn_test_tmpdir(t));
-    /* model */
+/* Writes the fixture of the editing-command tests into dir: m.safetensors (a model with a random
+ * non-trivial decoder), x.ply (an icosphere X, returned in *X), y.ply (X stretched on top),
+ * top.npy (uint8 flags of the upper faces), short.npy (nf - 1 weights), empty.npy (zeros). */
+static void write_fixture(pn_test_ctx *t, const char *dir, pn_mesh *X) {
+    char p1[1200], p2[1200];
     pn_model_config c = pn_model_config_default();
     c.width = 8; c.n_block = 1; c.k_eig = 10; c.latent = 8; c.dec_width = 16; c.dec_layers = 2;
     c.dropout = 0;
@@ -58,37 +55,47 @@ PN_TEST(edit, cli_commands) {
     CHECK_OK(t, pn_model_save(&M, p1, &meta));
     pn_ckpt_meta_free(&meta);
     pn_model_free(&M);
-    /* meshes: X an icosphere, Y stretched on top; a mask of the upper faces */
-    pn_mesh X, Y;
-    CHECK_OK(t, pn_icosphere(&X, 2, 1.0));
-    CHECK_OK(t, pn_mesh_copy(&Y, &X));
+    pn_mesh Y;
+    CHECK_OK(t, pn_icosphere(X, 2, 1.0));
+    CHECK_OK(t, pn_mesh_copy(&Y, X));
     for (int v = 0; v < Y.nv; v++)
         if (Y.V[3 * v + 1] > 0) Y.V[3 * v + 1] *= 1.4;
     snprintf(p2, sizeof p2, "%s/x.ply", dir);
-    CHECK_OK(t, pn_mesh_write(&X, p2, NULL, NULL));
+    CHECK_OK(t, pn_mesh_write(X, p2, NULL, NULL));
     snprintf(p2, sizeof p2, "%s/y.ply", dir);
     CHECK_OK(t, pn_mesh_write(&Y, p2, NULL, NULL));
-    uint8_t *mk = pn_calloc((size_t)X.nf, 1);
-    for (int f = 0; f < X.nf; f++) mk[f] = X.V[3 * X.F[3 * f] + 1] > 0.3;
-    int64_t shape[1] = {X.nf};
+    uint8_t *mk = pn_calloc((size_t)X->nf, 1);
+    for (int f = 0; f < X->nf; f++) mk[f] = X->V[3 * X->F[3 * f] + 1] > 0.3;
+    int64_t shape[1] = {X->nf};
     snprintf(p2, sizeof p2, "%s/top.npy", dir);
     CHECK_OK(t, pn_npy_write(p2, PN_NPY_UINT8, mk, 1, shape));
-    shape[0] = X.nf - 1;
+    shape[0] = X->nf - 1;
     snprintf(p2, sizeof p2, "%s/short.npy", dir);
-    double *wv = pn_calloc((size_t)X.nf, sizeof *wv);
-    for (int f = 0; f < X.nf - 1; f++) wv[f] = 0.5;
+    double *wv = pn_calloc((size_t)X->nf, sizeof *wv);
+    for (int f = 0; f < X->nf - 1; f++) wv[f] = 0.5;
     CHECK_OK(t, pn_npy_write(p2, PN_NPY_FLOAT64, wv, 1, shape));
-    shape[0] = X.nf;
+    shape[0] = X->nf;
     snprintf(p2, sizeof p2, "%s/empty.npy", dir);
-    for (int f = 0; f < X.nf; f++) wv[f] = 0;
+    for (int f = 0; f < X->nf; f++) wv[f] = 0;
     CHECK_OK(t, pn_npy_write(p2, PN_NPY_FLOAT64, wv, 1, shape));
+    pn_mesh_free(&Y);
+    pn_free(mk);
+    pn_free(wv);
+}
+
+PN_TEST(edit, cli_commands) {
+    if (!getenv("PN_PANDAS")) {
+        pn_test_skip(t, "PN_PANDAS not set (make test sets it)");
+        return;
+    }
+    char dir[1024], a[8000], out[65536];
+    snprintf(dir, sizeof dir, "%s", pn_test_tmpdir(t));
+    pn_mesh X;
+    write_fixture(t, dir, &X);
     const char *C = "--model m.safetensors --source x.ply --cache cache";
     int rc;
     char base[1100];
     snprintf(base, sizeof base, "cd '%s' && ", dir);
-    pn_mesh_free(&Y);
-    pn_free(mk);
-    pn_free(wv);
     /* interp: 3 steps; step 0 is X exactly, step 2 equals deform --residual */
     snprintf(a, sizeof a, "%s%s interp %s --target y.ply --steps 3 --out i --quiet", base,
              getenv("PN_PANDAS"), C);
@@ -190,5 +197,140 @@ PN_TEST(edit, cli_commands) {
     snprintf(a, sizeof a, "%s help partial", getenv("PN_PANDAS"));
     rc = run(t, a, out, sizeof out);
     CHECK(t, rc == 0 && strstr(out, "--soft W") && strstr(out, "Example"), "help:\n%s", out);
+    pn_mesh_free(&X);
+}
+
+/* Runs "cd dir && $PN_PANDAS args" (stdout + stderr into out); returns its exit status. */
+static int pandas(pn_test_ctx *t, const char *dir, const char *args, char *out, size_t n) {
+    char line[8000];
+    snprintf(line, sizeof line, "cd '%s' && %s %s", dir, getenv("PN_PANDAS"), args);
+    return pn_test_run(t, line, out, n);
+}
+
+static int exists(const char *dir, const char *name) {
+    char p[1200];
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    FILE *f = fopen(p, "rb");
+    if (f) fclose(f);
+    return f != NULL;
+}
+
+static int is_dir(const char *p) {
+    struct stat st;
+    return stat(p, &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+static int lines_in(const char *s) {
+    int n = 0;
+    for (; *s; s++) n += *s == '\n';
+    return n;
+}
+
+/* Issue 17: --out FILE.ply|.obj for single results, folders for sequences; the mask rules through
+ * the commands (partial, render, mask) and the messages of `pandas mask`. */
+PN_TEST(edit, cli_outputs_and_masks) {
+    if (!getenv("PN_PANDAS")) {
+        pn_test_skip(t, "PN_PANDAS not set (make test sets it)");
+        return;
+    }
+    char dir[1024], a[4000], out[65536], f1[1200], f2[1200];
+    snprintf(dir, sizeof dir, "%s", pn_test_tmpdir(t));
+    pn_mesh X;
+    write_fixture(t, dir, &X);
+    const char *C = "--model m.safetensors --source x.ply --cache cache --quiet";
+    int rc;
+    /* single results: one mesh file each, equal to the folder form */
+    snprintf(a, sizeof a, "deform %s --target y.ply --out d && %s deform %s --target y.ply "
+             "--out fist.ply", C, getenv("PN_PANDAS"), C);
+    rc = pandas(t, dir, a, out, sizeof out);
+    snprintf(f1, sizeof f1, "%s/fist.ply", dir);
+    snprintf(f2, sizeof f2, "%s/d/deform_000.ply", dir);
+    CHECK(t, rc == 0 && !is_dir(f1) && max_diff_files(t, f1, f2) == 0,
+          "deform --out fist.ply (rc %d):\n%s", rc, out);
+    snprintf(a, sizeof a, "mix %s --pose y.ply --mask top.npy --out mix.ply", C);
+    rc = pandas(t, dir, a, out, sizeof out);
+    CHECK(t, rc == 0 && exists(dir, "mix.ply") && !exists(dir, "mix.ply/mix.ply"),
+          "mix --out mix.ply (rc %d):\n%s", rc, out);
+    snprintf(a, sizeof a, "transfer %s --pose-source x.ply --target y.ply --out tr.ply && %s "
+             "transfer %s --pose-source x.ply --target y.ply --out tr", C, getenv("PN_PANDAS"), C);
+    rc = pandas(t, dir, a, out, sizeof out);
+    snprintf(f1, sizeof f1, "%s/tr.ply", dir);
+    snprintf(f2, sizeof f2, "%s/tr/transfer_000.ply", dir);
+    CHECK(t, rc == 0 && max_diff_files(t, f1, f2) == 0, "transfer --out tr.ply (rc %d):\n%s",
+          rc, out);
+    /* OBJ output keeps the mask colours (v x y z r g b) */
+    snprintf(a, sizeof a, "partial %s --target y.ply --mask top.npy --out p.obj && %s partial %s "
+             "--target y.ply --mask top.npy --out p.ply", C, getenv("PN_PANDAS"), C);
+    rc = pandas(t, dir, a, out, sizeof out);
+    pn_mesh A, B;
+    snprintf(f1, sizeof f1, "%s/p.obj", dir);
+    snprintf(f2, sizeof f2, "%s/p.ply", dir);
+    if (CHECK(t, rc == 0 && pn_mesh_read(&A, f1) == PN_OK, "partial --out p.obj (rc %d):\n%s", rc, out)) {
+        if (CHECK(t, pn_mesh_read(&B, f2) == PN_OK, "read p.ply")) {
+            CHECK(t, A.vcolor && B.vcolor && !memcmp(A.vcolor, B.vcolor, 3 * (size_t)A.nv),
+                  "the OBJ has the PLY's vertex colours");
+            pn_mesh_free(&B);
+        }
+        pn_mesh_free(&A);
+    }
+    /* sequences need a folder; a mesh name there is an error, not a folder */
+    snprintf(a, sizeof a, "interp %s --target y.ply --steps 3 --out seq.ply", C);
+    rc = pandas(t, dir, a, out, sizeof out);
+    CHECK(t, rc == 2 && strstr(out, "3 steps make a sequence: give a folder") &&
+          !exists(dir, "seq.ply"), "interp --out seq.ply (rc %d):\n%s", rc, out);
+    snprintf(a, sizeof a, "stats %s --out st.ply y.ply x.ply", C);
+    rc = pandas(t, dir, a, out, sizeof out);
+    CHECK(t, rc == 2 && strstr(out, "--out st.ply: stats writes a folder") && !exists(dir, "st.ply"),
+          "stats --out st.ply (rc %d):\n%s", rc, out);
+    /* a 0/1 mask made for another mesh (5 more faces): an error naming file and counts */
+    uint8_t *u = pn_calloc((size_t)X.nf + 5, 1);
+    u[3] = 1;
+    snprintf(f1, sizeof f1, "%s/other.npy", dir);
+    CHECK_OK(t, pn_npy_write(f1, PN_NPY_UINT8, u, 1, (int64_t[]){X.nf + 5}));
+    snprintf(a, sizeof a, "partial %s --target y.ply --mask other.npy --out o", C);
+    rc = pandas(t, dir, a, out, sizeof out);
+    snprintf(f2, sizeof f2, "other.npy: a 0/1 mask of %d entries, but the mesh has %d faces",
+             X.nf + 5, X.nf);
+    CHECK(t, rc == 1 && strstr(out, f2) && lines_in(out) == 1, "wrong-size flags (rc %d):\n%s", rc, out);
+    /* render --mask reads what the editing commands read: soft weights, (n, 1), painted PLY */
+    double *wv = pn_calloc((size_t)X.nf, sizeof *wv);
+    for (int f = 0; f < X.nf; f++) wv[f] = (f % 7) / 6.0;
+    snprintf(f1, sizeof f1, "%s/soft.npy", dir);
+    CHECK_OK(t, pn_npy_write(f1, PN_NPY_FLOAT64, wv, 1, (int64_t[]){X.nf}));
+    for (int f = 0; f < X.nf; f++) u[f] = f % 2;
+    snprintf(f1, sizeof f1, "%s/col.npy", dir);
+    CHECK_OK(t, pn_npy_write(f1, PN_NPY_UINT8, u, 2, (int64_t[]){X.nf, 1}));
+    uint8_t *col = pn_malloc_array((size_t)X.nv * 3, 1);
+    for (int v = 0; v < X.nv; v++) {
+        int on = X.V[3 * v + 1] > 0.5;
+        col[3 * v] = on ? 255 : 200; col[3 * v + 1] = on ? 0 : 200; col[3 * v + 2] = on ? 0 : 200;
+    }
+    snprintf(f1, sizeof f1, "%s/painted.ply", dir);
+    CHECK_OK(t, pn_mesh_write(&X, f1, col, NULL));
+    const char *masks[3] = {"soft.npy", "col.npy", "painted.ply"};
+    for (int k = 0; k < 3; k++) {
+        snprintf(a, sizeof a, "render x.ply --mask %s --size 32x32 --ssaa 1 --out r%d.png", masks[k], k);
+        rc = pandas(t, dir, a, out, sizeof out);
+        CHECK(t, rc == 0, "render --mask %s (rc %d):\n%s", masks[k], rc, out);
+    }
+    /* pandas mask: --color forms, empty selection names the input, --out DIR */
+    int counts[4];
+    const char *colors[4] = {"'#ff0000'", "ff0000", "255,0,0", "1,0,0"};
+    for (int k = 0; k < 4; k++) {
+        snprintf(a, sizeof a, "mask --mesh x.ply --from painted.ply --color %s --out c%d.npy --json",
+                 colors[k], k);
+        rc = pandas(t, dir, a, out, sizeof out);
+        const char *sel = strstr(out, "\"selected\": ");
+        counts[k] = sel ? atoi(sel + 12) : -1;
+        CHECK(t, rc == 0 && counts[k] > 0 && counts[k] == counts[0], "mask --color %s: rc %d, %d "
+              "faces (first form %d):\n%s", colors[k], rc, counts[k], counts[0], out);
+    }
+    rc = pandas(t, dir, "mask --mesh x.ply --sphere 9,9,9,0.1 --out e.npy", out, sizeof out);
+    CHECK(t, rc == 1 && strstr(out, "x.ply: the selection (--sphere 9,9,9,0.1) selects no face") &&
+          !strstr(out, "e.npy"), "empty selection (rc %d):\n%s", rc, out);
+    rc = pandas(t, dir, "mask --mesh x.ply --all --out cache", out, sizeof out);
+    CHECK(t, rc == 2 && strstr(out, "--out cache is a folder") && !strstr(out, "rename"),
+          "mask --out DIR (rc %d):\n%s", rc, out);
+    pn_free(u); pn_free(wv); pn_free(col);
     pn_mesh_free(&X);
 }

@@ -49,8 +49,11 @@ int main(int argc, char **argv) {
         if (argc < 3) { usage(stdout); return 0; }
         const command *cmd = find(argv[2]);
         if (!cmd) return cli_usage_error("help", "unknown command '%s'", argv[2]);
-        char *hargv[] = {argv[2], "--help", NULL};
-        return cmd->fn(2, hargv);
+        char *hargv[8] = {argv[2]};   /* "help info mesh": the topic too */
+        int n = 1;
+        for (int i = 3; i < argc && n < 6; i++) hargv[n++] = argv[i];
+        hargv[n++] = "--help";
+        return cmd->fn(n, hargv);
     }
     const command *cmd = find(c);
     if (!cmd) {

@@ -55,7 +55,7 @@ const char *cli_closest_option(const cli_command *c, const char *name) {
         if (!o->name || is_positional(o) || (o->flags & CLI_HIDDEN)) continue;
         int d = edit_distance(name, o->name);
         /* a prefix (--step for --steps, --vert for --vertex-mask) counts as close */
-        if (len >= 4 && !strncmp(o->name, name, len)) d = d < 2 ? d : 2;
+        if (len >= 3 && !strncmp(o->name, name, len)) d = d < 2 ? d : 2;
         if (d < bd) { bd = d; best = o->name; }
     }
     return bd <= 2 || (bd <= 3 && len >= 8) ? best : NULL;
@@ -137,8 +137,14 @@ static int store(const cli_command *c, const cli_option *o, const char *text) {
         }
         char list[256];
         snprintf(list, sizeof list, "%s", o->choices);
-        for (char *q = list; *q; q++) if (*q == '|') *q = ',';
-        cli_usage_error(c->name, "%s: '%s' is not one of %s", o->name, text, list);
+        char *bar = strrchr(list, '|');
+        if (bar) *bar = 0;   /* "a|b|c" -> "a, b or c" */
+        char pretty[300] = "";
+        for (char *q = strtok(list, "|"); q; q = strtok(NULL, "|"))
+            snprintf(pretty + strlen(pretty), sizeof pretty - strlen(pretty), "%s%s",
+                     pretty[0] ? ", " : "", q);
+        cli_usage_error(c->name, "%s: '%s' is not %s%s%s", o->name, text, pretty,
+                        bar ? " or " : "", bar ? bar + 1 : "");
         return 0;
     }
     case CLI_COLOR:
