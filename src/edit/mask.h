@@ -32,19 +32,21 @@ pn_status pn_mask_check(const double *m, int nf, const char *name, int allow_emp
 int pn_mask_count(const double *m, int nf);
 int pn_mask_is_binary(const double *m, int nf);
 
-/* Reads a mask file for mesh X into m (nf, caller allocates):
- *   .npy  1-D: nf entries (0/1, bool or float in [0, 1], per face); a list of face indices;
- *         nv entries when vertex = 1 (per-vertex 0/1/float or, with vertex = 1, vertex indices),
- *         converted by rule;
- *   .txt  whitespace- or comma-separated face (or, with vertex = 1, vertex) indices, '#' comments;
- *   .ply / .obj  a copy of X painted in vertex colours: vertices whose colour lies within tol
+/* Reads a mask file for mesh X into m (nf, caller allocates): the one mask reader of every
+ * command (docs/formats.md, "Face masks", states these rules exactly).  The type comes from the
+ * content: .npy magic, PLY magic, an OBJ (first token a letter), else a text index list.
+ *   .npy  shape (n), (n, 1) or (1, n); with L = nf (nv when vertex = 1):
+ *         n = L, all values 0/1 (any dtype): flags;  n = L, float: weights in [0, 1];
+ *         n != L and bool or all 0/1: a wrong-size flag mask (error naming file, n and L);
+ *         n != L, float with a non-integral value: error;  otherwise an index list: integral,
+ *         in [0, L), no index twice.  Per-vertex results become faces by rule.
+ *   text  whitespace- or comma-separated indices, '#' comments: an index list (same checks).
+ *   PLY / OBJ  a copy of X painted in vertex colours: vertices whose colour lies within tol
  *         (max channel difference) of rgb (or, when rgb is NULL, differs from the most frequent
  *         colour by more than tol) are selected, converted by rule.  Must have X's vertex count.
- * A float array of exactly nf (nv) entries is weights: a value outside [0, 1] is an error; any
- * other length must hold integral indices (index lists cannot be checked against the mesh beyond
- * their range: prefer per-face arrays when meshes differ).
- * Errors name the file and the element (size, range, duplicates are allowed).  Does not check
- * emptiness (pn_mask_check). */
+ * When n equals the other count (nv for a face mask, nf with vertex = 1) errors add the hint
+ * "pass --vertex-mask" / "drop --vertex-mask".  Errors (PN_ERR_INVALID / PN_ERR_FORMAT /
+ * PN_ERR_IO) name the file and the element.  Does not check emptiness (pn_mask_check). */
 pn_status pn_mask_read(const char *path, const pn_mesh *X, int vertex, pn_mask_rule rule,
                        const uint8_t *rgb, int tol, double *m);
 

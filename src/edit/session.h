@@ -1,6 +1,6 @@
 /* src/edit/session.h — files to an editing context: a model file, a source mesh file, its
  * operators through the on-disk cache, target codes from mesh files, masks from files, and
- * writing results as binary PLY with the mask as vertex colours.  What the editing commands
+ * writing results as binary PLY (or OBJ, by the name) with the mask as vertex colours.  What the editing commands
  * (`pandas deform|interp|partial|mix|transfer|stats`) and embedding programs share.
  *
  * Shape legend: nv, nf of the source; r = model latent; masks nf doubles in [0, 1].
@@ -42,8 +42,8 @@ pn_status pn_edit_session_mask(const pn_edit_session *s, const char *path, int v
  * mask value of each vertex's faces (m NULL = all grey). */
 void pn_edit_mask_colors(const pn_mesh *X, const double *m, uint8_t *rgb);
 
-/* Writes V (nv x 3) on the source connectivity as binary PLY at path, coloured by mask m when
- * m is not NULL. */
+/* Writes V (nv x 3) on the source connectivity at path (binary PLY, or OBJ with `v x y z r g b`
+ * when path ends in .obj), coloured by mask m when m is not NULL. */
 pn_status pn_edit_session_write(const pn_edit_session *s, const double *V, const double *m,
                                 const char *path);
 
