@@ -6,6 +6,7 @@
 #include "test_util.h"
 
 #include "core/fileio.h"
+#include "data/npy.h"
 #include "geom/primitives.h"
 
 #include <stdio.h>
@@ -152,4 +153,28 @@ PN_TEST(cli, import_force) {
     FILE *f = fopen(p, "rb");
     CHECK(t, f == NULL, "the stale pose s1_b.ply should be removed");
     if (f) fclose(f);
+}
+
+/* `pandas info dataset` checks the manifest's named masks with the editing commands' reader: a
+ * 0/1 mask made for another mesh is reported (the old per-data reader took it for {0, 1}). */
+PN_TEST(cli, info_dataset_masks) {
+    if (!getenv("PN_PANDAS")) {
+        pn_test_skip(t, "PN_PANDAS not set (make test sets it)");
+        return;
+    }
+    char dir[1024], args[3000], out[65536], p[1300];
+    snprintf(dir, sizeof dir, "%s", pn_test_tmpdir(t));
+    snprintf(args, sizeof args, "synth hand --out %s/h --identities 1 --poses 0 --sequences 0 "
+             "--vertices 200 --remeshed 0 --quiet && %s info dataset %s/h", dir,
+             getenv("PN_PANDAS"), dir);
+    int rc = pandas(t, args, out, sizeof out);
+    CHECK(t, rc == 0, "synth + info dataset (rc %d):\n%s", rc, out);
+    snprintf(p, sizeof p, "%s/h/masks/s01_index.npy", dir);
+    uint8_t u[4000] = {0};
+    u[1] = 1;
+    CHECK_OK(t, pn_npy_write(p, PN_NPY_UINT8, u, 1, (int64_t[]){3999}));
+    snprintf(args, sizeof args, "info dataset %s/h", dir);
+    rc = pandas(t, args, out, sizeof out);
+    CHECK(t, rc == 1 && strstr(out, "s01_index.npy: a 0/1 mask of 3999 entries"),
+          "info dataset with a wrong-size mask (rc %d):\n%s", rc, out);
 }
