@@ -443,7 +443,7 @@ PN_TEST(data, cli_import_info) {
     snprintf(cmd, sizeof cmd, "%s import mano %s --out %s/x 2>&1", pandas, src, out);
     CHECK(t, run(t, cmd, buf, sizeof buf) == 2 && strstr(buf, "unknown layout 'mano'"), "usage: %s", buf);
     snprintf(cmd, sizeof cmd, "%s import coma %s 2>&1", pandas, src);
-    CHECK(t, run(t, cmd, buf, sizeof buf) == 2 && strstr(buf, "--out DIR is required"), "usage: %s", buf);
+    CHECK(t, run(t, cmd, buf, sizeof buf) == 2 && strstr(buf, "--out is required"), "usage: %s", buf);
     snprintf(cmd, sizeof cmd, "%s import --help && %s info dataset --help", pandas, pandas);
     CHECK(t, run(t, cmd, buf, sizeof buf) == 0 && strstr(buf, "--drop-components") &&
              strstr(buf, "--ignore-manifest"), "help texts");

@@ -45,9 +45,10 @@ typedef struct import_args {
 
 /* Parses for the layout argv[1] (coma, dfaust or flat); 1 to go on, else 0 (*rc). */
 static int parse_args(import_args *a, const char *layout, int argc, char **argv, int *rc) {
-    const int coma = !strcmp(layout, "coma"), dfaust = !strcmp(layout, "dfaust");
+    const int all = !*layout;   /* no layout yet (help): every layout's options */
+    const int coma = all || !strcmp(layout, "coma"), dfaust = all || !strcmp(layout, "dfaust");
     double frac = 0;
-    cli_option o[20];
+    cli_option o[24];
     int n = 0;
     o[n++] = (cli_option){"LAYOUT SRC", CLI_LIST, &a->pos, NULL,
         "coma SRC, dfaust SRC, or flat TEMPLATES TARGETS", .flags = CLI_REQ};
@@ -60,12 +61,11 @@ static int parse_args(import_args *a, const char *layout, int argc, char **argv,
         "(the rest: train)", .def = "the last subject"};
     o[n++] = (cli_option){"--name", CLI_STR, &a->name, "NAME", "dataset name recorded in dataset.json", .flags = 0};
     o[n++] = (cli_option){"--units", CLI_STR, &a->units, "U", "units recorded in dataset.json", .flags = 0};
-    if (coma || dfaust)
-        o[n++] = (cli_option){"--neutral", CLI_STR, &a->neutral, coma ? "EXPR[/FRAME]" : "SEQ[:FRAME]",
-            coma ? "neutral mesh of every subject: EXPR's first frame, or the frame\nfile stem FRAME"
-                 : "neutral mesh: frame FRAME (default 0) of sequence SEQ (as in the\nfile, e.g. chicken_wings)",
-            .def = coma ? "first frame of the first expression" : "frame 0 of the first sequence"};
     if (coma) {
+        if (all) o[n++] = (cli_option)CLI_HEADING("coma:");
+        o[n++] = (cli_option){"--neutral", CLI_STR, &a->neutral, "EXPR[/FRAME]",
+            "neutral mesh of every subject: EXPR's first frame, or the frame\nfile stem FRAME",
+            .def = "first frame of the first expression"};
         o[n++] = (cli_option){"--every", CLI_INT, &a->co.every, "K", "keep every K-th frame of each expression",
             .lo = 1, .hi = 1000000};
         o[n++] = (cli_option){"--max-frames", CLI_INT, &a->co.max_frames, "M",
@@ -75,6 +75,10 @@ static int parse_args(import_args *a, const char *layout, int argc, char **argv,
             "eyeballs: 0.05); the same re-indexing\nis applied to every mesh", .lo = 0, .hi = 1};
     }
     if (dfaust) {
+        if (all) o[n++] = (cli_option)CLI_HEADING("dfaust:");
+        o[n++] = (cli_option){"--neutral", CLI_STR, &a->neutral, "SEQ[:FRAME]",
+            "neutral mesh: frame FRAME (default 0) of sequence SEQ (as in the\nfile, e.g. chicken_wings)",
+            .def = "frame 0 of the first sequence"};
         o[n++] = (cli_option){"--first", CLI_INT, &a->dO.first, "N",
             "consider the first N frames of each sequence (0 = all)", .lo = 0, .hi = 1000000000};
         o[n++] = (cli_option){"--frames", CLI_INT, &a->dO.frames, "M",
@@ -186,6 +190,7 @@ static int remove_stale(const pn_dataset *d, const char *out) {
 
 int pn_cmd_import(int argc, char **argv) {
     import_args A = {0};
+    A.co.every = 1;
     pn_import_dfaust_options_default(&A.dO);
     const char *layout = argc > 1 && argv[1][0] != '-' ? argv[1] : "";
     int rc;

@@ -46,9 +46,9 @@ static int parse_args(mask_args *a, int argc, char **argv, int *rc) {
         {"--mesh", CLI_STR, &a->mesh, "FILE", "the mesh X the mask is for (PLY/OBJ)", .flags = CLI_REQ},
         {"--out", CLI_STR, &a->out, "FILE", "the mask file to write: .npy or .txt", .flags = CLI_REQ},
         CLI_HEADING("Selections (in order; at least one):"),
-        {"--from", CLI_LIST, &a->sel, "FILE", "a mask file: .npy (face indices, 0/1 or weights per\n"
-         "face), text indices, or a copy of X painted in vertex colours (PLY/OBJ,\n"
-         "e.g. MeshLab / Blender vertex paint): the vertices of colour --color\n"
+        {"--from", CLI_LIST, &a->sel, "FILE", "a mask file: .npy (face indices, 0/1 or weights per face),\n"
+         "text indices, or a copy of X painted in vertex colours (PLY/OBJ,\n"
+         "MeshLab / Blender vertex paint): the vertices of colour --color\n"
          "(within --tol) or, without --color, all not of the most frequent colour", .flags = 0},
         {"--sphere", CLI_LIST, &a->sel, "X,Y,Z,R", "vertices within distance R of the point", .flags = 0},
         {"--sphere-at", CLI_LIST, &a->sel, "V,R", "vertices within distance R of vertex V", .flags = 0},
@@ -64,8 +64,8 @@ static int parse_args(mask_args *a, int argc, char **argv, int *rc) {
         {"--data", CLI_STR, &a->data, "DIR", "dataset folder for --part / --named", .flags = 0},
         {"--dataset", CLI_STR, &a->data, "DIR", "old spelling of --data", .flags = CLI_HIDDEN},
         {"--subject", CLI_STR, &a->subject, "ID", "subject of --part / --named", .def = "the first subject"},
-        {"--color", CLI_STR, &a->color, "COLOR", "painted colour of --from PLY/OBJ: #RRGGBB, RRGGBB,\n"
-         "R,G,B (0..255) or r,g,b (fractions in [0, 1])", .def = "not the most frequent colour"},
+        {"--color", CLI_STR, &a->color, "COLOR", "painted colour of --from PLY/OBJ: #RRGGBB, RRGGBB, R,G,B\n"
+         "(0..255) or r,g,b (fractions in [0, 1])", .def = "not the most frequent colour"},
         {"--tol", CLI_INT, &a->tol, "T", "colour tolerance (max channel difference, 0..255)", .lo = 0, .hi = 255},
         CLI_MASK_OPTIONS(&a->mo),
         CLI_HEADING("Output options:"),

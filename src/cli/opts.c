@@ -285,11 +285,15 @@ static void print_option(const cli_option *o, FILE *f) {
              arg && !is_positional(o) ? arg : "");
     if (strlen(left) >= 22) fprintf(f, "%s\n%22s", left, "");
     else fprintf(f, "%-22s", left);
-    print_indented(f, o->help ? o->help : "", 22);
+    const char *help = o->help ? o->help : "", *last = strrchr(help, '\n');
+    print_indented(f, help, 22);
     default_text(o, def, sizeof def);
-    if (o->flags & CLI_REQ) fputs(" (required)", f);
-    else if (def[0]) fprintf(f, " (default %s)", def);
-    fputc('\n', f);
+    char tail[160] = "";
+    if (o->flags & CLI_REQ) snprintf(tail, sizeof tail, "(required)");
+    else if (def[0]) snprintf(tail, sizeof tail, "(default %s)", def);
+    size_t col = 22 + strlen(last ? last + 1 : help);
+    if (tail[0] && col + 1 + strlen(tail) > 98) fprintf(f, "\n%22s%s\n", "", tail);   /* wrap */
+    else fprintf(f, "%s%s\n", tail[0] ? " " : "", tail);
 }
 
 void cli_print_help(const cli_command *c, FILE *f) {
