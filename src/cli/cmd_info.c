@@ -32,7 +32,5 @@ int pn_cmd_info(int argc, char **argv) {
             argv[1] = saved;
             return rc;
         }
-    fprintf(stderr, "pandas info: unknown topic '%s'\n", argv[1]);
-    usage(stderr);
-    return 2;
+    return cli_usage_error("info", "unknown topic '%s' (mesh, dataset or ops)", argv[1]);
 }

@@ -37,6 +37,18 @@ static const command *find(const char *name) {
     return NULL;
 }
 
+/* The command whose name is closest to name (a prefix, or at most 2 edits), or NULL. */
+static const char *closest_command(const char *name) {
+    const char *best = NULL;
+    int bd = 3;
+    for (int i = 0; i < n_commands; i++) {
+        const char *c = commands[i].name;
+        int d = strlen(name) >= 3 && !strncmp(c, name, strlen(name)) ? 1 : cli_edit_distance(name, c);
+        if (d < bd) { bd = d; best = c; }
+    }
+    return best;
+}
+
 int main(int argc, char **argv) {
     if (argc < 2) { usage(stderr); return 2; }
     const char *c = argv[1];
@@ -57,8 +69,9 @@ int main(int argc, char **argv) {
     }
     const command *cmd = find(c);
     if (!cmd) {
-        fprintf(stderr, "pandas: unknown command '%s'\n\n", c);
-        usage(stderr);
+        const char *near = closest_command(c);
+        fprintf(stderr, "pandas: unknown command '%s'%s%s%s (try 'pandas --help')\n", c,
+                near ? " (did you mean " : "", near ? near : "", near ? "?)" : "");
         return 2;
     }
     return cmd->fn(argc - 1, argv + 1);

@@ -27,8 +27,7 @@ void cli_list_free(cli_list *l) {
     memset(l, 0, sizeof *l);
 }
 
-/* Levenshtein distance of a and b (both shorter than 64 characters; longer: large). */
-static int edit_distance(const char *a, const char *b) {
+int cli_edit_distance(const char *a, const char *b) {
     size_t n = strlen(a), m = strlen(b);
     if (n >= 64 || m >= 64) return 1000;
     int row[65];
@@ -53,7 +52,7 @@ const char *cli_closest_option(const cli_command *c, const char *name) {
     size_t len = strlen(name);
     for (const cli_option *o = c->opts; !is_end(o); o++) {
         if (!o->name || is_positional(o) || (o->flags & CLI_HIDDEN)) continue;
-        int d = edit_distance(name, o->name);
+        int d = cli_edit_distance(name, o->name);
         /* a prefix (--step for --steps, --vert for --vertex-mask) counts as close */
         if (len >= 3 && !strncmp(o->name, name, len)) d = d < 2 ? d : 2;
         if (d < bd) { bd = d; best = o->name; }

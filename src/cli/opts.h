@@ -91,6 +91,9 @@ int cli_color_parse(const char *text, uint8_t rgb[3]);
 int cli_list_push(cli_list *l, const char *opt, const char *val);
 void cli_list_free(cli_list *l);
 
+/* Levenshtein distance of a and b (1000 when either has 64 characters or more). */
+int cli_edit_distance(const char *a, const char *b);
+
 /* The closest of the command's visible option names to `name` (edit distance), or NULL when
  * none is within reach. */
 const char *cli_closest_option(const cli_command *c, const char *name);

@@ -85,7 +85,7 @@ static pn_status indices_to_weights(const char *path, const double *a, long n, i
                            path, i, what, a[i], len, hint);
         if (w[(long)a[i]] != 0)
             return PN_FAIL(PN_ERR_INVALID, "%s: element %ld: %s index %.0f listed twice (an index "
-                           "list names each %s once)", path, i, what, a[i], what);
+                           "list names each %s once)%s", path, i, what, a[i], what, hint);
         w[(long)a[i]] = 1;
     }
     return PN_OK;
