@@ -74,6 +74,8 @@ PN_TEST(cli, help_and_usage_errors) {
         {"import coma src --out o --first 3", "unknown option '--first'"},
         {"eval --model m --data d --split dev", "'dev' is not train, val, test or all"},
         {"train --data d --out m --no-such", "unknown option '--no-such'"},
+        {"defrom --model m", "unknown command 'defrom' (did you mean deform?)"},
+        {"info meshes x.ply", "unknown topic 'meshes'"},
     };
     for (size_t k = 0; k < sizeof bad / sizeof *bad; k++) {
         rc = pandas(t, bad[k].args, out, sizeof out);
