@@ -8,7 +8,7 @@
  */
 #include "test_nn_util.h"
 #include "core/fileio.h"
-#include "model/checkpoint.h"
+#include "nn/checkpoint.h"
 #include "nn/diffnet.h"
 
 #include <math.h>

@@ -2,7 +2,7 @@
  * and compatibility, dataset checks and every error they must name. */
 #include "test_util.h"
 #include "data/dataset.h"
-#include "data/npy.h"
+#include "core/npy.h"
 #include "core/fileio.h"
 #include "mesh/mesh.h"
 

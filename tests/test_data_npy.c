@@ -2,7 +2,7 @@
  * conversions, face masks, malformed files.  Fixture bytes are built here by hand from the
  * format definition (numpy itself is not needed). */
 #include "test_util.h"
-#include "data/npy.h"
+#include "core/npy.h"
 #include "core/fileio.h"
 
 #include <string.h>

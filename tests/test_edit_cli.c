@@ -7,7 +7,7 @@
 #include "test_util.h"
 
 #include "core/fileio.h"
-#include "data/npy.h"
+#include "core/npy.h"
 #include "geom/primitives.h"
 #include "model/model_io.h"
 

@@ -10,7 +10,7 @@
 #include "edit/locality.h"
 #include "edit/mask.h"
 #include "model/model_io.h"
-#include "model/train.h"
+#include "train/train.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -70,7 +70,7 @@ PN_TEST(edit_locality, single_finger) {
     o.data_dir = dir; o.out = model; o.cache_dir = cache;
     o.model.width = 16; o.model.n_block = 1; o.model.k_eig = 16; o.model.latent = 8;
     o.model.dec_width = 32; o.model.dec_layers = 2; o.model.dropout = 0;
-    o.lr = 3e-3; o.train_subjects = "s1"; o.val_every = 0; o.threads = 1; o.steps = 300;
+    o.lr = 3e-3; o.train_subjects = "s1"; o.val_every = 0; o.steps = 300;
     pn_train_result r;
     CHECK_OK(t, pn_train(&o, &r));
     pn_model M;

@@ -4,7 +4,7 @@
  * errors, set operations, soft masks (range, plateau, monotone across the border), and locality
  * numbers of displacement fields constructed by hand. */
 #include "test_util.h"
-#include "data/npy.h"
+#include "core/npy.h"
 #include "edit/locality.h"
 #include "edit/mask.h"
 

@@ -8,7 +8,7 @@
 #define PN_TESTS_TEST_NN_UTIL_H
 
 #include "test_util.h"
-#include "model/params.h"
+#include "nn/params.h"
 #include "nn/nnops.h"
 
 #define PN_REF_VERSION 1

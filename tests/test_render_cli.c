@@ -4,7 +4,7 @@
  * naming the file.
  */
 #include "test_util.h"
-#include "data/npy.h"
+#include "core/npy.h"
 #include "render/render.h"
 
 #include <stdlib.h>

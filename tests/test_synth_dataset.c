@@ -7,7 +7,7 @@
 #include "test_util.h"
 #include "core/fileio.h"
 #include "data/dataset.h"
-#include "data/npy.h"
+#include "core/npy.h"
 #include "mesh/mesh.h"
 #include "synth/synth.h"
 

@@ -6,7 +6,7 @@
 #include "core/fileio.h"
 #include "model/model.h"
 #include "model/model_io.h"
-#include "model/train.h"
+#include "train/train.h"
 
 #include <math.h>
 #include <signal.h>
@@ -67,7 +67,6 @@ static void small_options(pn_train_options *o, const char *dir, const char *out,
     o->train_subjects = "s1,s2";
     o->val_subjects = NULL;
     o->val_every = 0;
-    o->threads = 1;
 }
 
 /* Mean eval-mode per-vertex MSE of model M over the poses of subject 1 of dir. */

@@ -1,16 +1,16 @@
 /* src/cli/cmd_eval.c — `pandas eval`: reconstruction error of a model on a dataset split,
  * beside the identity baseline. */
 #include "cli/cli.h"
-#include "data/loader.h"
-#include "model/metrics.h"
 #include "model/model_io.h"
+#include "train/evaluate.h"
 
 #include <math.h>
 #include <string.h>
 
 static const char help[] =
     "usage: pandas eval --model MODEL.safetensors --data DIR [--split train|val|test|all]\n"
-    "                   [--train IDS] [--val IDS] [--test IDS] [--cache DIR] [--json]\n"
+    "                   [--train IDS] [--val IDS] [--test IDS] [--poses PATTERN] [--cache DIR]\n"
+    "                   [--json]\n"
     "\n"
     "Reconstructs every target of the split from its subject's template (eval mode, full\n"
     "deformation) and reports, per split and per subject, the mean per-vertex MSE (1/n) sum |y^-y|^2\n"
@@ -20,30 +20,46 @@ static const char help[] =
     "nearest-vertex distances, not squared) and Chamfer distance (sum of the two mean squared\n"
     "nearest-vertex distances) between the centred prediction and the centred target.\n"
     "--split defaults to test; --train/--val/--test override the\n"
-    "dataset's splits with comma-separated subject ids, as for `pandas train`.\n";
+    "dataset's splits with comma-separated subject ids, as for `pandas train` (an unknown id is an\n"
+    "error); --poses keeps the targets whose pose name (after \"<subject>_\") matches a shell\n"
+    "pattern, e.g. --poses 'rnd*'.\n"
+    "\n"
+    "example: pandas eval --model hand.safetensors --data hands --test s05,s06 --poses 'p0*'\n";
 
-static pn_status set_split(pn_dataset *d, const char *ids, pn_split sp, int *touched) {
-    if (!ids) return PN_OK;
-    if (!*touched) {
-        for (int i = 0; i < d->n_subjects; i++) d->subjects[i].split = PN_SPLIT_NONE;
-        *touched = 1;
+static void print_report(const pn_eval_report *r, const char *model, pn_split split, int json) {
+    if (json) printf("{\"model\": \"%s\", \"split\": \"%s\", \"targets\": [\n", model,
+                     pn_split_name(split));
+    else printf("%-28s %14s %14s %10s %12s %12s\n", "target", "MSE/vertex", "identity", "ratio",
+                "Hausdorff", "Chamfer");
+    for (int i = 0; i < r->n; i++) {
+        const pn_eval_row *w = &r->rows[i];
+        if (json) printf("%s  {\"name\": \"%s\", \"subject\": \"%s\", \"mse_vertex\": %.9g, "
+                         "\"mse_coord\": %.9g, \"identity_mse_vertex\": %.9g, "
+                         "\"identity_mse_coord\": %.9g, \"hausdorff\": %.9g, \"chamfer\": %.9g}",
+                         i ? ",\n" : "", w->name, r->subject_ids[w->subject], w->mse_vertex,
+                         w->mse_coord, w->identity_mse_vertex, w->identity_mse_coord, w->hausdorff,
+                         w->chamfer);
+        else printf("%-28s %14.6g %14.6g %10.3f %12.6g %12.6g\n", w->name, w->mse_vertex,
+                    w->identity_mse_vertex, w->identity_mse_vertex > 0
+                        ? w->mse_vertex / w->identity_mse_vertex : NAN, w->hausdorff, w->chamfer);
     }
-    for (int i = 0; i < d->n_subjects; i++) {
-        const char *p = ids;
-        size_t n = strlen(d->subjects[i].id);
-        while ((p = strstr(p, d->subjects[i].id)) != NULL) {
-            if ((p == ids || p[-1] == ',') && (p[n] == 0 || p[n] == ',')) {
-                d->subjects[i].split = sp;
-                break;
-            }
-            p += n;
-        }
-    }
-    return PN_OK;
+    const pn_eval_row *m = &r->mean;
+    if (json)
+        printf("\n], \"n\": %d, \"mse_vertex\": %.9g, \"mse_coord\": %.9g, "
+               "\"identity_mse_vertex\": %.9g, \"identity_mse_coord\": %.9g, "
+               "\"hausdorff\": %.9g, \"chamfer\": %.9g}\n", r->n, m->mse_vertex, m->mse_coord,
+               m->identity_mse_vertex, m->identity_mse_coord, m->hausdorff, m->chamfer);
+    else if (r->n > 0)
+        printf("\n%s split, %d targets: per-vertex MSE %.6g (identity %.6g, ratio %.3f); "
+               "per-coordinate MSE %.6g (identity %.6g); Hausdorff %.6g; Chamfer %.6g\n",
+               pn_split_name(split), r->n, m->mse_vertex, m->identity_mse_vertex,
+               m->mse_vertex / m->identity_mse_vertex, m->mse_coord, m->identity_mse_coord,
+               m->hausdorff, m->chamfer);
+    else printf("\n%s split: no target selected\n", pn_split_name(split));
 }
 
 int pn_cmd_eval(int argc, char **argv) {
-    const char *cmd = argv[0], *model = NULL, *data = NULL, *cache = NULL, *v;
+    const char *cmd = argv[0], *model = NULL, *data = NULL, *cache = NULL, *poses = NULL, *v;
     const char *ids[3] = {NULL, NULL, NULL};
     pn_split split = PN_SPLIT_TEST;
     int json = 0, bad = 0;
@@ -52,6 +68,7 @@ int pn_cmd_eval(int argc, char **argv) {
         if (cli_opt(argc, argv, &i, "--model", &v, &bad)) { if (bad) return 2; model = v; continue; }
         if (cli_opt(argc, argv, &i, "--data", &v, &bad)) { if (bad) return 2; data = v; continue; }
         if (cli_opt(argc, argv, &i, "--cache", &v, &bad)) { if (bad) return 2; cache = v; continue; }
+        if (cli_opt(argc, argv, &i, "--poses", &v, &bad)) { if (bad) return 2; poses = v; continue; }
         if (cli_opt(argc, argv, &i, "--train", &v, &bad)) { if (bad) return 2; ids[0] = v; continue; }
         if (cli_opt(argc, argv, &i, "--val", &v, &bad)) { if (bad) return 2; ids[1] = v; continue; }
         if (cli_opt(argc, argv, &i, "--test", &v, &bad)) { if (bad) return 2; ids[2] = v; continue; }
@@ -69,80 +86,18 @@ int pn_cmd_eval(int argc, char **argv) {
     }
     if (!model || !data) return cli_usage_error(cmd, "--model and --data are required");
     pn_model M;
-    pn_dataset d;
-    pn_loader L;
     if (pn_model_load(&M, model, NULL) != PN_OK) return cli_fail();
-    if (pn_dataset_open(&d, data, NULL) != PN_OK) { pn_model_free(&M); return cli_fail(); }
-    int touched = 0;
-    for (int k = 0; k < 3; k++) set_split(&d, ids[k], (pn_split)k, &touched);
-    pn_operators_opts oo;
-    pn_operators_opts_default(&oo);
-    oo.K = M.cfg.k_eig;
-    pn_loader_options lo = {0};
-    lo.split = split;
-    lo.with_operators = 1;
-    lo.ops_opts = &oo;
-    lo.cache_dir = cache;
-    int rc = 0;
-    if (pn_loader_init(&L, &d, &lo) != PN_OK) {
-        rc = cli_fail();
-        pn_dataset_free(&d);
-        pn_model_free(&M);
-        return rc;
-    }
-    pn_model_ws ws = {0};
-    double sum_m = 0, sum_c = 0, sum_i = 0, sum_ic = 0, sum_hd = 0, sum_cd = 0;
-    int n = 0;
-    if (json) printf("{\"model\": \"%s\", \"split\": \"%s\", \"targets\": [\n", model, pn_split_name(split));
-    else printf("%-28s %14s %14s %10s %12s %12s\n", "target", "MSE/vertex", "identity", "ratio",
-                "Hausdorff", "Chamfer");
-    pn_model_mesh *mX = pn_calloc((size_t)d.n_subjects, sizeof *mX);
-    for (int i = 0; mX && i < L.n_pairs && rc == 0; i++) {
-        pn_pair p;
-        pn_model_mesh mY;
-        pn_model_losses l, li;
-        if (pn_loader_get(&L, i, &p) != PN_OK) { rc = cli_fail(); break; }
-        if (!mX[p.subject].x && pn_model_mesh_init(&mX[p.subject], &M, p.X, p.ops_X) != PN_OK) {
-            rc = cli_fail();
-            break;
-        }
-        if (pn_model_mesh_init(&mY, &M, p.Y, p.ops_Y) != PN_OK) { rc = cli_fail(); break; }
-        pn_model_mesh_align_signs(&mY, &mX[p.subject]);
-        double hd = NAN, cd = NAN;
-        if (pn_model_eval(&M, &ws, &mX[p.subject], &mY, &l) != PN_OK) rc = cli_fail();
-        else {   /* ws.U: the centred prediction, ws.Yc: the centred target */
-            hd = pn_hausdorff_distance(ws.U, p.Y->nv, ws.Yc, p.Y->nv);
-            cd = pn_chamfer_distance(ws.U, p.Y->nv, ws.Yc, p.Y->nv);
-        }
-        pn_model_identity_losses(&M, &mX[p.subject], &mY, &li);
-        pn_model_mesh_free(&mY);
-        if (rc) break;
-        if (json) printf("%s  {\"name\": \"%s\", \"mse_vertex\": %.9g, \"mse_coord\": %.9g, "
-                         "\"identity_mse_vertex\": %.9g, \"hausdorff\": %.9g, \"chamfer\": %.9g}",
-                         n ? ",\n" : "", p.name, l.mse_vertex, l.mse_coord, li.mse_vertex, hd, cd);
-        else printf("%-28s %14.6g %14.6g %10.3f %12.6g %12.6g\n", p.name, l.mse_vertex,
-                    li.mse_vertex, li.mse_vertex > 0 ? l.mse_vertex / li.mse_vertex : NAN, hd, cd);
-        sum_m += l.mse_vertex; sum_c += l.mse_coord; sum_i += li.mse_vertex; sum_ic += li.mse_coord;
-        sum_hd += hd; sum_cd += cd;
-        n++;
-    }
-    if (rc == 0 && n > 0) {
-        if (json)
-            printf("\n], \"n\": %d, \"mse_vertex\": %.9g, \"mse_coord\": %.9g, "
-                   "\"identity_mse_vertex\": %.9g, \"identity_mse_coord\": %.9g, "
-                   "\"hausdorff\": %.9g, \"chamfer\": %.9g}\n", n, sum_m / n, sum_c / n, sum_i / n,
-                   sum_ic / n, sum_hd / n, sum_cd / n);
-        else
-            printf("\n%s split, %d targets: per-vertex MSE %.6g (identity %.6g, ratio %.3f); "
-                   "per-coordinate MSE %.6g (identity %.6g); Hausdorff %.6g; Chamfer %.6g\n",
-                   pn_split_name(split), n, sum_m / n, sum_i / n, sum_m / sum_i, sum_c / n,
-                   sum_ic / n, sum_hd / n, sum_cd / n);
-    }
-    for (int i = 0; mX && i < d.n_subjects; i++) pn_model_mesh_free(&mX[i]);
-    pn_free(mX);
-    pn_model_ws_free(&ws);
-    pn_loader_free(&L);
-    pn_dataset_free(&d);
+    pn_eval_options eo;
+    pn_eval_options_default(&eo);
+    eo.data_dir = data;
+    eo.split = split;
+    eo.cache_dir = cache;
+    eo.poses = poses;
+    for (int k = 0; k < 3; k++) eo.subjects[k] = ids[k];
+    pn_eval_report r;
+    int rc = pn_evaluate(&M, &eo, &r) != PN_OK ? cli_fail() : 0;
+    if (!rc) print_report(&r, model, split, json);
+    pn_eval_report_free(&r);
     pn_model_free(&M);
     return rc;
 }

@@ -48,29 +48,6 @@ static const char help[] =
     "Examples: pandas import coma ~/COMA_data --out coma --drop-components 0.05 --max-frames 14\n"
     "          pandas import dfaust ~/dfaust --out dfaust --test 50002,50004 --units m\n";
 
-/* Assigns --val / --test subject lists (comma-separated); unknown ids are usage errors. */
-static int set_splits(pn_dataset *d, const char *cmd, const char *val, const char *test) {
-    if (!val && !test) return 0;
-    for (int i = 0; i < d->n_subjects; i++) d->subjects[i].split = PN_SPLIT_TRAIN;
-    const char *lists[2] = {val, test};
-    for (int k = 0; k < 2; k++) {
-        if (!lists[k]) continue;
-        char buf[4096];
-        snprintf(buf, sizeof buf, "%s", lists[k]);
-        for (char *tok = strtok(buf, ","); tok; tok = strtok(NULL, ",")) {
-            int found = 0;
-            for (int i = 0; i < d->n_subjects; i++)
-                if (!strcmp(d->subjects[i].id, tok)) {
-                    d->subjects[i].split = k ? PN_SPLIT_TEST : PN_SPLIT_VAL;
-                    found = 1;
-                }
-            if (!found) return cli_usage_error(cmd, "%s: no subject \"%s\" in the source",
-                                               k ? "--test" : "--val", tok);
-        }
-    }
-    return 0;
-}
-
 int pn_cmd_import(int argc, char **argv) {
     const char *cmd = "import", *v, *out = NULL, *pos[2] = {NULL, NULL};
     const char *val = NULL, *test = NULL, *name = NULL, *units = NULL;
@@ -128,7 +105,8 @@ int pn_cmd_import(int argc, char **argv) {
                 : dfaust ? pn_import_dfaust_open(&d, pos[0], &dO)
                 : pn_dataset_scan_flat(&d, pos[0], pos[1]);
     if (s != PN_OK) return cli_fail();
-    int rc = set_splits(&d, cmd, val, test);
+    const char *lists[3] = {NULL, val, test};
+    int rc = pn_dataset_override_splits(&d, lists, PN_SPLIT_TRAIN) != PN_OK ? cli_fail() : 0;
     if (!rc && name) { pn_free(d.name); d.name = pn_strdup(name); }
     if (!rc && units) { pn_free(d.units); d.units = pn_strdup(units); }
     if (!rc && (s = pn_dataset_export(&d, out, "importing")) != PN_OK) rc = cli_fail();

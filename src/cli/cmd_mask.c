@@ -3,7 +3,7 @@
  */
 #include "cli/cli.h"
 #include "data/dataset.h"
-#include "data/npy.h"
+#include "core/npy.h"
 #include "edit/mask.h"
 #include "edit/session.h"
 

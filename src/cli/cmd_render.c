@@ -3,7 +3,7 @@
  * Everything is drawn by src/render/ (software rasteriser); this file parses options and reads
  * the meshes, masks (.npy) and fields. */
 #include "cli/cli.h"
-#include "data/npy.h"
+#include "core/npy.h"
 #include "mesh/mesh.h"
 #include "render/render.h"
 

@@ -1,6 +1,6 @@
 /* src/cli/cmd_train.c — `pandas train`: train a PaNDaS model on a dataset folder. */
 #include "cli/cli.h"
-#include "model/train.h"
+#include "train/train.h"
 
 #include <math.h>
 #include <string.h>
@@ -64,7 +64,7 @@ int pn_cmd_train(int argc, char **argv) {
     pn_train_options_default(&o);
     const char *cmd = argv[0], *v = NULL;
     int bad = 0, have_stop = 0;
-    long x;
+    long x, threads = 0;
     double d;
     /* --config first, so that other model options refine it */
     for (int i = 1; i < argc; i++)
@@ -107,7 +107,7 @@ int pn_cmd_train(int argc, char **argv) {
         DBL_OPT("--lr", 1e-12, 10, o.lr)
         INT_OPT("--batch", 1, 4096, o.batch)
         INT_OPT("--seed", 0, 2147483647, o.seed)
-        INT_OPT("--threads", 1, 1024, o.threads)
+        INT_OPT("--threads", 1, 1024, threads)
         INT_OPT("--val-every", 0, 1000000, o.val_every)
         INT_OPT("--checkpoint-every", 0, 1000000, o.checkpoint_epochs)
         INT_OPT("--checkpoint-steps", 0, 1000000000, o.checkpoint_steps)
@@ -174,6 +174,7 @@ int pn_cmd_train(int argc, char **argv) {
         return cli_usage_error(cmd, "--spectral-s %d exceeds --k-eig %d", o.model.spectral_s,
                                o.model.k_eig);
     pn_train_result r;
+    pn_set_threads((int)threads);
     if (pn_train(&o, &r) != PN_OK) return cli_fail();
     printf("trained %ld steps (%ld epochs) in %.1f s, %.2f samples/s\n", r.steps, r.epochs,
            r.seconds, r.samples_per_second);

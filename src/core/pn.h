@@ -48,6 +48,13 @@ PN_NORETURN void pn_abort_at(const char *file, int line, const char *fmt, ...) P
 /* Evaluate a status expression and jump to `fail` (with s set) when it is not PN_OK. */
 #define PN_TRY(expr) do { if ((s = (expr)) != PN_OK) goto fail; } while (0)
 
+/* ---- threads -------------------------------------------------------------------------------- */
+
+/* Sets the OpenMP and OpenBLAS thread counts of the whole process to n (n <= 0: leaves them as
+ * they are).  The library never calls it by itself: the command line (--threads) or an
+ * embedding program does, once, before the work. */
+void pn_set_threads(int n);
+
 /* ---- allocation ------------------------------------------------------------------------------ */
 
 /* malloc/calloc/realloc that record a PN_ERR_NOMEM message and count live blocks.

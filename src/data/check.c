@@ -5,7 +5,7 @@
  * masks are face-index lists or 0/1 per face (npy.h).
  */
 #include "data/import.h"
-#include "data/npy.h"
+#include "core/npy.h"
 #include "core/progress.h"
 #include "mesh/mesh.h"
 

@@ -428,3 +428,33 @@ pn_status pn_dataset_item_read(const pn_dataset *d, const pn_dataset_item *it, p
     pn_mesh_free(&raw);
     return s;
 }
+
+pn_status pn_dataset_override_splits(pn_dataset *d, const char *const lists[3], pn_split rest) {
+    if (!lists[0] && !lists[1] && !lists[2]) return PN_OK;
+    int *seen = pn_calloc((size_t)d->n_subjects + 1, sizeof *seen);
+    if (!seen) return PN_ERR_NOMEM;
+    for (int i = 0; i < d->n_subjects; i++) d->subjects[i].split = rest;
+    pn_status s = PN_OK;
+    for (int k = 0; k < 3 && s == PN_OK; k++) {
+        for (const char *p = lists[k]; p && *p && s == PN_OK;) {
+            const char *e = strchr(p, ',');
+            size_t n = e ? (size_t)(e - p) : strlen(p);
+            int found = -1;
+            for (int i = 0; n && i < d->n_subjects; i++)
+                if (strlen(d->subjects[i].id) == n && !strncmp(d->subjects[i].id, p, n)) found = i;
+            if (n && found < 0)
+                s = PN_FAIL(PN_ERR_INVALID, "--%s: no subject '%.*s' in the dataset",
+                            pn_split_name((pn_split)k), (int)n, p);
+            else if (n && seen[found])
+                s = PN_FAIL(PN_ERR_INVALID, "--%s: subject '%.*s' is listed twice",
+                            pn_split_name((pn_split)k), (int)n, p);
+            else if (n) {
+                seen[found] = 1;
+                d->subjects[found].split = (pn_split)k;
+            }
+            p += n + (e != NULL);
+        }
+    }
+    pn_free(seen);
+    return s;
+}

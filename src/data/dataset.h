@@ -134,6 +134,15 @@ pn_status pn_dataset_item_read(const pn_dataset *d, const pn_dataset_item *it, p
  * NULL.  Targets counted by their subject's split. */
 void pn_dataset_counts(const pn_dataset *d, int subjects[4], int targets[4]);
 
+/* Overrides the dataset's splits with comma-separated subject-id lists (the one parser behind
+ * `--train/--val/--test` of train, eval and import).  lists[PN_SPLIT_TRAIN..PN_SPLIT_TEST]: NULL
+ * = not given.  When at least one list is given, every subject first goes to `rest` (PN_SPLIT_NONE
+ * for train/eval: unlisted subjects are left out; PN_SPLIT_TRAIN for import), then each listed
+ * subject to its list's split.  Ids match exactly; empty items (",,") are ignored.  Errors
+ * (PN_ERR_INVALID, splits then unspecified): an id that names no subject ("--test: no subject
+ * 'h99' in the dataset"), or an id listed twice. */
+pn_status pn_dataset_override_splits(pn_dataset *d, const char *const lists[3], pn_split rest);
+
 /* ---- checking ------------------------------------------------------------------------------ */
 
 typedef struct pn_dataset_problem {

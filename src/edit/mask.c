@@ -5,7 +5,7 @@
  */
 #include "edit/mask.h"
 #include "core/fileio.h"
-#include "data/npy.h"
+#include "core/npy.h"
 #include "geom/cotan.h"
 #include "linalg/chol.h"
 

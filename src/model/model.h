@@ -28,7 +28,7 @@
 #include "core/rng.h"
 #include "geom/operators.h"
 #include "mesh/mesh.h"
-#include "model/params.h"
+#include "nn/params.h"
 #include "nn/diffnet.h"
 
 #define PN_MODEL_MAX_DEC 8

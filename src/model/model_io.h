@@ -8,7 +8,7 @@
 #ifndef PN_MODEL_MODEL_IO_H
 #define PN_MODEL_MODEL_IO_H
 
-#include "model/checkpoint.h"
+#include "nn/checkpoint.h"
 #include "model/model.h"
 
 /* Adds the config.* keys to meta. */

@@ -6,7 +6,7 @@
  *   m <- b1 m + (1 - b1) g;   v <- b2 v + (1 - b2) g^2
  *   x <- x - (lr / (1 - b1^t)) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)
  * eps is added after the square root of the bias-corrected v (PyTorch's placement).  The moments
- * m and v mirror the flat parameter buffer (model/params.h) element for element.
+ * m and v mirror the flat parameter buffer (nn/params.h) element for element.
  * Shape legend: n = number of parameters (P->total).
  */
 #ifndef PN_NN_ADAM_H

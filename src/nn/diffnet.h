@@ -23,8 +23,8 @@
 #define PN_NN_DIFFNET_H
 
 #include "core/rng.h"
-#include "model/checkpoint.h"
-#include "model/params.h"
+#include "nn/checkpoint.h"
+#include "nn/params.h"
 #include "nn/mlp.h"
 #include "nn/nnops.h"
 

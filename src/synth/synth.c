@@ -12,7 +12,7 @@
 #include "core/fileio.h"
 #include "core/progress.h"
 #include "data/dataset.h"
-#include "data/npy.h"
+#include "core/npy.h"
 #include "mesh/mesh.h"
 
 #include <cjson/cJSON.h>

@@ -1,4 +1,4 @@
-/* src/model/params.h — all network parameters in one flat buffer, with named tensor views.
+/* src/nn/params.h — all network parameters in one flat buffer, with named tensor views.
  *
  * A pn_params is a table of tensors (name, shape, offset) carved from one pn_real buffer `data`;
  * the gradient buffer `grad` mirrors it element for element (and the optimiser moments mirror it
@@ -12,8 +12,8 @@
  * "encoder.block_0.diffusion.diffusion_time"). Shapes follow PyTorch: nn.Linear weight is out x in,
  * bias out.
  */
-#ifndef PN_MODEL_PARAMS_H
-#define PN_MODEL_PARAMS_H
+#ifndef PN_NN_PARAMS_H
+#define PN_NN_PARAMS_H
 
 #include "core/pn.h"
 

@@ -1,4 +1,4 @@
-/* src/model/checkpoint.h — model checkpoints as safetensors files (readable from Python).
+/* src/nn/checkpoint.h — model checkpoints as safetensors files (readable from Python).
  *
  * Layout (https://github.com/huggingface/safetensors):
  *   bytes 0..7     N, the JSON header length, unsigned 64-bit little-endian
@@ -8,14 +8,14 @@
  *                    "<tensor name>": { "dtype": "F32" | "F64", "shape": [...],
  *                                       "data_offsets": [begin, end] }   (relative to the data)
  *   bytes 8+N..    the tensors' raw little-endian values, row-major, in the params' order.
- * Names are the params' names (model/params.h), which mirror the reference PyTorch modules.
+ * Names are the params' names (nn/params.h), which mirror the reference PyTorch modules.
  * Files are written atomically (temporary + rename).  The float build writes F32, the double
  * build F64; reading accepts either and converts.
  */
-#ifndef PN_MODEL_CHECKPOINT_H
-#define PN_MODEL_CHECKPOINT_H
+#ifndef PN_NN_CHECKPOINT_H
+#define PN_NN_CHECKPOINT_H
 
-#include "model/params.h"
+#include "nn/params.h"
 
 /* A string -> string map (insertion order kept), the "__metadata__" of a file. */
 typedef struct pn_ckpt_meta {

@@ -1,15 +1,13 @@
-/* src/model/train.c — the training loop: batches per subject, Adam/AdamW, validation, exact
+/* src/train/train.c — the training loop: batches per subject, Adam/AdamW, validation, exact
  * resume from an atomic state file, JSONL log, checkpoints (see train.h). */
-#include "model/train.h"
+#include "train/train.h"
 #include "core/fileio.h"
 #include "core/progress.h"
 #include "data/loader.h"
 #include "model/model_io.h"
 #include "nn/adam.h"
 
-#include <cblas.h>
 #include <math.h>
-#include <omp.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -217,31 +215,6 @@ done:
 
 /* ---- helpers ------------------------------------------------------------------------------ */
 
-/* Overrides the split of the listed subjects (comma-separated ids). */
-static pn_status apply_subjects(pn_dataset *d, const char *list, pn_split split, int *touched) {
-    if (!list) return PN_OK;
-    if (!*touched) {
-        for (int i = 0; i < d->n_subjects; i++) d->subjects[i].split = PN_SPLIT_NONE;
-        *touched = 1;
-    }
-    const char *p = list;
-    while (*p) {
-        const char *e = strchr(p, ',');
-        size_t n = e ? (size_t)(e - p) : strlen(p);
-        int found = 0;
-        for (int i = 0; i < d->n_subjects; i++)
-            if (strlen(d->subjects[i].id) == n && !strncmp(d->subjects[i].id, p, n)) {
-                d->subjects[i].split = split;
-                found = 1;
-            }
-        if (!found && n)
-            return PN_FAIL(PN_ERR_INVALID, "--%s: no subject '%.*s' in the dataset",
-                           pn_split_name(split), (int)n, p);
-        p += n + (e != NULL);
-    }
-    return PN_OK;
-}
-
 static uint64_t dataset_hash(const pn_dataset *d) {
     uint64_t h = PN_HASH_INIT;
     for (int i = 0; i < d->n_subjects; i++) {
@@ -371,10 +344,10 @@ static pn_status trainer_init(trainer *T, const pn_train_options *o) {
     PN_TRY(derived_path(T->best_path, sizeof T->best_path, o->out, ".best.safetensors", 1));
     PN_TRY(derived_path(T->log_path, sizeof T->log_path, o->out, ".log.jsonl", 0));
     PN_TRY(pn_dataset_open(&T->d, o->data_dir, NULL));
-    int touched = 0;
-    PN_TRY(apply_subjects(&T->d, o->train_subjects, PN_SPLIT_TRAIN, &touched));
-    PN_TRY(apply_subjects(&T->d, o->val_subjects, PN_SPLIT_VAL, &touched));
-    PN_TRY(apply_subjects(&T->d, o->test_subjects, PN_SPLIT_TEST, &touched));
+    {
+        const char *lists[3] = {o->train_subjects, o->val_subjects, o->test_subjects};
+        PN_TRY(pn_dataset_override_splits(&T->d, lists, PN_SPLIT_NONE));
+    }
     T->data_hash = dataset_hash(&T->d);
     pn_operators_opts_default(&T->ops_opts);   /* the loaders keep a pointer to it */
     T->ops_opts.K = o->model.k_eig;
@@ -467,10 +440,6 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     trainer T;
     memset(r, 0, sizeof *r);
     r->best_val_mse = NAN;
-    if (o->threads > 0) {
-        omp_set_num_threads(o->threads);
-        openblas_set_num_threads(o->threads);
-    }
     if ((s = trainer_init(&T, o)) != PN_OK) return s;
     const double t0 = T.t0 = pn_now();
     long steps_run = 0, samples_run = 0;

@@ -1,4 +1,4 @@
-/* src/data/npy.h — NumPy .npy arrays: read (v1/v2/v3, either endianness, C or Fortran order,
+/* src/core/npy.h — NumPy .npy arrays: read (v1/v2/v3, either endianness, C or Fortran order,
  * converted to the dtype the caller asks for) and write (v1.0 little-endian, C order).
  *
  * Format: "\x93NUMPY", major, minor, header length (uint16 LE for v1, uint32 LE for v2/v3), an
@@ -9,8 +9,8 @@
  * Face masks (the reference code's convention, also used by dataset manifests): a mask file is
  * either a 0/1 (or bool) array with one entry per face, or a list of face indices.
  */
-#ifndef PN_DATA_NPY_H
-#define PN_DATA_NPY_H
+#ifndef PN_CORE_NPY_H
+#define PN_CORE_NPY_H
 
 #include "core/pn.h"
 

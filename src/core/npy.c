@@ -1,10 +1,10 @@
-/* src/data/npy.c — NumPy .npy reader (checked dtype conversion, Fortran -> C order) and writer.
+/* src/core/npy.c — NumPy .npy reader (checked dtype conversion, Fortran -> C order) and writer.
  *
  * Element i of the file (in file order) is loaded as a tagged value (signed, unsigned or float),
  * then stored as the requested dtype with range/integrality checks; Fortran-order arrays are then
  * permuted to C order: C index (i0..i_{d-1}) comes from file offset sum_k i_k * prod_{j<k} n_j.
  */
-#include "data/npy.h"
+#include "core/npy.h"
 #include "core/fileio.h"
 
 #include <math.h>

@@ -1,4 +1,4 @@
-/* src/model/train.h — training a PaNDaS model on a dataset (reference-spec §6, DESIGN D5, D7).
+/* src/train/train.h — training a PaNDaS model on a dataset (reference-spec §6, DESIGN D5, D7).
  *
  * One step = B targets of ONE subject (its template X encoded once, gradients accumulated over
  * the targets, pn_model_step_*), then one Adam/AdamW update.  Epoch e visits every training pair
@@ -19,8 +19,8 @@
  * steps (0 = off) and at the end.  A non-finite loss or gradient stops training with an error
  * naming the subject and the target; the last good checkpoint stays and nothing is written.
  */
-#ifndef PN_MODEL_TRAIN_H
-#define PN_MODEL_TRAIN_H
+#ifndef PN_TRAIN_TRAIN_H
+#define PN_TRAIN_TRAIN_H
 
 #include "model/model.h"
 
@@ -33,7 +33,6 @@ typedef struct pn_train_options {
     double          lr;                /* 1e-4 */
     int             batch;             /* targets per step (1) */
     uint64_t        seed;              /* initialisation, order and dropout (0) */
-    int             threads;           /* OpenMP/OpenBLAS threads (0 = leave as is) */
     int             val_every;         /* validate every N epochs (1; 0 = never) */
     int             checkpoint_epochs; /* 1 */
     long            checkpoint_steps;  /* 0 */

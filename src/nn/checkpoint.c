@@ -1,10 +1,10 @@
-/* src/model/checkpoint.c — safetensors writer and reader over the flat parameter buffer.
+/* src/nn/checkpoint.c — safetensors writer and reader over the flat parameter buffer.
  *
  * Format: checkpoint.h.  The JSON header goes through cJSON both ways; tensor values are
  * converted to little-endian explicitly (alignment-free byte stores), so files are portable.
  * Shape legend: P->n tensors, P->total scalars.
  */
-#include "model/checkpoint.h"
+#include "nn/checkpoint.h"
 #include "core/fileio.h"
 
 #include <cjson/cJSON.h>

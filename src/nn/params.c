@@ -1,9 +1,9 @@
-/* src/model/params.c — flat parameter buffer, named tensor table, PyTorch default init.
+/* src/nn/params.c — flat parameter buffer, named tensor table, PyTorch default init.
  *
  * Shape legend: total = number of scalars over all tensors; each tensor is a contiguous
  * row-major slice [offset, offset + numel) of data (and of grad).
  */
-#include "model/params.h"
+#include "nn/params.h"
 #include "core/rng.h"
 
 #include <math.h>

@@ -1,0 +1,118 @@
+/* src/train/evaluate.c — the evaluation loop behind `pandas eval` (see evaluate.h). */
+#include "train/evaluate.h"
+#include "data/loader.h"
+#include "model/metrics.h"
+
+#include <fnmatch.h>
+#include <math.h>
+#include <string.h>
+
+void pn_eval_options_default(pn_eval_options *o) {
+    memset(o, 0, sizeof *o);
+    o->split = PN_SPLIT_TEST;
+}
+
+void pn_eval_report_free(pn_eval_report *r) {
+    if (!r) return;
+    for (int i = 0; i < r->n; i++) pn_free(r->rows[i].name);
+    pn_free(r->rows);
+    for (int i = 0; r->subject_ids && i < r->n_subjects; i++) pn_free(r->subject_ids[i]);
+    pn_free(r->subject_ids);
+    memset(r, 0, sizeof *r);
+}
+
+static int pose_selected(const pn_eval_options *o, const pn_pair *p) {
+    if (!o->poses) return 1;
+    size_t n = strlen(p->subject_id);
+    const char *pose = !strncmp(p->name, p->subject_id, n) && p->name[n] == '_' ? p->name + n + 1
+                                                                                : p->name;
+    return fnmatch(o->poses, pose, 0) == 0;
+}
+
+/* Reconstructs one pair and fills its row (name excluded). */
+static pn_status eval_pair(pn_model *M, pn_model_ws *ws, pn_model_mesh *mX, const pn_pair *p,
+                           pn_eval_row *row) {
+    pn_status s;
+    pn_model_mesh mY;
+    pn_model_losses l, li;
+    if ((s = pn_model_mesh_init(&mY, M, p->Y, p->ops_Y)) != PN_OK) return s;
+    pn_model_mesh_align_signs(&mY, mX);
+    s = pn_model_eval(M, ws, mX, &mY, &l);
+    if (s == PN_OK) {   /* after pn_model_eval: ws->U the centred prediction, ws->Yc the target */
+        row->hausdorff = pn_hausdorff_distance(ws->U, p->Y->nv, ws->Yc, p->Y->nv);
+        row->chamfer = pn_chamfer_distance(ws->U, p->Y->nv, ws->Yc, p->Y->nv);
+        pn_model_identity_losses(M, mX, &mY, &li);
+        row->mse_vertex = l.mse_vertex;
+        row->mse_coord = l.mse_coord;
+        row->identity_mse_vertex = li.mse_vertex;
+        row->identity_mse_coord = li.mse_coord;
+        row->subject = p->subject;
+    } else {
+        pn_error_prefix("%s: ", p->name);
+    }
+    pn_model_mesh_free(&mY);
+    return s;
+}
+
+static void report_means(pn_eval_report *r) {
+    pn_eval_row *m = &r->mean;
+    memset(m, 0, sizeof *m);
+    m->subject = -1;
+    for (int i = 0; i < r->n; i++) {
+        const pn_eval_row *w = &r->rows[i];
+        m->mse_vertex += w->mse_vertex / r->n;
+        m->mse_coord += w->mse_coord / r->n;
+        m->identity_mse_vertex += w->identity_mse_vertex / r->n;
+        m->identity_mse_coord += w->identity_mse_coord / r->n;
+        m->hausdorff += w->hausdorff / r->n;
+        m->chamfer += w->chamfer / r->n;
+    }
+}
+
+pn_status pn_evaluate(pn_model *M, const pn_eval_options *o, pn_eval_report *r) {
+    pn_status s;
+    pn_dataset d;
+    pn_loader L;
+    pn_model_ws ws = {0};
+    pn_model_mesh *mX = NULL;
+    memset(r, 0, sizeof *r);
+    if ((s = pn_dataset_open(&d, o->data_dir, NULL)) != PN_OK) return s;
+    memset(&L, 0, sizeof L);
+    PN_TRY(pn_dataset_override_splits(&d, o->subjects, PN_SPLIT_NONE));
+    pn_operators_opts oo;
+    pn_operators_opts_default(&oo);
+    oo.K = M->cfg.k_eig;
+    pn_loader_options lo = {0};
+    lo.split = o->split;
+    lo.with_operators = 1;
+    lo.ops_opts = &oo;
+    lo.cache_dir = o->cache_dir;
+    PN_TRY(pn_loader_init(&L, &d, &lo));
+    mX = pn_calloc((size_t)d.n_subjects + 1, sizeof *mX);
+    r->rows = pn_calloc((size_t)L.n_pairs + 1, sizeof *r->rows);
+    r->subject_ids = pn_calloc((size_t)d.n_subjects + 1, sizeof *r->subject_ids);
+    if (!mX || !r->rows || !r->subject_ids) { s = PN_ERR_NOMEM; goto fail; }
+    r->n_subjects = d.n_subjects;
+    for (int i = 0; i < d.n_subjects; i++)
+        if (!(r->subject_ids[i] = pn_strdup(d.subjects[i].id))) { s = PN_ERR_NOMEM; goto fail; }
+    for (int i = 0; i < L.n_pairs; i++) {
+        pn_pair p;
+        PN_TRY(pn_loader_get(&L, i, &p));
+        if (!pose_selected(o, &p)) continue;
+        if (!mX[p.subject].x) PN_TRY(pn_model_mesh_init(&mX[p.subject], M, p.X, p.ops_X));
+        pn_eval_row *row = &r->rows[r->n];
+        PN_TRY(eval_pair(M, &ws, &mX[p.subject], &p, row));
+        if (!(row->name = pn_strdup(p.name))) { s = PN_ERR_NOMEM; goto fail; }
+        r->n++;
+    }
+    report_means(r);
+    s = PN_OK;
+fail:
+    for (int i = 0; mX && i < d.n_subjects; i++) pn_model_mesh_free(&mX[i]);
+    pn_free(mX);
+    pn_model_ws_free(&ws);
+    pn_loader_free(&L);
+    pn_dataset_free(&d);
+    if (s != PN_OK) pn_eval_report_free(r);
+    return s;
+}

@@ -1,0 +1,51 @@
+/* src/train/evaluate.h — reconstruction error of a model on a dataset split (`pandas eval`).
+ *
+ * Every target of the chosen split is reconstructed from its subject's template in eval mode
+ * (full deformation, no dropout) and compared with the true pose, both centred per connected
+ * component (squared mesh units):
+ *   mse_vertex  (1/n) sum_i |y^_i - y_i|^2          (the paper's L^rec)
+ *   mse_coord   (1/3n) sum_i |y^_i - y_i|^2         (the reference code's)
+ *   hausdorff   max of the two directed maxima of nearest-vertex distances (not squared)
+ *   chamfer     sum of the two mean squared nearest-vertex distances
+ * and the identity baseline y^ = X measured the same way (identity_mse_*).
+ */
+#ifndef PN_TRAIN_EVALUATE_H
+#define PN_TRAIN_EVALUATE_H
+
+#include "data/dataset.h"
+#include "model/model.h"
+
+typedef struct pn_eval_options {
+    const char *data_dir;       /* dataset folder */
+    pn_split    split;          /* PN_SPLIT_TEST (default), _TRAIN, _VAL or _ALL */
+    const char *subjects[3];    /* --train/--val/--test overrides (pn_dataset_override_splits) */
+    const char *poses;          /* fnmatch(3) pattern on the pose name (the target's name after
+                                 * "<subject>_"), e.g. "rnd*"; NULL = every target */
+    const char *cache_dir;      /* operator cache (NULL = default, "" = none) */
+} pn_eval_options;
+
+void pn_eval_options_default(pn_eval_options *o);
+
+typedef struct pn_eval_row {
+    char   *name;               /* the target's sample name (owned by the report) */
+    int     subject;            /* index into the dataset's subjects */
+    double  mse_vertex, mse_coord, identity_mse_vertex, identity_mse_coord;
+    double  hausdorff, chamfer;
+} pn_eval_row;
+
+typedef struct pn_eval_report {
+    int          n;             /* rows */
+    pn_eval_row *rows;          /* n, in dataset order */
+    pn_eval_row  mean;          /* means over the rows (name NULL, subject -1) */
+    char       **subject_ids;   /* n_subjects ids (owned), to name rows[i].subject */
+    int          n_subjects;
+} pn_eval_report;
+
+/* Evaluates M on the split (see above).  The report is owned by the caller
+ * (pn_eval_report_free).  Errors: the dataset, a mesh or its operators (message names the file),
+ * an unknown subject id in the overrides, PN_ERR_NOMEM.  A split or pattern that selects no
+ * target is not an error: r->n = 0. */
+pn_status pn_evaluate(pn_model *M, const pn_eval_options *o, pn_eval_report *r);
+void pn_eval_report_free(pn_eval_report *r);
+
+#endif
