@@ -70,6 +70,17 @@ $(BUILD)/libpandas64.a: $(LIB64_OBJ)
 $(BUILD)/pandas: $(CLI_OBJ) $(BUILD)/libpandas.a
 	$(CC) $(LDFLAGS) -o $@ $(CLI_OBJ) $(BUILD)/libpandas.a $(LDLIBS)
 
+# The command with the test hooks (PN_TEST_HOOKS) compiled in, for the tests only: the objects
+# listed in HOOK_SRC are rebuilt with the hooks and linked ahead of the library.
+HOOK_SRC := src/train/train.c
+HOOK_OBJ := $(HOOK_SRC:%.c=$(BUILD)/obj-hooks/%.o)
+$(BUILD)/obj-hooks/%.o: %.c | $(DEPS_STAMP)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) -DPN_TEST_HOOKS $(CFLAGS) -c $< -o $@
+
+$(BUILD)/pandas-hooks: $(CLI_OBJ) $(HOOK_OBJ) $(BUILD)/libpandas.a
+	$(CC) $(LDFLAGS) -o $@ $(CLI_OBJ) $(HOOK_OBJ) $(BUILD)/libpandas.a $(LDLIBS)
+
 $(BUILD)/pn_tests: $(TEST_OBJ) $(BUILD)/libpandas.a
 	$(CC) $(LDFLAGS) -o $@ $(TEST_OBJ) $(BUILD)/libpandas.a $(LDLIBS)
 
@@ -82,7 +93,8 @@ $(BUILD)/pn_bench: $(BENCH_OBJ) $(BUILD)/libpandas.a
 # The suite: float build (all tests but the gradient checks), then the double build (gradient
 # checks only); tests/run.sh prints the combined "N passed, N failed" last.  T="prefix ..."
 # selects tests by name prefix.
-test: $(BUILD)/pn_tests $(BUILD)/pn_tests_f64 $(BUILD)/pandas
+test: $(BUILD)/pn_tests $(BUILD)/pn_tests_f64 $(BUILD)/pandas $(BUILD)/pandas-hooks
+	sh tools/check-layers.sh
 	sh tests/run.sh $(BUILD) $(T)
 
 asan:
@@ -105,5 +117,5 @@ fixtures:
 clean:
 	rm -rf build
 
--include $(wildcard $(LIB_OBJ:.o=.d) $(LIB64_OBJ:.o=.d) $(CLI_OBJ:.o=.d) $(TEST_OBJ:.o=.d) \
+-include $(wildcard $(HOOK_OBJ:.o=.d) $(LIB_OBJ:.o=.d) $(LIB64_OBJ:.o=.d) $(CLI_OBJ:.o=.d) $(TEST_OBJ:.o=.d) \
              $(TEST64_OBJ:.o=.d) $(BENCH_OBJ:.o=.d))

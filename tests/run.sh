@@ -6,6 +6,7 @@ BUILD=${1:-build}
 shift
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2} OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
 export PANDAS_QUIET=1 PN_PANDAS="$(cd "$BUILD" && pwd)/pandas"
+export PN_PANDAS_HOOKS="$(cd "$BUILD" && pwd)/pandas-hooks"   # with the test hooks compiled in
 status=0
 passed=0 failed=0 skipped=0
 for runner in pn_tests pn_tests_f64; do

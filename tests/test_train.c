@@ -208,8 +208,8 @@ PN_TEST(train, resume_is_exact) {
 }
 
 PN_TEST(train, kill_during_checkpoint_then_resume_is_exact) {
-    const char *pandas = getenv("PN_PANDAS");
-    if (!pandas) { pn_test_skip(t, "PN_PANDAS not set (make test sets it)"); return; }
+    const char *pandas = getenv("PN_PANDAS_HOOKS");   /* the command with the kill hook */
+    if (!pandas) { pn_test_skip(t, "PN_PANDAS_HOOKS not set (make test sets it)"); return; }
     const char *dir = pn_test_tmp_path(t, "set");
     char cache[1700], a[1700], b[1700];
     snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));

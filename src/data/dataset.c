@@ -458,3 +458,33 @@ pn_status pn_dataset_override_splits(pn_dataset *d, const char *const lists[3], 
     pn_free(seen);
     return s;
 }
+
+pn_status pn_dataset_sequence_begin(pn_dataset *d, int si, const char *part, int nk,
+                                    pn_dataset_sequence **out) {
+    pn_dataset_subject *sub = &d->subjects[si];
+    pn_dataset_item *t = pn_realloc(sub->targets, (size_t)(sub->n_targets + nk) * sizeof *t);
+    if (t) sub->targets = t;
+    pn_dataset_sequence *q = pn_realloc(d->sequences, (size_t)(d->n_sequences + 1) * sizeof *q);
+    if (q) d->sequences = q;
+    if (!t || !q) return PN_ERR_NOMEM;
+    q = &d->sequences[d->n_sequences++];
+    memset(q, 0, sizeof *q);
+    q->subject = si;
+    size_t nl = strlen(sub->id) + strlen(part) + 2;
+    q->subject_id = pn_strdup(sub->id);
+    q->name = pn_malloc(nl);
+    q->frames = pn_calloc((size_t)nk + 1, sizeof *q->frames);
+    if (!q->subject_id || !q->name || !q->frames) return PN_ERR_NOMEM;
+    snprintf(q->name, nl, "%s-%s", sub->id, part);
+    *out = q;
+    return PN_OK;
+}
+
+pn_status pn_dataset_sequence_add_frame(pn_dataset_sequence *q, int nk, const char *file,
+                                        int target) {
+    int j = q->n_frames;
+    q->frames[j] = (pn_dataset_frame){pn_strdup(file), nk > 1 ? (double)j / (nk - 1) : 0.0, target};
+    if (!q->frames[j].file) return PN_ERR_NOMEM;
+    q->n_frames = j + 1;
+    return PN_OK;
+}

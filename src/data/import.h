@@ -15,6 +15,19 @@
 
 #include "data/dataset.h"
 
+/* ---- shared by the importers ------------------------------------------------------------ */
+
+/* Starts a ground-truth sequence named "<subject id>-<part>" (part: already free of '_') of nk
+ * frames for subject si of d: grows d->sequences by one and the subject's targets array by room
+ * for nk more items (not counted: the importer fills and counts them), and returns the new
+ * sequence in *q (frames allocated, n_frames 0).  Errors: PN_ERR_NOMEM (d stays consistent). */
+pn_status pn_dataset_sequence_begin(pn_dataset *d, int si, const char *part, int nk,
+                                    pn_dataset_sequence **q);
+/* Appends frame j = q->n_frames of nk: file (copied), t = j / (nk - 1) (0 when nk = 1), target
+ * index `target` of the subject.  Errors: PN_ERR_NOMEM. */
+pn_status pn_dataset_sequence_add_frame(pn_dataset_sequence *q, int nk, const char *file,
+                                        int target);
+
 /* ---- COMA: SRC/<subject>/<expression>/<frame>.ply --------------------------------------- */
 
 typedef struct pn_import_coma_options {

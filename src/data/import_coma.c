@@ -149,30 +149,16 @@ static pn_status open_subject(pn_dataset *d, const char *src, const char *subj,
         pn_free(pos);
         if (!(pos = pn_malloc_array((size_t)nfr, sizeof *pos))) { s = PN_ERR_NOMEM; goto fail; }
         int nk = select_frames(nfr, o->every, o->max_frames, pos);
-        pn_dataset_item *t = pn_realloc(sub->targets, (size_t)(sub->n_targets + nk) * sizeof *t);
-        pn_dataset_sequence *q = pn_realloc(d->sequences, (size_t)(d->n_sequences + 1) * sizeof *q);
-        if (t) sub->targets = t;
-        if (q) d->sequences = q;
-        if (!t || !q) { s = PN_ERR_NOMEM; goto fail; }
-        q = &d->sequences[d->n_sequences++];
-        memset(q, 0, sizeof *q);
-        q->subject = d->n_subjects - 1;
-        q->subject_id = pn_strdup(sub->id);
         char *es = sanitized(ex[e]);
-        size_t nl = strlen(sub->id) + (es ? strlen(es) : 0) + 2;
-        q->name = es ? pn_malloc(nl) : NULL;
-        if (q->name) snprintf(q->name, nl, "%s-%s", sub->id, es);
+        pn_dataset_sequence *q = NULL;
+        s = es ? pn_dataset_sequence_begin(d, d->n_subjects - 1, es, nk, &q) : PN_ERR_NOMEM;
         pn_free(es);
-        q->frames = pn_calloc((size_t)nk, sizeof *q->frames);
-        if (!q->subject_id || !q->name || !q->frames) { s = PN_ERR_NOMEM; goto fail; }
+        if (s != PN_OK) goto fail;
         for (int j = 0; j < nk; j++) {
             pn_dataset_item *it = &sub->targets[sub->n_targets++];   /* counted first: freed
                                                                         even when half made */
             PN_TRY(make_item(it, subj, ex[e], fr[pos[j]], sub->id));
-            q->frames[j] = (pn_dataset_frame){pn_strdup(it->path), nk > 1 ? (double)j / (nk - 1) : 0.0,
-                                              sub->n_targets - 1};
-            q->n_frames = j + 1;
-            if (!q->frames[j].file) { s = PN_ERR_NOMEM; goto fail; }
+            PN_TRY(pn_dataset_sequence_add_frame(q, nk, it->path, sub->n_targets - 1));
         }
         pn_name_list_free(fr, nfr);
         fr = NULL;

@@ -242,32 +242,18 @@ static pn_status open_file(pn_dataset *d, const char *path, const pn_import_dfau
         }
         int n = o->first > 0 && o->first < T ? o->first : T;
         int nk = o->frames > 0 && o->frames < n ? o->frames : n;
-        pn_dataset_item *t = pn_realloc(sub->targets, (size_t)(sub->n_targets + nk) * sizeof *t);
-        pn_dataset_sequence *q = pn_realloc(d->sequences, (size_t)(d->n_sequences + 1) * sizeof *q);
-        if (t) sub->targets = t;
-        if (q) d->sequences = q;
-        if (!t || !q) { s = PN_ERR_NOMEM; goto fail; }
-        q = &d->sequences[d->n_sequences++];
-        memset(q, 0, sizeof *q);
-        q->subject = si;
         char *sq = dash(seq);
-        size_t ql = strlen(sid) + (sq ? strlen(sq) : 0) + 2;
-        q->name = sq ? pn_malloc(ql) : NULL;
-        if (q->name) snprintf(q->name, ql, "%s-%s", sid, sq);
+        pn_dataset_sequence *q = NULL;
+        s = sq ? pn_dataset_sequence_begin(d, si, sq, nk, &q) : PN_ERR_NOMEM;
         pn_free(sq);
-        q->subject_id = pn_strdup(sid);
-        q->frames = pn_calloc((size_t)nk, sizeof *q->frames);
-        if (!q->name || !q->subject_id || !q->frames) { s = PN_ERR_NOMEM; goto fail; }
+        if (s != PN_OK) goto fail;
         for (int k = 0; k < nk; k++) {
             int fr = (int)((long long)k * n / nk);
             pn_dataset_item *it = &sub->targets[sub->n_targets];
             memset(it, 0, sizeof *it);
             sub->n_targets++;
             PN_TRY(set_item(it, path, nm, fr, sid, seq));
-            q->frames[k] = (pn_dataset_frame){pn_strdup(it->name), nk > 1 ? (double)k / (nk - 1) : 0.0,
-                                              sub->n_targets - 1};
-            q->n_frames = k + 1;
-            if (!q->frames[k].file) { s = PN_ERR_NOMEM; goto fail; }
+            PN_TRY(pn_dataset_sequence_add_frame(q, nk, it->name, sub->n_targets - 1));
         }
     }
 fail:

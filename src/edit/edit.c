@@ -74,32 +74,6 @@ pn_status pn_edit_code(pn_edit *e, const pn_mesh *Y, const pn_operators *opY, pn
     return s;
 }
 
-/* V <- V + t per component so that sum_v w_v (V_v - X_v) = 0 (uniform weights where w is NULL
- * or sums to 0 on the component).  acc: 8 ncomp scratch. */
-static void anchor(const pn_edit *e, const double *w, double *V) {
-    const pn_poisson *P = &e->op->poisson;
-    const int nc = P->ncomp, nv = e->nv;
-    const double *X = e->X->V;
-    double *acc = e->acc, *accu = acc + 3L * nc, *ws = acc + 6L * nc, *wu = acc + 7L * nc;
-    memset(acc, 0, 8 * (size_t)nc * sizeof *acc);
-    for (int v = 0; v < nv; v++) {
-        int c = P->comp[v];
-        double wv = w ? w[v] : 1.0;
-        for (int k = 0; k < 3; k++) {
-            double d = X[3 * v + k] - V[3 * v + k];
-            acc[3 * c + k] += wv * d;
-            accu[3 * c + k] += d;
-        }
-        ws[c] += wv;
-        wu[c] += 1;
-    }
-    for (int v = 0; v < nv; v++) {
-        int c = P->comp[v];
-        for (int k = 0; k < 3; k++)
-            V[3 * v + k] += ws[c] > 0 ? acc[3 * c + k] / ws[c] : accu[3 * c + k] / wu[c];
-    }
-}
-
 pn_status pn_edit_decode(pn_edit *e, const pn_real *Z, const double *w, pn_edit_mode mode,
                          double *V) {
     pn_status s;
@@ -119,7 +93,7 @@ pn_status pn_edit_decode(pn_edit *e, const pn_real *Z, const double *w, pn_edit_
     /* a zero difference keeps X bit for bit: skip the anchor then */
     int moved = 0;
     for (long i = 0; i < 3L * e->nv && !moved; i++) moved = V[i] != X[i];
-    if (moved) anchor(e, w, V);
+    if (moved) pn_poisson_anchor(&e->op->poisson, X, w, V, e->acc);
     e->t_decode = pn_now() - t0;
     return PN_OK;
 }

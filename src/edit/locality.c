@@ -4,6 +4,7 @@
  * the report itself is described in locality.h.  Shapes: nv, nf of X; V nv x 3.
  */
 #include "edit/locality.h"
+#include "core/vec3.h"
 #include "edit/mask.h"
 
 #include <math.h>
@@ -109,14 +110,8 @@ double pn_edit_mean_edge_length(const pn_mesh *X) {
 }
 
 static void face_normal(const double *V, const int32_t *f, double n[3]) {
-    const double *a = V + 3 * f[0], *b = V + 3 * f[1], *c = V + 3 * f[2];
-    double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-    double v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-    n[0] = u[1] * v[2] - u[2] * v[1];
-    n[1] = u[2] * v[0] - u[0] * v[2];
-    n[2] = u[0] * v[1] - u[1] * v[0];
-    double l = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    if (l > 0) { n[0] /= l; n[1] /= l; n[2] /= l; }
+    pn_vec3_tri_cross(V + 3 * f[0], V + 3 * f[1], V + 3 * f[2], n);
+    pn_vec3_normalize(n);
 }
 
 static double angle_deg(const double *a, const double *b) {

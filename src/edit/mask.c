@@ -316,16 +316,6 @@ pn_status pn_mask_grow(const pn_mesh *X, const double *m, double d, double *out)
     return s;
 }
 
-static double face_area(const pn_mesh *X, int t) {
-    const double *a = X->V + 3 * X->F[3 * t], *b = X->V + 3 * X->F[3 * t + 1],
-                 *c = X->V + 3 * X->F[3 * t + 2];
-    double u[3], v[3];
-    for (int k = 0; k < 3; k++) { u[k] = b[k] - a[k]; v[k] = c[k] - a[k]; }
-    double x = u[1] * v[2] - u[2] * v[1], y = u[2] * v[0] - u[0] * v[2],
-           z = u[0] * v[1] - u[1] * v[0];
-    return 0.5 * sqrt(x * x + y * y + z * z);
-}
-
 pn_status pn_mask_soften(const pn_mesh *X, const double *m, double h, double *out) {
     PN_ASSERT(h > 0);
     const int nv = X->nv, nf = X->nf;
@@ -338,7 +328,7 @@ pn_status pn_mask_soften(const pn_mesh *X, const double *m, double h, double *ou
     double *val = NULL;
     if (!mass || !u || !aw) { s = PN_ERR_NOMEM; goto fail; }
     for (int t = 0; t < nf; t++) {
-        double a = face_area(X, t);
+        double a = pn_face_area_of(X, t);
         for (int c = 0; c < 3; c++) {
             u[X->F[3 * t + c]] += a * m[t];
             aw[X->F[3 * t + c]] += a;

@@ -5,6 +5,7 @@
  * Shape legend: nv vertices, nf faces; triplets 12 per face + nv diagonal placeholders.
  */
 #include "geom/cotan.h"
+#include "core/vec3.h"
 
 #include "geom/frames.h"
 
@@ -33,12 +34,11 @@ pn_status pn_cotan_laplacian(pn_csr *L, const pn_mesh *m) {
             if (!deg) {
                 const double *xk = m->V + 3 * (size_t)vk, *xi = m->V + 3 * (size_t)vi,
                              *xj = m->V + 3 * (size_t)vj;
-                double a[3] = {xi[0] - xk[0], xi[1] - xk[1], xi[2] - xk[2]};
-                double b[3] = {xj[0] - xk[0], xj[1] - xk[1], xj[2] - xk[2]};
-                double c[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                               a[0] * b[1] - a[1] * b[0]};
-                w = 0.5 * (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) /
-                    sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+                double a[3], b[3], c[3];
+                pn_vec3_sub(xi, xk, a);
+                pn_vec3_sub(xj, xk, b);
+                pn_vec3_cross(a, b, c);
+                w = 0.5 * pn_vec3_dot(a, b) / pn_vec3_norm(c);
             }
             ri[t] = vi;
             ci[t] = vi;

@@ -5,17 +5,12 @@
  * Shape legend: nv, nf; G 3nf x nv; J nf x 9; basis nf x 9; JR nf x 6.
  */
 #include "geom/face_grad.h"
+#include "core/vec3.h"
 
 #include "geom/frames.h"
 
 #include <math.h>
 #include <string.h>
-
-static void cross(const double *a, const double *b, double *c) {
-    c[0] = a[1] * b[2] - a[2] * b[1];
-    c[1] = a[2] * b[0] - a[0] * b[2];
-    c[2] = a[0] * b[1] - a[1] * b[0];
-}
 
 pn_status pn_face_grad(pn_csr *G, double *dblarea, const pn_mesh *m) {
     memset(G, 0, sizeof *G);
@@ -39,13 +34,13 @@ pn_status pn_face_grad(pn_csr *G, double *dblarea, const pn_mesh *m) {
                 e1[d] = x[1][d] - x[0][d];
                 e2[d] = x[2][d] - x[0][d];
             }
-            cross(e1, e2, N);
+            pn_vec3_cross(e1, e2, N);
             da = sqrt(N[0] * N[0] + N[1] * N[1] + N[2] * N[2]);
             double nh[3] = {N[0] / da, N[1] / da, N[2] / da};
             for (int k = 0; k < 3; k++) { /* opposite edge x_{k+2} - x_{k+1} */
                 const double *p = x[(k + 1) % 3], *q = x[(k + 2) % 3];
                 double e[3] = {q[0] - p[0], q[1] - p[1], q[2] - p[2]};
-                cross(nh, e, g[k]);
+                pn_vec3_cross(nh, e, g[k]);
                 for (int d = 0; d < 3; d++) g[k][d] /= da;
             }
         }
@@ -94,14 +89,14 @@ void pn_face_local_basis(const pn_mesh *m, double *basis) {
         double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
         double e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
         double n[3];
-        cross(e1, e2, n);
+        pn_vec3_cross(e1, e2, n);
         double l1 = sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
         double ln = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
         for (int d = 0; d < 3; d++) {
             B[d] = e1[d] / l1;
             B[6 + d] = n[d] / ln;
         }
-        cross(B + 6, B, B + 3); /* b2 = b3 x b1 */
+        pn_vec3_cross(B + 6, B, B + 3); /* b2 = b3 x b1 */
     }
 }
 

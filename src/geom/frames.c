@@ -4,40 +4,23 @@
  * unit normals c_f/|c_f|; frame rows bX, bY = n x bX, n.  Shape legend: V nv x 3, F nf x 3.
  */
 #include "geom/frames.h"
+#include "mesh/mesh.h"
+#include "core/vec3.h"
 
 #include <math.h>
 #include <string.h>
 
-static void face_cross(const pn_mesh *m, int f, double c[3], double *emax2) {
-    const double *a = m->V + 3 * (size_t)m->F[3 * f], *b = m->V + 3 * (size_t)m->F[3 * f + 1],
-                 *d = m->V + 3 * (size_t)m->F[3 * f + 2];
-    double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-    double e2[3] = {d[0] - a[0], d[1] - a[1], d[2] - a[2]};
-    c[0] = e1[1] * e2[2] - e1[2] * e2[1];
-    c[1] = e1[2] * e2[0] - e1[0] * e2[2];
-    c[2] = e1[0] * e2[1] - e1[1] * e2[0];
-    if (emax2) {
-        double e3[3] = {d[0] - b[0], d[1] - b[1], d[2] - b[2]};
-        double l1 = e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2];
-        double l2 = e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2];
-        double l3 = e3[0] * e3[0] + e3[1] * e3[1] + e3[2] * e3[2];
-        *emax2 = fmax(l1, fmax(l2, l3));
-    }
-}
-
-static double norm3(const double *v) { return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
-
 int pn_face_is_degenerate(const pn_mesh *m, int f) {
     double c[3], e2;
-    face_cross(m, f, c, &e2);
-    return !(norm3(c) > 1e-12 * e2);
+    pn_face_cross(m, f, c, &e2);
+    return !(pn_vec3_norm(c) > 1e-12 * e2);
 }
 
 void pn_face_areas(const pn_mesh *m, double *area) {
     for (int f = 0; f < m->nf; f++) {
         double c[3], e2;
-        face_cross(m, f, c, &e2);
-        double n = norm3(c);
+        pn_face_cross(m, f, c, &e2);
+        double n = pn_vec3_norm(c);
         area[f] = n > 1e-12 * e2 ? 0.5 * n : 0.0;
     }
 }
@@ -45,8 +28,8 @@ void pn_face_areas(const pn_mesh *m, double *area) {
 void pn_face_normals(const pn_mesh *m, double *N) {
     for (int f = 0; f < m->nf; f++) {
         double c[3];
-        face_cross(m, f, c, NULL);
-        double s = 1.0 / (norm3(c) + 1e-6);
+        pn_face_cross(m, f, c, NULL);
+        double s = 1.0 / (pn_vec3_norm(c) + 1e-6);
         for (int d = 0; d < 3; d++) N[3 * f + d] = c[d] * s;
     }
 }
@@ -55,15 +38,15 @@ void pn_vertex_normals(const pn_mesh *m, double *N) {
     memset(N, 0, (size_t)m->nv * 3 * sizeof *N);
     for (int f = 0; f < m->nf; f++) {
         double c[3];
-        face_cross(m, f, c, NULL);
-        double n = norm3(c);
+        pn_face_cross(m, f, c, NULL);
+        double n = pn_vec3_norm(c);
         if (!(n > 0)) continue; /* zero cross product: no direction to add */
         for (int k = 0; k < 3; k++)
             for (int d = 0; d < 3; d++) N[3 * (size_t)m->F[3 * f + k] + d] += c[d] / n;
     }
     for (int v = 0; v < m->nv; v++) {
         double *n = N + 3 * (size_t)v;
-        double l = norm3(n);
+        double l = pn_vec3_norm(n);
         if (!(l > 1e-10)) { /* isolated vertex or cancelling fan: deterministic fallback */
             n[0] = 0;
             n[1] = 0;
@@ -85,14 +68,12 @@ void pn_vertex_frames(const double *normals, int nv, double *frames) {
         }
         double dot = a[0] * n[0] + a[1] * n[1] + a[2] * n[2];
         double bx[3] = {a[0] - dot * n[0], a[1] - dot * n[1], a[2] - dot * n[2]};
-        double s = 1.0 / (norm3(bx) + 1e-6);
+        double s = 1.0 / (pn_vec3_norm(bx) + 1e-6);
         for (int d = 0; d < 3; d++) bx[d] *= s;
         fr[0] = bx[0];
         fr[1] = bx[1];
         fr[2] = bx[2];
-        fr[3] = n[1] * bx[2] - n[2] * bx[1]; /* bY = n x bX */
-        fr[4] = n[2] * bx[0] - n[0] * bx[2];
-        fr[5] = n[0] * bx[1] - n[1] * bx[0];
+        pn_vec3_cross(n, bx, fr + 3); /* bY = n x bX */
         fr[6] = n[0];
         fr[7] = n[1];
         fr[8] = n[2];

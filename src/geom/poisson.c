@@ -284,3 +284,26 @@ pn_status pn_poisson_solve_pinned_adjoint(const pn_poisson *P, const double *dU,
                                           int B) {
     return adjoint_impl(P, dU, dJ, B, 0);
 }
+
+void pn_poisson_anchor(const pn_poisson *P, const double *X, const double *w, double *V,
+                       double *acc) {
+    const int nc = P->ncomp, nv = P->nv;
+    double *accu = acc + 3L * nc, *wsum = acc + 6L * nc, *wuni = acc + 7L * nc;
+    memset(acc, 0, 8 * (size_t)nc * sizeof *acc);
+    for (int v = 0; v < nv; v++) {
+        int c = P->comp[v];
+        double wv = w ? w[v] : 1.0;
+        for (int k = 0; k < 3; k++) {
+            double d = X[3 * v + k] - V[3 * v + k];
+            acc[3 * c + k] += wv * d;
+            accu[3 * c + k] += d;
+        }
+        wsum[c] += wv;
+        wuni[c] += 1;
+    }
+    for (int v = 0; v < nv; v++) {
+        int c = P->comp[v];
+        for (int k = 0; k < 3; k++)
+            V[3 * v + k] += wsum[c] > 0 ? acc[3 * c + k] / wsum[c] : accu[3 * c + k] / wuni[c];
+    }
+}

@@ -60,6 +60,15 @@ pn_status pn_poisson_solve_adjoint(const pn_poisson *P, const double *dU, double
 pn_status pn_poisson_solve_pinned(const pn_poisson *P, const double *J, double *U, int B);
 pn_status pn_poisson_solve_pinned_adjoint(const pn_poisson *P, const double *dU, double *dJ, int B);
 
+/* The translation anchor (DESIGN D4): V (nv x 3) += t_c on each connected component c, with
+ * t_c = sum_v w_v (X_v - V_v) / sum_v w_v over the component's vertices, so that the weighted
+ * mean displacement from X is zero; a component whose weights sum to 0 (w NULL: all weights 1)
+ * takes the uniform weights (its centroid matches X's).  X: nv x 3; w: nv or NULL;
+ * acc: caller's scratch of 8 ncomp doubles.  The one implementation behind decoding (model) and
+ * residual editing (edit). */
+void pn_poisson_anchor(const pn_poisson *P, const double *X, const double *w, double *V,
+                       double *acc);
+
 /* The right-hand side alone: b (nv x 3, overwritten) = G^T M_F vec(J) for one field J (nf x 9).
  * Exposed for tests and diagnostics. */
 void pn_poisson_rhs(const pn_poisson *P, const double *J, double *b);

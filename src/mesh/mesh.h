@@ -62,6 +62,10 @@ pn_status pn_mesh_topology_compute(pn_mesh_topology *t, const pn_mesh *m);
 
 /* Area of face f (half the norm of the cross product of two edges). */
 double pn_face_area_of(const pn_mesh *m, int f);
+/* c = (V[b] - V[a]) x (V[c] - V[a]) for face f = (a, b, c): its normal times twice its area; and,
+ * when emax2 is not NULL, the squared length of its longest edge.  The one face-cross routine
+ * behind face areas, normals and degeneracy tests (geom/frames.h). */
+void pn_face_cross(const pn_mesh *m, int f, double c[3], double *emax2);
 
 /* ---- registered sets ---------------------------------------------------------------------- */
 

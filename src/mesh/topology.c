@@ -10,6 +10,7 @@
  * chi_c = V_c - E_c + F_c and b_c its boundary loops.
  */
 #include "mesh/mesh.h"
+#include "core/vec3.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -49,13 +50,23 @@ static int cmp_spoke(const void *x, const void *y) {
     return (a->corner > b->corner) - (a->corner < b->corner);
 }
 
+void pn_face_cross(const pn_mesh *m, int f, double c[3], double *emax2) {
+    const double *a = m->V + 3 * (size_t)m->F[3 * f], *b = m->V + 3 * (size_t)m->F[3 * f + 1],
+                 *d = m->V + 3 * (size_t)m->F[3 * f + 2];
+    pn_vec3_tri_cross(a, b, d, c);
+    if (emax2) {
+        double e1[3], e2[3], e3[3];
+        pn_vec3_sub(b, a, e1);
+        pn_vec3_sub(d, a, e2);
+        pn_vec3_sub(d, b, e3);
+        *emax2 = fmax(pn_vec3_dot(e1, e1), fmax(pn_vec3_dot(e2, e2), pn_vec3_dot(e3, e3)));
+    }
+}
+
 double pn_face_area_of(const pn_mesh *m, int f) {
-    const double *a = m->V + 3 * m->F[3 * f], *b = m->V + 3 * m->F[3 * f + 1],
-                 *c = m->V + 3 * m->F[3 * f + 2];
-    double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-    double w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-    double x = u[1] * w[2] - u[2] * w[1], y = u[2] * w[0] - u[0] * w[2], z = u[0] * w[1] - u[1] * w[0];
-    return 0.5 * sqrt(x * x + y * y + z * z);
+    double c[3];
+    pn_face_cross(m, f, c, NULL);
+    return 0.5 * pn_vec3_norm(c);
 }
 
 static double dist(const double *a, const double *b) {

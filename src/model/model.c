@@ -5,6 +5,7 @@
  * differentiates.  Derivations: docs/math.md, "PaNDaS model".
  */
 #include "model/model.h"
+#include "core/vec3.h"
 #include "nn/act.h"
 #include "nn/groupnorm.h"
 #include "nn/linear.h"
@@ -208,7 +209,7 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
     GET(ws->ga, (long)nf * w, R); GET(ws->gb, (long)nf * w, R);
     GET(ws->J, (long)nf * 9, D); GET(ws->dJ, (long)nf * 9, D);
     GET(ws->U, (long)nv * 3, D); GET(ws->dU, (long)nv * 3, D); GET(ws->Yc, (long)nv * 3, D);
-    GET(ws->cacc, (long)nv * 6, D);   /* also the anchor sums (6 ncomp <= 6 nv) */
+    GET(ws->cacc, (long)nv * 6, D);   /* per-component sums: centring (3 ncomp), anchor (8 ncomp) */
     GET(ws->active, nf, sizeof(int));
 #undef GET
     if (!ok) {
@@ -265,12 +266,6 @@ static void decoder_backward(pn_model *M, pn_model_ws *ws, int nf) {
 
 /* ---- losses --------------------------------------------------------------------------------- */
 
-static void cross(const double *a, const double *b, double *c) {
-    c[0] = a[1] * b[2] - a[2] * b[1];
-    c[1] = a[2] * b[0] - a[0] * b[2];
-    c[2] = a[0] * b[1] - a[1] * b[0];
-}
-
 /* Normal loss (1/nf) sum_t (1 - nY.nJ); adds weight * its gradient to dJ.  Returns the loss. */
 static double normal_loss(const pn_operators *op, const int32_t *F, const double *Y,
                           const double *J, double *dJ, double weight, int nf) {
@@ -282,11 +277,11 @@ static double normal_loss(const pn_operators *op, const int32_t *F, const double
             a[i] = Jt[3 * i] * b1[0] + Jt[3 * i + 1] * b1[1] + Jt[3 * i + 2] * b1[2];   /* J b1 */
             b[i] = Jt[3 * i] * b2[0] + Jt[3 * i + 1] * b2[1] + Jt[3 * i + 2] * b2[2];   /* J b2 */
         }
-        cross(a, b, c);
+        pn_vec3_cross(a, b, c);
         double nc = sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) + 1e-12;
         const double *ya = Y + 3 * F[3 * t], *yb = Y + 3 * F[3 * t + 1], *yc = Y + 3 * F[3 * t + 2];
         for (int i = 0; i < 3; i++) { e1[i] = yb[i] - ya[i]; e2[i] = yc[i] - ya[i]; }
-        cross(e1, e2, cy);
+        pn_vec3_cross(e1, e2, cy);
         double ny = sqrt(cy[0] * cy[0] + cy[1] * cy[1] + cy[2] * cy[2]) + 1e-12;
         double n[3] = {c[0] / nc, c[1] / nc, c[2] / nc}, y[3] = {cy[0] / ny, cy[1] / ny, cy[2] / ny};
         double dot = n[0] * y[0] + n[1] * y[1] + n[2] * y[2];
@@ -295,8 +290,8 @@ static double normal_loss(const pn_operators *op, const int32_t *F, const double
         /* dL/dc = -(y - (n.y) n) / nc;  dL/da = b x g;  dL/db = g x a;  J b1 = a, J b2 = b */
         double gc[3], da[3], db[3];
         for (int i = 0; i < 3; i++) gc[i] = -(y[i] - dot * n[i]) / nc * weight / nf;
-        cross(b, gc, da);
-        cross(gc, a, db);
+        pn_vec3_cross(b, gc, da);
+        pn_vec3_cross(gc, a, db);
         for (int i = 0; i < 3; i++)
             for (int j = 0; j < 3; j++) dJ[9L * t + 3 * i + j] += da[i] * b1[j] + db[i] * b2[j];
     }
@@ -546,30 +541,7 @@ pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src
     if (J_out) memcpy(J_out, J, 9L * nf * sizeof *J_out);
     const pn_poisson *P = &src->op->poisson;
     if ((st = pn_poisson_solve(P, J, ws->U, 1)) != PN_OK) return st;
-    /* anchor (D4): per component c, t_c = sum_v w_v (X_v - U_v) / sum_v w_v; a component whose
-     * weights sum to 0 (nothing of it anchored) uses the uniform weights (its centroid). */
-    const double *X = src->mesh->V;
-    const int nc = P->ncomp;
-    double *acc = ws->cacc, *accu = ws->cacc + 3L * nc, *wsum = ws->Yc, *wsu = ws->Yc + nc;
-    memset(ws->cacc, 0, sizeof(double) * 6 * (size_t)nc);
-    memset(ws->Yc, 0, sizeof(double) * 2 * (size_t)nc);
-    for (int v = 0; v < nv; v++) {
-        int c = P->comp[v];
-        double wv = w ? w[v] : 1.0;
-        for (int k = 0; k < 3; k++) {
-            double d = X[3 * v + k] - ws->U[3 * v + k];
-            acc[3 * c + k] += wv * d;
-            accu[3 * c + k] += d;
-        }
-        wsum[c] += wv;
-        wsu[c] += 1;
-    }
-    for (int v = 0; v < nv; v++) {
-        int c = P->comp[v];
-        int weighted = wsum[c] > 0;
-        for (int k = 0; k < 3; k++)
-            V[3 * v + k] = ws->U[3 * v + k] + (weighted ? acc[3 * c + k] / wsum[c]
-                                                        : accu[3 * c + k] / wsu[c]);
-    }
+    memcpy(V, ws->U, 3L * nv * sizeof *V);
+    pn_poisson_anchor(P, src->mesh->V, w, V, ws->cacc);   /* 8 ncomp <= 6 nv doubles */
     return PN_OK;
 }

@@ -111,7 +111,7 @@ typedef struct pn_model_ws {
     pn_real *ga, *gb;                /* nf x max width: backward scratch */
     double  *J, *dJ;                 /* nf x 9 */
     double  *U, *dU, *Yc;            /* nv x 3 */
-    double  *cacc;                   /* 6 nv: per-component sums (Yc doubles as 2 ncomp) */
+    double  *cacc;                   /* 6 nv: per-component sums (centring, anchor) */
     int     *active;                 /* nf: faces a decode runs the decoder on */
     const struct pn_model_mesh *src; /* step in progress: its source (borrowed), B, targets done */
     int      B, done;

@@ -38,31 +38,14 @@ static pn_status sparse_from_csr(pn_nn_sparse *A, const pn_csr *S, const char *w
     return PN_OK;
 }
 
-static pn_status sparse_transpose(pn_nn_sparse *T, const pn_nn_sparse *A) {
-    memset(T, 0, sizeof *T);
-    T->rows = A->cols;
-    T->cols = A->rows;
-    T->nnz = A->nnz;
-    T->rowptr = pn_calloc((size_t)T->rows + 1, sizeof *T->rowptr);
-    T->col = pn_malloc_array((size_t)A->nnz + 1, sizeof *T->col);
-    T->val = pn_malloc_array((size_t)A->nnz + 1, sizeof *T->val);
-    long *next = pn_malloc_array((size_t)T->rows + 1, sizeof *next);
-    if (!T->rowptr || !T->col || !T->val || !next) {
-        pn_free(next);
-        sparse_free(T);
-        return PN_ERR_NOMEM;
-    }
-    for (long k = 0; k < A->nnz; k++) T->rowptr[A->col[k] + 1]++;
-    for (int r = 0; r < T->rows; r++) T->rowptr[r + 1] += T->rowptr[r];
-    memcpy(next, T->rowptr, (size_t)T->rows * sizeof *next);
-    for (int i = 0; i < A->rows; i++) /* rows in order: columns of T stay sorted */
-        for (long k = A->rowptr[i]; k < A->rowptr[i + 1]; k++) {
-            long d = next[A->col[k]]++;
-            T->col[d] = i;
-            T->val[d] = A->val[k];
-        }
-    pn_free(next);
-    return PN_OK;
+/* T = S^T converted like sparse_from_csr (the transpose itself: pn_csr_transpose). */
+static pn_status sparse_from_csr_transposed(pn_nn_sparse *T, const pn_csr *S, const char *what) {
+    pn_csr St;
+    pn_status s = pn_csr_transpose(&St, S);
+    if (s != PN_OK) { memset(T, 0, sizeof *T); return s; }
+    s = sparse_from_csr(T, &St, what);
+    pn_csr_free(&St);
+    return s;
 }
 
 pn_status pn_nn_ops_init(pn_nn_ops *o, int nv, int K, const double *evals, const double *evecs,
@@ -114,8 +97,8 @@ pn_status pn_nn_ops_init(pn_nn_ops *o, int nv, int K, const double *evals, const
     }
     PN_TRY(sparse_from_csr(&o->gx, gradX, "operators: gradX"));
     PN_TRY(sparse_from_csr(&o->gy, gradY, "operators: gradY"));
-    PN_TRY(sparse_transpose(&o->gxT, &o->gx));
-    PN_TRY(sparse_transpose(&o->gyT, &o->gy));
+    PN_TRY(sparse_from_csr_transposed(&o->gxT, gradX, "operators: gradX"));
+    PN_TRY(sparse_from_csr_transposed(&o->gyT, gradY, "operators: gradY"));
     if (nf > 0) {
         o->F = pn_malloc_array((size_t)nf * 3, sizeof *o->F);
         if (!o->F) {

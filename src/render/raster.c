@@ -10,6 +10,7 @@
  * (16, halved while a band would exceed 2^21 samples: it depends on w and s only).
  */
 #include "render/render.h"
+#include "core/vec3.h"
 
 #include <float.h>
 #include <math.h>
@@ -22,17 +23,6 @@
 
 #define BAND 16                 /* pixel rows per band (the unit of parallel, deterministic work) */
 #define BAND_MAX_SAMPLES (1 << 21)   /* bounds the per-thread buffers (about 37 bytes a sample) */
-
-static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-static void cross3(double *c, const double *a, const double *b) {
-    c[0] = a[1] * b[2] - a[2] * b[1];
-    c[1] = a[2] * b[0] - a[0] * b[2];
-    c[2] = a[0] * b[1] - a[1] * b[0];
-}
-static void normalize3(double *a) {
-    double n = sqrt(dot3(a, a));
-    if (n > 0) { a[0] /= n; a[1] /= n; a[2] /= n; }
-}
 
 /* World axes (right r, up u, front f) for the options' up axis; see render.h. */
 static void world_axes(const pn_render_opts *o, double r[3], double u[3], double f[3]) {
@@ -56,9 +46,9 @@ void pn_render_camera_fit(pn_render_camera *cam, const pn_render_item *items, in
         cam->back[k] = cos(el) * (sin(az) * r[k] + cos(az) * f[k]) + sin(el) * u[k];
         cam->right[k] = cos(az) * r[k] - sin(az) * f[k];
     }
-    normalize3(cam->back);
-    normalize3(cam->right);
-    cross3(cam->up, cam->back, cam->right);
+    pn_vec3_normalize(cam->back);
+    pn_vec3_normalize(cam->right);
+    pn_vec3_cross(cam->back, cam->right, cam->up);
     cam->fov_deg = o->fov_deg;
     cam->w = w;
     cam->h = h;
@@ -69,7 +59,7 @@ void pn_render_camera_fit(pn_render_camera *cam, const pn_render_item *items, in
         PN_ASSERT(m && m->nv >= 1);
         for (int i = 0; i < m->nv; i++) {
             const double *p = m->V + 3 * i;
-            double c[3] = {dot3(p, cam->right), dot3(p, cam->up), dot3(p, cam->back)};
+            double c[3] = {pn_vec3_dot(p, cam->right), pn_vec3_dot(p, cam->up), pn_vec3_dot(p, cam->back)};
             for (int k = 0; k < 3; k++) { if (c[k] < lo[k]) lo[k] = c[k]; if (c[k] > hi[k]) hi[k] = c[k]; }
         }
     }
@@ -98,8 +88,8 @@ void pn_render_camera_fit(pn_render_camera *cam, const pn_render_item *items, in
             const pn_mesh *m = items[it].mesh;
             for (int i = 0; i < m->nv; i++) {
                 const double *p = m->V + 3 * i;
-                double xc = dot3(p, cam->right) - mid[0], yc = dot3(p, cam->up) - mid[1];
-                double zc = dot3(p, cam->back) - mid[2];
+                double xc = pn_vec3_dot(p, cam->right) - mid[0], yc = pn_vec3_dot(p, cam->up) - mid[1];
+                double zc = pn_vec3_dot(p, cam->back) - mid[2];
                 double need = zc + fmax(fabs(xc) / tx, fabs(yc) / ty);
                 if (need > D) D = need;
             }
@@ -114,10 +104,10 @@ void pn_render_camera_ortho(pn_render_camera *cam, const double center[3],
     PN_ASSERT(half_h > 0 && w >= 1 && h >= 1);
     memset(cam, 0, sizeof *cam);
     memcpy(cam->back, back_dir, sizeof cam->back);
-    normalize3(cam->back);
-    cross3(cam->right, up_hint, cam->back);
-    normalize3(cam->right);
-    cross3(cam->up, cam->back, cam->right);
+    pn_vec3_normalize(cam->back);
+    pn_vec3_cross(up_hint, cam->back, cam->right);
+    pn_vec3_normalize(cam->right);
+    pn_vec3_cross(cam->back, cam->right, cam->up);
     memcpy(cam->eye, center, sizeof cam->eye);
     cam->fov_deg = 0;
     cam->half_h = half_h;
@@ -128,7 +118,7 @@ void pn_render_camera_ortho(pn_render_camera *cam, const double center[3],
 int pn_render_camera_project(const pn_render_camera *cam, const double p[3], double *x,
                              double *y, double *depth) {
     double q[3] = {p[0] - cam->eye[0], p[1] - cam->eye[1], p[2] - cam->eye[2]};
-    double xc = dot3(q, cam->right), yc = dot3(q, cam->up), zd = -dot3(q, cam->back);
+    double xc = pn_vec3_dot(q, cam->right), yc = pn_vec3_dot(q, cam->up), zd = -pn_vec3_dot(q, cam->back);
     double aspect = (double)cam->w / cam->h, xn, yn;
     *depth = zd;
     if (cam->fov_deg > 0) {
@@ -213,17 +203,17 @@ static pn_status prep_init(prep *p, const pn_render_item *item, const pn_render_
         const double *a = m->V + 3 * t[0], *b = m->V + 3 * t[1], *c = m->V + 3 * t[2];
         double e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
         double e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]}, nw[3];
-        cross3(nw, e1, e2);
+        pn_vec3_cross(e1, e2, nw);
         for (int k = 0; k < 3; k++)
             for (int j = 0; j < 3; j++) p->vn[3 * t[k] + j] += nw[j];
-        double nc[3] = {dot3(nw, cam->right), dot3(nw, cam->up), dot3(nw, cam->back)};
-        normalize3(nc);
+        double nc[3] = {pn_vec3_dot(nw, cam->right), pn_vec3_dot(nw, cam->up), pn_vec3_dot(nw, cam->back)};
+        pn_vec3_normalize(nc);
         memcpy(p->fn + 3 * f, nc, sizeof nc);
     }
     for (int i = 0; i < nv; i++) {
         double *v = p->vn + 3 * i;
-        double nc[3] = {dot3(v, cam->right), dot3(v, cam->up), dot3(v, cam->back)};
-        normalize3(nc);
+        double nc[3] = {pn_vec3_dot(v, cam->right), pn_vec3_dot(v, cam->up), pn_vec3_dot(v, cam->back)};
+        pn_vec3_normalize(nc);
         memcpy(v, nc, sizeof nc);
     }
     double span = hi - lo;
@@ -294,12 +284,12 @@ static void shade(uint8_t out[3], const prep *p, const pn_mesh *m, int f, const 
         for (int k = 0; k < 3; k++)
             n[k] = pc[0] * p->vn[3 * t[0] + k] + pc[1] * p->vn[3 * t[1] + k] +
                    pc[2] * p->vn[3 * t[2] + k];
-        if (dot3(n, n) < 1e-24) memcpy(n, p->fn + 3 * f, sizeof n);
-        normalize3(n);
+        if (pn_vec3_dot(n, n) < 1e-24) memcpy(n, p->fn + 3 * f, sizeof n);
+        pn_vec3_normalize(n);
     }
     if (!front) for (int k = 0; k < 3; k++) n[k] = -n[k];
-    double I = o->ambient + o->diffuse * max0(dot3(n, l));
-    double nh = dot3(n, hv);
+    double I = o->ambient + o->diffuse * max0(pn_vec3_dot(n, l));
+    double nh = pn_vec3_dot(n, hv);
     /* below nh_cut the highlight adds less than half a count: skip pow (most samples) */
     double sp = o->specular > 0 && nh > nh_cut ? 255 * o->specular * pow(nh, o->shininess) : 0;
     for (int k = 0; k < 3; k++) out[k] = clamp8(c[k] * I + sp);
@@ -440,9 +430,9 @@ pn_status pn_render_scene(pn_image *im, const pn_render_item *items, int n,
         }
     }
     double l[3] = {o->light_dir[0], o->light_dir[1], o->light_dir[2]};
-    normalize3(l);
+    pn_vec3_normalize(l);
     double hv[3] = {l[0], l[1], l[2] + 1};
-    normalize3(hv);
+    pn_vec3_normalize(hv);
     /* 255 specular nh^p < 1/2  <=>  nh < (1 / (510 specular))^(1/p) */
     double nh_cut = o->specular > 0 && o->shininess > 0 ? pow(1 / (510 * o->specular), 1 / o->shininess) : 0;
 #pragma omp parallel for num_threads(nt) schedule(dynamic, 1)

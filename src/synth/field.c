@@ -6,21 +6,18 @@
  * Shape legend: grid nx×ny×nz nodes, node index i + nx (j + ny k); 7 edge directions per node.
  */
 #include "synth/field.h"
+#include "core/vec3.h"
 
 #include <math.h>
 #include <string.h>
 
-static double dot3(const double *a, const double *b) {
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
 static double round_cone(const double *p, const double *a, const double *b, double r1, double r2) {
     double ba[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
     double pa[3] = {p[0] - a[0], p[1] - a[1], p[2] - a[2]};
-    double l2 = dot3(ba, ba), rr = r1 - r2, a2 = l2 - rr * rr, il2 = 1.0 / l2;
-    double y = dot3(pa, ba), z = y - l2;
+    double l2 = pn_vec3_dot(ba, ba), rr = r1 - r2, a2 = l2 - rr * rr, il2 = 1.0 / l2;
+    double y = pn_vec3_dot(pa, ba), z = y - l2;
     double w[3] = {pa[0] * l2 - ba[0] * y, pa[1] * l2 - ba[1] * y, pa[2] * l2 - ba[2] * y};
-    double x2 = dot3(w, w), y2 = y * y * l2, z2 = z * z * l2;
+    double x2 = pn_vec3_dot(w, w), y2 = y * y * l2, z2 = z * z * l2;
     double k = (rr > 0 ? 1 : rr < 0 ? -1 : 0) * rr * rr * x2;
     if ((z > 0 ? 1 : z < 0 ? -1 : 0) * a2 * z2 > k) return sqrt(x2 + z2) * il2 - r2;
     if ((y > 0 ? 1 : y < 0 ? -1 : 0) * a2 * y2 < k) return sqrt(x2 + y2) * il2 - r1;
@@ -31,7 +28,7 @@ double pn_synth_prim_distance(const pn_synth_identity *id, int i, const double *
     const pn_synth_prim *q = &id->prim[i];
     if (q->kind == PN_SYNTH_PRIM_CONE) return round_cone(p, q->a, q->b, q->r0, q->r1);
     double d[3] = {p[0] - q->a[0], p[1] - q->a[1], p[2] - q->a[2]}, u[3];
-    for (int r = 0; r < 3; r++) u[r] = dot3(q->R + 3 * r, d); /* u = R (p - c) */
+    for (int r = 0; r < 3; r++) u[r] = pn_vec3_dot(q->R + 3 * r, d); /* u = R (p - c) */
     double s0 = 0, s1 = 0;
     for (int r = 0; r < 3; r++) {
         double e = u[r] / q->ax[r];
@@ -102,7 +99,7 @@ void pn_synth_field_project(const pn_synth_identity *id, double *p, int in_plane
             q[c] += eps;
             g[c] = (pn_synth_field(id, q) - f) / eps;
         }
-        double g2 = dot3(g, g);
+        double g2 = pn_vec3_dot(g, g);
         if (g2 < 1e-12) return;
         double step = f / g2;
         for (int c = 0; c < 3; c++) p[c] -= step * g[c];
@@ -189,10 +186,9 @@ static int mid_orient(const int *e, const double *D) {
         corner_xyz(e[2 * v + 1], q);
         for (int c = 0; c < 3; c++) m[v][c] = p[c] + q[c];
     }
-    double u[3] = {m[1][0] - m[0][0], m[1][1] - m[0][1], m[1][2] - m[0][2]};
-    double w[3] = {m[2][0] - m[0][0], m[2][1] - m[0][1], m[2][2] - m[0][2]};
-    double n[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]};
-    double s = dot3(n, D);
+    double n[3];
+    pn_vec3_tri_cross(m[0], m[1], m[2], n);
+    double s = pn_vec3_dot(n, D);
     PN_ASSERT(s != 0);
     return s > 0 ? 1 : -1;
 }

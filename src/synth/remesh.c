@@ -7,6 +7,7 @@
  * Shape legend: nv vertices, nf face slots; vf_start nv+1, vf 3·nf.
  */
 #include "synth/remesh.h"
+#include "core/vec3.h"
 #include "synth/field.h"
 
 #include <math.h>
@@ -33,25 +34,13 @@ static double dist2(const double *a, const double *b) {
     return x * x + y * y + z * z;
 }
 
-static void tri_normal(double *n, const double *a, const double *b, const double *c) {
-    double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]},
-           w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-    n[0] = u[1] * w[2] - u[2] * w[1];
-    n[1] = u[2] * w[0] - u[0] * w[2];
-    n[2] = u[0] * w[1] - u[1] * w[0];
-}
-
-static double dot3(const double *a, const double *b) {
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
 /* Angle at a of triangle (a, b, c), radians. */
 static double angle_at(const double *a, const double *b, const double *c) {
     double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]},
            w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
     double n[3];
-    tri_normal(n, a, b, c);
-    return atan2(sqrt(dot3(n, n)), dot3(u, w));
+    pn_vec3_tri_cross(a, b, c, n);
+    return atan2(sqrt(pn_vec3_dot(n, n)), pn_vec3_dot(u, w));
 }
 
 static int locked(const dm *d, int v) { return d->lock[v] == d->stamp; }
@@ -267,11 +256,11 @@ static int try_collapse(dm *d, int a, int b, double max_len) {
             const double *P[3];
             for (int c = 0; c < 3; c++) P[c] = (t[c] == u || t[c] == v) ? x : &d->V[3 * t[c]];
             double n0[3], n1[3];
-            tri_normal(n0, &d->V[3 * t[0]], &d->V[3 * t[1]], &d->V[3 * t[2]]);
-            tri_normal(n1, P[0], P[1], P[2]);
-            double l0 = sqrt(dot3(n0, n0)), l1 = sqrt(dot3(n1, n1));
+            pn_vec3_tri_cross(&d->V[3 * t[0]], &d->V[3 * t[1]], &d->V[3 * t[2]], n0);
+            pn_vec3_tri_cross(P[0], P[1], P[2], n1);
+            double l0 = sqrt(pn_vec3_dot(n0, n0)), l1 = sqrt(pn_vec3_dot(n1, n1));
             if (l1 < 1e-6 * d->L * d->L) return 0;
-            if (l0 > 1e-9 * d->L * d->L && dot3(n0, n1) < 0.5 * l0 * l1) return 0;
+            if (l0 > 1e-9 * d->L * d->L && pn_vec3_dot(n0, n1) < 0.5 * l0 * l1) return 0;
         }
     }
     /* apply: faces of u holding v die, the others take v */
@@ -352,18 +341,18 @@ static void flip_pass(dm *d, int mode, int *count) {
             }
             /* new faces (a, e, c) and (e, b, c); both must agree with the old surface */
             double nf_[3], ng[3], n1[3], n2[3], avg[3];
-            tri_normal(nf_, A, B, C);
-            tri_normal(ng, B, A, E);
-            tri_normal(n1, A, E, C);
-            tri_normal(n2, E, B, C);
-            double lf = sqrt(dot3(nf_, nf_)), lg = sqrt(dot3(ng, ng));
-            double l1 = sqrt(dot3(n1, n1)), l2 = sqrt(dot3(n2, n2));
+            pn_vec3_tri_cross(A, B, C, nf_);
+            pn_vec3_tri_cross(B, A, E, ng);
+            pn_vec3_tri_cross(A, E, C, n1);
+            pn_vec3_tri_cross(E, B, C, n2);
+            double lf = sqrt(pn_vec3_dot(nf_, nf_)), lg = sqrt(pn_vec3_dot(ng, ng));
+            double l1 = sqrt(pn_vec3_dot(n1, n1)), l2 = sqrt(pn_vec3_dot(n2, n2));
             if (l1 < 1e-6 * d->L * d->L || l2 < 1e-6 * d->L * d->L) continue;
             for (int k = 0; k < 3; k++)
                 avg[k] = (lf > 0 ? nf_[k] / lf : 0) + (lg > 0 ? ng[k] / lg : 0);
-            if (dot3(n1, avg) <= 0 || dot3(n2, avg) <= 0) continue;
-            double cos_new = dot3(n1, n2) / (l1 * l2);
-            double cos_old = lf > 0 && lg > 0 ? dot3(nf_, ng) / (lf * lg) : -1;
+            if (pn_vec3_dot(n1, avg) <= 0 || pn_vec3_dot(n2, avg) <= 0) continue;
+            double cos_new = pn_vec3_dot(n1, n2) / (l1 * l2);
+            double cos_old = lf > 0 && lg > 0 ? pn_vec3_dot(nf_, ng) / (lf * lg) : -1;
             if (cos_new < 0.7 && cos_new < cos_old) continue;
             int32_t *tf = &d->F[3 * f], *tg = &d->F[3 * g];
             tf[0] = a;
@@ -407,12 +396,12 @@ static pn_status relax_pass(dm *d, double lambda) {
             for (int i = d->vf_start[v]; i < d->vf_start[v + 1]; i++) {
                 const int32_t *t = &d->F[3 * d->vf[i]];
                 double nn[3];
-                tri_normal(nn, &d->V[3 * t[0]], &d->V[3 * t[1]], &d->V[3 * t[2]]);
+                pn_vec3_tri_cross(&d->V[3 * t[0]], &d->V[3 * t[1]], &d->V[3 * t[2]], nn);
                 for (int c = 0; c < 3; c++) nrm[c] += nn[c];
             }
-            double l = sqrt(dot3(nrm, nrm));
+            double l = sqrt(pn_vec3_dot(nrm, nrm));
             if (l > 0) {
-                double qn = dot3(q, nrm) / (l * l);
+                double qn = pn_vec3_dot(q, nrm) / (l * l);
                 for (int c = 0; c < 3; c++) q[c] -= qn * nrm[c];
             }
         }
@@ -621,8 +610,8 @@ void pn_synth_quality_of(pn_synth_quality *q, const pn_mesh *m, double L) {
             se += sqrt(dist2(P[k], P[(k + 1) % 3]));
         }
         double n[3];
-        tri_normal(n, P[0], P[1], P[2]);
-        double area = 0.5 * sqrt(dot3(n, n)) / (sqrt(3.0) / 4 * L * L);
+        pn_vec3_tri_cross(P[0], P[1], P[2], n);
+        double area = 0.5 * sqrt(pn_vec3_dot(n, n)) / (sqrt(3.0) / 4 * L * L);
         if (area < q->min_area_rel) q->min_area_rel = area;
     }
     q->mean_edge = m->nf ? se / (3.0 * m->nf) : 0;

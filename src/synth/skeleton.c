@@ -8,6 +8,7 @@
  * Body: feet near y = 0, facing +z, the subject's left at +x, arms in an A-pose.
  */
 #include "synth/skeleton.h"
+#include "core/vec3.h"
 
 #include <math.h>
 #include <string.h>
@@ -163,22 +164,19 @@ int pn_synth_part_index(const pn_synth_skeleton *skel, const char *name) {
 
 /* ---- identities ------------------------------------------------------------------------------ */
 
-static void normalize3(double *v) {
-    double n = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    PN_ASSERT(n > 0);
-    v[0] /= n;
-    v[1] /= n;
-    v[2] /= n;
-}
-
 /* F (row-major, columns x y z) from direction d and reference up. */
 static void make_frame(double *F, const double *dir, const double *up) {
     double y[3] = {dir[0], dir[1], dir[2]};
-    normalize3(y);
+    double ny = pn_vec3_normalize(y);
+    PN_ASSERT(ny > 0);
+    (void)ny;
     double u = up[0] * y[0] + up[1] * y[1] + up[2] * y[2];
     double z[3] = {up[0] - u * y[0], up[1] - u * y[1], up[2] - u * y[2]};
-    normalize3(z);
-    double x[3] = {y[1] * z[2] - y[2] * z[1], y[2] * z[0] - y[0] * z[2], y[0] * z[1] - y[1] * z[0]};
+    double nz = pn_vec3_normalize(z);
+    PN_ASSERT(nz > 0);
+    (void)nz;
+    double x[3];
+    pn_vec3_cross(y, z, x);
     for (int r = 0; r < 3; r++) {
         F[r * 3 + 0] = x[r];
         F[r * 3 + 1] = y[r];

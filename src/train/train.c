@@ -125,13 +125,16 @@ static pn_status state_write(const char *path, const train_state *st, const pn_m
     h = pn_hash64(h, st->rng.s, sizeof st->rng.s);
     h = pn_hash64(h, dh, sizeof dh);
     fwrite(M->P.data, sizeof(pn_real), (size_t)M->P.total, a.f);   /* host order: little endian */
-    /* Test hook (tests/test_train.c): die by SIGKILL halfway through the write of the state of
-     * step N, to prove that an interrupted checkpoint never corrupts the previous one. */
+#ifdef PN_TEST_HOOKS
+    /* Test hook, compiled only into the test build's `pandas-hooks` (tests/test_train.c): die by
+     * SIGKILL halfway through the write of the state of step N, to prove that an interrupted
+     * checkpoint never corrupts the previous one. */
     const char *kill_at = getenv("PANDAS_TEST_KILL_IN_STATE_WRITE");
     if (kill_at && atol(kill_at) == st->step) {
         fflush(a.f);
         raise(SIGKILL);
     }
+#endif
     fwrite(A->m, sizeof(pn_real), (size_t)M->P.total, a.f);
     fwrite(A->v, sizeof(pn_real), (size_t)M->P.total, a.f);
     h = hash_reals(h, M->P.data, M->P.total);
