@@ -74,24 +74,47 @@ static double dist(const double *a, const double *b) {
     return sqrt(x * x + y * y + z * z);
 }
 
-pn_status pn_mesh_topology_compute(pn_mesh_topology *t, const pn_mesh *m) {
-    memset(t, 0, sizeof *t);
-    int nv = m->nv, nf = m->nf;
-    long nh = 3L * nf;
-    t->nv = nv;
-    t->nf = nf;
-    halfedge *he = pn_malloc_array((size_t)nh, sizeof *he);
-    int *vp = pn_malloc_array((size_t)nv, sizeof *vp);      /* components */
-    int *bp = pn_malloc_array((size_t)nv, sizeof *bp);      /* boundary loops */
-    char *used = pn_calloc((size_t)nv, 1);
-    tri *tris = pn_malloc_array((size_t)nf, sizeof *tris);
-    spoke *sp = pn_malloc_array((size_t)(2 * nh), sizeof *sp);
-    int *cp = pn_malloc_array((size_t)nh, sizeof *cp);      /* corner fans */
-    int *comp_v = NULL;
-    pn_status s = PN_OK;
-    if (!he || !vp || !bp || !used || !tris || !sp || !cp) { s = PN_ERR_NOMEM; goto done; }
+/* Scratch of pn_mesh_topology_compute (each array named for what it holds). */
+typedef struct {
+    long     nh;      /* half-edges: 3 nf */
+    halfedge *he;     /* nh, sorted by edge key after scan_edges */
+    int      *vp;     /* nv: union-find of vertices over edges (components) */
+    int      *bp;     /* nv: union-find over boundary edges (boundary loops) */
+    int      *cp;     /* nh: union-find of corners (fans around a vertex) */
+    char     *used;   /* nv: referenced by a face */
+    char     *onb;    /* nv: on a boundary edge */
+    tri      *tris;   /* nf: sorted vertex triples (duplicate faces) */
+    spoke    *sp;     /* 2 nh: the two edges of every corner */
+} topo_ws;
 
-    for (int i = 0; i < nv; i++) vp[i] = bp[i] = i;
+static void topo_ws_free(topo_ws *w) {
+    pn_free(w->he); pn_free(w->vp); pn_free(w->bp); pn_free(w->cp); pn_free(w->used);
+    pn_free(w->onb); pn_free(w->tris); pn_free(w->sp);
+}
+
+static pn_status topo_ws_init(topo_ws *w, int nv, int nf) {
+    memset(w, 0, sizeof *w);
+    w->nh = 3L * nf;
+    w->he = pn_malloc_array((size_t)w->nh, sizeof *w->he);
+    w->vp = pn_malloc_array((size_t)nv, sizeof *w->vp);
+    w->bp = pn_malloc_array((size_t)nv, sizeof *w->bp);
+    w->cp = pn_malloc_array((size_t)w->nh, sizeof *w->cp);
+    w->used = pn_calloc((size_t)nv, 1);
+    w->onb = pn_calloc((size_t)nv, 1);
+    w->tris = pn_malloc_array((size_t)nf, sizeof *w->tris);
+    w->sp = pn_malloc_array((size_t)(2 * w->nh), sizeof *w->sp);
+    if (!w->he || !w->vp || !w->bp || !w->cp || !w->used || !w->onb || !w->tris || !w->sp) {
+        topo_ws_free(w);
+        return PN_ERR_NOMEM;
+    }
+    for (int i = 0; i < nv; i++) w->vp[i] = w->bp[i] = i;
+    return PN_OK;
+}
+
+/* Bounding box, area, degenerate / duplicate faces, unreferenced vertices; fills the half-edges,
+ * spokes and corner sets and joins the vertices of every edge. */
+static void scan_faces(pn_mesh_topology *t, const pn_mesh *m, topo_ws *w) {
+    const int nv = m->nv, nf = m->nf;
     for (int k = 0; k < 3; k++) { t->bbox_min[k] = INFINITY; t->bbox_max[k] = -INFINITY; }
     for (int i = 0; i < nv; i++)
         for (int k = 0; k < 3; k++) {
@@ -99,37 +122,41 @@ pn_status pn_mesh_topology_compute(pn_mesh_topology *t, const pn_mesh *m) {
             if (x < t->bbox_min[k]) t->bbox_min[k] = x;
             if (x > t->bbox_max[k]) t->bbox_max[k] = x;
         }
-
     for (int f = 0; f < nf; f++) {
         const int32_t *F = m->F + 3 * f;
         double emax = 0;
         for (int k = 0; k < 3; k++) {
             int32_t a = F[k], b = F[(k + 1) % 3];
-            used[a] = 1;
-            uf_union(vp, a, b);
+            w->used[a] = 1;
+            uf_union(w->vp, a, b);
             int32_t lo = a < b ? a : b, hi = a < b ? b : a;
-            he[3 * f + k] = (halfedge){(uint64_t)(uint32_t)lo << 32 | (uint32_t)hi, f,
-                                       a < b ? 1 : -1};
+            w->he[3 * f + k] = (halfedge){(uint64_t)(uint32_t)lo << 32 | (uint32_t)hi, f,
+                                          a < b ? 1 : -1};
             double d = dist(m->V + 3 * a, m->V + 3 * b);
             if (d > emax) emax = d;
             /* spokes of corner (f, k) at vertex F[k]: the edges to its two neighbours */
-            sp[6 * f + 2 * k] = (spoke){F[k], F[(k + 1) % 3], 3 * f + k};
-            sp[6 * f + 2 * k + 1] = (spoke){F[k], F[(k + 2) % 3], 3 * f + k};
-            cp[3 * f + k] = 3 * f + k;
+            w->sp[6 * f + 2 * k] = (spoke){F[k], F[(k + 1) % 3], 3 * f + k};
+            w->sp[6 * f + 2 * k + 1] = (spoke){F[k], F[(k + 2) % 3], 3 * f + k};
+            w->cp[3 * f + k] = 3 * f + k;
         }
         double area = pn_face_area_of(m, f);
         t->area += area;
         if (F[0] == F[1] || F[1] == F[2] || F[0] == F[2] || 2 * area <= 1e-12 * emax * emax)
             t->n_degenerate++;
-        tris[f] = (tri){{F[0], F[1], F[2]}};
-        qsort(tris[f].v, 3, sizeof(int32_t), cmp_i32);
+        w->tris[f] = (tri){{F[0], F[1], F[2]}};
+        qsort(w->tris[f].v, 3, sizeof(int32_t), cmp_i32);
     }
-    for (int i = 0; i < nv; i++) t->n_unreferenced += !used[i];
+    for (int i = 0; i < nv; i++) t->n_unreferenced += !w->used[i];
+    qsort(w->tris, (size_t)nf, sizeof *w->tris, cmp_tri);
+    for (int f = 1; f < nf; f++) t->n_duplicate_faces += !cmp_tri(&w->tris[f - 1], &w->tris[f]);
+}
 
-    qsort(tris, (size_t)nf, sizeof *tris, cmp_tri);
-    for (int f = 1; f < nf; f++) t->n_duplicate_faces += !cmp_tri(&tris[f - 1], &tris[f]);
-
-    qsort(he, (size_t)nh, sizeof *he, cmp_he);
+/* Edges (sorted half-edges grouped by key): count, mean length, boundary / non-manifold /
+ * inconsistently oriented edges, boundary vertices and loops. */
+static void scan_edges(pn_mesh_topology *t, const pn_mesh *m, topo_ws *w) {
+    const long nh = w->nh;
+    const halfedge *he = w->he;
+    qsort(w->he, (size_t)nh, sizeof *w->he, cmp_he);
     double elen = 0;
     for (long i = 0; i < nh;) {
         long j = i;
@@ -140,7 +167,8 @@ pn_status pn_mesh_topology_compute(pn_mesh_topology *t, const pn_mesh *m) {
         elen += dist(m->V + 3 * a, m->V + 3 * b);
         if (c == 1) {
             t->n_boundary_edges++;
-            uf_union(bp, a, b);
+            uf_union(w->bp, a, b);
+            w->onb[a] = w->onb[b] = 1;
         } else if (c >= 3) {
             t->n_nonmanifold_edges++;
         } else if (he[i].dir == he[i + 1].dir && a != b) {
@@ -149,76 +177,80 @@ pn_status pn_mesh_topology_compute(pn_mesh_topology *t, const pn_mesh *m) {
         i = j;
     }
     t->mean_edge = t->ne ? elen / t->ne : 0;
-
     /* boundary loops = components of the boundary-edge graph */
-    char *onb = (char *)tris;   /* reuse: nv bytes fit in nf * 12 bytes only if nf*12 >= nv */
-    char *onb_own = NULL;
-    if ((size_t)nf * sizeof(tri) < (size_t)nv) {
-        onb_own = pn_calloc((size_t)nv, 1);
-        if (!onb_own) { s = PN_ERR_NOMEM; goto done; }
-        onb = onb_own;
-    } else memset(onb, 0, (size_t)nv);
+    for (int v = 0; v < m->nv; v++) t->n_boundary_loops += w->onb[v] && uf_find(w->bp, v) == v;
+}
+
+/* Fans: corners at the same vertex sharing an edge (same other endpoint) are joined; a vertex
+ * with two or more fans is non-manifold. */
+static pn_status count_nonmanifold_vertices(pn_mesh_topology *t, const pn_mesh *m, topo_ws *w) {
+    const long nh = w->nh;
+    qsort(w->sp, (size_t)(2 * nh), sizeof *w->sp, cmp_spoke);
+    for (long i = 1; i < 2 * nh; i++)
+        if (w->sp[i].v == w->sp[i - 1].v && w->sp[i].other == w->sp[i - 1].other)
+            uf_union(w->cp, w->sp[i].corner, w->sp[i - 1].corner);
+    int *fans = pn_calloc((size_t)m->nv, sizeof *fans);
+    if (!fans) return PN_ERR_NOMEM;
+    for (long c = 0; c < nh; c++)
+        if (uf_find(w->cp, (int)c) == c && ++fans[m->F[c]] == 2) t->n_nonmanifold_vertices++;
+    pn_free(fans);
+    return PN_OK;
+}
+
+/* Genus of an oriented manifold: per component chi = V - E + F and b boundary loops give
+ * g = (2 - chi - b) / 2; -1 when some component's value is not a non-negative integer. */
+static pn_status compute_genus(pn_mesh_topology *t, const pn_mesh *m, const topo_ws *w) {
+    const int nv = m->nv;
+    const long nh = w->nh;
+    /* per-component chi and boundary loops, indexed by component root */
+    int *comp_v = pn_calloc((size_t)nv * 2, sizeof *comp_v);   /* [2v] = chi, [2v+1] = loops */
+    if (!comp_v) return PN_ERR_NOMEM;
+    for (int v = 0; v < nv; v++) {
+        if (!w->used[v]) continue;
+        int r = uf_find(w->vp, v);
+        comp_v[2 * r] += 1;
+        if (w->onb[v] && uf_find(w->bp, v) == v) comp_v[2 * r + 1] += 1;
+    }
+    for (int f = 0; f < m->nf; f++) comp_v[2 * uf_find(w->vp, m->F[3 * f])] += 1;
     for (long i = 0; i < nh;) {
         long j = i;
-        while (j < nh && he[j].key == he[i].key) j++;
-        if (j - i == 1) {
-            onb[he[i].key >> 32] = 1;
-            onb[he[i].key & 0xffffffffu] = 1;
-        }
+        while (j < nh && w->he[j].key == w->he[i].key) j++;
+        comp_v[2 * uf_find(w->vp, (int)(w->he[i].key >> 32))] -= 1;
         i = j;
     }
-    for (int v = 0; v < nv; v++) t->n_boundary_loops += onb[v] && uf_find(bp, v) == v;
-
-    /* fans: corners at the same vertex sharing an edge (same other endpoint) are joined */
-    qsort(sp, (size_t)(2 * nh), sizeof *sp, cmp_spoke);
-    for (long i = 1; i < 2 * nh; i++)
-        if (sp[i].v == sp[i - 1].v && sp[i].other == sp[i - 1].other)
-            uf_union(cp, sp[i].corner, sp[i - 1].corner);
-    {
-        int *fans = pn_calloc((size_t)nv, sizeof *fans);
-        if (!fans) { pn_free(onb_own); s = PN_ERR_NOMEM; goto done; }
-        for (long c = 0; c < nh; c++)
-            if (uf_find(cp, (int)c) == c && ++fans[m->F[c]] == 2) t->n_nonmanifold_vertices++;
-        pn_free(fans);
+    int g = 0, ok = 1;
+    for (int v = 0; v < nv; v++) {
+        if (!w->used[v] || uf_find(w->vp, v) != v) continue;
+        int x = 2 - comp_v[2 * v] - comp_v[2 * v + 1];
+        if (x < 0 || x % 2) ok = 0;
+        g += x / 2;
     }
+    t->genus = ok ? g : -1;
+    pn_free(comp_v);
+    return PN_OK;
+}
 
-    int nref = nv - t->n_unreferenced;
-    t->euler = nref - t->ne + nf;
-    for (int v = 0; v < nv; v++) t->n_components += used[v] && uf_find(vp, v) == v;
-    t->manifold = t->n_nonmanifold_edges == 0 && t->n_nonmanifold_vertices == 0;
-    t->oriented = t->manifold && t->n_inconsistent_edges == 0;
-    t->closed = t->manifold && t->n_boundary_edges == 0;
-    t->genus = -1;
-    if (t->oriented) {
-        /* per-component chi and boundary loops, indexed by component root */
-        comp_v = pn_calloc((size_t)nv * 2, sizeof *comp_v);   /* [2v] = chi, [2v+1] = loops */
-        if (!comp_v) { s = PN_ERR_NOMEM; goto done; }
-        for (int v = 0; v < nv; v++) {
-            if (!used[v]) continue;
-            int r = uf_find(vp, v);
-            comp_v[2 * r] += 1;
-            if (onb[v] && uf_find(bp, v) == v) comp_v[2 * r + 1] += 1;
-        }
-        for (int f = 0; f < nf; f++) comp_v[2 * uf_find(vp, m->F[3 * f])] += 1;
-        for (long i = 0; i < nh;) {
-            long j = i;
-            while (j < nh && he[j].key == he[i].key) j++;
-            comp_v[2 * uf_find(vp, (int)(he[i].key >> 32))] -= 1;
-            i = j;
-        }
-        int g = 0, ok = 1;
-        for (int v = 0; v < nv; v++) {
-            if (!used[v] || uf_find(vp, v) != v) continue;
-            int x = 2 - comp_v[2 * v] - comp_v[2 * v + 1];
-            if (x < 0 || x % 2) ok = 0;
-            g += x / 2;
-        }
-        t->genus = ok ? g : -1;
+pn_status pn_mesh_topology_compute(pn_mesh_topology *t, const pn_mesh *m) {
+    memset(t, 0, sizeof *t);
+    t->nv = m->nv;
+    t->nf = m->nf;
+    topo_ws w;
+    pn_status s = topo_ws_init(&w, m->nv, m->nf);
+    if (s != PN_OK) return s;
+    scan_faces(t, m, &w);
+    scan_edges(t, m, &w);
+    s = count_nonmanifold_vertices(t, m, &w);
+    if (s == PN_OK) {
+        int nref = m->nv - t->n_unreferenced;
+        t->euler = nref - t->ne + m->nf;
+        for (int v = 0; v < m->nv; v++) t->n_components += w.used[v] && uf_find(w.vp, v) == v;
+        t->manifold = t->n_nonmanifold_edges == 0 && t->n_nonmanifold_vertices == 0;
+        t->oriented = t->manifold && t->n_inconsistent_edges == 0;
+        t->closed = t->manifold && t->n_boundary_edges == 0;
+        t->genus = -1;
+        if (t->oriented) s = compute_genus(t, m, &w);
     }
-    pn_free(onb_own);
-done:
-    pn_free(he); pn_free(vp); pn_free(bp); pn_free(used); pn_free(tris); pn_free(sp);
-    pn_free(cp); pn_free(comp_v);
+    topo_ws_free(&w);
     if (s != PN_OK) memset(t, 0, sizeof *t);
     return s;
 }
