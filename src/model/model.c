@@ -173,7 +173,7 @@ void pn_model_ws_free(pn_model_ws *ws) {
     for (int i = 0; i < PN_MODEL_MAX_DEC; i++) {
         pn_free(ws->lin[i]); pn_free(ws->xhat[i]); pn_free(ws->rstd[i]); pn_free(ws->act[i]);
     }
-    pn_free(ws->ga); pn_free(ws->gb); pn_free(ws->J); pn_free(ws->dJ); pn_free(ws->U);
+    pn_free(ws->ga); pn_free(ws->gb); pn_free(ws->J); pn_free(ws->dJ); pn_free(ws->Jfield); pn_free(ws->U);
     pn_free(ws->dU); pn_free(ws->Yc); pn_free(ws->cacc); pn_free(ws->active);
     memset(ws, 0, sizeof *ws);
 }
@@ -207,7 +207,7 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
         GET(ws->act[i], (long)nf * M->dims[i + 1], R);
     }
     GET(ws->ga, (long)nf * w, R); GET(ws->gb, (long)nf * w, R);
-    GET(ws->J, (long)nf * 9, D); GET(ws->dJ, (long)nf * 9, D);
+    GET(ws->J, (long)nf * 9, D); GET(ws->dJ, (long)nf * 9, D); GET(ws->Jfield, (long)nf * 9, D);
     GET(ws->U, (long)nv * 3, D); GET(ws->dU, (long)nv * 3, D); GET(ws->Yc, (long)nv * 3, D);
     GET(ws->cacc, (long)nv * 6, D);   /* per-component sums: centring (3 ncomp), anchor (8 ncomp) */
     GET(ws->active, nf, sizeof(int));
@@ -532,7 +532,7 @@ pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src
         memcpy(ws->field + (long)na * 2 * l + l, z, (size_t)l * sizeof(pn_real));
         act[na++] = t;
     }
-    double *J = ws->dJ;   /* the full field of Jacobians (dJ is free outside training) */
+    double *J = ws->Jfield;   /* the full field of Jacobians */
     if (s->J0) memcpy(J, s->J0, 9L * nf * sizeof *J);
     if (na > 0) {
         decoder_forward(M, ws, na);

@@ -109,7 +109,8 @@ typedef struct pn_model_ws {
     pn_real *lin[PN_MODEL_MAX_DEC];  /* nf x dims[i+1]: linear outputs (pre-GroupNorm) */
     pn_real *xhat[PN_MODEL_MAX_DEC], *rstd[PN_MODEL_MAX_DEC], *act[PN_MODEL_MAX_DEC];
     pn_real *ga, *gb;                /* nf x max width: backward scratch */
-    double  *J, *dJ;                 /* nf x 9 */
+    double  *J, *dJ;                 /* nf x 9: decoder Jacobians (active faces) and gradient */
+    double  *Jfield;                 /* nf x 9: a decode's full field of Jacobians */
     double  *U, *dU, *Yc;            /* nv x 3 */
     double  *cacc;                   /* 6 nv: per-component sums (centring, anchor) */
     int     *active;                 /* nf: faces a decode runs the decoder on */
