@@ -5,6 +5,9 @@
 #   make asan       the same suite under AddressSanitizer + UndefinedBehaviorSanitizer
 #   make bench      benchmarks, with the PyTorch reference measured in the same run
 #   make demo       the main job on the embedded synthetic data
+#   make install PREFIX=/usr/local   libpandas.a, libpandas.so (versioned soname), pandas.h,
+#                   pandas.pc (pkg-config) and the command; `make uninstall PREFIX=...` removes them
+#   make examples   the programs of examples/ built against the installed header and pkg-config
 #   make clean
 #
 # BUILD=dir puts every output under dir (default build/); tests/benches can run from parallel
@@ -29,12 +32,16 @@ LDLIBS  = -lcholmod -lamd -lcolamd -lcamd -lccolamd -lsuitesparseconfig -larpack
           -llapack -lopenblas -lpng -lcjson -lhdf5 -lz -lm
 
 LIB_SRC  := $(sort $(filter-out src/cli/%,$(wildcard src/*/*.c)))
+# The public API (src/api, include/pandas.h) is the float build's: the double gradient-check
+# library leaves it out.
+LIB64_SRC:= $(filter-out src/api/%,$(LIB_SRC))
 CLI_SRC  := $(sort $(wildcard src/cli/*.c))
 TEST_SRC := $(sort $(wildcard tests/*.c))
 BENCH_SRC:= $(sort $(wildcard bench/*.c))
 
 LIB_OBJ   := $(LIB_SRC:%.c=$(BUILD)/obj/%.o)
-LIB64_OBJ := $(LIB_SRC:%.c=$(BUILD)/obj64/%.o)
+LIB64_OBJ := $(LIB64_SRC:%.c=$(BUILD)/obj64/%.o)
+LIBPIC_OBJ:= $(LIB_SRC:%.c=$(BUILD)/objpic/%.o)
 CLI_OBJ   := $(CLI_SRC:%.c=$(BUILD)/obj/%.o)
 TEST_OBJ  := $(TEST_SRC:%.c=$(BUILD)/obj/%.o)
 TEST64_OBJ:= $(TEST_SRC:%.c=$(BUILD)/obj64/%.o)
@@ -42,8 +49,21 @@ BENCH_OBJ := $(BENCH_SRC:%.c=$(BUILD)/obj/%.o)
 
 DEPS_STAMP := $(BUILD)/.deps-ok
 
-.PHONY: all test asan bench demo clean deps fixtures
-all: $(BUILD)/pandas $(BUILD)/libpandas.a
+# Shared library: libpandas.so.$(SOVERSION) (soname) -> libpandas.so.$(VERSION); libpandas.so
+# is the link-time name.  The version follows PANDAS_VERSION_* in include/pandas.h.
+VERSION   := $(shell sed -n 's/^\#define PANDAS_VERSION_STRING "\(.*\)"/\1/p' include/pandas.h)
+SOVERSION := $(firstword $(subst ., ,$(VERSION)))
+SONAME    := libpandas.so.$(SOVERSION)
+PREFIX  ?= /usr/local
+LIBDIR  ?= $(PREFIX)/lib
+INCDIR  ?= $(PREFIX)/include
+BINDIR  ?= $(PREFIX)/bin
+PCDIR   ?= $(LIBDIR)/pkgconfig
+PC_LIBS_PRIVATE := -fopenmp $(LDFLAGS:-fopenmp=) $(LDLIBS)
+
+.PHONY: all test asan bench demo clean deps fixtures install uninstall shared examples
+all: $(BUILD)/pandas $(BUILD)/libpandas.a $(BUILD)/libpandas.so
+shared: $(BUILD)/libpandas.so
 
 deps: $(DEPS_STAMP)
 $(DEPS_STAMP): tools/setup-deps.sh
@@ -59,6 +79,10 @@ $(BUILD)/obj64/%.o: %.c | $(DEPS_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) -DPN_REAL_DOUBLE $(CFLAGS) -c $< -o $@
 
+$(BUILD)/objpic/%.o: %.c | $(DEPS_STAMP)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -fPIC -c $< -o $@
+
 $(BUILD)/libpandas.a: $(LIB_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
@@ -66,6 +90,43 @@ $(BUILD)/libpandas.a: $(LIB_OBJ)
 $(BUILD)/libpandas64.a: $(LIB64_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
+
+$(BUILD)/libpandas.so: $(LIBPIC_OBJ)
+	$(CC) -shared -Wl,-soname,$(SONAME) $(LDFLAGS) -o $(BUILD)/libpandas.so.$(VERSION) \
+	    $(LIBPIC_OBJ) $(LDLIBS)
+	ln -sf libpandas.so.$(VERSION) $(BUILD)/$(SONAME)
+	ln -sf libpandas.so.$(VERSION) $@
+
+$(BUILD)/pandas.pc: Makefile include/pandas.h
+	@mkdir -p $(BUILD)
+	printf '%s\n' 'prefix=$(PREFIX)' 'libdir=$(LIBDIR)' 'includedir=$(INCDIR)' '' \
+	    'Name: pandas' 'Description: PaNDaS in C: learned partial non-rigid mesh deformations' \
+	    'Version: $(VERSION)' 'Libs: -L$${libdir} -lpandas' \
+	    'Libs.private: $(PC_LIBS_PRIVATE)' 'Cflags: -I$${includedir}' > $@
+
+# Installs into $(DESTDIR)$(PREFIX).  pandas.pc is regenerated for each PREFIX.
+install: $(BUILD)/libpandas.a $(BUILD)/libpandas.so $(BUILD)/pandas
+	@rm -f $(BUILD)/pandas.pc
+	$(MAKE) --no-print-directory BUILD=$(BUILD) PREFIX=$(PREFIX) $(BUILD)/pandas.pc
+	install -d $(DESTDIR)$(LIBDIR) $(DESTDIR)$(INCDIR) $(DESTDIR)$(BINDIR) $(DESTDIR)$(PCDIR)
+	install -m 644 $(BUILD)/libpandas.a $(DESTDIR)$(LIBDIR)/libpandas.a
+	install -m 755 $(BUILD)/libpandas.so.$(VERSION) $(DESTDIR)$(LIBDIR)/libpandas.so.$(VERSION)
+	ln -sf libpandas.so.$(VERSION) $(DESTDIR)$(LIBDIR)/$(SONAME)
+	ln -sf libpandas.so.$(VERSION) $(DESTDIR)$(LIBDIR)/libpandas.so
+	install -m 644 include/pandas.h $(DESTDIR)$(INCDIR)/pandas.h
+	install -m 644 $(BUILD)/pandas.pc $(DESTDIR)$(PCDIR)/pandas.pc
+	install -m 755 $(BUILD)/pandas $(DESTDIR)$(BINDIR)/pandas
+
+uninstall:
+	rm -f $(DESTDIR)$(LIBDIR)/libpandas.a $(DESTDIR)$(LIBDIR)/libpandas.so \
+	    $(DESTDIR)$(LIBDIR)/$(SONAME) $(DESTDIR)$(LIBDIR)/libpandas.so.$(VERSION) \
+	    $(DESTDIR)$(INCDIR)/pandas.h $(DESTDIR)$(PCDIR)/pandas.pc $(DESTDIR)$(BINDIR)/pandas
+
+# examples/*.c compiled against an installed copy only (EXAMPLES_PREFIX, default PREFIX), with
+# the flags of `pkg-config --cflags --libs pandas`; the suite does the same in a temp prefix.
+EXAMPLES_PREFIX ?= $(PREFIX)
+examples:
+	sh examples/build.sh $(EXAMPLES_PREFIX) $(BUILD)/examples
 
 $(BUILD)/pandas: $(CLI_OBJ) $(BUILD)/libpandas.a
 	$(CC) $(LDFLAGS) -o $@ $(CLI_OBJ) $(BUILD)/libpandas.a $(LDLIBS)
@@ -82,8 +143,8 @@ $(BUILD)/pn_bench: $(BENCH_OBJ) $(BUILD)/libpandas.a
 # The suite: float build (all tests but the gradient checks), then the double build (gradient
 # checks only); tests/run.sh prints the combined "N passed, N failed" last.  T="prefix ..."
 # selects tests by name prefix.
-test: $(BUILD)/pn_tests $(BUILD)/pn_tests_f64 $(BUILD)/pandas
-	sh tests/run.sh $(BUILD) $(T)
+test: $(BUILD)/pn_tests $(BUILD)/pn_tests_f64 $(BUILD)/pandas $(BUILD)/libpandas.so
+	PN_BUILD=$(BUILD) PN_SAN='$(SAN)' sh tests/run.sh $(BUILD) $(T)
 
 asan:
 	ASAN_OPTIONS=$${ASAN_OPTIONS:-detect_leaks=1} $(MAKE) BUILD=build/asan OPT=-O1 \
@@ -105,5 +166,5 @@ fixtures:
 clean:
 	rm -rf build
 
--include $(wildcard $(LIB_OBJ:.o=.d) $(LIB64_OBJ:.o=.d) $(CLI_OBJ:.o=.d) $(TEST_OBJ:.o=.d) \
+-include $(wildcard $(LIB_OBJ:.o=.d) $(LIB64_OBJ:.o=.d) $(LIBPIC_OBJ:.o=.d) $(CLI_OBJ:.o=.d) $(TEST_OBJ:.o=.d) \
              $(TEST64_OBJ:.o=.d) $(BENCH_OBJ:.o=.d))

@@ -7,7 +7,7 @@
 #ifndef PN_CLI_CLI_H
 #define PN_CLI_CLI_H
 
-#include "core/pn.h"
+#include "mesh/mesh.h"
 #include "edit/mask.h"
 
 #include <stdio.h>

@@ -10,7 +10,6 @@
 #ifndef PN_CORE_PN_H
 #define PN_CORE_PN_H
 
-#include <pandas.h>
 #include <stdarg.h>
 #include <stdbool.h>
 #include <stddef.h>
@@ -24,7 +23,30 @@
 #define PN_NORETURN
 #endif
 
-/* ---- errors ---------------------------------------------------------------------------------- */
+#define PN_VERSION_STRING "0.1.0"
+
+/* ---- status and errors ----------------------------------------------------------------------- */
+
+/* Every fallible library function returns a pn_status; on failure the thread-local message of
+ * pn_last_error() names the file, the element and what is wrong.  The values equal the public
+ * pandas_status codes of include/pandas.h (src/api checks it at compile time). */
+typedef enum pn_status {
+    PN_OK          =  0,
+    PN_ERR_NOMEM   = -1,  /* allocation failed (or was injected to fail in tests) */
+    PN_ERR_IO      = -2,  /* file could not be opened, read, written or renamed */
+    PN_ERR_FORMAT  = -3,  /* file contents malformed */
+    PN_ERR_INVALID = -4,  /* argument or data inconsistent (mismatched meshes, bad option) */
+    PN_ERR_NUMERIC = -5,  /* not positive definite, non-finite values, no convergence */
+} pn_status;
+
+/* Short constant name of a status ("format error", ...).  Never NULL. */
+const char *pn_status_str(pn_status s);
+
+/* The message of the latest failure on this thread ("" if none).  Valid until the next failure on
+ * the same thread.  pn_last_error_where() gives the source location "src/mesh/ply.c:123" that
+ * recorded it (useful in bug reports). */
+const char *pn_last_error(void);
+const char *pn_last_error_where(void);
 
 /* Records "message" (and file:line as its location) as this thread's last error; returns s. */
 pn_status pn_fail_at(const char *file, int line, pn_status s, const char *fmt, ...) PN_PRINTF(4, 5);

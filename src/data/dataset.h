@@ -17,7 +17,7 @@
 #ifndef PN_DATA_DATASET_H
 #define PN_DATA_DATASET_H
 
-#include "core/pn.h"
+#include "mesh/mesh.h"
 
 typedef enum pn_split {
     PN_SPLIT_NONE = -1,   /* subject listed in no split */

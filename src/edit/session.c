@@ -73,13 +73,18 @@ pn_status pn_edit_session_code(pn_edit_session *s, const char *target_path, pn_r
     return st;
 }
 
+pn_status pn_edit_mask_load(const pn_mesh *X, const char *path, int vertex, pn_mask_rule rule,
+                            double soft_width, double *m) {
+    pn_status st = pn_mask_read(path, X, vertex, rule, NULL, 16, m);
+    if (st != PN_OK) return st;
+    if ((st = pn_mask_check(m, X->nf, path, 0)) != PN_OK) return st;
+    if (soft_width > 0) st = pn_mask_soften(X, m, soft_width, m);
+    return st;
+}
+
 pn_status pn_edit_session_mask(const pn_edit_session *s, const char *path, int vertex,
                                pn_mask_rule rule, double soft_width, double *m) {
-    pn_status st = pn_mask_read(path, &s->X, vertex, rule, NULL, 16, m);
-    if (st != PN_OK) return st;
-    if ((st = pn_mask_check(m, s->X.nf, path, 0)) != PN_OK) return st;
-    if (soft_width > 0) st = pn_mask_soften(&s->X, m, soft_width, m);
-    return st;
+    return pn_edit_mask_load(&s->X, path, vertex, rule, soft_width, m);
 }
 
 void pn_edit_mask_colors(const pn_mesh *X, const double *m, uint8_t *rgb) {
@@ -103,14 +108,19 @@ void pn_edit_mask_colors(const pn_mesh *X, const double *m, uint8_t *rgb) {
 
 pn_status pn_edit_session_write(const pn_edit_session *s, const double *V, const double *m,
                                 const char *path) {
-    pn_mesh out = s->X;   /* shallow: same faces, new positions */
+    return pn_edit_write_result(&s->X, V, m, path);
+}
+
+pn_status pn_edit_write_result(const pn_mesh *X, const double *V, const double *m,
+                               const char *path) {
+    pn_mesh out = *X;   /* shallow: same faces, new positions */
     out.V = (double *)V;
     out.vcolor = NULL;
     uint8_t *rgb = NULL;
     if (m) {
-        rgb = pn_malloc_array((size_t)s->X.nv * 3, 1);
+        rgb = pn_malloc_array((size_t)X->nv * 3, 1);
         if (!rgb) return PN_ERR_NOMEM;
-        pn_edit_mask_colors(&s->X, m, rgb);
+        pn_edit_mask_colors(X, m, rgb);
     }
     pn_status st = pn_mesh_write(&out, path, rgb, NULL);
     pn_free(rgb);

@@ -38,6 +38,14 @@ pn_status pn_edit_session_code(pn_edit_session *s, const char *target_path, pn_r
 pn_status pn_edit_session_mask(const pn_edit_session *s, const char *path, int vertex,
                                pn_mask_rule rule, double soft_width, double *m);
 
+/* The two functions above without a session, for a source mesh X (what src/api calls):
+ * pn_edit_mask_load reads, checks and softens a mask file exactly as pn_edit_session_mask;
+ * pn_edit_write_result writes V exactly as pn_edit_session_write. */
+pn_status pn_edit_mask_load(const pn_mesh *X, const char *path, int vertex, pn_mask_rule rule,
+                            double soft_width, double *m);
+pn_status pn_edit_write_result(const pn_mesh *X, const double *V, const double *m,
+                               const char *path);
+
 /* Vertex colours (nv x 3) showing a face mask: base grey blended towards orange by the largest
  * mask value of each vertex's faces (m NULL = all grey). */
 void pn_edit_mask_colors(const pn_mesh *X, const double *m, uint8_t *rgb);

@@ -19,7 +19,7 @@
 #ifndef PN_GEOM_COTAN_H
 #define PN_GEOM_COTAN_H
 
-#include "core/pn.h"
+#include "mesh/mesh.h"
 #include "linalg/sparse.h"
 
 /* L: nv x nv CSR (allocated here; free with pn_csr_free).  Fails only for memory. */

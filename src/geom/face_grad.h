@@ -18,7 +18,7 @@
 #ifndef PN_GEOM_FACE_GRAD_H
 #define PN_GEOM_FACE_GRAD_H
 
-#include "core/pn.h"
+#include "mesh/mesh.h"
 #include "linalg/sparse.h"
 
 /* G: 3nf x nv CSR (allocated here); dblarea: nf (caller-allocated, may be NULL), 2A_f or 0 for

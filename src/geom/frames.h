@@ -16,7 +16,7 @@
 #ifndef PN_GEOM_FRAMES_H
 #define PN_GEOM_FRAMES_H
 
-#include "core/pn.h"
+#include "mesh/mesh.h"
 
 /* area: nf (caller-allocated).  Zero for degenerate faces. */
 void pn_face_areas(const pn_mesh *m, double *area);

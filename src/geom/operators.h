@@ -24,7 +24,7 @@
 #ifndef PN_GEOM_OPERATORS_H
 #define PN_GEOM_OPERATORS_H
 
-#include "core/pn.h"
+#include "mesh/mesh.h"
 #include "geom/poisson.h"
 #include "linalg/eigs.h"
 #include "linalg/sparse.h"

@@ -22,7 +22,7 @@
 #ifndef PN_GEOM_POISSON_H
 #define PN_GEOM_POISSON_H
 
-#include "core/pn.h"
+#include "mesh/mesh.h"
 #include "linalg/chol.h"
 #include "linalg/sparse.h"
 

@@ -12,7 +12,7 @@
 #ifndef PN_GEOM_PRIMITIVES_H
 #define PN_GEOM_PRIMITIVES_H
 
-#include "core/pn.h"
+#include "mesh/mesh.h"
 
 pn_status pn_icosphere(pn_mesh *m, int level, double radius);              /* 0 <= level <= 7 */
 pn_status pn_grid_patch(pn_mesh *m, int nx, int ny, double sx, double sy); /* nx, ny >= 2 */

@@ -12,7 +12,7 @@
 #ifndef PN_GEOM_TANGENT_GRAD_H
 #define PN_GEOM_TANGENT_GRAD_H
 
-#include "core/pn.h"
+#include "mesh/mesh.h"
 #include "linalg/sparse.h"
 
 /* gradX, gradY: nv x nv CSR (allocated here).  pattern: nv x nv (its off-diagonal entries are the

@@ -1,6 +1,5 @@
 /* src/mesh/mesh.h — triangle meshes: allocation, readers/writers, validation, topology, sets.
  *
- * The pn_mesh struct and pn_mesh_read/write/alloc/copy/free are declared in include/pandas.h.
  * Shape legend: nv vertices, nf triangles; V nv x 3 double row-major; F nf x 3 int32.
  *
  * Readers (src/mesh/ply.c, src/mesh/obj.c) validate everything they read: every failure names
@@ -12,6 +11,37 @@
 #define PN_MESH_MESH_H
 
 #include "core/pn.h"
+
+typedef struct pn_mesh {
+    int      nv;          /* number of vertices */
+    int      nf;          /* number of triangles */
+    double  *V;           /* nv x 3 positions */
+    int32_t *F;           /* nf x 3 vertex indices (0-based, counter-clockwise = outward) */
+    uint8_t *vcolor;      /* nv x 3 RGB per vertex, or NULL when the file had none */
+    int      n_polygons;  /* faces of the file with more than 3 corners (fan-triangulated) */
+} pn_mesh;
+
+/* Ownership: pn_mesh_read/alloc/copy fill a caller-owned struct; pn_mesh_free releases what they
+ * allocated, accepts NULL and zeroed structs, and zeroes the struct (idempotent). */
+
+/* Reads a PLY (ASCII, binary little/big endian) or OBJ file, chosen by content (PLY magic) and
+ * then by extension.  Polygons are fan-triangulated.  On failure *m is left zeroed.  Frees with
+ * pn_mesh_free. */
+pn_status pn_mesh_read(pn_mesh *m, const char *path);
+
+/* Writes binary little-endian PLY (path ending in .ply) or OBJ (.obj).  vcolor (nv x 3) and
+ * fcolor (nf x 3, PLY only) are optional RGB colours; pass NULL to use m->vcolor / no face colour.
+ * The file is written under a temporary name and renamed, so a failure never leaves a half file. */
+pn_status pn_mesh_write(const pn_mesh *m, const char *path, const uint8_t *vcolor,
+                        const uint8_t *fcolor);
+
+/* Allocates V (nv x 3, zeroed) and F (nf x 3, zeroed) in a zeroed *m. */
+pn_status pn_mesh_alloc(pn_mesh *m, int nv, int nf, int with_color);
+
+/* Deep copy: dst is overwritten (not freed first). */
+pn_status pn_mesh_copy(pn_mesh *dst, const pn_mesh *src);
+
+void pn_mesh_free(pn_mesh *m);
 
 /* Largest mesh file the readers accept (bytes). */
 #define PN_MESH_MAX_FILE_BYTES ((size_t)4 << 30)

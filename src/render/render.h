@@ -28,7 +28,7 @@
 #ifndef PN_RENDER_RENDER_H
 #define PN_RENDER_RENDER_H
 
-#include "core/pn.h"
+#include "mesh/mesh.h"
 
 /* ---- images ---------------------------------------------------------------------------------- */
 
@@ -224,6 +224,16 @@ pn_status pn_render_masked_strip(const char *path, const pn_mesh *const *meshes,
  * Written atomically. */
 pn_status pn_render_gif(const char *path, const pn_render_item *items, int n,
                         const pn_render_opts *o, int delay_cs);
+
+/* The figure of an edit (src/render/results.c): the source X and n vertex sets V[i] (nv x 3 each,
+ * X's connectivity) with their captions (may be NULL; the source panel is captioned "source"),
+ * the face mask (nf values, >= 0.5 drawn in orange; may be NULL) on every result panel, one
+ * camera for all panels; a strip (PNG), or an animation when path ends in .gif.  opts NULL =
+ * pn_render_results_opts (the defaults with 260 x 300 panels). */
+pn_status pn_render_results(const char *path, const pn_mesh *X, const double *const *V, int n,
+                            const char *const *captions, const double *mask,
+                            const pn_render_opts *opts);
+void pn_render_results_opts(pn_render_opts *o);
 
 /* ---- GIF encoding (src/render/gif.c) ------------------------------------------------------------ */
 

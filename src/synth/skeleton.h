@@ -13,7 +13,7 @@
 #ifndef PN_SYNTH_SKELETON_H
 #define PN_SYNTH_SKELETON_H
 
-#include "core/pn.h"
+#include "mesh/mesh.h"
 #include "core/rng.h"
 
 #define PN_SYNTH_MAX_BONES  24
