@@ -91,8 +91,8 @@ $(BUILD)/libpandas64.a: $(LIB64_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
 
-$(BUILD)/libpandas.so: $(LIBPIC_OBJ)
-	$(CC) -shared -Wl,-soname,$(SONAME) $(LDFLAGS) -o $(BUILD)/libpandas.so.$(VERSION) \
+$(BUILD)/libpandas.so: $(LIBPIC_OBJ) src/api/libpandas.map
+	$(CC) -shared -Wl,-soname,$(SONAME) -Wl,--version-script=src/api/libpandas.map $(LDFLAGS) -o $(BUILD)/libpandas.so.$(VERSION) \
 	    $(LIBPIC_OBJ) $(LDLIBS)
 	ln -sf libpandas.so.$(VERSION) $(BUILD)/$(SONAME)
 	ln -sf libpandas.so.$(VERSION) $@

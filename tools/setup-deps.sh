@@ -4,7 +4,8 @@
 #   tools/setup-deps.sh [build|bench|fixtures]
 #
 # build    (default) the libraries the product links against and what the tests use
-#          (python3-numpy: a test reads a C-written checkpoint with tools/read_safetensors.py);
+#          (python3-numpy: a test reads a C-written checkpoint with tools/read_safetensors.py, and
+#          the Python package test; pkgconf: the examples are built with `pkg-config pandas`);
 # bench    adds python3-torch and libopenblas0-openmp for the PyTorch comparison in `make bench`;
 # fixtures adds python3-torch to regenerate the reference fixtures (tools/make_reference.py).
 # Runs `apt-get update` once, then `apt-get install -y` for the missing packages.  When it cannot
@@ -12,7 +13,7 @@
 set -eu
 
 BUILD_PKGS="build-essential libopenblas-dev liblapacke-dev libsuitesparse-dev libarpack2-dev \
-libpng-dev libcjson-dev libhdf5-dev python3-numpy"
+libpng-dev libcjson-dev libhdf5-dev python3-numpy pkgconf"
 BENCH_PKGS="python3-torch libopenblas0-openmp"
 FIXTURE_PKGS="python3-torch"
 

@@ -49,9 +49,9 @@ pandas_status pandas_mesh_new(int nv, int nf, const double *V, const int32_t *F,
     if (s != PN_OK) return api_status(s);
     memcpy(m.V, V, sizeof(double) * 3 * (size_t)nv);
     memcpy(m.F, F, sizeof(int32_t) * 3 * (size_t)nf);
-    if ((s = pn_mesh_validate(&m, "pandas_mesh_new")) != PN_OK) {
+    if (pn_mesh_validate(&m, "pandas_mesh_new") != PN_OK) {   /* arguments, not a file */
         pn_mesh_free(&m);
-        return api_status(s);
+        return PANDAS_ERR_INVALID;
     }
     return mesh_wrap(&m, out);
 }

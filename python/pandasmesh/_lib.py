@@ -1,0 +1,134 @@
+"""Loading libpandas.so and declaring the C signatures of include/pandas.h for ctypes."""
+import ctypes as _c
+import ctypes.util as _cu
+import os as _os
+
+_P, _I, _D, _F, _S = _c.c_void_p, _c.c_int, _c.c_double, _c.c_float, _c.c_char_p
+_PD, _PF, _PI = _c.POINTER(_c.c_double), _c.POINTER(_c.c_float), _c.POINTER(_c.c_int32)
+_PP = _c.POINTER(_c.c_void_p)
+
+
+class PandasError(RuntimeError):
+    """A libpandas failure: .status (negative pandas_status) and the library's message."""
+
+    def __init__(self, status, message):
+        RuntimeError.__init__(self, message)
+        self.status = status
+
+
+class RenderOptions(_c.Structure):
+    _fields_ = [("width", _I), ("height", _I), ("azimuth_deg", _D), ("elevation_deg", _D),
+                ("up_axis", _I)]
+
+
+class TrainOptions(_c.Structure):
+    _fields_ = [("data_dir", _S), ("out", _S), ("epochs", _c.c_long), ("steps", _c.c_long),
+                ("lr", _D), ("batch", _I), ("seed", _c.c_uint64), ("resume", _I),
+                ("reference_code", _I), ("width", _I), ("n_block", _I), ("k_eig", _I),
+                ("latent", _I), ("dec_width", _I), ("dec_layers", _I), ("cache_dir", _S)]
+
+
+class TrainResult(_c.Structure):
+    _fields_ = [("steps", _c.c_long), ("epochs", _c.c_long), ("seconds", _D), ("first_loss", _D),
+                ("last_loss", _D), ("best_val_mse", _D)]
+
+
+class EvalResult(_c.Structure):
+    _fields_ = [("n", _I), ("mse_vertex", _D), ("mse_coord", _D), ("identity_mse_vertex", _D),
+                ("identity_mse_coord", _D), ("hausdorff", _D), ("chamfer", _D)]
+
+
+# name: (restype, argtypes); restype _I for the pandas_status functions
+_SIGS = {
+    "pandas_version": (_S, []),
+    "pandas_status_string": (_S, [_I]),
+    "pandas_last_error": (_S, []),
+    "pandas_set_threads": (None, [_I]),
+    "pandas_mesh_read": (_I, [_S, _PP]),
+    "pandas_mesh_new": (_I, [_I, _I, _PD, _PI, _PP]),
+    "pandas_mesh_free": (None, [_P]),
+    "pandas_mesh_nv": (_I, [_P]),
+    "pandas_mesh_nf": (_I, [_P]),
+    "pandas_mesh_vertices": (_PD, [_P]),
+    "pandas_mesh_faces": (_PI, [_P]),
+    "pandas_mesh_write": (_I, [_P, _S, _P]),
+    "pandas_mesh_prepare": (_I, [_P, _I, _S, _c.POINTER(_I)]),
+    "pandas_model_open": (_I, [_S, _PP]),
+    "pandas_model_free": (None, [_P]),
+    "pandas_model_latent": (_I, [_P]),
+    "pandas_model_k_eig": (_I, [_P]),
+    "pandas_model_set_cache": (_I, [_P, _S]),
+    "pandas_source_new": (_I, [_P, _P, _PP]),
+    "pandas_source_free": (None, [_P]),
+    "pandas_source_mesh": (_P, [_P]),
+    "pandas_code": (_I, [_P, _P, _PF]),
+    "pandas_field_new": (_I, [_P, _PP]),
+    "pandas_field_free": (None, [_P]),
+    "pandas_field_deform": (None, [_P, _PF]),
+    "pandas_field_partial": (None, [_P, _PF, _PF, _D, _PD]),
+    "pandas_field_mix": (None, [_P, _I, _c.POINTER(_PF), _c.POINTER(_PD)]),
+    "pandas_field_transfer": (_I, [_P, _P, _P, _D, _PD]),
+    "pandas_field_data": (_PF, [_P]),
+    "pandas_field_set_anchor": (None, [_P, _PD]),
+    "pandas_decode": (_I, [_P, _P, _I, _PD]),
+    "pandas_source_write": (_I, [_P, _PD, _PD, _S]),
+    "pandas_stats_new": (_I, [_I, _I, _PF, _PP]),
+    "pandas_stats_free": (None, [_P]),
+    "pandas_stats_modes": (_I, [_P]),
+    "pandas_stats_sigma": (_D, [_P, _I]),
+    "pandas_stats_sample": (_I, [_P, _I, _D, _PF]),
+    "pandas_mask_read": (_I, [_P, _S, _I, _I, _D, _PD]),
+    "pandas_mask_from_faces": (_I, [_P, _I, _PI, _PD]),
+    "pandas_mask_from_vertices": (_I, [_P, _I, _PI, _I, _PD]),
+    "pandas_mask_sphere": (_I, [_P, _PD, _D, _I, _PD]),
+    "pandas_mask_soften": (_I, [_P, _PD, _D, _PD]),
+    "pandas_mask_count": (_I, [_P, _PD]),
+    "pandas_mask_write": (_I, [_P, _PD, _S]),
+    "pandas_render_options_default": (None, [_c.POINTER(RenderOptions)]),
+    "pandas_render_results": (_I, [_S, _P, _I, _PD, _c.POINTER(_S), _PD,
+                                   _c.POINTER(RenderOptions)]),
+    "pandas_render_meshes": (_I, [_S, _I, _PP, _c.POINTER(_S), _c.POINTER(RenderOptions)]),
+    "pandas_train_options_default": (None, [_c.POINTER(TrainOptions)]),
+    "pandas_train": (_I, [_c.POINTER(TrainOptions), _c.POINTER(TrainResult)]),
+    "pandas_evaluate": (_I, [_P, _S, _I, _S, _c.POINTER(EvalResult)]),
+}
+
+_lib = None
+
+
+def _candidates():
+    env = _os.environ.get("PANDASMESH_LIBRARY")
+    if env:
+        return [env]
+    here = _os.path.dirname(_os.path.abspath(__file__))
+    out = [_os.path.join(here, "..", "..", "build", "libpandas.so")]
+    found = _cu.find_library("pandas")
+    out += [found] if found else []
+    return out + ["libpandas.so.0"]
+
+
+def load():
+    global _lib
+    if _lib is not None:
+        return _lib
+    errors = []
+    for path in _candidates():
+        try:
+            lib = _c.CDLL(path)
+            lib.pandas_version  # a libpandas, not another library of that name
+        except (OSError, AttributeError) as e:
+            errors.append("%s: %s" % (path, e))
+            continue
+        for name, (res, args) in _SIGS.items():
+            f = getattr(lib, name)
+            f.restype, f.argtypes = res, args
+        _lib = lib
+        return lib
+    raise ImportError("pandasmesh: libpandas.so not found (set PANDASMESH_LIBRARY, build with "
+                      "`make`, or `make install`): " + "; ".join(errors))
+
+
+def check(status):
+    if status != 0:
+        raise PandasError(status, _lib.pandas_last_error().decode(errors="replace"))
+    return status
