@@ -24,7 +24,10 @@
  *     pandas_field_free(F); pandas_source_free(S); pandas_mesh_free(Y); pandas_mesh_free(X);
  *     pandas_model_free(M); free(z); free(V);
  *
- * Link with `pkg-config --cflags --libs pandas` (shared) or `--static` (libpandas.a).
+ * Build: `cc prog.c $(pkg-config --cflags --libs pandas)` (shared library, after `make install`);
+ * statically: `cc prog.c $(pkg-config --cflags pandas) PREFIX/lib/libpandas.a
+ * $(pkg-config --static --libs pandas)`.  docs/api.md is the overview; python/pandasmesh wraps
+ * the same functions for numpy.
  *
  * Conventions (every function below unless its comment says otherwise):
  *   - Failure.  Every fallible function returns a pandas_status (PANDAS_OK = 0, errors < 0).  On
