@@ -25,7 +25,7 @@ static double now(void) {
 static double mean_disp(const pandas_mesh *X, const double *V, const double *m, int in) {
     int nv = pandas_mesh_nv(X), nf = pandas_mesh_nf(X), n = 0;
     const int32_t *F = pandas_mesh_faces(X);
-    const double *P = pandas_mesh_vertices((pandas_mesh *)X);
+    const double *P = pandas_mesh_vertices(X);
     char *touched = calloc((size_t)nv, 1);
     double s = 0;
     if (!touched) return NAN;

@@ -46,8 +46,9 @@
  *     documented shape.  Pointers returned by accessors stay valid while their handle lives.
  *     A source borrows its model (free sources first); a field borrows its source.
  *   - Threads.  A handle may be used by one thread at a time.  Different sources may be used from
- *     different threads at once, even on one shared model (decoding reads the model only).  The
- *     library never changes thread counts by itself: see pandas_set_threads.
+ *     different threads at once, even on one shared model (after pandas_model_open, coding and
+ *     decoding only read the model).  The library never changes thread counts by itself: see
+ *     pandas_set_threads.
  */
 #ifndef PANDAS_H
 #define PANDAS_H
@@ -103,10 +104,12 @@ void pandas_mesh_free(pandas_mesh *m);
 
 int pandas_mesh_nv(const pandas_mesh *m);
 int pandas_mesh_nf(const pandas_mesh *m);
-/* The mesh's own arrays (nv x 3 and nf x 3), valid while m lives.  The vertices may be changed
- * in place (e.g. to write a result on this connectivity); the faces are read-only. */
-double *pandas_mesh_vertices(pandas_mesh *m);
+/* The mesh's own arrays (nv x 3 and nf x 3), read-only, valid while m lives. */
+const double *pandas_mesh_vertices(const pandas_mesh *m);
 const int32_t *pandas_mesh_faces(const pandas_mesh *m);
+/* Replaces the vertices of m by a copy of V (nv x 3), e.g. to write a result on this
+ * connectivity with pandas_mesh_write.  Fails (PANDAS_ERR_INVALID) for a non-finite value. */
+pandas_status pandas_mesh_set_vertices(pandas_mesh *m, const double *V);
 
 /* Writes m as binary PLY (path ending in .ply) or OBJ (.obj), atomically (a failure never leaves
  * a half file).  vcolor (nv x 3 RGB) may be NULL (the colours read with the mesh, if any). */

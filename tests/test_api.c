@@ -226,6 +226,13 @@ static void check_masks_stats(pn_test_ctx *t, api_ctx *c, const char *dir) {
     pandas_mesh *R = NULL;
     CHECK(t, pandas_mesh_read(p, &R) == PANDAS_OK &&
              max_abs_diff(pandas_mesh_vertices(R), c->V, 3L * c->nv) == 0, "written result");
+    CHECK(t, R && pandas_mesh_set_vertices(R, pandas_mesh_vertices(c->X)) == PANDAS_OK &&
+             max_abs_diff(pandas_mesh_vertices(R), pandas_mesh_vertices(c->X), 3L * c->nv) == 0,
+          "set vertices");
+    c->V[4] = NAN;
+    CHECK(t, R && pandas_mesh_set_vertices(R, c->V) == PANDAS_ERR_INVALID &&
+             strstr(pandas_last_error(), "vertex 1: coordinate y"), "NaN vertex: %s",
+          pandas_last_error());
     pandas_mesh_free(R);
     const pandas_mesh *two[2] = {c->X, c->Y1};
     CHECK(t, pandas_render_meshes((snprintf(p, sizeof p, "%s/m.png", dir), p), 2, two, NULL,

@@ -121,6 +121,13 @@ class Mesh:
         p = _L.pandas_mesh_faces(self._h)
         return _np.ctypeslib.as_array(p, shape=(self.nf, 3)).copy()
 
+    @vertices.setter
+    def vertices(self, V):
+        if not self._owned:
+            raise ValueError("a source's mesh is read-only")
+        V = _f64(V, (self.nv, 3))
+        _check(_L.pandas_mesh_set_vertices(self._h, _p(V, _c.c_double)))
+
     def write(self, path):
         """Binary PLY (.ply) or OBJ (.obj), atomically."""
         _check(_L.pandas_mesh_write(self._h, _b(path), None))

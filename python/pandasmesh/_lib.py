@@ -51,6 +51,7 @@ _SIGS = {
     "pandas_mesh_nf": (_I, [_P]),
     "pandas_mesh_vertices": (_PD, [_P]),
     "pandas_mesh_faces": (_PI, [_P]),
+    "pandas_mesh_set_vertices": (_I, [_P, _PD]),
     "pandas_mesh_write": (_I, [_P, _S, _P]),
     "pandas_mesh_prepare": (_I, [_P, _I, _S, _c.POINTER(_I)]),
     "pandas_model_open": (_I, [_S, _PP]),

@@ -1,6 +1,7 @@
 /* src/api/api_core.c — version, status and errors, threads, meshes (include/pandas.h). */
 #include "api/api.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -64,8 +65,19 @@ void pandas_mesh_free(pandas_mesh *m) {
 
 int pandas_mesh_nv(const pandas_mesh *m) { return m ? m->m.nv : 0; }
 int pandas_mesh_nf(const pandas_mesh *m) { return m ? m->m.nf : 0; }
-double *pandas_mesh_vertices(pandas_mesh *m) { return m ? m->m.V : NULL; }
+const double *pandas_mesh_vertices(const pandas_mesh *m) { return m ? m->m.V : NULL; }
 const int32_t *pandas_mesh_faces(const pandas_mesh *m) { return m ? m->m.F : NULL; }
+
+pandas_status pandas_mesh_set_vertices(pandas_mesh *m, const double *V) {
+    API_NEED(m, "pandas_mesh_set_vertices");
+    API_NEED(V, "pandas_mesh_set_vertices");
+    for (long i = 0; i < 3L * m->m.nv; i++)
+        if (!isfinite(V[i]))
+            return api_status(PN_FAIL(PN_ERR_INVALID, "pandas_mesh_set_vertices: vertex %ld: "
+                                      "coordinate %c is not finite", i / 3, "xyz"[i % 3]));
+    memcpy(m->m.V, V, sizeof(double) * 3 * (size_t)m->m.nv);
+    return PANDAS_OK;
+}
 
 pandas_status pandas_mesh_write(const pandas_mesh *m, const char *path, const uint8_t *vcolor) {
     API_NEED(m, "pandas_mesh_write");
