@@ -118,7 +118,8 @@ pandas_status pandas_mesh_write(const pandas_mesh *m, const char *path, const ui
 /* Builds the operator bundle of m with k_eig eigenpairs (Laplacian, eigenpairs, gradients,
  * Poisson factor; seconds for large meshes) and stores it in the operator cache cache_dir (NULL
  * = the default folder $PANDAS_CACHE, else ~/.cache/pandas/ops; "" is refused here), so that
- * pandas_source_new and pandas_code load it in milliseconds (`pandas prepare` for one mesh).
+ * pandas_source_new loads it in milliseconds (`pandas prepare` for one mesh).  Targets need no
+ * Poisson factor: pandas_code caches their smaller bundle itself the first time.
  * *loaded (may be NULL) is 1 when the bundle was already cached.  Errors: PANDAS_ERR_INVALID
  * (k_eig >= nv, zero area), PANDAS_ERR_NUMERIC (eigensolver), PANDAS_ERR_IO (cache folder). */
 pandas_status pandas_mesh_prepare(const pandas_mesh *m, int k_eig, const char *cache_dir,
