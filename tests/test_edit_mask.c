@@ -5,7 +5,7 @@
  * numbers of displacement fields constructed by hand. */
 #include "test_util.h"
 #include "core/fileio.h"
-#include "data/npy.h"
+#include "core/npy.h"
 #include "edit/locality.h"
 #include "edit/mask.h"
 

@@ -6,7 +6,7 @@
 #include "core/fileio.h"
 #include "model/model.h"
 #include "model/model_io.h"
-#include "model/train.h"
+#include "train/train.h"
 
 #include <math.h>
 #include <signal.h>
@@ -67,7 +67,6 @@ static void small_options(pn_train_options *o, const char *dir, const char *out,
     o->train_subjects = "s1,s2";
     o->val_subjects = NULL;
     o->val_every = 0;
-    o->threads = 1;
 }
 
 /* Mean eval-mode per-vertex MSE of model M over the poses of subject 1 of dir. */
@@ -209,8 +208,8 @@ PN_TEST(train, resume_is_exact) {
 }
 
 PN_TEST(train, kill_during_checkpoint_then_resume_is_exact) {
-    const char *pandas = getenv("PN_PANDAS");
-    if (!pandas) { pn_test_skip(t, "PN_PANDAS not set (make test sets it)"); return; }
+    const char *pandas = getenv("PN_PANDAS_HOOKS");   /* the command with the kill hook */
+    if (!pandas) { pn_test_skip(t, "PN_PANDAS_HOOKS not set (make test sets it)"); return; }
     const char *dir = pn_test_tmp_path(t, "set");
     char cache[1700], a[1700], b[1700];
     snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));

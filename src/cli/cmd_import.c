@@ -112,29 +112,6 @@ static int parse_args(import_args *a, const char *layout, int argc, char **argv,
     return 1;
 }
 
-/* Assigns --val / --test subject lists (comma-separated); unknown ids are usage errors. */
-static int set_splits(pn_dataset *d, const char *cmd, const char *val, const char *test) {
-    if (!val && !test) return 0;
-    for (int i = 0; i < d->n_subjects; i++) d->subjects[i].split = PN_SPLIT_TRAIN;
-    const char *lists[2] = {val, test};
-    for (int k = 0; k < 2; k++) {
-        if (!lists[k]) continue;
-        char buf[4096];
-        snprintf(buf, sizeof buf, "%s", lists[k]);
-        for (char *tok = strtok(buf, ","); tok; tok = strtok(NULL, ",")) {
-            int found = 0;
-            for (int i = 0; i < d->n_subjects; i++)
-                if (!strcmp(d->subjects[i].id, tok)) {
-                    d->subjects[i].split = k ? PN_SPLIT_TEST : PN_SPLIT_VAL;
-                    found = 1;
-                }
-            if (!found) return cli_usage_error(cmd, "%s: no subject \"%s\" in the source",
-                                               k ? "--test" : "--val", tok);
-        }
-    }
-    return 0;
-}
-
 /* Entries of folder path (0 when it does not exist); -1 when it cannot be read. */
 static int count_entries(const char *path) {
     DIR *d = opendir(path);
@@ -212,7 +189,8 @@ int pn_cmd_import(int argc, char **argv) {
                 : dfaust ? pn_import_dfaust_open(&d, src, &A.dO)
                 : pn_dataset_scan_flat(&d, src, targets);
     if (s != PN_OK) { cli_list_free(&A.pos); return cli_fail(); }
-    rc = set_splits(&d, "import", A.val, A.test);
+    const char *lists[3] = {NULL, A.val, A.test};
+    rc = pn_dataset_override_splits(&d, lists, PN_SPLIT_TRAIN) != PN_OK ? cli_fail() : 0;
     if (!rc && A.name) { pn_free(d.name); d.name = pn_strdup(A.name); }
     if (!rc && A.units) { pn_free(d.units); d.units = pn_strdup(A.units); }
     if (!rc && (s = pn_dataset_export(&d, A.out, "importing")) != PN_OK) rc = cli_fail();

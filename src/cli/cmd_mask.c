@@ -4,7 +4,7 @@
 #include "cli/cli.h"
 #include "core/fileio.h"
 #include "data/dataset.h"
-#include "data/npy.h"
+#include "core/npy.h"
 #include "edit/mask.h"
 #include "edit/session.h"
 

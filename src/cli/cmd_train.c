@@ -1,6 +1,6 @@
 /* src/cli/cmd_train.c — `pandas train`: train a PaNDaS model on a dataset folder. */
 #include "cli/cli.h"
-#include "model/train.h"
+#include "train/train.h"
 
 #include <math.h>
 #include <string.h>
@@ -41,6 +41,7 @@ int pn_cmd_train(int argc, char **argv) {
     pn_model_config *m = &o.model;
     int config = 0, agg = (int)m->aggregation, loss = (int)m->loss;
     long seed = (long)o.seed, budget = (long)(o.budget_bytes >> 20);
+    int threads = 0;   /* 0: leave OpenMP/OpenBLAS as they are */
     if (!cli_peek(argc, argv, "--epochs") && !cli_peek(argc, argv, "--steps") &&
         !cli_peek(argc, argv, "--time"))
         o.epochs = 100;
@@ -61,7 +62,7 @@ int pn_cmd_train(int argc, char **argv) {
          .lo = 0, .hi = 10},
         {"--clip", CLI_DBL, &o.clip, "X", "clip the gradient norm at X (0 = off)", .lo = 0, .hi = 1e12},
         {"--seed", CLI_LONG, &seed, "S", "initialisation, batch order and dropout", .lo = 0, .hi = 2147483647},
-        {"--threads", CLI_INT, &o.threads, "T", "OpenMP/OpenBLAS threads", .lo = 1, .hi = 1024,
+        {"--threads", CLI_INT, &threads, "T", "OpenMP/OpenBLAS threads", .lo = 1, .hi = 1024,
          .def = "OMP_NUM_THREADS or all cores"},
         CLI_HEADING("Model (recorded in the checkpoint; --resume needs the same):"),
         {"--config", CLI_ENUM, &config, NULL, "start from the paper's settings or the public code's (xyz\n"
@@ -114,6 +115,7 @@ int pn_cmd_train(int argc, char **argv) {
     if (m->spectral_s > m->k_eig)
         return cli_usage_error("train", "--spectral-s %d exceeds --k-eig %d", m->spectral_s, m->k_eig);
     pn_train_result r;
+    pn_set_threads((int)threads);
     if (pn_train(&o, &r) != PN_OK) return cli_fail();
     printf("trained %ld steps (%ld epochs) in %.1f s, %.2f samples/s\n", r.steps, r.epochs,
            r.seconds, r.samples_per_second);

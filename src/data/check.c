@@ -5,7 +5,7 @@
  * masks are checked by the caller's reader (pn_dataset_check_masks), else only read as .npy.
  */
 #include "data/import.h"
-#include "data/npy.h"
+#include "core/npy.h"
 #include "core/progress.h"
 #include "mesh/mesh.h"
 

@@ -428,3 +428,63 @@ pn_status pn_dataset_item_read(const pn_dataset *d, const pn_dataset_item *it, p
     pn_mesh_free(&raw);
     return s;
 }
+
+pn_status pn_dataset_override_splits(pn_dataset *d, const char *const lists[3], pn_split rest) {
+    if (!lists[0] && !lists[1] && !lists[2]) return PN_OK;
+    int *seen = pn_calloc((size_t)d->n_subjects + 1, sizeof *seen);
+    if (!seen) return PN_ERR_NOMEM;
+    for (int i = 0; i < d->n_subjects; i++) d->subjects[i].split = rest;
+    pn_status s = PN_OK;
+    for (int k = 0; k < 3 && s == PN_OK; k++) {
+        for (const char *p = lists[k]; p && *p && s == PN_OK;) {
+            const char *e = strchr(p, ',');
+            size_t n = e ? (size_t)(e - p) : strlen(p);
+            int found = -1;
+            for (int i = 0; n && i < d->n_subjects; i++)
+                if (strlen(d->subjects[i].id) == n && !strncmp(d->subjects[i].id, p, n)) found = i;
+            if (n && found < 0)
+                s = PN_FAIL(PN_ERR_INVALID, "--%s: no subject '%.*s' in the dataset",
+                            pn_split_name((pn_split)k), (int)n, p);
+            else if (n && seen[found])
+                s = PN_FAIL(PN_ERR_INVALID, "--%s: subject '%.*s' is listed twice",
+                            pn_split_name((pn_split)k), (int)n, p);
+            else if (n) {
+                seen[found] = 1;
+                d->subjects[found].split = (pn_split)k;
+            }
+            p += n + (e != NULL);
+        }
+    }
+    pn_free(seen);
+    return s;
+}
+
+pn_status pn_dataset_sequence_begin(pn_dataset *d, int si, const char *part, int nk,
+                                    pn_dataset_sequence **out) {
+    pn_dataset_subject *sub = &d->subjects[si];
+    pn_dataset_item *t = pn_realloc(sub->targets, (size_t)(sub->n_targets + nk) * sizeof *t);
+    if (t) sub->targets = t;
+    pn_dataset_sequence *q = pn_realloc(d->sequences, (size_t)(d->n_sequences + 1) * sizeof *q);
+    if (q) d->sequences = q;
+    if (!t || !q) return PN_ERR_NOMEM;
+    q = &d->sequences[d->n_sequences++];
+    memset(q, 0, sizeof *q);
+    q->subject = si;
+    size_t nl = strlen(sub->id) + strlen(part) + 2;
+    q->subject_id = pn_strdup(sub->id);
+    q->name = pn_malloc(nl);
+    q->frames = pn_calloc((size_t)nk + 1, sizeof *q->frames);
+    if (!q->subject_id || !q->name || !q->frames) return PN_ERR_NOMEM;
+    snprintf(q->name, nl, "%s-%s", sub->id, part);
+    *out = q;
+    return PN_OK;
+}
+
+pn_status pn_dataset_sequence_add_frame(pn_dataset_sequence *q, int nk, const char *file,
+                                        int target) {
+    int j = q->n_frames;
+    q->frames[j] = (pn_dataset_frame){pn_strdup(file), nk > 1 ? (double)j / (nk - 1) : 0.0, target};
+    if (!q->frames[j].file) return PN_ERR_NOMEM;
+    q->n_frames = j + 1;
+    return PN_OK;
+}

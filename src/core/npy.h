@@ -1,4 +1,4 @@
-/* src/data/npy.h — NumPy .npy arrays: read (v1/v2/v3, either endianness, C or Fortran order,
+/* src/core/npy.h — NumPy .npy arrays: read (v1/v2/v3, either endianness, C or Fortran order,
  * converted to the dtype the caller asks for) and write (v1.0 little-endian, C order).
  *
  * Format: "\x93NUMPY", major, minor, header length (uint16 LE for v1, uint32 LE for v2/v3), an
@@ -8,8 +8,8 @@
  *
  * Face masks are read by edit/mask.h (pn_mask_read), the one mask reader.
  */
-#ifndef PN_DATA_NPY_H
-#define PN_DATA_NPY_H
+#ifndef PN_CORE_NPY_H
+#define PN_CORE_NPY_H
 
 #include "core/pn.h"
 
