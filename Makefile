@@ -5,6 +5,8 @@
 #   make asan       the same suite under AddressSanitizer + UndefinedBehaviorSanitizer
 #   make bench      benchmarks, with the PyTorch reference measured in the same run
 #   make demo       the main job on the embedded synthetic data
+#   make web        the editor page of `pandas serve` (npm ci + esbuild -> BUILD/web); needs npm
+#   make test-web   the page in headless Debian chromium against the real server (needs npm)
 #   make clean
 #
 # BUILD=dir puts every output under dir (default build/); tests/benches can run from parallel
@@ -26,7 +28,7 @@ CPPFLAGS = -Iinclude -Isrc -Itests -I/usr/include/suitesparse -I/usr/include/hdf
 CFLAGS  = -std=c11 $(OPT) -g $(MARCH) -fopenmp $(WARN) $(SAN)
 LDFLAGS = -fopenmp $(SAN) -L/usr/lib/$(MULTIARCH)/hdf5/serial
 LDLIBS  = -lcholmod -lamd -lcolamd -lcamd -lccolamd -lsuitesparseconfig -larpack -llapacke \
-          -llapack -lopenblas -lpng -lcjson -lhdf5 -lz -lm
+          -llapack -lopenblas -lpng -lcjson -lhdf5 -lmicrohttpd -lpthread -lz -lm
 
 LIB_SRC  := $(sort $(filter-out src/cli/%,$(wildcard src/*/*.c)))
 CLI_SRC  := $(sort $(wildcard src/cli/*.c))
@@ -42,7 +44,7 @@ BENCH_OBJ := $(BENCH_SRC:%.c=$(BUILD)/obj/%.o)
 
 DEPS_STAMP := $(BUILD)/.deps-ok
 
-.PHONY: all test asan bench demo clean deps fixtures
+.PHONY: all test asan bench demo clean deps fixtures web test-web
 all: $(BUILD)/pandas $(BUILD)/libpandas.a
 
 deps: $(DEPS_STAMP)
@@ -96,6 +98,24 @@ bench: $(BUILD)/pn_bench $(BUILD)/pandas
 
 demo: $(BUILD)/pandas
 	sh tools/demo.sh $(BUILD)
+
+# The page (web/): npm ci installs the pinned three.js, esbuild and puppeteer-core into
+# web/node_modules (git-ignored), esbuild bundles web/src into BUILD/web/app.js beside
+# index.html; `pandas serve` finds BUILD/web beside the binary (or --assets DIR).  The C build
+# never needs npm.
+WEB_SRC := $(wildcard web/src/*.js) web/index.html web/build.mjs
+web: $(BUILD)/web/app.js
+web/node_modules/.stamp: web/package.json web/package-lock.json
+	@sh tools/setup-deps.sh web
+	cd web && npm ci --no-audit --no-fund --loglevel=error
+	@touch $@
+$(BUILD)/web/app.js: $(WEB_SRC) web/node_modules/.stamp
+	node web/build.mjs $(BUILD)/web
+
+# The page in a real browser (Debian's chromium, headless, driven by puppeteer-core) against a
+# real `pandas serve` on 127.0.0.1; the screenshot goes to BUILD/web-test/editor.png.
+test-web: $(BUILD)/pandas $(BUILD)/web/app.js
+	node web/test/editor.test.mjs $(BUILD)
 
 fixtures:
 	@sh tools/setup-deps.sh fixtures

@@ -1,18 +1,20 @@
 #!/bin/sh
 # tools/setup-deps.sh — installs the Debian packages the build needs, only when missing.
 #
-#   tools/setup-deps.sh [build|bench|fixtures]
+#   tools/setup-deps.sh [build|bench|fixtures|web]
 #
 # build    (default) the libraries the product links against and what the tests use
 #          (python3-numpy: a test reads a C-written checkpoint with tools/read_safetensors.py);
 # bench    adds python3-torch and libopenblas0-openmp for the PyTorch comparison in `make bench`;
-# fixtures adds python3-torch to regenerate the reference fixtures (tools/make_reference.py).
+# fixtures adds python3-torch to regenerate the reference fixtures (tools/make_reference.py);
+# web      adds chromium (driven headless by `make test-web`) and node + npm (the page's bundle).
 # Runs `apt-get update` once, then `apt-get install -y` for the missing packages.  When it cannot
 # install (not root, no apt-get, no network) it prints the exact command to run and exits 1.
 set -eu
 
 BUILD_PKGS="build-essential libopenblas-dev liblapacke-dev libsuitesparse-dev libarpack2-dev \
-libpng-dev libcjson-dev libhdf5-dev python3-numpy"
+libpng-dev libcjson-dev libhdf5-dev libmicrohttpd-dev python3-numpy"
+WEB_PKGS="chromium"
 BENCH_PKGS="python3-torch libopenblas0-openmp"
 FIXTURE_PKGS="python3-torch"
 
@@ -20,7 +22,8 @@ case "${1:-build}" in
     build)    want="$BUILD_PKGS" ;;
     bench)    want="$BUILD_PKGS $BENCH_PKGS" ;;
     fixtures) want="$BUILD_PKGS $FIXTURE_PKGS" ;;
-    *) echo "usage: $0 [build|bench|fixtures]" >&2; exit 2 ;;
+    web)      want="$BUILD_PKGS $WEB_PKGS" ;;
+    *) echo "usage: $0 [build|bench|fixtures|web]" >&2; exit 2 ;;
 esac
 
 missing=""
@@ -29,6 +32,10 @@ for p in $want; do
         missing="$missing $p"
     fi
 done
+# node + npm for `web`: any install that provides the commands will do (Debian's or another)
+if [ "${1:-build}" = web ] && ! { command -v node && command -v npm; } >/dev/null 2>&1; then
+    missing="$missing nodejs npm"
+fi
 [ -z "$missing" ] && exit 0
 
 echo "setup: missing Debian packages:$missing" >&2

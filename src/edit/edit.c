@@ -63,15 +63,23 @@ fail:
     return s;
 }
 
-pn_status pn_edit_code(pn_edit *e, const pn_mesh *Y, const pn_operators *opY, pn_real *z) {
+pn_status pn_edit_code_with(const pn_edit *e, pn_model *M, pn_model_ws *ws, const pn_mesh *Y,
+                            const pn_operators *opY, pn_real *z) {
     pn_status s;
-    if ((s = check_ops(e->M, Y, opY, "target", 0)) != PN_OK) return s;
+    if ((s = check_ops(M, Y, opY, "target", 0)) != PN_OK) return s;
+    if (M->cfg.latent != e->r)
+        return PN_FAIL(PN_ERR_INVALID, "model has latent %d, the editing source %d", M->cfg.latent,
+                       e->r);
     pn_model_mesh mY;
-    if ((s = pn_model_mesh_init(&mY, e->M, Y, opY)) != PN_OK) return s;
+    if ((s = pn_model_mesh_init(&mY, M, Y, opY)) != PN_OK) return s;
     pn_model_mesh_align_signs(&mY, &e->mm);
-    s = pn_model_encode_code(e->M, &e->ws, &e->src, &mY, z);
+    s = pn_model_encode_code(M, ws, &e->src, &mY, z);
     pn_model_mesh_free(&mY);
     return s;
+}
+
+pn_status pn_edit_code(pn_edit *e, const pn_mesh *Y, const pn_operators *opY, pn_real *z) {
+    return pn_edit_code_with(e, e->M, &e->ws, Y, opY, z);
 }
 
 /* V <- V + t per component so that sum_v w_v (V_v - X_v) = 0 (uniform weights where w is NULL

@@ -57,6 +57,11 @@ void pn_edit_free(pn_edit *e);
  * When Y has X's vertex count its eigenvector signs are aligned to X's first (registered target).
  * Errors: PN_ERR_INVALID when opY does not belong to Y or has too few eigenpairs. */
 pn_status pn_edit_code(pn_edit *e, const pn_mesh *Y, const pn_operators *opY, pn_real *z);
+/* The same with the caller's model M (the same parameters as e->M, e.g. another pn_model_load of
+ * the file) and workspace ws (zeroed before first use, freed by the caller): reads e only, so it
+ * can run in another thread beside decodes on e (what `pandas serve` does while a pose encodes). */
+pn_status pn_edit_code_with(const pn_edit *e, pn_model *M, pn_model_ws *ws, const pn_mesh *Y,
+                            const pn_operators *opY, pn_real *z);
 
 /* Decodes the field Z (nf x r) in mode with anchor weights w (nv, or NULL = centroid of X) into
  * V (nv x 3).  Z = 0 in residual mode gives X exactly. */

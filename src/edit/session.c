@@ -19,8 +19,8 @@ void pn_edit_session_free(pn_edit_session *s) {
     memset(s, 0, sizeof *s);
 }
 
-static pn_status ops_for(const pn_edit_session *s, const pn_mesh *m, int poisson,
-                         pn_operators *op) {
+pn_status pn_edit_session_operators(const pn_edit_session *s, const pn_mesh *m, int poisson,
+                                    pn_operators *op) {
     pn_operators_opts oo;
     pn_operators_opts_default(&oo);
     oo.K = s->M.cfg.k_eig;
@@ -42,7 +42,7 @@ pn_status pn_edit_session_open(pn_edit_session *s, const char *model_path, const
         pn_model_free(&s->M);
         return st;
     }
-    if ((st = ops_for(s, &s->X, 1, &s->op)) != PN_OK) {
+    if ((st = pn_edit_session_operators(s, &s->X, 1, &s->op)) != PN_OK) {
         pn_error_prefix("%s: ", source_path);
         pn_mesh_free(&s->X);
         pn_model_free(&s->M);
@@ -64,7 +64,7 @@ pn_status pn_edit_session_code(pn_edit_session *s, const char *target_path, pn_r
     pn_operators op;
     pn_status st = pn_mesh_read(&Y, target_path);
     if (st != PN_OK) return st;
-    if ((st = ops_for(s, &Y, 0, &op)) == PN_OK) {
+    if ((st = pn_edit_session_operators(s, &Y, 0, &op)) == PN_OK) {
         st = pn_edit_code(&s->e, &Y, &op, z);
         pn_operators_free(&op);
     }

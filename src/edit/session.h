@@ -29,6 +29,11 @@ pn_status pn_edit_session_open(pn_edit_session *s, const char *model_path, const
                                const char *cache_dir);
 void pn_edit_session_free(pn_edit_session *s);
 
+/* Operators of mesh m for this session's model (K = k_eig; with the Poisson system when poisson)
+ * through the session's cache.  Free with pn_operators_free.  Reads s only (thread-safe). */
+pn_status pn_edit_session_operators(const pn_edit_session *s, const pn_mesh *m, int poisson,
+                                    pn_operators *op);
+
 /* z (r, written) = code of the target mesh file (any connectivity) relative to this source. */
 pn_status pn_edit_session_code(pn_edit_session *s, const char *target_path, pn_real *z);
 

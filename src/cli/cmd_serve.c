@@ -1,0 +1,131 @@
+/* src/cli/cmd_serve.c — `pandas serve`: the interactive editor in the browser (src/serve/,
+ * docs/serve.md).  Prints the URL, then serves until SIGINT / SIGTERM.  The option parsing is
+ * self-contained here (one table-free loop) so that it converts to src/cli/opts.h easily.
+ */
+#include "cli/cli.h"
+#include "serve/serve.h"
+
+#include <signal.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+static const char help[] =
+    "usage: pandas serve --model M.safetensors [--source X.ply] [--data DIR] [--port 8080]\n"
+    "                    [--host 127.0.0.1] [--assets DIR] [--cache DIR] [options]\n"
+    "\n"
+    "Starts the interactive editor: a local HTTP server (libmicrohttpd) with one page (three.js)\n"
+    "and a JSON + binary API on the library's editing session.  Open the printed URL: orbit and\n"
+    "zoom, choose the source and the poses, paint a face mask with a brush, move the alpha\n"
+    "slider (each move decodes in milliseconds), mix layers, transfer, statistics, and export the\n"
+    "mesh (PLY/OBJ), the mask (.npy) and the `pandas` command line that reproduces the edit.\n"
+    "Serves until interrupted (Ctrl-C).\n"
+    "\n"
+    "Options:\n"
+    "  --model FILE        trained model (.safetensors, `pandas train`)\n"
+    "  --source FILE       default source mesh (PLY/OBJ); default: the first template of --data\n"
+    "  --data DIR          dataset whose templates, poses, parts and named masks the page lists\n"
+    "  --port N            TCP port (default 8080; 0 = any free port, printed)\n"
+    "  --host ADDR         numeric address to bind (default 127.0.0.1).  Any other address prints\n"
+    "                      a warning and requires a random token, part of the printed URL\n"
+    "  --token             require the token even on 127.0.0.1\n"
+    "  --assets DIR        the page (index.html, app.js; `make web` builds BUILD/web).  Default:\n"
+    "                      $PANDAS_WEB_ASSETS, else the folder web/ beside the pandas binary\n"
+    "  --cache DIR         operator cache (default $PANDAS_CACHE or ~/.cache/pandas/ops; \"\" none)\n"
+    "  --max-sessions N    editing sessions at once (default 16; each is one browser tab)\n"
+    "  --quiet             print only the URL and errors\n"
+    "\n"
+    "Limits: request bodies (uploads included) 32 MiB; 64 uploads; 256 poses per session.\n"
+    "\n"
+    "Example (after `make demo`):\n"
+    "  pandas serve --model build/demo/model/hand.safetensors --data build/demo/hand \\\n"
+    "               --cache build/demo/cache --assets build/web\n";
+
+static volatile sig_atomic_t stop_flag;
+static void on_signal(int sig) { (void)sig; stop_flag = 1; }
+
+static int is_loopback(const char *h) {
+    return !strcmp(h, "127.0.0.1") || !strncmp(h, "127.", 4) || !strcmp(h, "::1");
+}
+
+/* The assets folder when none is given: $PANDAS_WEB_ASSETS, else <dir of the binary>/web when it
+ * holds index.html; NULL (a placeholder page) otherwise. */
+static const char *default_assets(char *buf, size_t n) {
+    const char *e = getenv("PANDAS_WEB_ASSETS");
+    if (e && *e) return e;
+    ssize_t k = readlink("/proc/self/exe", buf, n - 16);
+    if (k <= 0) return NULL;
+    buf[k] = 0;
+    char *slash = strrchr(buf, '/');
+    if (!slash) return NULL;
+    strcpy(slash + 1, "web");
+    char probe[4200];
+    snprintf(probe, sizeof probe, "%s/index.html", buf);
+    return access(probe, R_OK) == 0 ? buf : NULL;
+}
+
+int pn_cmd_serve(int argc, char **argv) {
+    const char *cmd = argv[0], *v;
+    pn_serve_config c;
+    memset(&c, 0, sizeof c);
+    c.port = 8080;
+    int bad = 0, token = 0;
+    long x;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (cli_is_help(a)) { fputs(help, stdout); return 0; }
+#define STR(o, var) if (cli_opt(argc, argv, &i, o, &v, &bad)) { if (bad) return 2; var = v; continue; }
+        STR("--model", c.model_path) STR("--source", c.source_path) STR("--data", c.data_dir)
+        STR("--host", c.host) STR("--assets", c.assets_dir) STR("--cache", c.cache_dir)
+#undef STR
+        if (cli_opt(argc, argv, &i, "--port", &v, &bad)) {
+            if (bad || !cli_parse_int(cmd, "--port", v, 0, 65535, &x)) return 2;
+            c.port = (int)x;
+            continue;
+        }
+        if (cli_opt(argc, argv, &i, "--max-sessions", &v, &bad)) {
+            if (bad || !cli_parse_int(cmd, "--max-sessions", v, 1, 1024, &x)) return 2;
+            c.max_sessions = (int)x;
+            continue;
+        }
+        if (!strcmp(a, "--token")) { token = 1; continue; }
+        if (!strcmp(a, "--quiet")) { c.quiet = 1; continue; }
+        return cli_usage_error(cmd, "unknown option '%s'", a);
+    }
+    if (!c.model_path) return cli_usage_error(cmd, "--model is required");
+    if (!c.source_path && !c.data_dir) return cli_usage_error(cmd, "give --source or --data");
+    if (!c.host) c.host = "127.0.0.1";
+    c.require_token = token || !is_loopback(c.host);
+    char abuf[4096];
+    if (!c.assets_dir) c.assets_dir = default_assets(abuf, sizeof abuf);
+    if (!c.assets_dir)
+        fprintf(stderr, "pandas serve: warning: no editor page found (run `make web`, or give "
+                        "--assets DIR): serving a placeholder page and the API\n");
+    if (!is_loopback(c.host))
+        fprintf(stderr, "pandas serve: warning: listening on %s, reachable from other machines; "
+                        "every request needs the token in the URL below\n", c.host);
+    pn_server *s;
+    if (pn_server_open(&s, &c) != PN_OK) return cli_fail();
+    if (pn_server_listen(s) != PN_OK) {
+        pn_server_close(s);
+        return cli_fail();
+    }
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    int v6 = strchr(c.host, ':') != NULL;
+    printf("pandas serve: open http://%s%s%s:%d/%s%s\n", v6 ? "[" : "", c.host, v6 ? "]" : "",
+           pn_server_port(s), pn_server_token(s)[0] ? "?token=" : "", pn_server_token(s));
+    if (!c.quiet) printf("(Ctrl-C stops the server)\n");
+    fflush(stdout);
+    while (!stop_flag) {
+        struct timespec ts = {0, 100000000};
+        nanosleep(&ts, NULL);
+    }
+    if (!c.quiet) printf("pandas serve: stopping\n");
+    pn_server_close(s);
+    return 0;
+}
