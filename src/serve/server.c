@@ -458,8 +458,11 @@ static void run_code(srv_job *j) {
 
 static void *job_main(void *arg) {
     srv_job *j = arg;
+    srv_session *ss = j->sess;
+    pn_server *s = j->srv;
     if (j->kind == JOB_OPEN) run_open(j);
     else run_code(j);
+    session_put(s, ss);   /* the job's reference (the slot may be reused from here on) */
     return NULL;
 }
 
@@ -489,7 +492,6 @@ static void job_start(pn_server *s, srv_job *tmpl, pn_serve_response *r, const c
     }
     pthread_t old = j->th;
     int join = j->thread_live;
-    srv_session *old_sess = j->id ? j->sess : NULL;
     job_release(j);
     *j = *tmpl;
     j->id = ++s->next_job;
@@ -500,12 +502,13 @@ static void job_start(pn_server *s, srv_job *tmpl, pn_serve_response *r, const c
     int id = j->id;
     pthread_mutex_unlock(&s->lock);
     if (join) pthread_join(old, NULL);   /* finished already: reaps the thread */
-    if (old_sess) session_put(s, old_sess);
     if (s->cfg.sync_jobs) {
         job_main(j);
     } else if (pthread_create(&j->th, NULL, job_main, j) != 0) {
         PN_FAIL(PN_ERR_NOMEM, "serve: cannot start a thread");
+        srv_session *ss = j->sess;
         job_finish(j, PN_ERR_NOMEM, NULL);
+        session_put(s, ss);
     } else {
         j->thread_live = 1;
     }
