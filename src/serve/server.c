@@ -356,27 +356,29 @@ static void job_finish(srv_job *j, pn_status st, const char *result) {
 static void run_open(srv_job *j) {
     pn_server *s = j->srv;
     srv_session *ss = j->sess;
-    pn_edit_session S;
-    memset(&S, 0, sizeof S);
-    snprintf(S.cache, sizeof S.cache, "%s", s->cache);
+    /* opened in place: the pn_edit borrows the model, mesh and operators by address.  No other
+     * thread touches ss->S before the state says READY (read under ss->lock). */
+    pn_edit_session *S = &ss->S;
+    memset(S, 0, sizeof *S);
+    snprintf(S->cache, sizeof S->cache, "%s", s->cache);
     pn_status st;
     job_stage(j, 0.05, "reading the model and the source");
-    if ((st = pn_model_load(&S.M, s->model_path, NULL)) == PN_OK) {
-        if ((st = pn_mesh_read(&S.X, j->path)) == PN_OK) {
+    if ((st = pn_model_load(&S->M, s->model_path, NULL)) == PN_OK) {
+        if ((st = pn_mesh_read(&S->X, j->path)) == PN_OK) {
             job_stage(j, 0.15, "operators (eigenpairs, Poisson system)");
-            if ((st = pn_edit_session_operators(&S, &S.X, 1, &S.op)) == PN_OK) {
+            if ((st = pn_edit_session_operators(S, &S->X, 1, &S->op)) == PN_OK) {
                 job_stage(j, 0.75, "encoding the source");
-                if ((st = pn_edit_init(&S.e, &S.M, &S.X, &S.op)) == PN_OK) S.open = 1;
-                else pn_operators_free(&S.op);
+                if ((st = pn_edit_init(&S->e, &S->M, &S->X, &S->op)) == PN_OK) S->open = 1;
+                else pn_operators_free(&S->op);
             }
-            if (st != PN_OK) pn_mesh_free(&S.X);
+            if (st != PN_OK) pn_mesh_free(&S->X);
         }
-        if (st != PN_OK) pn_model_free(&S.M);
+        if (st != PN_OK) pn_model_free(&S->M);
     }
     if (st != PN_OK) pn_error_prefix("%s: ", ss->source_name);
+    const int nv = st == PN_OK ? S->X.nv : 0, nf = st == PN_OK ? S->X.nf : 0;
     pthread_mutex_lock(&ss->lock);
     if (st == PN_OK) {
-        ss->S = S;
         ss->state = SESS_READY;
     } else {
         ss->state = SESS_FAILED;
@@ -384,8 +386,7 @@ static void run_open(srv_job *j) {
     }
     pthread_mutex_unlock(&ss->lock);
     char res[128];
-    snprintf(res, sizeof res, "{\"session\":\"%s\",\"nv\":%d,\"nf\":%d}", ss->id,
-             st == PN_OK ? S.X.nv : 0, st == PN_OK ? S.X.nf : 0);
+    snprintf(res, sizeof res, "{\"session\":\"%s\",\"nv\":%d,\"nf\":%d}", ss->id, nv, nf);
     job_finish(j, st, res);
 }
 
