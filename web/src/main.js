@@ -14,7 +14,13 @@ async function api(path, { method = 'GET', json, body } = {}) {
   if (token) headers['X-Pandas-Token'] = token;
   let b = body;
   if (json !== undefined) { b = JSON.stringify(json); headers['Content-Type'] = 'application/json'; }
-  const r = await fetch('/api/' + path, { method, headers, body: b });
+  let r;
+  for (let i = 0; ; i++) {   // 503: every job thread busy (another tab encodes): retry
+    r = await fetch('/api/' + path, { method, headers, body: b });
+    if (r.status !== 503 || i >= 40) break;
+    status('the server is busy encoding, retrying…');
+    await new Promise((res) => setTimeout(res, 250));
+  }
   if (!r.ok) {
     let msg = r.status + ' ' + r.statusText;
     try { msg = (await r.json()).error || msg; } catch (e) { /* not JSON */ }
