@@ -239,6 +239,8 @@ async function openSession(source) {
   const info = await (await api('s/' + sid)).json();
   const X = new Float32Array(await (await api(`s/${sid}/vertices`)).arrayBuffer());
   const F = new Uint32Array(await (await api(`s/${sid}/faces`)).arrayBuffer());
+  const src = st.info.sources.find((x) => x.id === source);
+  st.subjectId = src && src.subject ? src.subject : (st.info.sources.find((x) => x.subject && x.name === info.source) || {}).subject;
   Object.assign(st, { sid, nv: info.nv, nf: info.nf, meanEdge: info.mean_edge, parts: info.parts, X, F,
     painted: new Uint8Array(info.nf), undo: [], codes: [], layers: [] });
   const me = st.meanEdge;
@@ -253,12 +255,12 @@ async function openSession(source) {
   changed();
 }
 
-async function encodePose() {
+async function encodePose(poseId) {
   if (!st.sid) return;
-  let pose = $('pose').value;
-  const file = $('poseFile').files[0];
+  let pose = poseId || $('pose').value;
+  const file = poseId ? null : $('poseFile').files[0];
   if (file) { pose = await upload(file); $('poseFile').value = ''; }
-  const psrc = $('poseSource').value;
+  const psrc = poseId ? '' : $('poseSource').value;
   const body = { pose };
   if (psrc) body.pose_source = psrc;
   const sid = st.sid;
@@ -269,6 +271,17 @@ async function encodePose() {
   refreshCodes(res.code);
   status(`encoded ${res.name} as ${res.code}`);
   changed();
+}
+
+// Every dataset pose of the source's subject, one job after the other (the statistics' collection).
+async function encodeAll() {
+  const subject = st.subjectId;
+  const poses = st.info.poses.filter((p) => p.subject === subject);
+  if (!poses.length) throw new Error('the source is not a template of the dataset');
+  for (const p of poses) {
+    if (st.codes.some((c) => c.name === p.name)) continue;
+    await encodePose(p.id);
+  }
 }
 
 function refreshCodes(select) {
@@ -300,6 +313,12 @@ function renderLayers() {
     b.textContent = 'remove';
     b.onclick = () => { st.layers.splice(i, 1); renderLayers(); changed(); };
     li.appendChild(b);
+    if (l.mask) {   // the file the mix command line names: mask_<i>.npy
+      const e = document.createElement('button');
+      e.textContent = `mask_${i + 1}.npy`;
+      e.onclick = guard(async () => download(await (await api(`s/${st.sid}/export/mask`, { method: 'POST', json: { mask: l.mask } })).arrayBuffer(), `mask_${i + 1}.npy`));
+      li.appendChild(e);
+    }
     ol.appendChild(li);
   });
 }
@@ -414,7 +433,8 @@ $('open').onclick = guard(async () => {
   if (file) { src = await upload(file); $('sourceFile').value = ''; }
   await openSession(src);
 });
-$('encode').onclick = guard(encodePose);
+$('encode').onclick = guard(() => encodePose());
+$('encodeAll').onclick = guard(encodeAll);
 for (const id of ['alpha', 'k', 'c', 'soft']) $(id).addEventListener('input', () => { showSliders(); changed(); });
 $('radius').addEventListener('input', showSliders);
 $('mode').onchange = changed;

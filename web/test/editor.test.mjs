@@ -16,7 +16,9 @@ import puppeteer from 'puppeteer-core';
 
 const build = resolve(process.argv[2] || 'build');
 const pandas = join(build, 'pandas');
-const work = join(build, 'web-test');
+// PN_WEB_VERTICES=N: a hand of about N vertices (default 400) in BUILD/web-test[-N]
+const nvert = process.env.PN_WEB_VERTICES || '400';
+const work = join(build, nvert === '400' ? 'web-test' : `web-test-${nvert}`);
 const chromium = process.env.CHROMIUM || '/usr/bin/chromium';
 let passed = 0, failed = 0;
 function check(cond, what) {
@@ -27,7 +29,7 @@ function run(args) { execFileSync(pandas, args, { cwd: work, stdio: ['ignore', '
 mkdirSync(work, { recursive: true });
 if (!existsSync(join(work, 'data', 'dataset.json')))
   run(['synth', 'hand', '--out', 'data', '--identities', '1', '--poses', '2', '--sequences', '0',
-       '--vertices', '400', '--remeshed', '0', '--seed', '3', '--quiet']);
+       '--vertices', nvert, '--remeshed', '0', '--seed', '3', '--quiet']);
 if (!existsSync(join(work, 'model.safetensors')))
   run(['train', '--data', 'data', '--out', 'model.safetensors', '--width', '8', '--blocks', '1',
        '--k-eig', '16', '--latent', '16', '--decoder-width', '16', '--decoder-layers', '2',
@@ -143,8 +145,24 @@ try {
   check(din > 1e-4 * st0.me, `alpha 0.6 moves the painted region (max ${din.toExponential(2)})`);
   check(nout > inside.length / 2 && dout <= 0.1 * din,
     `the rest stays in place (${nout} vertices beyond the border ring: max ${dout.toExponential(2)} <= 10 % of inside)`);
-  const lat = await page.evaluate(() => [__pandas.state.lastServerMs, __pandas.state.lastRoundMs]);
-  console.log(`latency: server decode ${lat[0].toFixed(2)} ms, slider to vertices ${lat[1].toFixed(2)} ms (loaded machine)`);
+  // latency: 30 slider moves, each waited for (input event -> vertices on the page)
+  const lat = await page.evaluate(async () => {
+    const a = document.getElementById('alpha'), server = [], round = [];
+    for (let i = 0; i < 30; i++) {
+      a.value = String(((i * 37) % 100) / 100);
+      a.dispatchEvent(new Event('input'));
+      while (!__pandas.idle()) await new Promise((r) => setTimeout(r, 1));
+      server.push(__pandas.state.lastServerMs);
+      round.push(__pandas.state.lastRoundMs);
+    }
+    a.value = '0.6';
+    a.dispatchEvent(new Event('input'));
+    while (!__pandas.idle()) await new Promise((r) => setTimeout(r, 1));
+    const med = (x) => x.slice().sort((p, q) => p - q)[x.length >> 1];
+    return [med(server), med(round), Math.max(...round)];
+  });
+  console.log(`latency (${st0.nv} vertices, 30 slider moves): server decode median ${lat[0].toFixed(2)} ms, ` +
+    `slider to vertices median ${lat[1].toFixed(2)} ms, max ${lat[2].toFixed(2)} ms`);
 
   // the mask export: an int64 list of the painted face indices (pandas mask's rule)
   const bytes = Buffer.from(await page.evaluate(() => __pandas.exportMask()));
