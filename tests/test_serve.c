@@ -259,6 +259,63 @@ PN_TEST(serve, http_api) {
     CHECK(t, d < 1e-5, "served decode differs from pn_edit_partial by %g", d);
     CHECK(t, moved > 1e-3, "the edit moves nothing (max %g): the test would be vacuous", moved);
     reply_free(&r);
+    /* mix of one layer, the mean of one pose and the transfer from the same identity all equal
+     * that partial edit at alpha 1 (same field, same anchor) */
+    {
+        float *ref = NULL;
+        char mx[66000], *faces = strstr(body, "\"mask\":");
+        snprintf(mx, sizeof mx, "%s", body);
+        char *al = strstr(mx, "0.75");
+        if (al) memcpy(al, "1.00", 4);
+        post_json(port, path, mx, &r);
+        if (r.status == 200 && r.len == (size_t)X.nv * 12) {
+            ref = pn_malloc(r.len);
+            if (ref) memcpy(ref, r.body, r.len);
+        }
+        CHECK(t, ref != NULL, "partial at alpha 1: %d", r.status);
+        reply_free(&r);
+        char codes_path[256];
+        snprintf(codes_path, sizeof codes_path, "%s/codes", base);
+        post_json(port, codes_path, "{\"pose\":\"pose:0:0\",\"pose_source\":\"default\"}", &r);
+        job = r.body ? json_int((char *)r.body, "\"job\":") : -1;
+        CHECK(t, r.status == 202, "transfer code: %d %s", r.status, r.body);
+        reply_free(&r);
+        wait_job(t, port, job, res, sizeof res);
+        CHECK(t, strstr(res, "\"code\":\"c2\"") && strstr(res, "\"transfer\":true"), "transfer code %s", res);
+        const char *ops[3] = {"{\"op\":\"mix\",\"layers\":[{\"target\":\"c1\",%s}]}",
+                              "{\"op\":\"stats\",\"codes\":[\"c1\"],\"k\":0,\"c\":0,%s}",
+                              "{\"op\":\"transfer\",\"target\":\"c2\",\"alpha\":1,%s"};
+        char maskpart[65536];
+        snprintf(maskpart, sizeof maskpart, "%s", faces ? faces : "");
+        size_t ml = strlen(maskpart);
+        if (ml) maskpart[ml - 1] = 0;   /* drop the edit's closing brace */
+        for (int k = 0; k < 3; k++) {
+            char req[70000];
+            snprintf(req, sizeof req, ops[k], maskpart);
+            if (k == 2) strcat(req, "}");
+            post_json(port, path, req, &r);
+            double dd = r.status == 200 && r.len == (size_t)X.nv * 12 && ref ? 0 : INFINITY;
+            for (int i = 0; dd == 0 && i < 3 * X.nv; i++) {
+                float f;
+                memcpy(&f, r.body + 4 * i, 4);
+                dd = fmax(dd, fabs(f - ref[i]));
+            }
+            CHECK(t, dd < 1e-6, "op %d (%s) differs from partial alpha 1 by %g: %d %s", k, req, dd,
+                  r.status, r.status != 200 ? (char *)r.body : "");
+            reply_free(&r);
+        }
+        post_json(port, path, "{\"op\":\"stats\",\"codes\":[\"c1\"],\"k\":1}", &r);
+        expect_error(t, "stats mode beyond the poses", &r, 400, "modes");
+        reply_free(&r);
+        post_json(port, path, "{\"op\":\"transfer\",\"target\":\"c1\"}", &r);
+        expect_error(t, "transfer of a same-identity code", &r, 400, "pose_source");
+        reply_free(&r);
+        snprintf(codes_path, sizeof codes_path, "%s/fill", base);
+        post_json(port, codes_path, "{\"part\":\"index\"}", &r);
+        expect_error(t, "fill without parts", &r, 400, "part");
+        reply_free(&r);
+        pn_free(ref);
+    }
     /* alpha 0: X (residual mode) */
     post_json(port, path, "{\"op\":\"partial\",\"target\":\"c1\",\"alpha\":0}", &r);
     d = r.len == (size_t)X.nv * 12 ? 0 : INFINITY;

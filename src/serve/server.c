@@ -807,7 +807,10 @@ static void route_new_session(pn_server *s, const cJSON *body, pn_serve_response
     char sid[40];
     snprintf(sid, sizeof sid, "%s", ss->id);
     job_start(s, &j, r, "session", sid);
-    if (r->status != 202) session_close(s, ss);
+    if (r->status != 202) {   /* no job: drop the session and the job's reference */
+        session_close(s, ss);
+        session_put(s, ss);
+    }
 }
 
 static void route_new_code(pn_server *s, srv_session *ss, const cJSON *body, pn_serve_response *r) {
