@@ -182,6 +182,33 @@ try {
   await new Promise((r) => setTimeout(r, 500));
   await page.screenshot({ path: join(work, 'editor.png') });
   console.log(`screenshot: ${join(work, 'editor.png')}`);
+
+  // the other tools, briefly: fill a part, mix layers, statistics over the identity's poses
+  const statusErr = () => page.evaluate(() => document.getElementById('status').className === 'err' ? document.getElementById('status').textContent : null);
+  await page.select('#part', 'index');
+  await page.click('#fillPart');
+  await page.waitForFunction((n) => __pandas.painted().length > n && __pandas.idle(), { timeout: 30000 }, painted.length);
+  const filled = await page.evaluate(() => __pandas.painted());
+  check(part.every((t) => filled.includes(t)), `fill part adds the ${part.length} index faces (${filled.length} painted)`);
+  await page.select('#op', 'mix');
+  await page.click('#addLayer');
+  await page.waitForFunction(() => __pandas.state.layers.length === 1 && __pandas.idle(), { timeout: 30000 });
+  const mixV = await page.evaluate(() => __pandas.displayed());
+  let dmix = 0;
+  for (let i = 0; i < mixV.length; i++) dmix = Math.max(dmix, Math.abs(mixV[i] - X0[i]));
+  check(dmix > 1e-4 * st0.me && !(await statusErr()), `a mix layer decodes (max displacement ${dmix.toExponential(2)})`);
+  await page.select('#op', 'stats');
+  await page.click('#encodeAll');
+  await page.waitForFunction(() => __pandas.state.codes.length >= 3 && __pandas.idle(), { timeout: 120000 });
+  await new Promise((r) => setTimeout(r, 300));
+  await page.waitForFunction(() => __pandas.idle() && !/encoding/.test(document.getElementById('status').textContent), { timeout: 120000 });
+  await page.evaluate(() => { for (const [id, v] of [['k', '1'], ['c', '1.5']]) { const e = document.getElementById(id); e.value = v; e.dispatchEvent(new Event('input')); } });
+  await page.waitForFunction(() => __pandas.idle(), { timeout: 30000 });
+  const ncodes = await page.evaluate(() => __pandas.state.codes.length);
+  check(!(await statusErr()), `statistics over ${ncodes} encoded poses, mode 1 at 1.5 sigma, decode without error`);
+  await page.click('input[name=shade][value=flat]');
+  await page.select('#colors', 'disp');
+  await new Promise((r) => setTimeout(r, 200));
   check(errors.length === 0, `no page errors${errors.length ? ': ' + errors.join(' | ') : ''}`);
   code = failed ? 1 : 0;
 } catch (e) {
