@@ -80,10 +80,16 @@ function resize() {
   camera.aspect = w / Math.max(h, 1);
   camera.updateProjectionMatrix();
 }
-window.addEventListener('resize', resize);
+window.addEventListener('resize', () => { resize(); redraw(); });
+// Renders on demand only (a change of the view, the vertices, the colours or the material).
+let dirty = true;
+const redraw = () => { dirty = true; };
+controls.addEventListener('change', redraw);
 function frame() {
-  controls.update();
-  renderer.render(scene, camera);
+  if (dirty) {
+    dirty = false;
+    renderer.render(scene, camera);
+  }
   requestAnimationFrame(frame);
 }
 
@@ -96,6 +102,7 @@ function setGeometry(X, F) {
   g.computeVertexNormals();
   g.computeBoundingSphere();
   mesh = new THREE.Mesh(g, material);
+  redraw();
   scene.add(mesh);
   const bs = g.boundingSphere;
   controls.target.copy(bs.center);
@@ -142,6 +149,7 @@ function colour() {
     }
   }
   mesh.geometry.attributes.color.needsUpdate = true;
+  redraw();
   let n = 0;
   for (let t = 0; t < st.nf; t++) n += st.painted[t];
   $('maskInfo').textContent = `${n} of ${st.nf} faces painted`;
@@ -450,7 +458,7 @@ $('op').onchange = () => {
 };
 $('colors').onchange = colour;
 for (const r of document.querySelectorAll('input[name=shade]'))
-  r.onchange = () => { material.flatShading = r.value === 'flat' && r.checked; material.needsUpdate = true; };
+  r.onchange = () => { material.flatShading = r.value === 'flat' && r.checked; material.needsUpdate = true; redraw(); };
 $('addLayer').onclick = () => {
   const code = $('target').value;
   if (!code) return;

@@ -7,7 +7,9 @@
 // lies within the brush radius of the hit point; moving the alpha slider moves the painted region
 // and leaves the rest in place (vertex buffer read through window.__pandas); the exported mask
 // (.npy, int64 face indices) equals the painted faces; the command line names the mask and the
-// alpha step; no page error.  Screenshot: BUILD/web-test/editor.png.
+// alpha step; fill part, a mix layer and statistics decode; no page error.  Screenshot (the
+// index finger filled, alpha 1): BUILD/web-test/editor.png.  PN_WEB_VERTICES=N (default 400)
+// runs on a hand of N vertices for latency (the briefly trained model barely moves larger ones).
 // Ends with "test-web: N passed, N failed".
 import { spawn, execFileSync } from 'node:child_process';
 import { existsSync, mkdirSync, writeFileSync } from 'node:fs';
@@ -176,12 +178,6 @@ try {
   check(/pandas partial .*--mask mask\.npy.*--steps 6/.test(cmd) && cmd.includes('partial_003.ply'),
     'the command line reproduces the edit (partial, mask.npy, alpha 3/5)');
 
-  await page.select('#colors', 'mask');
-  await page.click('input[name=tool][value=orbit]');
-  await page.evaluate(() => { document.getElementById('expCmd').click(); });
-  await new Promise((r) => setTimeout(r, 500));
-  await page.screenshot({ path: join(work, 'editor.png') });
-  console.log(`screenshot: ${join(work, 'editor.png')}`);
 
   // the other tools, briefly: fill a part, mix layers, statistics over the identity's poses
   const statusErr = () => page.evaluate(() => document.getElementById('status').className === 'err' ? document.getElementById('status').textContent : null);
@@ -190,6 +186,14 @@ try {
   await page.waitForFunction((n) => __pandas.painted().length > n && __pandas.idle(), { timeout: 30000 }, painted.length);
   const filled = await page.evaluate(() => __pandas.painted());
   check(part.every((t) => filled.includes(t)), `fill part adds the ${part.length} index faces (${filled.length} painted)`);
+  // the screenshot: the whole finger painted, alpha 1, the command line shown
+  await page.evaluate(() => { const a = document.getElementById('alpha'); a.value = '1'; a.dispatchEvent(new Event('input')); });
+  await page.waitForFunction(() => __pandas.idle(), { timeout: 30000 });
+  await page.click('input[name=tool][value=orbit]');
+  await page.click('#expCmd');
+  await page.waitForFunction(() => document.getElementById('cmd').value.startsWith('pandas'), { timeout: 30000 });
+  await page.screenshot({ path: join(work, 'editor.png') });
+  console.log(`screenshot: ${join(work, 'editor.png')}`);
   await page.select('#op', 'mix');
   await page.click('#addLayer');
   await page.waitForFunction(() => __pandas.state.layers.length === 1 && __pandas.idle(), { timeout: 30000 });
