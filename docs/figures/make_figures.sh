@@ -67,4 +67,7 @@ Y=$D/mh_body
 $P render $Y/templates/b01_rest.ply $Y/poses/b01_fight01-armsonly.ply $Y/poses/b01_fight01.ply \
     --flat --azimuth 25 --elevation 5 --size 240x360 \
     --captions "rest,fight01 arms only,fight01" --out $O/body_fight.png
+# 6. the editor of `pandas serve`, screenshot by the browser test (needs npm and chromium)
+if make -s BUILD="$B" test-web > "$TMP/test-web.log" 2>&1; then cp "$B/web-test/editor.png" $O/editor.png
+else echo "make test-web failed (see $TMP/test-web.log): editor.png not updated" >&2; fi
 ls -l $O
