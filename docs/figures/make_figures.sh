@@ -69,5 +69,5 @@ $P render $Y/templates/b01_rest.ply $Y/poses/b01_fight01-armsonly.ply $Y/poses/b
     --captions "rest,fight01 arms only,fight01" --out $O/body_fight.png
 # 6. the editor of `pandas serve`, screenshot by the browser test (needs npm and chromium)
 if make -s BUILD="$B" test-web > "$TMP/test-web.log" 2>&1; then cp "$B/web-test/editor.png" $O/editor.png
-else echo "make test-web failed (see $TMP/test-web.log): editor.png not updated" >&2; fi
+else tail -n 20 "$TMP/test-web.log" >&2; echo "make test-web failed: editor.png not updated" >&2; fi
 ls -l $O
