@@ -7,6 +7,9 @@
  * one encoded pose, code "c1"), so the editing routes are reached.  Jobs run inline
  * (sync_jobs).  Seeds: fuzz/corpus/serve_request/.  A response must have a status in
  * [200, 600) and, for errors, a JSON body; anything else aborts.
+ * By hand (until the fuzz/ Makefile rule): compile src/ (without src/cli) with clang
+ * -fsanitize=fuzzer-no-link,address -fopenmp, then link this file with -fsanitize=fuzzer,address
+ * and the Makefile's LDLIBS; run it on a copy of the seed folder with -max_len=4096.
  */
 #include "core/fileio.h"
 #include "geom/primitives.h"
