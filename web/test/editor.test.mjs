@@ -7,7 +7,8 @@
 // lies within the brush radius of the hit point; moving the alpha slider moves the painted region
 // and leaves the rest in place (vertex buffer read through window.__pandas); the exported mask
 // (.npy, int64 face indices) equals the painted faces; the command line names the mask and the
-// alpha step; fill part, a mix layer and statistics decode; no page error.  Screenshot (the
+// alpha step; fill part, a mix layer, an uploaded target of another connectivity and statistics
+// decode; no page error.  Screenshot (the
 // index finger filled, alpha 1): BUILD/web-test/editor.png.  PN_WEB_VERTICES=N (default 400)
 // runs on a hand of N vertices for latency (the briefly trained model barely moves larger ones).
 // Ends with "test-web: N passed, N failed".
@@ -31,7 +32,7 @@ function run(args) { execFileSync(pandas, args, { cwd: work, stdio: ['ignore', '
 mkdirSync(work, { recursive: true });
 if (!existsSync(join(work, 'data', 'dataset.json')))
   run(['synth', 'hand', '--out', 'data', '--identities', '1', '--poses', '2', '--sequences', '0',
-       '--vertices', nvert, '--remeshed', '0', '--seed', '3', '--quiet']);
+       '--vertices', nvert, '--remeshed', '1', '--seed', '3', '--quiet']);
 if (!existsSync(join(work, 'model.safetensors')))
   run(['train', '--data', 'data', '--out', 'model.safetensors', '--width', '8', '--blocks', '1',
        '--k-eig', '16', '--latent', '16', '--decoder-width', '16', '--decoder-layers', '2',
@@ -201,6 +202,18 @@ try {
   let dmix = 0;
   for (let i = 0; i < mixV.length; i++) dmix = Math.max(dmix, Math.abs(mixV[i] - X0[i]));
   check(dmix > 1e-4 * st0.me && !(await statusErr()), `a mix layer decodes (max displacement ${dmix.toExponential(2)})`);
+  // an uploaded target of another connectivity (the remeshed pose of the synthetic set)
+  const { readdirSync, readFileSync } = await import('node:fs');
+  const remeshed = readdirSync(join(work, 'data', 'remeshed')).filter((f) => f.endsWith('.ply') && !f.includes('_rest'))[0];
+  const upNv = parseInt(/element vertex (\d+)/.exec(readFileSync(join(work, 'data', 'remeshed', remeshed), 'latin1').slice(0, 2000))[1], 10);
+  const n0 = await page.evaluate(() => __pandas.state.codes.length);
+  const fileInput = await page.$('#poseFile');
+  await fileInput.uploadFile(join(work, 'data', 'remeshed', remeshed));
+  await page.click('#encode');
+  await page.waitForFunction((n) => __pandas.state.codes.length === n + 1 && __pandas.idle(), { timeout: 60000 }, n0);
+  const up = await page.evaluate(() => __pandas.state.codes[__pandas.state.codes.length - 1].name);
+  check(upNv !== st0.nv && up.includes(remeshed.replace(/\.ply$/, '')) && !(await statusErr()),
+    `an uploaded target of another connectivity (${remeshed}, ${upNv} vertices) encodes as ${up}`);
   await page.select('#op', 'stats');
   await page.click('#encodeAll');
   await page.waitForFunction(() => __pandas.state.codes.length >= 3 && __pandas.idle(), { timeout: 120000 });
