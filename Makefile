@@ -28,6 +28,14 @@ LDFLAGS = -fopenmp $(SAN) -L/usr/lib/$(MULTIARCH)/hdf5/serial
 LDLIBS  = -lcholmod -lamd -lcolamd -lcamd -lccolamd -lsuitesparseconfig -larpack -llapacke \
           -llapack -lopenblas -lpng -lcjson -lhdf5 -lz -lm
 
+# MPI (src/train/dist.c, data-parallel training): Open MPI's compile and link flags from its
+# wrapper, asked when a recipe runs (after tools/setup-deps.sh installed it).  Every binary links
+# libmpi; without a launcher it makes no MPI call (src/train/dist.h).  No mpicc: dist.c is built
+# with PN_NO_MPI (single process only).
+MPI_CFLAGS = $(shell mpicc --showme:compile 2>/dev/null || echo -DPN_NO_MPI)
+MPI_LIBS   = $(shell mpicc --showme:link 2>/dev/null)
+LDLIBS    += $(MPI_LIBS)
+
 LIB_SRC  := $(sort $(filter-out src/cli/%,$(wildcard src/*/*.c)))
 CLI_SRC  := $(sort $(wildcard src/cli/*.c))
 TEST_SRC := $(sort $(wildcard tests/*.c))
@@ -58,6 +66,8 @@ $(BUILD)/obj/%.o: %.c | $(DEPS_STAMP)
 $(BUILD)/obj64/%.o: %.c | $(DEPS_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) -DPN_REAL_DOUBLE $(CFLAGS) -c $< -o $@
+
+$(BUILD)/obj/src/train/dist.o $(BUILD)/obj64/src/train/dist.o: CPPFLAGS += $(MPI_CFLAGS)
 
 $(BUILD)/libpandas.a: $(LIB_OBJ)
 	@rm -f $@

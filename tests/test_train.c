@@ -330,3 +330,130 @@ PN_TEST(train, cli_train_then_eval) {
              "Chamfer", pandas, pandas);
     CHECK(t, system(cmd) == 0, "help texts");
 }
+
+/* ---- data-parallel training (MPI, src/train/dist.h) -------------------------------------- */
+
+/* "mpirun ... " with what CI (root) and this 2-core machine need, or NULL (test skipped) when
+ * mpirun is absent.  Under `make asan`, runs with check_leaks have LeakSanitizer skip Open MPI's
+ * own blocks (tests/lsan-mpi.supp, which needs the slow full stacks) and check everything else;
+ * the other runs (the fault and resume paths) leave the leak check off to stay quick. */
+static const char *mpirun_prefix(pn_test_ctx *t, int check_leaks) {
+    static const char leaks[] =
+        "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+        "ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}fast_unwind_on_malloc=0\" "
+        "LSAN_OPTIONS=\"${LSAN_OPTIONS:+$LSAN_OPTIONS:}suppressions=$PWD/tests/lsan-mpi.supp:"
+        "print_suppressions=0\" timeout 120 mpirun --oversubscribe --bind-to none";
+    static const char quick[] =
+        "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+        "ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0\" "
+        "timeout 120 mpirun --oversubscribe --bind-to none";
+    if (!getenv("PN_PANDAS")) { pn_test_skip(t, "PN_PANDAS not set (make test sets it)"); return NULL; }
+    if (system("command -v mpirun > /dev/null 2>&1") != 0) {
+        pn_test_skip(t, "mpirun not found (Debian: openmpi-bin, installed by tools/setup-deps.sh)");
+        return NULL;
+    }
+    return check_leaks ? leaks : quick;
+}
+
+#define MPI_COMMON "--width 12 --blocks 1 --k-eig 12 --latent 8 --decoder-width 16 " \
+                   "--decoder-layers 2 --dropout 0.2 --lr 3e-4 --train s1,s2 --val-every 0 " \
+                   "--threads 1"
+
+/* N ranks x --batch B is one process with --batch N B: same data order, same dropout masks (keyed
+ * by step and pair), the same losses to float round-off — 2 ranks x 2 against 1 x 4, dropout on,
+ * over steps whose batches split evenly (4 of a subject's 6 targets) and unevenly (the last 2).
+ * Then the faults: rank 1 killed (SIGKILL through the PANDAS_TEST_KILL_RANK hook) in step 6 ends
+ * the job naming it, within the timeout; the step-5 checkpoint survives and resumes on 2 ranks to
+ * the uninterrupted run's losses, bit for bit, then on ONE process with --batch 4 (the same
+ * global batch: supported) to the 1 x 4 run's; 3 ranks x 2 is refused naming the global batch. */
+PN_TEST(train, mpi_two_ranks_equal_one_process_and_resume) {
+    const char *mpirun = mpirun_prefix(t, 0), *mpirun_leaks = mpirun_prefix(t, 1);
+    if (!mpirun) return;
+    const char *pandas = getenv("PN_PANDAS");
+    const char *dir = pn_test_tmp_path(t, "set");
+    char cache[1700], a[1700], b[1700], c[1700], cmd[8192], out[16384];
+    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
+    snprintf(a, sizeof a, "%s", pn_test_tmp_path(t, "a.safetensors"));
+    snprintf(b, sizeof b, "%s", pn_test_tmp_path(t, "b.safetensors"));
+    snprintf(c, sizeof c, "%s", pn_test_tmp_path(t, "c.safetensors"));
+    if (!write_set(t, dir)) return;
+    snprintf(cmd, sizeof cmd, "%s train --data %s --out %s --cache %s " MPI_COMMON
+             " --batch 4 --steps 10", pandas, dir, a, cache);
+    if (!CHECK(t, pn_test_run(t, cmd, out, sizeof out) == 0, "1 process: %s\n%s", cmd, out)) return;
+    snprintf(cmd, sizeof cmd, "%s -np 2 %s train --data %s --out %s --cache %s " MPI_COMMON
+             " --batch 2 --steps 8", mpirun_leaks, pandas, dir, b, cache);
+    int rc = pn_test_run(t, cmd, out, sizeof out);
+    if (rc != 0 && strstr(out, "this build has no MPI")) {
+        pn_test_skip(t, "this build has no MPI (mpicc was missing)");
+        return;
+    }
+    if (!CHECK(t, rc == 0, "2 ranks: %s\n%s", cmd, out)) return;
+    CHECK(t, strstr(out, "2 ranks; gradient all-reduce") != NULL, "rank 0 reports:\n%s", out);
+    double LA[64], LB[64], LC[64];
+    char la[1800], lb[1800], lc[1800];
+    snprintf(la, sizeof la, "%s.log.jsonl", a);
+    snprintf(lb, sizeof lb, "%s.log.jsonl", b);
+    snprintf(lc, sizeof lc, "%s.log.jsonl", c);
+    int na = read_losses(la, LA, 64), nb = read_losses(lb, LB, 64);
+    if (!CHECK(t, na == 10 && nb == 8, "logged %d and %d steps (one log line per step: rank 0)",
+               na, nb))
+        return;
+    check_close(t, "2 ranks x 2 vs 1 x 4: step losses", LB, LA, 8, 1e-6, 0);
+
+    /* rank 1 dies in step 6 (its 6th gradient all-reduce) */
+    snprintf(cmd, sizeof cmd, "PANDAS_TEST_KILL_RANK=1:6 %s -np 2 %s train --data %s --out %s "
+             "--cache %s " MPI_COMMON " --batch 2 --steps 8 --checkpoint-steps 1", mpirun, pandas,
+             dir, c, cache);
+    rc = pn_test_run(t, cmd, out, sizeof out);
+    CHECK(t, rc != 0 && rc != 124, "a killed rank ends the job (status %d, 124 = timeout)", rc);
+    CHECK(t, strstr(out, "rank 1") != NULL, "the message names rank 1:\n%s", out);
+    pn_model M;
+    CHECK_OK(t, pn_model_load(&M, c, NULL));   /* the last good checkpoint (step 5) */
+    pn_model_free(&M);
+    snprintf(cmd, sizeof cmd, "%s -np 2 %s train --data %s --out %s --cache %s " MPI_COMMON
+             " --batch 2 --steps 8 --checkpoint-steps 1 --resume", mpirun, pandas, dir, c, cache);
+    CHECK(t, pn_test_run(t, cmd, out, sizeof out) == 0, "resume on 2 ranks: %s\n%s", cmd, out);
+    snprintf(cmd, sizeof cmd, "%s -np 3 %s train --data %s --out %s --cache %s " MPI_COMMON
+             " --batch 2 --steps 10 --resume", mpirun, pandas, dir, c, cache);
+    rc = pn_test_run(t, cmd, out, sizeof out);
+    CHECK(t, rc != 0 && rc != 124 && strstr(out, "global batch of 4") &&
+                 strstr(out, "3 rank(s) x --batch 2 = 6"),
+          "3 ranks x 2 refused, naming the global batch (status %d):\n%s", rc, out);
+    snprintf(cmd, sizeof cmd, "%s train --data %s --out %s --cache %s " MPI_COMMON
+             " --batch 4 --steps 10 --resume", pandas, dir, c, cache);
+    CHECK(t, pn_test_run(t, cmd, out, sizeof out) == 0, "resume as 1 x 4: %s\n%s", cmd, out);
+    int nc = read_losses(lc, LC, 64);
+    if (!CHECK(t, nc == 10, "resumed log has %d steps", nc)) return;
+    int same = 0;
+    for (int i = 0; i < 8; i++) same += LC[i] == LB[i];
+    CHECK(t, same == 8, "%d of 8 step losses bit-identical after the kill and a 2-rank resume",
+          same);
+    check_close(t, "2 ranks, killed, resumed on 2 then on 1 x 4, vs 1 x 4", LC, LA, 10, 1e-6, 0);
+}
+
+/* A corrupt mesh, read by one rank only (the operator pass is sharded), stops every rank with a
+ * message naming the file; the job does not hang. */
+PN_TEST(train, mpi_bad_mesh_on_one_rank_stops_all) {
+    const char *mpirun = mpirun_prefix(t, 0);
+    if (!mpirun) return;
+    const char *pandas = getenv("PN_PANDAS");
+    const char *dir = pn_test_tmp_path(t, "set");
+    char cache[1700], m[1700], bad[1800], cmd[8192], out[16384];
+    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
+    snprintf(m, sizeof m, "%s", pn_test_tmp_path(t, "m.safetensors"));
+    if (!write_set(t, dir)) return;
+    snprintf(bad, sizeof bad, "%s/poses/s2_p3.ply", dir);
+    static const char junk[] = "ply\nformat ascii 1.0\nelement vertex 3\nend_header\n0 0 x\n";
+    if (!pn_test_write_file(t, bad, junk, sizeof junk - 1)) return;
+    snprintf(cmd, sizeof cmd, "%s -np 2 %s train --data %s --out %s --cache %s " MPI_COMMON
+             " --batch 2 --steps 4", mpirun, pandas, dir, m, cache);
+    int rc = pn_test_run(t, cmd, out, sizeof out);
+    if (rc != 0 && strstr(out, "this build has no MPI")) {
+        pn_test_skip(t, "this build has no MPI (mpicc was missing)");
+        return;
+    }
+    CHECK(t, rc != 0 && rc != 124, "the job failed (status %d, 124 = timeout)", rc);
+    CHECK(t, strstr(out, "s2_p3.ply") && strstr(out, "pandas: rank "),
+          "the failing rank's message names the file:\n%s", out);
+    CHECK(t, access(m, F_OK) != 0, "no model written");
+}

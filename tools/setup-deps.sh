@@ -12,7 +12,7 @@
 set -eu
 
 BUILD_PKGS="build-essential libopenblas-dev liblapacke-dev libsuitesparse-dev libarpack2-dev \
-libpng-dev libcjson-dev libhdf5-dev python3-numpy"
+libpng-dev libcjson-dev libhdf5-dev python3-numpy libopenmpi-dev openmpi-bin"
 BENCH_PKGS="python3-torch libopenblas0-openmp"
 FIXTURE_PKGS="python3-torch"
 

@@ -1,8 +1,11 @@
 /* src/cli/cmd_train.c — `pandas train`: train a PaNDaS model on a dataset folder. */
 #include "cli/cli.h"
+#include "core/progress.h"
+#include "train/dist.h"
 #include "train/train.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 static const char help[] =
@@ -49,7 +52,25 @@ static const char help[] =
     "  --cache DIR         operator cache (default $PANDAS_CACHE, $XDG_CACHE_HOME/pandas/ops or\n"
     "                      ~/.cache/pandas/ops; \"\" = none)\n"
     "  --budget MB         RAM for target meshes and operators (2048); the rest is re-read\n"
-    "\n"
+    "\n";
+/* (in three strings: C99 compilers need only support 4095 characters in one) */
+static const char help_cluster[] =
+    "Several processes (data-parallel, MPI; docs/train.md has a Slurm example):\n"
+    "  mpirun -np N pandas train ... (or srun) runs N ranks of synchronous data-parallel\n"
+    "  training: a step is N x --batch targets (--batch is per rank), each rank computes the\n"
+    "  gradient of its share, one all-reduce sums them, and every rank makes the same Adam step.\n"
+    "  N ranks x --batch B train exactly as one process with --batch N*B (to float round-off;\n"
+    "  same data order, same dropout masks).  Rank 0 writes MODEL, MODEL.state, the log and the\n"
+    "  progress; every rank needs DIR (and, best, a --cache folder they share).  --resume\n"
+    "  needs the same N x --batch (any N that divides it) and says so otherwise.  Threads per\n"
+    "  rank: --threads, else OMP_NUM_THREADS, else the CPUs the rank is bound to or the CPUs of\n"
+    "  the node over its ranks; give each rank its own cores (mpirun --map-by slot:PE=T\n"
+    "  --bind-to core with T threads, or --bind-to none).  An error on one rank (a bad mesh, a\n"
+    "  non-finite loss) ends every rank with that rank's message; a rank that dies ends the job\n"
+    "  (mpirun names it); the last checkpoint written stays valid.  Without mpirun/srun the same\n"
+    "  binary makes no MPI call (PANDAS_MPI=0 forces that, =1 forces MPI_Init).\n"
+    "\n";
+static const char help_tail[] =
     "Outputs: MODEL (safetensors: tensors named as the reference modules, configuration and\n"
     "provenance in __metadata__, readable with Python's safetensors or numpy), MODEL.best.safetensors,\n"
     "MODEL.state (training state for --resume), MODEL.log.jsonl (every step's losses and every\n"
@@ -57,7 +78,9 @@ static const char help[] =
     "\n"
     "Example (a small model in a few minutes on 2 cores):\n"
     "  pandas train --data hands/ --out hand.safetensors --width 32 --blocks 2 --k-eig 32 \\\n"
-    "      --latent 32 --epochs 20\n";
+    "      --latent 32 --epochs 20\n"
+    "Example (2 ranks of 1 thread, 2 x 4 targets per step):\n"
+    "  mpirun -np 2 --bind-to core pandas train --data hands/ --out hand.safetensors --batch 4\n";
 
 int pn_cmd_train(int argc, char **argv) {
     pn_train_options o;
@@ -79,7 +102,12 @@ int pn_cmd_train(int argc, char **argv) {
         }
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
-        if (cli_is_help(a)) { fputs(help, stdout); return 0; }
+        if (cli_is_help(a)) {
+            fputs(help, stdout);
+            fputs(help_cluster, stdout);
+            fputs(help_tail, stdout);
+            return 0;
+        }
 #define INT_OPT(name, lo, hi, dst)                                                             \
     if (cli_opt(argc, argv, &i, name, &v, &bad)) {                                              \
         if (bad || !cli_parse_int(cmd, name, v, lo, hi, &x)) return 2;                         \
@@ -174,10 +202,30 @@ int pn_cmd_train(int argc, char **argv) {
         return cli_usage_error(cmd, "--spectral-s %d exceeds --k-eig %d", o.model.spectral_s,
                                o.model.k_eig);
     pn_train_result r;
+    if (pn_dist_init(NULL, NULL) != PN_OK) return cli_fail();   /* MPI only under a launcher */
+    const int rank = pn_dist_rank(), ranks = pn_dist_size();
+    if (rank > 0) pn_progress_set_quiet(1);
+    if (threads == 0 && !getenv("OMP_NUM_THREADS")) threads = pn_dist_default_threads();
     pn_set_threads((int)threads);
-    if (pn_train(&o, &r) != PN_OK) return cli_fail();
+    if (pn_train(&o, &r) != PN_OK) {
+        if (ranks > 1) {   /* the other ranks may wait in a collective: end them all */
+            fprintf(stderr, "pandas: rank %d of %d: %s\n", rank, ranks,
+                    pn_last_error()[0] ? pn_last_error() : "failed");
+            fflush(stderr);
+            pn_dist_abort(1);
+        }
+        int rc = cli_fail();
+        pn_dist_finalize();
+        return rc;
+    }
+    pn_dist_finalize();
+    if (rank > 0) return 0;
     printf("trained %ld steps (%ld epochs) in %.1f s, %.2f samples/s\n", r.steps, r.epochs,
            r.seconds, r.samples_per_second);
+    if (r.ranks > 1)
+        printf("%d ranks; gradient all-reduce %.3f s in all (%.1f%% of the run, waits included)\n",
+               r.ranks, r.allreduce_seconds,
+               r.seconds > 0 ? 100 * r.allreduce_seconds / r.seconds : 0.0);
     printf("mean training loss: first epoch %.6g, last epoch %.6g\n", r.first_loss, r.last_loss);
     if (isfinite(r.best_val_mse)) printf("best validation per-vertex MSE: %.6g\n", r.best_val_mse);
     printf("model: %s\n", o.out);

@@ -6,6 +6,7 @@
 #include "data/loader.h"
 #include "model/model_io.h"
 #include "nn/adam.h"
+#include "train/dist.h"
 
 #include <math.h>
 #include <signal.h>
@@ -18,7 +19,8 @@
 #endif
 
 #define STATE_MAGIC   "PNTRAIN1"
-#define STATE_VERSION 1u
+#define TRY_RET(expr) do { pn_status s_ = (expr); if (s_ != PN_OK) return s_; } while (0)
+#define STATE_VERSION 2u   /* 2: + global batch and ranks; version 1 files are read too */
 
 void pn_train_options_default(pn_train_options *o) {
     memset(o, 0, sizeof *o);
@@ -106,7 +108,7 @@ static uint64_t hash_reals(uint64_t h, const pn_real *x, long n) {
 }
 
 static pn_status state_write(const char *path, const train_state *st, const pn_model *M,
-                             const pn_adam *A, uint64_t seed) {
+                             const pn_adam *A, uint64_t seed, int gbatch, int ranks) {
     pn_atomic_file a;
     pn_status s = pn_atomic_open(&a, path);
     if (s != PN_OK) return s;
@@ -116,9 +118,9 @@ static pn_status state_write(const char *path, const train_state *st, const pn_m
     uint64_t h = PN_HASH_INIT;
     uint64_t head[10] = {STATE_VERSION, sizeof(pn_real), seed, (uint64_t)st->step,
                          (uint64_t)st->epoch, (uint64_t)st->batch_pos, (uint64_t)A->t,
-                         (uint64_t)M->P.total, 0, 0};
+                         (uint64_t)M->P.total, (uint64_t)gbatch, (uint64_t)ranks};
     double dh[2] = {st->best_val, st->seconds};
-    for (int i = 0; i < 8; i++) put_u64(a.f, head[i]);
+    for (int i = 0; i < 10; i++) put_u64(a.f, head[i]);
     for (int i = 0; i < 4; i++) put_u64(a.f, st->rng.s[i]);
     for (int i = 0; i < 2; i++) put_f64(a.f, dh[i]);
     h = pn_hash64(h, head, sizeof head);
@@ -141,8 +143,10 @@ static pn_status state_write(const char *path, const train_state *st, const pn_m
     return pn_atomic_commit(&a);
 }
 
+/* gbatch, ranks: this run's global batch and ranks; a state of another global batch is refused
+ * (the position in the epoch counts global batches), another number of ranks is fine. */
 static pn_status state_read(const char *path, train_state *st, pn_model *M, pn_adam *A,
-                            uint64_t seed) {
+                            uint64_t seed, int gbatch, int ranks) {
     unsigned char *d;
     size_t n;
     pn_status s = pn_read_file(path, (size_t)1 << 36, &d, &n);
@@ -151,15 +155,18 @@ static pn_status state_read(const char *path, train_state *st, pn_model *M, pn_a
         return s;
     }
     const long total = M->P.total;
-    const size_t need = 8 + 8 * 8 + 4 * 8 + 2 * 8 + 3 * (size_t)total * sizeof(pn_real) + 8;
+    size_t need = 8 + 8 * 8 + 4 * 8 + 2 * 8 + 3 * (size_t)total * sizeof(pn_real) + 8;
     if (n < 8 || memcmp(d, STATE_MAGIC, 8) != 0) {
         s = PN_FAIL(PN_ERR_FORMAT, "%s: not a pandas training state", path);
         goto done;
     }
     const unsigned char *p = d + 8;
     uint64_t head[10] = {0};
-    for (int i = 0; i < 8 && n >= 8 + 8 * (size_t)(i + 1); i++) head[i] = pn_le64(p + 8 * i);
-    if (head[0] != STATE_VERSION) {
+    head[0] = n >= 16 ? pn_le64(p) : 0;
+    const int nhead = head[0] == 1 ? 8 : 10;   /* version 1: no global batch, no ranks */
+    for (int i = 1; i < nhead && n >= 8 + 8 * (size_t)(i + 1); i++) head[i] = pn_le64(p + 8 * i);
+    need += 8 * (size_t)(nhead - 8);
+    if (head[0] != STATE_VERSION && head[0] != 1) {
         s = PN_FAIL(PN_ERR_FORMAT, "%s: training state version %llu, this build reads %u", path,
                     (unsigned long long)head[0], STATE_VERSION);
         goto done;
@@ -180,7 +187,17 @@ static pn_status state_read(const char *path, train_state *st, pn_model *M, pn_a
                     (unsigned long long)head[2], (unsigned long long)seed);
         goto done;
     }
-    p += 64;
+    if (head[8] != 0 && head[8] != (uint64_t)gbatch) {
+        s = PN_FAIL(PN_ERR_INVALID, "%s: trained with a global batch of %llu targets per step (%llu "
+                    "rank(s) x --batch %llu); this run has %d rank(s) x --batch %d = %d: the position "
+                    "in the epoch counts global batches, so resume with ranks x --batch = %llu (any "
+                    "number of ranks that divides it)", path, (unsigned long long)head[8],
+                    (unsigned long long)head[9],
+                    (unsigned long long)(head[9] ? head[8] / head[9] : head[8]), ranks,
+                    gbatch / ranks, gbatch, (unsigned long long)head[8]);
+        goto done;
+    }
+    p += 8 * (size_t)nhead;
     for (int i = 0; i < 4; i++) st->rng.s[i] = pn_le64(p + 8 * i);
     p += 32;
     double dh[2];
@@ -257,6 +274,10 @@ typedef struct {
     double          last_epoch_loss;
     double          t0;       /* start of this run */
     pn_operators_opts ops_opts;
+    int             rank, size;   /* data-parallel ranks (train/dist.h); 0 and 1 alone */
+    int             Bg;           /* global batch: size x o->batch targets per step */
+    pn_real        *gacc;         /* P: gradient accumulator of step_gradient (NULL until used) */
+    const char     *who;          /* the subject or target a failing step names */
 } trainer;
 
 static pn_status model_meta(trainer *T, pn_ckpt_meta *m, double loss, double val) {
@@ -286,22 +307,29 @@ fail:
 /* Writes the state, then the model.  The saved wall time is the time before this run plus this
  * run's so far; T->st.seconds itself keeps the time before this run. */
 static pn_status save_all(trainer *T, double loss) {
+    /* every rank checks that the replicas still agree; rank 0 alone writes */
+    TRY_RET(pn_dist_check_same(hash_reals(PN_HASH_INIT, T->M.P.data, T->M.P.total),
+                                  "the model parameters"));
+    if (T->rank != 0) return PN_OK;
     pn_ckpt_meta m = {0};
     double before = T->st.seconds;
     T->st.seconds = before + (pn_now() - T->t0);
     pn_status s = model_meta(T, &m, loss, T->st.best_val);
-    if (s == PN_OK) s = state_write(T->state_path, &T->st, &T->M, &T->A, T->o->seed);
+    if (s == PN_OK)
+        s = state_write(T->state_path, &T->st, &T->M, &T->A, T->o->seed, T->Bg, T->size);
     if (s == PN_OK) s = pn_model_save(&T->M, T->o->out, &m);
     T->st.seconds = before;
     pn_ckpt_meta_free(&m);
     return s;
 }
 
+/* Sharded over the ranks: rank r evaluates the pairs i = r (mod size); the sum and the count
+ * are then summed over the ranks, so every rank gets the same mean. */
 static pn_status validate(trainer *T, double *mse) {
     pn_status s = PN_OK;
     double sum = 0;
     int n = 0;
-    for (int i = 0; i < T->Lval.n_pairs; i++) {
+    for (int i = T->rank; i < T->Lval.n_pairs; i += T->size) {
         pn_pair p;
         pn_model_mesh mY;
         pn_model_losses l;
@@ -315,7 +343,9 @@ static pn_status validate(trainer *T, double *mse) {
         sum += l.mse_vertex;
         n++;
     }
-    *mse = n ? sum / n : NAN;
+    double sn[2] = {sum, n};
+    TRY_RET(pn_dist_allreduce_sum_double(sn, 2));
+    *mse = sn[1] > 0 ? sn[0] / sn[1] : NAN;
     return PN_OK;
 }
 
@@ -323,6 +353,7 @@ static void trainer_free(trainer *T) {
     if (T->mX)
         for (int i = 0; i < T->d.n_subjects; i++) pn_model_mesh_free(&T->mX[i]);
     pn_free(T->mX);
+    pn_free(T->gacc);
     plan_free(&T->plan);
     pn_adam_free(&T->A);
     pn_model_ws_free(&T->ws);
@@ -333,12 +364,29 @@ static void trainer_free(trainer *T) {
     if (T->log) fclose(T->log);
 }
 
+/* Every rank starts from rank 0's parameters, Adam moments and training state (after --resume,
+ * rank 0's state file), so the replicas are identical even if their builds initialised
+ * differently. */
+static pn_status share_replica(trainer *T) {
+    const size_t bytes = (size_t)T->M.P.total * sizeof(pn_real);
+    TRY_RET(pn_dist_bcast(T->M.P.data, bytes, 0));
+    TRY_RET(pn_dist_bcast(T->A.m, bytes, 0));
+    TRY_RET(pn_dist_bcast(T->A.v, bytes, 0));
+    TRY_RET(pn_dist_bcast(&T->A.t, sizeof T->A.t, 0));
+    return pn_dist_bcast(&T->st, sizeof T->st, 0);
+}
+
 static pn_status trainer_init(trainer *T, const pn_train_options *o) {
     pn_status s;
     memset(T, 0, sizeof *T);
     T->o = o;
     T->st.best_val = NAN;
+    T->rank = pn_dist_rank();
+    T->size = pn_dist_size();
     if (o->batch < 1) return PN_FAIL(PN_ERR_INVALID, "--batch %d must be >= 1", o->batch);
+    if ((long)o->batch * T->size > 1L << 30)
+        return PN_FAIL(PN_ERR_INVALID, "--batch %d x %d ranks is too large", o->batch, T->size);
+    T->Bg = o->batch * T->size;
     if (!(o->lr > 0)) return PN_FAIL(PN_ERR_INVALID, "--lr %g must be > 0", o->lr);
     PN_TRY(derived_path(T->state_path, sizeof T->state_path, o->out, ".state", 0));
     PN_TRY(derived_path(T->best_path, sizeof T->best_path, o->out, ".best.safetensors", 1));
@@ -368,6 +416,20 @@ static pn_status trainer_init(trainer *T, const pn_train_options *o) {
     }
     PN_TRY(pn_model_init(&T->M, &o->model, o->seed));
     PN_TRY(pn_adam_init(&T->A, T->M.P.total, o->lr, 0.9, 0.999, 1e-8, o->weight_decay, o->adamw));
+    pn_rng_init(&T->st.rng, mix64(o->seed, 0xd20f0));
+    if (o->resume) {   /* rank 0 reads the state; share_replica gives it to the others */
+        s = T->rank == 0 ? state_read(T->state_path, &T->st, &T->M, &T->A, o->seed, T->Bg, T->size)
+                         : PN_OK;
+        int ok = s == PN_OK;
+        if (pn_dist_bcast(&ok, sizeof ok, 0) != PN_OK) ok = 0;
+        if (!ok) {
+            if (T->rank != 0)
+                s = PN_FAIL(PN_ERR_INVALID, "--resume: rank 0 could not read %s (its message says "
+                            "why)", T->state_path);
+            goto fail;
+        }
+    }
+    PN_TRY(share_replica(T));
     T->mX = pn_calloc((size_t)T->d.n_subjects, sizeof *T->mX);
     if (!T->mX) { s = PN_ERR_NOMEM; goto fail; }
     for (int i = 0; i < T->d.n_subjects; i++) {
@@ -382,57 +444,145 @@ static pn_status trainer_init(trainer *T, const pn_train_options *o) {
     /* Build (or load) every pair's operators before training: building runs the eigensolver,
      * which pins OpenBLAS to one thread while it runs (src/linalg/eigs.h), and a restart then
      * finds everything in the cache. */
+    /* With several ranks, a first pass builds each rank's share (pair j of the train + val list
+     * when j = rank mod size) into the cache — a bad mesh is then found by one rank, which stops
+     * the job with its message — and after a barrier every rank reads all (from the cache). */
     {
         pn_loader *Ls[2] = {&T->Ltr, T->have_val ? &T->Lval : NULL};
-        long total = T->Ltr.n_pairs + (T->have_val ? T->Lval.n_pairs : 0), done = 0;
-        pn_progress pr;
-        pn_progress_init(&pr, "operators", total);
-        for (int k = 0; k < 2; k++)
-            for (int i = 0; Ls[k] && i < Ls[k]->n_pairs; i++) {
-                pn_pair p;
-                if ((s = pn_loader_get(Ls[k], i, &p)) != PN_OK) goto fail;
-                pn_progress_update(&pr, ++done, NULL);
-            }
-        pn_progress_finish(&pr, NULL);
+        long total = T->Ltr.n_pairs + (T->have_val ? T->Lval.n_pairs : 0);
+        for (int pass = T->size > 1 ? 0 : 1; pass < 2; pass++) {
+            long done = 0, j = 0;
+            pn_progress pr;
+            pn_progress_init(&pr, pass ? "operators" : "operators (this rank's share)",
+                             pass ? total : (total - T->rank + T->size - 1) / T->size);
+            for (int k = 0; k < 2; k++)
+                for (int i = 0; Ls[k] && i < Ls[k]->n_pairs; i++, j++) {
+                    pn_pair p;
+                    if (!pass && j % T->size != T->rank) continue;
+                    if ((s = pn_loader_get(Ls[k], i, &p)) != PN_OK) goto fail;
+                    pn_progress_update(&pr, ++done, NULL);
+                }
+            pn_progress_finish(&pr, NULL);
+            if (!pass) PN_TRY(pn_dist_barrier());
+        }
     }
-    pn_rng_init(&T->st.rng, mix64(o->seed, 0xd20f0));
-    if (o->resume) PN_TRY(state_read(T->state_path, &T->st, &T->M, &T->A, o->seed));
-    T->log = fopen(T->log_path, o->resume ? "ab" : "wb");
-    if (!T->log) { s = PN_FAIL(PN_ERR_IO, "%s: cannot open the training log", T->log_path); goto fail; }
+    if (T->rank == 0) {   /* rank 0 alone writes the log, checkpoints and progress */
+        T->log = fopen(T->log_path, o->resume ? "ab" : "wb");
+        if (!T->log) {
+            s = PN_FAIL(PN_ERR_IO, "%s: cannot open the training log", T->log_path);
+            goto fail;
+        }
+    }
     return PN_OK;
 fail:
     trainer_free(T);
     return s;
 }
 
-static pn_status run_batch(trainer *T, int bi, pn_model_losses *l, const char **who) {
-    pn_status s;
-    const int start = T->plan.start[bi], B = T->plan.len[bi];
-    const int subj = T->Ltr.pair_subject[T->plan.pairs[start]];
-    pn_model_mesh *mX = &T->mX[subj];
+/* Dropout streams derived from (seed, step, what), not drawn from one sequential stream: the
+ * source encoders of subject `subj` in step `step` draw from key (step, 2 subj + 1), the target of
+ * pair `pair` from key (step, 2 pair + 2).  Every rank holding targets of the same subject in a
+ * step so draws the source's mask a single process would draw, and a target's mask does not
+ * depend on which rank runs it: N ranks x --batch B is one process with --batch N B, dropout on. */
+static void dropout_rng(pn_rng *r, uint64_t seed, long step, uint64_t what) {
+    pn_rng_init(r, mix64(mix64(seed ^ 0xd20f0u, (uint64_t)step), what));
+}
+
+/* Accumulates into T->M.P.grad the gradient of (1/B_total) sum of the losses of the n pairs
+ * pairs[0..n) (training pair indices), and into *l (zeroed here) their losses times 1/B_total:
+ * so that the sum over ranks of their shares of one step is the step's mean.  The pairs are
+ * grouped by subject (first appearance order); each group encodes its template once.  T->who
+ * names the subject or target at fault on failure. */
+static pn_status step_gradient(trainer *T, const int *pairs, int n, int B_total,
+                               pn_model_losses *l) {
+    pn_status s = PN_OK;
     memset(l, 0, sizeof *l);
-    pn_params_zero_grad(&T->M.P);
-    *who = T->d.subjects[subj].id;
-    if ((s = pn_model_step_begin(&T->M, &T->ws, mX, B, &T->st.rng)) != PN_OK) return s;
-    for (int b = 0; b < B; b++) {
-        pn_pair p;
-        pn_model_mesh mY;
-        if ((s = pn_loader_get(&T->Ltr, T->plan.pairs[start + b], &p)) != PN_OK) goto fail;
-        *who = p.name;
-        if ((s = pn_model_mesh_init(&mY, &T->M, p.Y, p.ops_Y)) != PN_OK) goto fail;
-        pn_model_mesh_align_signs(&mY, mX);
-        s = pn_model_step_target(&T->M, &T->ws, &mY, &T->st.rng, l);
-        pn_model_mesh_free(&mY);
-        if (s != PN_OK) goto fail;
+    if (n == 0) return PN_OK;
+    const long P = T->M.P.total;
+    pn_real *g = T->M.P.grad;
+    /* one group of all B_total targets (the single-process case): straight into the gradient */
+    int one_group = n == B_total;
+    for (int i = 1; i < n && one_group; i++)
+        one_group = T->Ltr.pair_subject[pairs[i]] == T->Ltr.pair_subject[pairs[0]];
+    if (!one_group && !T->gacc && !(T->gacc = pn_malloc_array((size_t)P, sizeof *T->gacc)))
+        return PN_ERR_NOMEM;
+    if (!one_group) memcpy(T->gacc, g, (size_t)P * sizeof *g);
+    for (int i = 0; i < n; i++) {
+        const int subj = T->Ltr.pair_subject[pairs[i]];
+        int seen = 0, n_g = 0;
+        for (int k = 0; k < i && !seen; k++) seen = T->Ltr.pair_subject[pairs[k]] == subj;
+        if (seen) continue;
+        for (int k = i; k < n; k++) n_g += T->Ltr.pair_subject[pairs[k]] == subj;
+        pn_model_mesh *mX = &T->mX[subj];
+        pn_model_losses lg = {0};
+        pn_rng r;
+        T->who = T->d.subjects[subj].id;
+        if (!one_group) memset(g, 0, (size_t)P * sizeof *g);
+        dropout_rng(&r, T->o->seed, T->st.step, 2 * (uint64_t)subj + 1);
+        if ((s = pn_model_step_begin(&T->M, &T->ws, mX, n_g, &r)) != PN_OK) return s;
+        for (int k = i; k < n; k++) {
+            if (T->Ltr.pair_subject[pairs[k]] != subj) continue;
+            pn_pair p;
+            pn_model_mesh mY;
+            if ((s = pn_loader_get(&T->Ltr, pairs[k], &p)) != PN_OK) goto fail;
+            T->who = p.name;
+            if ((s = pn_model_mesh_init(&mY, &T->M, p.Y, p.ops_Y)) != PN_OK) goto fail;
+            pn_model_mesh_align_signs(&mY, mX);
+            dropout_rng(&r, T->o->seed, T->st.step, 2 * (uint64_t)pairs[k] + 2);
+            s = pn_model_step_target(&T->M, &T->ws, &mY, &r, &lg);
+            pn_model_mesh_free(&mY);
+            if (s != PN_OK) goto fail;
+        }
+        T->who = T->d.subjects[subj].id;
+        if ((s = pn_model_step_end(&T->M, &T->ws)) != PN_OK) return s;
+        const double w = (double)n_g / B_total;   /* lg holds means over the group's n_g */
+        l->total += w * lg.total;
+        l->rec += w * lg.rec;
+        l->normal += w * lg.normal;
+        l->mse_vertex += w * lg.mse_vertex;
+        l->mse_coord += w * lg.mse_coord;
+        if (!one_group) {
+            const pn_real wr = (pn_real)w;
+            for (long k = 0; k < P; k++) T->gacc[k] += wr * g[k];
+        }
     }
-    *who = T->d.subjects[subj].id;
-    if ((s = pn_model_step_end(&T->M, &T->ws)) != PN_OK) return s;
-    if (T->o->clip > 0) pn_params_clip_grad_norm(&T->M.P, T->o->clip);
-    pn_adam_step(&T->A, T->M.P.data, T->M.P.grad);
+    if (!one_group) memcpy(g, T->gacc, (size_t)P * sizeof *g);
     return PN_OK;
 fail:
     T->ws.src = NULL;
     return s;
+}
+
+/* One optimisation step: plan batch bi (Bg targets at most) is cut into the ranks' shares —
+ * rank r takes the targets [floor(r L / size), floor((r+1) L / size)) of the batch's L, i.e.
+ * [r B, (r+1) B) for a full batch of size x B — each rank accumulates its share's gradient
+ * (already divided by L), one in-place all-reduce sums the shares, and every rank clips and
+ * makes the same Adam step on the same sum.  *l receives the step's mean losses (summed over the
+ * ranks too); *elapsed the seconds since the start of this run, rank 0's clock on every rank
+ * (so that --time stops every rank at the same step). */
+static pn_status train_step(trainer *T, int bi, pn_model_losses *l, double *elapsed) {
+    double el = 0;
+    pn_status s;
+    const int start = T->plan.start[bi], L = T->plan.len[bi];
+    const int a = (int)((long)T->rank * L / T->size), b = (int)((long)(T->rank + 1) * L / T->size);
+    pn_params_zero_grad(&T->M.P);
+    T->who = T->d.subjects[T->Ltr.pair_subject[T->plan.pairs[start]]].id;
+    if ((s = step_gradient(T, T->plan.pairs + start + a, b - a, L, l)) != PN_OK) return s;
+    if (T->size > 1) {
+        T->who = "all-reduce";
+        el = pn_now() - T->t0;
+        double v[6] = {l->total, l->rec, l->normal, l->mse_vertex, l->mse_coord,
+                       T->rank == 0 ? el : 0};
+        TRY_RET(pn_dist_allreduce_sum_real(T->M.P.grad, T->M.P.total));
+        TRY_RET(pn_dist_allreduce_sum_double(v, 6));
+        l->total = v[0]; l->rec = v[1]; l->normal = v[2]; l->mse_vertex = v[3]; l->mse_coord = v[4];
+        el = v[5];
+    }
+    if (T->o->clip > 0) pn_params_clip_grad_norm(&T->M.P, T->o->clip);
+    pn_adam_step(&T->A, T->M.P.data, T->M.P.grad);
+    if (T->size == 1) el = pn_now() - T->t0;
+    *elapsed = el;
+    return PN_OK;
 }
 
 pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
@@ -451,14 +601,15 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     r->first_loss = NAN;
     while (!stop) {
         if (o->epochs > 0 && T.st.epoch >= o->epochs) break;
-        PN_TRY(plan_epoch(&T.plan, &T.Ltr, o->batch, o->seed, T.st.epoch));
+        PN_TRY(plan_epoch(&T.plan, &T.Ltr, T.Bg, o->seed, T.st.epoch));
         double esum = 0;
         long en = 0;
         for (long bi = T.st.batch_pos; bi < T.plan.n_batches; bi++) {
             pn_model_losses l;
-            const char *who = "";
-            if ((s = run_batch(&T, (int)bi, &l, &who)) != PN_OK) {
-                pn_error_prefix("step %ld (%s): ", T.st.step, who);
+            double el = 0;
+            T.who = "";
+            if ((s = train_step(&T, (int)bi, &l, &el)) != PN_OK) {
+                pn_error_prefix("step %ld (%s): ", T.st.step, T.who);
                 goto fail;
             }
             T.st.step++;
@@ -467,13 +618,14 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
             samples_run += T.plan.len[bi];
             esum += l.total;
             en++;
-            double el = pn_now() - t0;
             const char *sid = T.d.subjects[T.Ltr.pair_subject[T.plan.pairs[T.plan.start[bi]]]].id;
-            fprintf(T.log, "{\"step\": %ld, \"epoch\": %ld, \"subject\": \"%s\", \"loss\": %.17g, "
-                    "\"rec\": %.17g, \"normal\": %.17g, \"mse_vertex\": %.17g, \"seconds\": %.3f}\n",
-                    T.st.step, T.st.epoch, sid, l.total, l.rec, l.normal, l.mse_vertex,
-                    T.st.seconds + el);
-            fflush(T.log);
+            if (T.log) {
+                fprintf(T.log, "{\"step\": %ld, \"epoch\": %ld, \"subject\": \"%s\", \"loss\": "
+                        "%.17g, \"rec\": %.17g, \"normal\": %.17g, \"mse_vertex\": %.17g, "
+                        "\"seconds\": %.3f}\n", T.st.step, T.st.epoch, sid, l.total, l.rec, l.normal,
+                        l.mse_vertex, T.st.seconds + el);
+                fflush(T.log);
+            }
             char extra[96];
             snprintf(extra, sizeof extra, "epoch %ld  loss %.4g", T.st.epoch, l.total);
             pn_progress_update(&prog, total_steps ? steps_run : T.st.step, extra);
@@ -494,15 +646,18 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
         if (T.have_val && o->val_every > 0 && T.st.epoch % o->val_every == 0) {
             double mse;
             PN_TRY(validate(&T, &mse));
-            fprintf(T.log, "{\"epoch\": %ld, \"step\": %ld, \"val_mse_vertex\": %.17g}\n",
-                    T.st.epoch, T.st.step, mse);
+            if (T.log)
+                fprintf(T.log, "{\"epoch\": %ld, \"step\": %ld, \"val_mse_vertex\": %.17g}\n",
+                        T.st.epoch, T.st.step, mse);
             if (!(mse >= T.st.best_val)) {   /* also when best_val is NaN */
                 T.st.best_val = mse;
-                pn_ckpt_meta m = {0};
-                s = model_meta(&T, &m, T.last_epoch_loss, mse);
-                if (s == PN_OK) s = pn_model_save(&T.M, T.best_path, &m);
-                pn_ckpt_meta_free(&m);
-                if (s != PN_OK) goto fail;
+                if (T.rank == 0) {              /* every rank knows the best; rank 0 keeps it */
+                    pn_ckpt_meta m = {0};
+                    s = model_meta(&T, &m, T.last_epoch_loss, mse);
+                    if (s == PN_OK) s = pn_model_save(&T.M, T.best_path, &m);
+                    pn_ckpt_meta_free(&m);
+                    if (s != PN_OK) goto fail;
+                }
             }
         }
         if (o->checkpoint_epochs > 0 && T.st.epoch % o->checkpoint_epochs == 0)
@@ -520,6 +675,8 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     r->seconds = run_s;
     r->best_val_mse = T.st.best_val;
     r->samples_per_second = run_s > 0 ? samples_run / run_s : 0;
+    r->ranks = T.size;
+    r->allreduce_seconds = pn_dist_allreduce_seconds();
     trainer_free(&T);
     return PN_OK;
 fail:

@@ -55,7 +55,9 @@ typedef struct pn_train_result {
     double seconds;                /* wall time of this run */
     double first_loss, last_loss;  /* mean training loss of the first and the last epoch run */
     double best_val_mse;           /* lowest validation per-vertex MSE (NaN if none) */
-    double samples_per_second;
+    double samples_per_second;     /* targets per second, all ranks together */
+    int    ranks;                  /* data-parallel ranks (1 without MPI) */
+    double allreduce_seconds;      /* time in the gradient all-reduce (waits included) */
 } pn_train_result;
 
 /* Trains (or resumes) as described above.  Progress goes to stderr (core/progress.h).  Errors
