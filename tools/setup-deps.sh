@@ -4,7 +4,9 @@
 #   tools/setup-deps.sh [build|bench|fixtures]
 #
 # build    (default) the libraries the product links against and what the tests use
-#          (python3-numpy: a test reads a C-written checkpoint with tools/read_safetensors.py);
+#          (python3-numpy: a test reads a C-written checkpoint with tools/read_safetensors.py;
+#          libopenmpi-dev + openmpi-bin: data-parallel training, src/train/dist.c, and mpirun
+#          for its tests);
 # bench    adds python3-torch and libopenblas0-openmp for the PyTorch comparison in `make bench`;
 # fixtures adds python3-torch to regenerate the reference fixtures (tools/make_reference.py).
 # Runs `apt-get update` once, then `apt-get install -y` for the missing packages.  When it cannot

@@ -38,13 +38,13 @@ int pn_dist_default_threads(void) {
     if (!g_active) return 0;
     long online = sysconf(_SC_NPROCESSORS_ONLN);
     if (online < 1) online = 1;
+    long t = online / (g_local > 0 ? g_local : 1);   /* this node's CPUs over its ranks */
     cpu_set_t set;
     CPU_ZERO(&set);
     if (sched_getaffinity(0, sizeof set, &set) == 0) {
-        int bound = CPU_COUNT(&set);
-        if (bound >= 1 && bound < online) return bound;   /* the launcher bound this rank */
+        int bound = CPU_COUNT(&set);                 /* fewer when the launcher bound us */
+        if (bound >= 1 && bound < t) t = bound;
     }
-    long t = online / (g_local > 0 ? g_local : 1);
     return t >= 1 ? (int)t : 1;
 }
 

@@ -42,9 +42,8 @@ int pn_dist_size(void);         /* number of ranks (1 when not active) */
 int pn_dist_local_size(void);   /* ranks on this node (shared-memory domain; 1 when not active) */
 
 /* OpenMP/OpenBLAS threads a rank should use when the user did not say (no --threads and no
- * OMP_NUM_THREADS): the CPUs it is bound to when the launcher bound it to fewer than the whole
- * machine, else the online CPUs divided by the ranks on this node (at least 1).  0 when not
- * active (keep the single-process default). */
+ * OMP_NUM_THREADS): the node's online CPUs divided by its ranks, or the CPUs the launcher bound
+ * the rank to when fewer (at least 1).  0 when not active (keep the single-process default). */
 int pn_dist_default_threads(void);
 
 /* In-place sum over all ranks of n network scalars (MPI_FLOAT, or MPI_DOUBLE in the double

@@ -4,7 +4,18 @@
  * the targets, pn_model_step_*), then one Adam/AdamW update.  Epoch e visits every training pair
  * once: for each training subject its targets are shuffled and cut into batches of B (the last
  * may be smaller), and the batches of all subjects are shuffled; the order depends only on
- * (seed, e).  Dropout draws from one pn_rng seeded by seed and saved in the training state.
+ * (seed, e).  Dropout masks are keyed by (seed, step, subject) for the template's encoders and
+ * (seed, step, pair) for each target (train.c, dropout_rng): they depend on neither the
+ * scheduling nor the number of ranks.
+ *
+ * Data-parallel (docs/train.md): when the process was started by an MPI launcher and the caller
+ * ran pn_dist_init (train/dist.h; `pandas train` does), N ranks train one model: o->batch is per
+ * rank, the plan's batches hold N x batch targets and are cut into the ranks' contiguous shares,
+ * one all-reduce sums the gradients before an Adam step identical on every rank.  N ranks x
+ * batch B give the losses of one process with batch N B (to float round-off).  Rank 0 alone
+ * writes the files below; validation is sharded.  Every rank must call pn_train with the same
+ * options; an error on one rank returns on that rank only (the others wait in a collective), so
+ * the caller then ends the job with pn_dist_abort.
  *
  * Files written, each atomically (temporary + rename):
  *   OUT                  the last model (safetensors, config and provenance in __metadata__)
