@@ -397,6 +397,8 @@ static pn_status trainer_init(trainer *T, const pn_train_options *o) {
         PN_TRY(pn_dataset_override_splits(&T->d, lists, PN_SPLIT_NONE));
     }
     T->data_hash = dataset_hash(&T->d);
+    /* the ranks must plan the same pairs: same subjects, targets and splits everywhere */
+    PN_TRY(pn_dist_check_same(T->data_hash, "the dataset (subjects, target files, splits)"));
     pn_operators_opts_default(&T->ops_opts);   /* the loaders keep a pointer to it */
     T->ops_opts.K = o->model.k_eig;
     pn_loader_options lo = {0};
