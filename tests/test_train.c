@@ -365,7 +365,8 @@ static const char *mpirun_prefix(pn_test_ctx *t, int check_leaks) {
  * Then the faults: rank 1 killed (SIGKILL through the PANDAS_TEST_KILL_RANK hook) in step 6 ends
  * the job naming it, within the timeout; the step-5 checkpoint survives and resumes on 2 ranks to
  * the uninterrupted run's losses, bit for bit, then on ONE process with --batch 4 (the same
- * global batch: supported) to the 1 x 4 run's; 3 ranks x 2 is refused naming the global batch. */
+ * global batch: supported) and on 4 ranks x 1 (empty shares in short batches) to the 1 x 4 run's;
+ * 3 ranks x 2 is refused naming the global batch. */
 PN_TEST(train, mpi_two_ranks_equal_one_process_and_resume) {
     const char *mpirun = mpirun_prefix(t, 0), *mpirun_leaks = mpirun_prefix(t, 1);
     if (!mpirun) return;
@@ -378,7 +379,7 @@ PN_TEST(train, mpi_two_ranks_equal_one_process_and_resume) {
     snprintf(c, sizeof c, "%s", pn_test_tmp_path(t, "c.safetensors"));
     if (!write_set(t, dir)) return;
     snprintf(cmd, sizeof cmd, "%s train --data %s --out %s --cache %s " MPI_COMMON
-             " --batch 4 --steps 10", pandas, dir, a, cache);
+             " --batch 4 --steps 12", pandas, dir, a, cache);
     if (!CHECK(t, pn_test_run(t, cmd, out, sizeof out) == 0, "1 process: %s\n%s", cmd, out)) return;
     snprintf(cmd, sizeof cmd, "%s -np 2 %s train --data %s --out %s --cache %s " MPI_COMMON
              " --batch 2 --steps 8", mpirun_leaks, pandas, dir, b, cache);
@@ -395,7 +396,7 @@ PN_TEST(train, mpi_two_ranks_equal_one_process_and_resume) {
     snprintf(lb, sizeof lb, "%s.log.jsonl", b);
     snprintf(lc, sizeof lc, "%s.log.jsonl", c);
     int na = read_losses(la, LA, 64), nb = read_losses(lb, LB, 64);
-    if (!CHECK(t, na == 10 && nb == 8, "logged %d and %d steps (one log line per step: rank 0)",
+    if (!CHECK(t, na == 12 && nb == 8, "logged %d and %d steps (one log line per step: rank 0)",
                na, nb))
         return;
     check_close(t, "2 ranks x 2 vs 1 x 4: step losses", LB, LA, 8, 1e-6, 0);
@@ -422,13 +423,18 @@ PN_TEST(train, mpi_two_ranks_equal_one_process_and_resume) {
     snprintf(cmd, sizeof cmd, "%s train --data %s --out %s --cache %s " MPI_COMMON
              " --batch 4 --steps 10 --resume", pandas, dir, c, cache);
     CHECK(t, pn_test_run(t, cmd, out, sizeof out) == 0, "resume as 1 x 4: %s\n%s", cmd, out);
+    /* 4 ranks x 1: a subject's last batch of 2 leaves two ranks without targets; the replicas
+     * must stay identical all the same (checked at every step's checkpoint) */
+    snprintf(cmd, sizeof cmd, "%s -np 4 %s train --data %s --out %s --cache %s " MPI_COMMON
+             " --batch 1 --steps 12 --checkpoint-steps 1 --resume", mpirun, pandas, dir, c, cache);
+    CHECK(t, pn_test_run(t, cmd, out, sizeof out) == 0, "resume as 4 x 1: %s\n%s", cmd, out);
     int nc = read_losses(lc, LC, 64);
-    if (!CHECK(t, nc == 10, "resumed log has %d steps", nc)) return;
+    if (!CHECK(t, nc == 12, "resumed log has %d steps", nc)) return;
     int same = 0;
     for (int i = 0; i < 8; i++) same += LC[i] == LB[i];
     CHECK(t, same == 8, "%d of 8 step losses bit-identical after the kill and a 2-rank resume",
           same);
-    check_close(t, "2 ranks, killed, resumed on 2 then on 1 x 4, vs 1 x 4", LC, LA, 10, 1e-6, 0);
+    check_close(t, "2 x 2, killed, resumed as 2 x 2, 1 x 4, 4 x 1, vs 1 x 4", LC, LA, 12, 1e-6, 0);
 }
 
 /* A corrupt mesh, read by one rank only (the operator pass is sharded), stops every rank with a
