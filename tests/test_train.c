@@ -334,17 +334,20 @@ PN_TEST(train, cli_train_then_eval) {
 /* ---- data-parallel training (MPI, src/train/dist.h) -------------------------------------- */
 
 /* "mpirun ... " with what CI (root) and this 2-core machine need, or NULL (test skipped) when
- * mpirun is absent.  Under `make asan`, runs with check_leaks have LeakSanitizer skip Open MPI's
+ * mpirun is absent.  Containers often forbid the cross-memory attach of Open MPI's shared-memory
+ * transport, hence its single-copy mechanism off.  Under `make asan`, runs with check_leaks have LeakSanitizer skip Open MPI's
  * own blocks (tests/lsan-mpi.supp, which needs the slow full stacks) and check everything else;
  * the other runs (the fault and resume paths) leave the leak check off to stay quick. */
 static const char *mpirun_prefix(pn_test_ctx *t, int check_leaks) {
     static const char leaks[] =
         "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+        "OMPI_MCA_btl_vader_single_copy_mechanism=none "
         "ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}fast_unwind_on_malloc=0\" "
         "LSAN_OPTIONS=\"${LSAN_OPTIONS:+$LSAN_OPTIONS:}suppressions=$PWD/tests/lsan-mpi.supp:"
         "print_suppressions=0\" timeout 120 mpirun --oversubscribe --bind-to none";
     static const char quick[] =
         "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+        "OMPI_MCA_btl_vader_single_copy_mechanism=none "
         "ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0\" "
         "timeout 120 mpirun --oversubscribe --bind-to none";
     if (!getenv("PN_PANDAS")) { pn_test_skip(t, "PN_PANDAS not set (make test sets it)"); return NULL; }
