@@ -5,7 +5,9 @@
 #
 # build    (default) the libraries the product links against and what the tests use
 #          (python3-numpy: a test reads a C-written checkpoint with tools/read_safetensors.py, and
-#          the Python package test; pkgconf: the examples are built with `pkg-config pandas`);
+#          the Python package test; pkgconf: the examples are built with `pkg-config pandas`;
+#          libopenmpi-dev + openmpi-bin: data-parallel training, src/train/dist.c, and mpirun
+#          for its tests);
 # bench    adds python3-torch and libopenblas0-openmp for the PyTorch comparison in `make bench`;
 # fixtures adds python3-torch to regenerate the reference fixtures (tools/make_reference.py);
 # web      adds chromium (driven headless by `make test-web`) and node + npm (the page's bundle).
@@ -14,7 +16,7 @@
 set -eu
 
 BUILD_PKGS="build-essential libopenblas-dev liblapacke-dev libsuitesparse-dev libarpack2-dev \
-libpng-dev libcjson-dev libhdf5-dev libmicrohttpd-dev python3-numpy pkgconf"
+libpng-dev libcjson-dev libhdf5-dev libmicrohttpd-dev python3-numpy pkgconf libopenmpi-dev openmpi-bin"
 WEB_PKGS="chromium"
 BENCH_PKGS="python3-torch libopenblas0-openmp"
 FIXTURE_PKGS="python3-torch"
