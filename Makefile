@@ -8,6 +8,8 @@
 #   make install PREFIX=/usr/local   libpandas.a, libpandas.so (versioned soname), pandas.h,
 #                   pandas.pc (pkg-config) and the command; `make uninstall PREFIX=...` removes them
 #   make examples   the programs of examples/ built against the installed header and pkg-config
+#   make web        the editor page of `pandas serve` (npm ci + esbuild -> BUILD/web); needs npm
+#   make test-web   the page in headless Debian chromium against the real server (needs npm)
 #   make clean
 #
 # BUILD=dir puts every output under dir (default build/); tests/benches can run from parallel
@@ -29,7 +31,15 @@ CPPFLAGS = -Iinclude -Isrc -Itests -I/usr/include/suitesparse -I/usr/include/hdf
 CFLAGS  = -std=c11 $(OPT) -g $(MARCH) -fopenmp $(WARN) $(SAN)
 LDFLAGS = -fopenmp $(SAN) -L/usr/lib/$(MULTIARCH)/hdf5/serial
 LDLIBS  = -lcholmod -lamd -lcolamd -lcamd -lccolamd -lsuitesparseconfig -larpack -llapacke \
-          -llapack -lopenblas -lpng -lcjson -lhdf5 -lz -lm
+          -llapack -lopenblas -lpng -lcjson -lhdf5 -lmicrohttpd -lpthread -lz -lm
+
+# MPI (src/train/dist.c, data-parallel training): Open MPI's compile and link flags from its
+# wrapper, asked when a recipe runs (after tools/setup-deps.sh installed it).  Every binary links
+# libmpi; without a launcher it makes no MPI call (src/train/dist.h).  No mpicc: dist.c is built
+# with PN_NO_MPI (single process only).
+MPI_CFLAGS = $(shell mpicc --showme:compile 2>/dev/null || echo -DPN_NO_MPI)
+MPI_LIBS   = $(shell mpicc --showme:link 2>/dev/null)
+LDLIBS    += $(MPI_LIBS)
 
 LIB_SRC  := $(sort $(filter-out src/cli/%,$(wildcard src/*/*.c)))
 # The public API (src/api, include/pandas.h) is the float build's: the double gradient-check
@@ -61,7 +71,7 @@ BINDIR  ?= $(PREFIX)/bin
 PCDIR   ?= $(LIBDIR)/pkgconfig
 PC_LIBS_PRIVATE := -fopenmp $(LDFLAGS:-fopenmp=) $(LDLIBS)
 
-.PHONY: all test asan bench demo clean deps fixtures install uninstall shared examples
+.PHONY: all test asan bench demo clean deps fixtures install uninstall shared examples web test-web
 all: $(BUILD)/pandas $(BUILD)/libpandas.a $(BUILD)/libpandas.so
 shared: $(BUILD)/libpandas.so
 
@@ -82,6 +92,8 @@ $(BUILD)/obj64/%.o: %.c | $(DEPS_STAMP)
 $(BUILD)/objpic/%.o: %.c | $(DEPS_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -fPIC -c $< -o $@
+
+$(BUILD)/obj/src/train/dist.o $(BUILD)/obj64/src/train/dist.o $(BUILD)/objpic/src/train/dist.o: CPPFLAGS += $(MPI_CFLAGS)
 
 $(BUILD)/libpandas.a: $(LIB_OBJ)
 	@rm -f $@
@@ -170,6 +182,24 @@ bench: $(BUILD)/pn_bench $(BUILD)/pandas
 
 demo: $(BUILD)/pandas
 	sh tools/demo.sh $(BUILD)
+
+# The page (web/): npm ci installs the pinned three.js, esbuild and puppeteer-core into
+# web/node_modules (git-ignored), esbuild bundles web/src into BUILD/web/app.js beside
+# index.html; `pandas serve` finds BUILD/web beside the binary (or --assets DIR).  The C build
+# never needs npm.
+WEB_SRC := $(wildcard web/src/*.js) web/index.html web/build.mjs
+web: $(BUILD)/web/app.js
+web/node_modules/.stamp: web/package.json web/package-lock.json
+	@sh tools/setup-deps.sh web
+	cd web && npm ci --no-audit --no-fund --loglevel=error
+	@touch $@
+$(BUILD)/web/app.js: $(WEB_SRC) web/node_modules/.stamp
+	node web/build.mjs $(BUILD)/web
+
+# The page in a real browser (Debian's chromium, headless, driven by puppeteer-core) against a
+# real `pandas serve` on 127.0.0.1; the screenshot goes to BUILD/web-test/editor.png.
+test-web: $(BUILD)/pandas $(BUILD)/web/app.js
+	node web/test/editor.test.mjs $(BUILD)
 
 fixtures:
 	@sh tools/setup-deps.sh fixtures

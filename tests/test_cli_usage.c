@@ -48,7 +48,7 @@ PN_TEST(cli, help_and_usage_errors) {
         return;
     }
     static const char *const cmds[] = {"synth", "import", "prepare", "train", "eval", "deform",
-        "interp", "partial", "mix", "transfer", "stats", "mask", "render", "info mesh",
+        "interp", "partial", "mix", "transfer", "stats", "mask", "render", "serve", "info mesh",
         "info dataset", "info ops"};
     for (size_t k = 0; k < sizeof cmds / sizeof *cmds; k++) check_help(t, cmds[k], 1);
     check_help(t, "info", 0);

@@ -1,8 +1,11 @@
 /* src/cli/cmd_train.c — `pandas train`: train a PaNDaS model on a dataset folder. */
 #include "cli/cli.h"
+#include "core/progress.h"
+#include "train/dist.h"
 #include "train/train.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 static const char description[] =
@@ -20,6 +23,58 @@ static const char outputs[] =
     "  MODEL.state         training state for --resume\n"
     "  MODEL.log.jsonl     every step's losses and every validation\n"
     "  All are written atomically.\n";
+
+static const char notes[] =
+    "Several processes (data-parallel, MPI; docs/train.md has a Slurm example):\n"
+    "  mpirun -np N pandas train ... (or srun) runs N ranks of synchronous data-parallel\n"
+    "  training: a step is N x --batch targets (--batch is per rank), each rank computes the\n"
+    "  gradient of its share, one all-reduce sums them, and every rank makes the same Adam step.\n"
+    "  N ranks x --batch B train exactly as one process with --batch N*B (to float round-off;\n"
+    "  same data order, same dropout masks).  Rank 0 writes MODEL, MODEL.state, the log and the\n"
+    "  progress; every rank needs DIR (and, best, a --cache folder they share).  --resume\n"
+    "  needs the same N x --batch (any N that divides it) and says so otherwise.  Threads per\n"
+    "  rank: --threads, else OMP_NUM_THREADS, else the node's CPUs over its ranks (or the CPUs\n"
+    "  the rank is bound to, if fewer); give each rank its own cores (mpirun --map-by slot:PE=T\n"
+    "  --bind-to core with T threads, or --bind-to none).  An error on one rank (a bad mesh, a\n"
+    "  non-finite loss) ends every rank with that rank's message; a rank that dies ends the job\n"
+    "  (mpirun names it); the last checkpoint written stays valid.  Without mpirun/srun the same\n"
+    "  binary makes no MPI call (PANDAS_MPI=0 forces that, =1 forces MPI_Init).\n"
+    "  2 ranks of 1 thread, 2 x 4 targets per step:\n"
+    "    mpirun -np 2 --bind-to core pandas train --data hands/ --out hand.safetensors --batch 4\n";
+
+/* Trains with o on this rank (MPI under a launcher); prints the result on rank 0.  Returns the
+ * exit status. */
+static int run_training(pn_train_options *o, int threads) {
+    pn_train_result r;
+    if (pn_dist_init(NULL, NULL) != PN_OK) return cli_fail();   /* MPI only under a launcher */
+    const int rank = pn_dist_rank(), ranks = pn_dist_size();
+    if (rank > 0) pn_progress_set_quiet(1);
+    if (threads == 0 && !getenv("OMP_NUM_THREADS")) threads = pn_dist_default_threads();
+    pn_set_threads(threads);
+    if (pn_train(o, &r) != PN_OK) {
+        if (ranks > 1) {   /* the other ranks may wait in a collective: end them all */
+            fprintf(stderr, "pandas: rank %d of %d: %s\n", rank, ranks,
+                    pn_last_error()[0] ? pn_last_error() : "failed");
+            fflush(stderr);
+            pn_dist_abort(1);
+        }
+        int rc = cli_fail();
+        pn_dist_finalize();
+        return rc;
+    }
+    pn_dist_finalize();
+    if (rank > 0) return 0;
+    printf("trained %ld steps (%ld epochs) in %.1f s, %.2f samples/s\n", r.steps, r.epochs,
+           r.seconds, r.samples_per_second);
+    if (r.ranks > 1)
+        printf("%d ranks; gradient all-reduce %.3f s in all (%.1f%% of the run, waits included)\n",
+               r.ranks, r.allreduce_seconds,
+               r.seconds > 0 ? 100 * r.allreduce_seconds / r.seconds : 0.0);
+    printf("mean training loss: first epoch %.6g, last epoch %.6g\n", r.first_loss, r.last_loss);
+    if (isfinite(r.best_val_mse)) printf("best validation per-vertex MSE: %.6g\n", r.best_val_mse);
+    printf("model: %s\n", o->out);
+    return 0;
+}
 
 /* Applies --config (before the table, so that other model options refine it); 1, or 0 after a
  * usage error. */
@@ -55,15 +110,15 @@ int pn_cmd_train(int argc, char **argv) {
         {"--time", CLI_DBL, &o.time_limit, "S", "seconds of this run", .lo = 0.001, .hi = 1e9, .def = "no limit"},
         CLI_HEADING("Optimisation:"),
         {"--lr", CLI_DBL, &o.lr, "X", "learning rate", .lo = 1e-12, .hi = 10},
-        {"--batch", CLI_INT, &o.batch, "B", "targets of one subject per step", .lo = 1, .hi = 4096},
+        {"--batch", CLI_INT, &o.batch, "B", "targets of one subject per step, per rank under MPI", .lo = 1, .hi = 4096},
         {"--optimizer", CLI_ENUM, &o.adamw, NULL, "adam (the paper) or adamw (the reference code)",
          .choices = "adam|adamw"},
         {"--weight-decay", CLI_DBL, &o.weight_decay, "W", "(the reference code: 1e-4 with adamw)",
          .lo = 0, .hi = 10},
         {"--clip", CLI_DBL, &o.clip, "X", "clip the gradient norm at X (0 = off)", .lo = 0, .hi = 1e12},
         {"--seed", CLI_LONG, &seed, "S", "initialisation, batch order and dropout", .lo = 0, .hi = 2147483647},
-        {"--threads", CLI_INT, &threads, "T", "OpenMP/OpenBLAS threads", .lo = 1, .hi = 1024,
-         .def = "OMP_NUM_THREADS or all cores"},
+        {"--threads", CLI_INT, &threads, "T", "OpenMP/OpenBLAS threads (per rank under MPI)", .lo = 1,
+         .hi = 1024, .def = "OMP_NUM_THREADS, else the CPUs over the node's ranks"},
         CLI_HEADING("Model (recorded in the checkpoint; --resume needs the same):"),
         {"--config", CLI_ENUM, &config, NULL, "start from the paper's settings or the public code's (xyz\n"
          "input, mean aggregation, per-coordinate MSE, no normal loss, AdamW)",
@@ -103,7 +158,7 @@ int pn_cmd_train(int argc, char **argv) {
         {0}};
     const cli_command c = {"train",
         "train --data DIR --out MODEL.safetensors [--epochs N | --steps N | --time S]\n"
-        "                    [options]", description, t, NULL, outputs,
+        "                    [options]", description, t, notes, outputs,
         "  pandas train --data hands/ --out hand.safetensors --width 32 --blocks 2 --k-eig 32 \\\n"
         "      --latent 32 --epochs 20\n"};
     int rc;
@@ -114,13 +169,5 @@ int pn_cmd_train(int argc, char **argv) {
     o.budget_bytes = (size_t)budget << 20;
     if (m->spectral_s > m->k_eig)
         return cli_usage_error("train", "--spectral-s %d exceeds --k-eig %d", m->spectral_s, m->k_eig);
-    pn_train_result r;
-    pn_set_threads((int)threads);
-    if (pn_train(&o, &r) != PN_OK) return cli_fail();
-    printf("trained %ld steps (%ld epochs) in %.1f s, %.2f samples/s\n", r.steps, r.epochs,
-           r.seconds, r.samples_per_second);
-    printf("mean training loss: first epoch %.6g, last epoch %.6g\n", r.first_loss, r.last_loss);
-    if (isfinite(r.best_val_mse)) printf("best validation per-vertex MSE: %.6g\n", r.best_val_mse);
-    printf("model: %s\n", o.out);
-    return 0;
+    return run_training(&o, threads);
 }
