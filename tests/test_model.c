@@ -177,11 +177,9 @@ static double step_loss(pn_model *M, pn_model_ws *ws, fixture *fx) {
     return L.total;
 }
 
-static void gradient_check(pn_test_ctx *t, pn_aggregation agg) {
+static void gradient_check_config(pn_test_ctx *t, const pn_model_config *cfg) {
     pn_model M;
-    pn_model_config c = tiny_config();
-    c.aggregation = agg;
-    c.normal_loss = 0.05;   /* large enough that its gradient shows */
+    pn_model_config c = *cfg;
     CHECK_OK(t, pn_model_init(&M, &c, 3));
     /* move away from the special initial point: random last layer, positive diffusion times */
     pn_rng r;
@@ -260,8 +258,35 @@ static void gradient_check(pn_test_ctx *t, pn_aggregation agg) {
     pn_model_free(&M);
 }
 
+static void gradient_check(pn_test_ctx *t, pn_aggregation agg) {
+    pn_model_config c = tiny_config();
+    c.aggregation = agg;
+    c.normal_loss = 0.05;   /* large enough that its gradient shows */
+    gradient_check_config(t, &c);
+}
+
 PN_TEST_F64(model, gradient_check_spectral) { gradient_check(t, PN_AGG_SPECTRAL); }
 PN_TEST_F64(model, gradient_check_mean) { gradient_check(t, PN_AGG_MEAN); }
+/* The ablation variants (model/variants.h): every backward by finite differences. */
+PN_TEST_F64(model, gradient_check_geometry_features) {
+    pn_model_config c = tiny_config();
+    c.features = PN_FEATURES_GEOMETRY;
+    c.latent = 8;
+    c.normal_loss = 0.05;
+    gradient_check_config(t, &c);
+}
+PN_TEST_F64(model, gradient_check_displacement_decoder) {
+    pn_model_config c = tiny_config();
+    c.decoder = PN_DECODER_DISPLACEMENTS;
+    c.normal_loss = 0;
+    gradient_check_config(t, &c);
+}
+PN_TEST_F64(model, gradient_check_arap_term) {
+    pn_model_config c = tiny_config();
+    c.arap_loss = 0.05;
+    c.normal_loss = 0;
+    gradient_check_config(t, &c);
+}
 #endif
 
 #include "model/metrics.h"

@@ -38,6 +38,13 @@ static const char help[] =
     "  --normal-loss W     weight of the normal loss (1e-5; 0 = off)\n"
     "  --loss mse-vertex|mse-coord   reconstruction loss: per-vertex (paper) or per-coordinate\n"
     "  --decoder-width W (128)  --decoder-layers N (4)  --decoder-groups G (4)  --dropout P (0.5)\n"
+    "Ablation variants (docs/model.md \"Variants\"):\n"
+    "  --features learned|geometry   decoder's per-face input: the learned feature field F(X)\n"
+    "                      (paper) or fixed face centroid, normal and area of X (the global-code\n"
+    "                      NJF-style baseline; latent >= 7)\n"
+    "  --decoder jacobians|displacements   Jacobians + Poisson solve (paper), or each face's\n"
+    "                      corner displacements averaged at the vertices (sets --normal-loss 0)\n"
+    "  --arap-loss W       weight of the ARAP term on the Jacobians (0 = off)\n"
     "Data and files:\n"
     "  --train IDS --val IDS --test IDS   comma-separated subject ids overriding the splits of\n"
     "                      the manifest (e.g. --train h01,h02,h03 --test h04)\n"
@@ -63,7 +70,7 @@ int pn_cmd_train(int argc, char **argv) {
     pn_train_options o;
     pn_train_options_default(&o);
     const char *cmd = argv[0], *v = NULL;
-    int bad = 0, have_stop = 0;
+    int bad = 0, have_stop = 0, normal_given = 0;
     long x, threads = 0;
     double d;
     /* --config first, so that other model options refine it */
@@ -77,6 +84,8 @@ int pn_cmd_train(int argc, char **argv) {
             } else return cli_usage_error(cmd, "--config: '%s' is not paper or reference-code",
                                           argv[i + 1]);
         }
+    for (int i = 1; i < argc; i++)
+        if (!strcmp(argv[i], "--normal-loss")) normal_given = 1;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (cli_is_help(a)) { fputs(help, stdout); return 0; }
@@ -152,6 +161,23 @@ int pn_cmd_train(int argc, char **argv) {
             if (!strcmp(v, "mse-vertex")) o.model.loss = PN_LOSS_MSE_VERTEX;
             else if (!strcmp(v, "mse-coord")) o.model.loss = PN_LOSS_MSE_COORD;
             else return cli_usage_error(cmd, "--loss: '%s' is not mse-vertex or mse-coord", v);
+            continue;
+        }
+        DBL_OPT("--arap-loss", 0, 1e6, o.model.arap_loss)
+        if (cli_opt(argc, argv, &i, "--features", &v, &bad)) {
+            if (bad) return 2;
+            if (!strcmp(v, "learned")) o.model.features = PN_FEATURES_LEARNED;
+            else if (!strcmp(v, "geometry")) o.model.features = PN_FEATURES_GEOMETRY;
+            else return cli_usage_error(cmd, "--features: '%s' is not learned or geometry", v);
+            continue;
+        }
+        if (cli_opt(argc, argv, &i, "--decoder", &v, &bad)) {
+            if (bad) return 2;
+            if (!strcmp(v, "jacobians")) o.model.decoder = PN_DECODER_JACOBIANS;
+            else if (!strcmp(v, "displacements")) {
+                o.model.decoder = PN_DECODER_DISPLACEMENTS;
+                if (!normal_given) o.model.normal_loss = 0;
+            } else return cli_usage_error(cmd, "--decoder: '%s' is not jacobians or displacements", v);
             continue;
         }
         if (cli_opt(argc, argv, &i, "--optimizer", &v, &bad)) {

@@ -5,6 +5,7 @@
  * differentiates.  Derivations: docs/math.md, "PaNDaS model".
  */
 #include "model/model.h"
+#include "model/variants.h"
 #include "nn/act.h"
 #include "nn/groupnorm.h"
 #include "nn/linear.h"
@@ -63,6 +64,16 @@ pn_status pn_model_config_check(const pn_model_config *c) {
          ">= 0", c->normal_loss);
     NEED(c->loss == PN_LOSS_MSE_VERTEX || c->loss == PN_LOSS_MSE_COORD, "model: unknown loss %d",
          (int)c->loss);
+    NEED(c->features == PN_FEATURES_LEARNED || c->features == PN_FEATURES_GEOMETRY,
+         "model: unknown features %d", (int)c->features);
+    NEED(c->features != PN_FEATURES_GEOMETRY || c->latent >= PN_GEOMETRY_FEATURES,
+         "model: geometry features need latent >= %d (got %d)", PN_GEOMETRY_FEATURES, c->latent);
+    NEED(c->decoder == PN_DECODER_JACOBIANS || c->decoder == PN_DECODER_DISPLACEMENTS,
+         "model: unknown decoder %d", (int)c->decoder);
+    NEED(c->arap_loss >= 0 && isfinite(c->arap_loss), "model: ARAP-term weight %g must be >= 0",
+         c->arap_loss);
+    NEED(c->decoder != PN_DECODER_DISPLACEMENTS || (c->normal_loss == 0 && c->arap_loss == 0),
+         "model: the displacement decoder has no Jacobians: it needs normal-loss 0 and arap-loss 0");
 #undef NEED
     return PN_OK;
 }
@@ -84,7 +95,8 @@ pn_status pn_model_init(pn_model *M, const pn_model_config *cfg, uint64_t seed) 
     e.n_block = cfg->n_block;
     e.dropout_p = cfg->dropout;
     e.outputs_at = PN_OUTPUTS_AT_FACES;
-    PN_TRY(pn_diffnet_init(&M->enc, &e, &M->P, "encoder."));
+    if (cfg->features == PN_FEATURES_LEARNED)   /* geometry: fixed features, no encoder F */
+        PN_TRY(pn_diffnet_init(&M->enc, &e, &M->P, "encoder."));
     e.outputs_at = cfg->aggregation == PN_AGG_SPECTRAL ? PN_OUTPUTS_AT_SPECTRAL
                                                         : PN_OUTPUTS_AT_GLOBAL_MEAN;
     e.spectral_s = cfg->spectral_s;
@@ -180,7 +192,8 @@ void pn_model_ws_free(pn_model_ws *ws) {
 static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_mesh *src) {
     pn_status s;
     const pn_nn_ops *o = &src->nn;
-    if ((s = pn_diffnet_ws_reserve(&ws->wsF, &M->enc, o->nv, o->nf, o->K)) != PN_OK) return s;
+    if (M->cfg.features == PN_FEATURES_LEARNED &&
+        (s = pn_diffnet_ws_reserve(&ws->wsF, &M->enc, o->nv, o->nf, o->K)) != PN_OK) return s;
     if ((s = pn_diffnet_ws_reserve(&ws->wsDX, &M->enc_def, o->nv, o->nf, o->K)) != PN_OK) return s;
     if (ws->f && o->nv <= ws->nv_cap && o->nf <= ws->nf_cap) return PN_OK;
     int nv = o->nv > ws->nv_cap ? o->nv : ws->nv_cap, nf = o->nf > ws->nf_cap ? o->nf : ws->nf_cap;
@@ -330,7 +343,8 @@ pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh 
     if ((s = ws_reserve(ws, M, src)) != PN_OK) return s;
     const int nf = src->nn.nf, l = M->cfg.latent;
     pn_real *th = M->P.data;
-    pn_diffnet_forward(&M->enc, th, &ws->wsF, src->x, &src->nn, rng, ws->f);       /* f = F(X) */
+    if (M->cfg.features == PN_FEATURES_GEOMETRY) pn_variant_geometry_features(src, ws->f, l);
+    else pn_diffnet_forward(&M->enc, th, &ws->wsF, src->x, &src->nn, rng, ws->f);  /* f = F(X) */
     pn_diffnet_forward(&M->enc_def, th, &ws->wsDX, src->x, &src->nn, rng, ws->zX); /* zX */
     memset(ws->df, 0, (size_t)nf * l * sizeof *ws->df);
     memset(ws->dzX, 0, (size_t)l * sizeof *ws->dzX);
@@ -362,7 +376,7 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
         for (int c = 0; c < l; c++) ws->field[(long)t * 2 * l + l + c] = ws->zY[c] - ws->zX[c];
     }
     decoder_forward(M, ws, nf);                                         /* J = I + D(field) */
-    if ((s = pn_poisson_solve(P, ws->J, ws->U, 1)) != PN_OK) {          /* U = Poisson(J) */
+    if ((s = pn_variant_solve(M, src, ws->J, ws->U)) != PN_OK) {        /* U = Poisson(J) */
         pn_error_prefix("target %d: ", b);
         return s;
     }
@@ -378,7 +392,10 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
     if (M->cfg.normal_loss > 0)
         ln = normal_loss(src->op, src->mesh->F, Y->mesh->V, ws->J, ws->dJ,
                          M->cfg.normal_loss / B, nf);
-    double rec = sq * wrec, total = rec + M->cfg.normal_loss * ln;
+    double la = 0;
+    if (M->cfg.arap_loss > 0)
+        la = pn_variant_arap_term(src->op, ws->J, ws->dJ, M->cfg.arap_loss / B, nf);
+    double rec = sq * wrec, total = rec + M->cfg.normal_loss * ln + M->cfg.arap_loss * la;
     if (!isfinite(total)) return PN_FAIL(PN_ERR_NUMERIC, "target %d: non-finite loss (%g)", b, total);
     loss->rec += rec / B;
     loss->normal += ln / B;
@@ -389,7 +406,7 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
         ws->done++;
         return PN_OK;
     }
-    if ((s = pn_poisson_solve_adjoint(P, ws->dU, ws->dJ, 1)) != PN_OK) {   /* dJ += adjoint */
+    if ((s = pn_variant_solve_adjoint(M, src, ws->dU, ws->dJ)) != PN_OK) { /* dJ += adjoint */
         pn_error_prefix("target %d: ", b);
         return s;
     }
@@ -428,7 +445,8 @@ pn_status pn_model_step_end(pn_model *M, pn_model_ws *ws) {
     PN_ASSERT(src && ws->done == ws->B);
     pn_real *th = M->P.data, *g = M->P.grad;
     pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDX, ws->dzX, &src->nn, NULL);
-    pn_diffnet_backward(&M->enc, th, g, &ws->wsF, ws->df, &src->nn, NULL);
+    if (M->cfg.features == PN_FEATURES_LEARNED)
+        pn_diffnet_backward(&M->enc, th, g, &ws->wsF, ws->df, &src->nn, NULL);
     ws->src = NULL;
     if (!all_finite(g, M->P.total)) return PN_FAIL(PN_ERR_NUMERIC, "non-finite gradient");
     return PN_OK;
@@ -493,7 +511,8 @@ pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_me
     out->zX = pn_malloc_array((size_t)l, sizeof *out->zX);
     out->J0 = pn_malloc_array((size_t)nf * 9, sizeof *out->J0);
     if (!out->f || !out->zX || !out->J0) { pn_model_source_free(out); return PN_ERR_NOMEM; }
-    pn_diffnet_forward(&M->enc, M->P.data, &ws->wsF, src->x, &src->nn, NULL, out->f);
+    if (M->cfg.features == PN_FEATURES_GEOMETRY) pn_variant_geometry_features(src, out->f, l);
+    else pn_diffnet_forward(&M->enc, M->P.data, &ws->wsF, src->x, &src->nn, NULL, out->f);
     pn_diffnet_forward(&M->enc_def, M->P.data, &ws->wsDX, src->x, &src->nn, NULL, out->zX);
     if (!all_finite(out->f, (long)nf * l) || !all_finite(out->zX, l)) {
         pn_model_source_free(out);
@@ -545,7 +564,7 @@ pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src
     }
     if (J_out) memcpy(J_out, J, 9L * nf * sizeof *J_out);
     const pn_poisson *P = &src->op->poisson;
-    if ((st = pn_poisson_solve(P, J, ws->U, 1)) != PN_OK) return st;
+    if ((st = pn_variant_solve(M, src, J, ws->U)) != PN_OK) return st;
     /* anchor (D4): per component c, t_c = sum_v w_v (X_v - U_v) / sum_v w_v; a component whose
      * weights sum to 0 (nothing of it anchored) uses the uniform weights (its centroid). */
     const double *X = src->mesh->V;

@@ -15,7 +15,9 @@
  * so an untrained model returns X exactly (up to round-off).
  * Loss (D5): per-vertex MSE on centred shapes, (1/n) sum_v |U_v - (Y_v - mean Y)|^2 (or the
  * reference's per-coordinate mean, 3x smaller), + lambda_n * (1/nf) sum_t (1 - n_Y,t . n_J,t) with
- * n_J,t = normalize((J_t b1_t) x (J_t b2_t)) from the Jacobians before the solve (§5.9).
+ * n_J,t = normalize((J_t b1_t) x (J_t b2_t)) from the Jacobians before the solve (§5.9),
+ * + lambda_a * (1/nf) sum_t |J_t B_t - Q_t|_F^2 (ARAP term, optional; Q_t the closest matrix with
+ * orthonormal columns to J_t B_t, B_t = [b1_t b2_t]; model/variants.h).
  * The backward is derived in docs/math.md ("PaNDaS model").
  *
  * Shape legend: nv, nf of the source; l = r = latent; C_in = 3 or 6; B targets per step.
@@ -35,6 +37,13 @@
 
 typedef enum pn_aggregation { PN_AGG_SPECTRAL = 0, PN_AGG_MEAN = 1 } pn_aggregation;
 typedef enum pn_loss_kind { PN_LOSS_MSE_VERTEX = 0, PN_LOSS_MSE_COORD = 1 } pn_loss_kind;
+/* Ablation variants (src/model/variants.h, docs/model.md "Variants"): the per-face features f of
+ * the decoder input — F(X) learned by the DiffusionNet encoder (paper) or fixed geometry of X
+ * (face centroid, normal, area: the global-code NJF-style baseline, no learned feature field) —
+ * and what the decoder outputs — Jacobians solved by Poisson (paper) or the displacements of each
+ * face's 3 corners, averaged at the vertices (no Jacobians, no Poisson). */
+typedef enum pn_features_kind { PN_FEATURES_LEARNED = 0, PN_FEATURES_GEOMETRY = 1 } pn_features_kind;
+typedef enum pn_decoder_kind { PN_DECODER_JACOBIANS = 0, PN_DECODER_DISPLACEMENTS = 1 } pn_decoder_kind;
 
 typedef struct pn_model_config {
     int            input_normals;  /* 1: xyz + vertex normals (C_in 6, paper); 0: xyz (code) */
@@ -50,6 +59,10 @@ typedef struct pn_model_config {
     double         dropout;        /* DiffusionNet MiniMLP dropout in training (0.5, reference) */
     double         normal_loss;    /* lambda_n (1e-5); 0 disables */
     pn_loss_kind   loss;
+    pn_features_kind features;     /* learned (paper) | geometry (global-code baseline; latent >= 7) */
+    pn_decoder_kind  decoder;      /* jacobians (paper) | displacements (needs normal_loss = 0 and
+                                    * arap_loss = 0: both act on Jacobians) */
+    double         arap_loss;      /* lambda_a of the ARAP term on the Jacobians (0 = off) */
 } pn_model_config;
 
 /* The paper's configuration (DESIGN D2, D5, D6, D10). */

@@ -1,20 +1,25 @@
 /* src/model/model_io.c — pn_model_config <-> checkpoint metadata; load / save a model. */
 #include "model/model_io.h"
+#include "model/variants.h"
 
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
 
-typedef enum { F_INT, F_DBL, F_AGG, F_LOSS } ftype;
-typedef struct { const char *key; ftype type; size_t off; } field;
-#define FLD(name, t) {"config." #name, t, offsetof(pn_model_config, name)}
+typedef enum { F_INT, F_DBL, F_AGG, F_LOSS, F_FEAT, F_DEC } ftype;
+/* optional: a key older checkpoints lack; missing means the paper's default */
+typedef struct { const char *key; ftype type; size_t off; int optional; } field;
+#define FLD(name, t) {"config." #name, t, offsetof(pn_model_config, name), 0}
+#define OPT(name, t) {"config." #name, t, offsetof(pn_model_config, name), 1}
 static const field fields[] = {
     FLD(input_normals, F_INT), FLD(width, F_INT),       FLD(n_block, F_INT),
     FLD(k_eig, F_INT),         FLD(latent, F_INT),      FLD(aggregation, F_AGG),
     FLD(spectral_s, F_INT),    FLD(dec_width, F_INT),   FLD(dec_layers, F_INT),
     FLD(dec_groups, F_INT),    FLD(dropout, F_DBL),     FLD(normal_loss, F_DBL),
-    FLD(loss, F_LOSS),
+    FLD(loss, F_LOSS),         OPT(features, F_FEAT),   OPT(decoder, F_DEC),
+    OPT(arap_loss, F_DBL),
 };
+#undef OPT
 #undef FLD
 static const int n_fields = (int)(sizeof fields / sizeof fields[0]);
 
@@ -34,6 +39,12 @@ pn_status pn_model_config_to_meta(const pn_model_config *c, pn_ckpt_meta *meta) 
                                  *(const pn_loss_kind *)p == PN_LOSS_MSE_VERTEX ? "mse-vertex"
                                                                                  : "mse-coord");
             break;
+        case F_FEAT:
+            s = pn_ckpt_meta_set(meta, fields[i].key, pn_features_name(*(const pn_features_kind *)p));
+            break;
+        case F_DEC:
+            s = pn_ckpt_meta_set(meta, fields[i].key, pn_decoder_name(*(const pn_decoder_kind *)p));
+            break;
         }
     }
     return s;
@@ -45,6 +56,7 @@ pn_status pn_model_config_from_meta(pn_model_config *c, const pn_ckpt_meta *meta
     for (int i = 0; i < n_fields; i++) {
         const char *v = pn_ckpt_meta_get(meta, fields[i].key);
         char *p = (char *)c + fields[i].off, *end;
+        if (!v && fields[i].optional) continue;
         if (!v)
             return PN_FAIL(PN_ERR_FORMAT, "%s: not a PaNDaS checkpoint (metadata lacks '%s')", path,
                            fields[i].key);
@@ -70,6 +82,16 @@ pn_status pn_model_config_from_meta(pn_model_config *c, const pn_ckpt_meta *meta
         case F_LOSS:
             if (!strcmp(v, "mse-vertex")) *(pn_loss_kind *)p = PN_LOSS_MSE_VERTEX;
             else if (!strcmp(v, "mse-coord")) *(pn_loss_kind *)p = PN_LOSS_MSE_COORD;
+            else goto bad;
+            break;
+        case F_FEAT:
+            if (!strcmp(v, "learned")) *(pn_features_kind *)p = PN_FEATURES_LEARNED;
+            else if (!strcmp(v, "geometry")) *(pn_features_kind *)p = PN_FEATURES_GEOMETRY;
+            else goto bad;
+            break;
+        case F_DEC:
+            if (!strcmp(v, "jacobians")) *(pn_decoder_kind *)p = PN_DECODER_JACOBIANS;
+            else if (!strcmp(v, "displacements")) *(pn_decoder_kind *)p = PN_DECODER_DISPLACEMENTS;
             else goto bad;
             break;
         }
