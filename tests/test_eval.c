@@ -178,7 +178,7 @@ PN_TEST(eval, variants_untrained_return_x) {
     pn_operators_opts oo;
     pn_operators_opts_default(&oo);
     oo.K = 8;
-    CHECK_OK(t, pn_operators_build(&op, &X, &oo));
+    CHECK_OK(t, pn_operators_init(&op, &X, &oo));
     for (int variant = 0; variant < 2; variant++) {
         pn_model_config c = pn_model_config_default();
         c.width = 8; c.n_block = 1; c.k_eig = 8; c.latent = 8; c.spectral_s = 2;

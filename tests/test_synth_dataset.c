@@ -65,7 +65,9 @@ PN_TEST(synth, dataset_layout) {
           "splits by identity");
     CHECK(t, d.n_parts == sk->nparts && !strcmp(d.parts[2], "index"), "parts named");
     CHECK(t, d.n_sequences == 2, "%d sequences", d.n_sequences);
-    int nt = sk->n_named + c.poses;
+    /* named + random poses, then (test subject) sequence frames, then the part-restricted poses */
+    int npart = c.partials < c.poses ? c.partials : c.poses;
+    int nt = sk->n_named + c.poses + npart;
     CHECK(t, d.subjects[0].n_targets == nt && d.subjects[2].n_targets == nt + c.frames,
           "targets: %d and %d", d.subjects[0].n_targets, d.subjects[2].n_targets);
     pn_dataset_report r;
@@ -189,10 +191,12 @@ PN_TEST(synth, dataset_deterministic) {
     CHECK_OK(t, pn_synth_generate(&c, a));
     CHECK_OK(t, pn_synth_generate(&c, b));
     int differ, n = compare_trees(t, a, b, &differ);
-    /* per subject: template, named + random poses, labels, one mask per part, remeshed rest,
+    /* per subject: template, named + random + part-restricted poses, labels, one mask per part,
+     * remeshed rest,
      * labels and poses; sequence frames; the manifest */
     const pn_synth_skeleton *sk = pn_synth_skeleton_get(PN_SYNTH_HAND);
-    int want = c.identities * (1 + sk->n_named + c.poses + 1 + sk->nparts + 2 + c.remeshed) +
+    int npart = c.partials < c.poses ? c.partials : c.poses;   /* part-restricted poses */
+    int want = c.identities * (1 + sk->n_named + c.poses + npart + 1 + sk->nparts + 2 + c.remeshed) +
                c.sequences * c.frames + 1;
     CHECK(t, n == want && differ == 0, "same seed: %d of %d files differ (%d expected)", differ, n,
           want);

@@ -35,6 +35,9 @@ static void usage(FILE *f) {
         "                     endpoint poses exactly\n"
         "  --vertices N       target vertices per template (default %d hand, %d body; about "
         "±10%%)\n"
+        "  --partials N       random poses per subject also written restricted to one part\n"
+        "                     (s_pNNN-<part>only: only that part's joints rotated, the others at\n"
+        "                     rest; the ground truth of a partial deformation) (default %d)\n"
         "  --remeshed N       poses per subject also written on a second triangulation (1.3x the\n"
         "                     vertices, another grid), in remeshed/ (default %d; 0 = none)\n"
         "  --seed S           random seed, 0 <= S < 2^53 (default %lu)\n"
@@ -43,7 +46,8 @@ static void usage(FILE *f) {
         "output (s = subject id s01, s02, ...):\n"
         "  templates/s_rest.ply       rest mesh (binary PLY, float32, metres)\n"
         "  poses/s_<pose>.ply         named poses, random poses s_p000..., sequence frames\n"
-        "                             s_seqK-fNN (all registered to the template)\n"
+        "                             s_seqK-fNN, part-restricted poses s_pNNN-<part>only (all\n"
+        "                             registered to the template)\n"
         "  labels/s_parts.npy         int32 part label per face: index into the manifest's parts\n"
         "                             (hand: palm thumb index middle ring pinky;\n"
         "                              body: torso head larm rarm lleg rleg)\n"
@@ -57,7 +61,7 @@ static void usage(FILE *f) {
         "examples:\n"
         "  pandas synth hand --out data/hand\n"
         "  pandas synth body --out data/body --identities 3 --poses 10 --vertices 3000\n",
-        h.identities, h.poses, h.sequences, h.frames, h.vertices, b.vertices, h.remeshed,
+        h.identities, h.poses, h.sequences, h.frames, h.vertices, b.vertices, h.partials, h.remeshed,
         (unsigned long)h.seed, PN_SYNTH_MIN_ANGLE_DEG);
 }
 
@@ -100,6 +104,7 @@ int pn_cmd_synth(int argc, char **argv) {
             {"--identities", &c.identities, 1, 999},   {"--poses", &c.poses, 0, 100000},
             {"--sequences", &c.sequences, 0, 100000},  {"--frames", &c.frames, 2, 10000},
             {"--vertices", &c.vertices, 100, 1000000}, {"--remeshed", &c.remeshed, 0, 100000},
+            {"--partials", &c.partials, 0, 100000},
         };
         int matched = 0;
         for (size_t k = 0; k < sizeof ints / sizeof ints[0] && !matched && !bad; k++)

@@ -28,6 +28,7 @@ void pn_synth_config_default(pn_synth_config *c, pn_synth_kind kind) {
     c->sequences = 4;
     c->frames = 10;
     c->vertices = pn_synth_skeleton_get(kind)->default_vertices;
+    c->partials = 5;
     c->remeshed = 3;
     c->seed = 1;
 }
@@ -132,6 +133,23 @@ static void pose_name(const names *nm, int k, char *buf, size_t n) {
         snprintf(buf, n, "%s", nm->skel->named[k].name);
     else
         snprintf(buf, n, "p%0*d", nm->pose_w, k - nm->skel->n_named);
+}
+
+/* Part-restricted poses: number per subject, and the k-th's random pose and part (the parts
+ * other than the root bone's, in order, cycling). */
+static int n_partials(const names *nm) {
+    int n = nm->c->partials < nm->c->poses ? nm->c->partials : nm->c->poses;
+    return n > 0 && nm->skel->nparts > 1 ? n : 0;
+}
+static int partial_part(const names *nm, int k) {
+    const int root = nm->skel->bones[0].part, np = nm->skel->nparts - 1;
+    int q = k % np;
+    return q >= root ? q + 1 : q;
+}
+static void partial_name(const names *nm, int k, char *buf, size_t n) {
+    char pn[64];
+    pose_name(nm, nm->skel->n_named + k, pn, sizeof pn);
+    snprintf(buf, n, "%.40s-%.16sonly", pn, nm->skel->parts[partial_part(nm, k)]);
 }
 
 /* Sequences of subject i: global sequence j lives on subject n-1-(j mod n), as its (j / n)-th. */
@@ -241,6 +259,18 @@ static pn_status make_subject(const names *nm, const char *dir, int i, subject_o
         }
         q_++;
     }
+    for (int k = 0; k < n_partials(nm); k++) {      /* one part's joints rotated, others at rest */
+        pn_synth_pose p;
+        pn_synth_pose_rest(&p);
+        const int part = partial_part(nm, k);
+        for (int bn = 0; bn < skel->nbones; bn++)
+            if (skel->bones[bn].part == part)
+                for (int a = 0; a < 3; a++) p.angles[3 * bn + a] = poses[skel->n_named + k].angles[3 * bn + a];
+        pn_synth_skin_apply(posed.V, &skin, &rest, &id, &p);
+        for (int v = 0; v < 3 * posed.nv; v++) posed.V[v] = (double)(float)posed.V[v];
+        partial_name(nm, k, name, sizeof name);
+        PN_TRY(write_mesh(dir, "poses", o->id, name, &posed));
+    }
     if (c->remeshed > 0) {
         PN_TRY(pn_synth_surface(&rrest, &id, c->vertices, 1, &o->L_r));
         o->nv_r = rrest.nv;
@@ -297,6 +327,7 @@ static char *generator_json(const names *nm, const subject_out *out) {
              jnum(g, "identities", c->identities) && jnum(g, "poses", c->poses) &&
              jnum(g, "sequences", c->sequences) && jnum(g, "frames", c->frames) &&
              jnum(g, "vertices", c->vertices) && jnum(g, "remeshed", c->remeshed) &&
+             jnum(g, "partials", c->partials) &&
              jstr(g, "skinning", "linear blend, compact distance weights") &&
              jnum(g, "skin_delta", nm->skel->skin_delta) &&
              jnum(g, "min_angle_deg", PN_SYNTH_MIN_ANGLE_DEG) &&
@@ -329,6 +360,14 @@ static char *generator_json(const names *nm, const subject_out *out) {
     }
     ok = ok && count;
     pn_free(count);
+    arr = ok && arr ? cJSON_AddArrayToObject(g, "partial_poses") : NULL;   /* same on every subject */
+    for (int k = 0; arr && ok && k < n_partials(nm); k++) {
+        char pa[64], pb[64];
+        partial_name(nm, k, pa, sizeof pa);
+        pose_name(nm, nm->skel->n_named + k, pb, sizeof pb);
+        ok = (o = cJSON_CreateObject()) && cJSON_AddItemToArray(arr, o) && jstr(o, "target", pa) &&
+             jstr(o, "full", pb) && jstr(o, "part", nm->skel->parts[partial_part(nm, k)]);
+    }
     arr = ok && arr && c->remeshed > 0 ? cJSON_AddArrayToObject(g, "remeshed_variants") : NULL;
     for (int i = 0; arr && ok && i < c->identities; i++) {
         ok = (o = cJSON_CreateObject()) && cJSON_AddItemToArray(arr, o) &&
@@ -380,7 +419,7 @@ static pn_status write_manifest(const names *nm, const char *dir, const subject_
     for (int i = 0; i < n; i++) {
         pn_dataset_subject *sub = &d.subjects[i];
         sub->split = PN_SPLIT_NONE;
-        int nseq = count[i], ntot = nt + nseq * c->frames;
+        int nseq = count[i], ntot = nt + nseq * c->frames + n_partials(nm);
         if (!(sub->id = pn_strdup(out[i].id))) goto fail;
         if (!(sub->tmpl.path = dupf("templates/%s_%s.ply", out[i].id, "rest"))) goto fail;
         if (!(sub->tmpl.name = dupf("%s_%s", out[i].id, "rest"))) goto fail;
@@ -390,8 +429,10 @@ static pn_status write_manifest(const names *nm, const char *dir, const subject_
         for (int k = 0; k < ntot; k++) {
             if (k < nt)
                 pose_name(nm, k, pn, sizeof pn);
-            else
+            else if (k < nt + nseq * c->frames)
                 snprintf(pn, sizeof pn, "seq%d-f%02d", (k - nt) / c->frames, (k - nt) % c->frames);
+            else
+                partial_name(nm, k - nt - nseq * c->frames, pn, sizeof pn);
             if (!(sub->targets[k].path = dupf("poses/%s_%s.ply", out[i].id, pn))) goto fail;
             if (!(sub->targets[k].name = dupf("%s_%s", out[i].id, pn))) goto fail;
         }

@@ -11,6 +11,9 @@
  *   DIR/poses/<s>_<named>.ply            named single-part poses (index-flex, larm-raise, ...)
  *   DIR/poses/<s>_pNNN.ply               random poses
  *   DIR/poses/<s>_seqK-fNN.ply           frames of motion sequence K of s (t = NN / (frames-1))
+ *   DIR/poses/<s>_pNNN-<part>only.ply    random pose NNN restricted to one part (only the joints
+ *                                        of that part rotated, every other joint at rest): the
+ *                                        ground truth of partial(X -> pNNN, masks/<s>_<part>)
  *   DIR/labels/<s>_parts.npy             int32 per-face part label (the dominant bone's part)
  *   DIR/masks/<s>_<part>.npy             int32 face-index list of each part
  *   DIR/remeshed/<s>_rest.ply, <s>_<pose>.ply, <s>_parts.npy
@@ -42,6 +45,8 @@ typedef struct pn_synth_config {
     int sequences;  /* motion sequences in total, on subjects from the last one down */
     int frames;     /* frames per sequence (>= 2) */
     int vertices;   /* target vertex count of a template (about; ±10 %) */
+    int partials;   /* random poses per subject also written restricted to one part (pose k <
+                       min(partials, poses) on part k mod (parts other than the root's)) */
     int remeshed;   /* poses per subject also written on the remeshed variant (0: none;
                        the remeshed rest mesh is written whenever remeshed > 0) */
     uint64_t seed;  /* < 2^53 (it is recorded as a JSON number) */
@@ -49,7 +54,7 @@ typedef struct pn_synth_config {
 } pn_synth_config;
 
 /* Defaults: 6 identities, 40 poses, 4 sequences of 10 frames, the skeleton's vertex count (1000
- * hand, 2000 body), 3 remeshed poses, seed 1, no progress. */
+ * hand, 2000 body), 5 part-restricted poses, 3 remeshed poses, seed 1, no progress. */
 void pn_synth_config_default(pn_synth_config *c, pn_synth_kind kind);
 
 /* Surface of identity id: about target_nv vertices; variant 0 is the template triangulation,
