@@ -32,6 +32,8 @@ static const char help[] =
     "                     32, decoder 64, dropout 0; default), paper = the paper's\n"
     "  --lr X             learning rate (1e-3 small, 1e-4 paper)\n"
     "  --batch B          targets per step (1)\n"
+    "  --residual         decode interpolations and partial edits residually (X + D(f,Z) - D(f,0),\n"
+    "                     the editing commands' default) instead of plainly (D(f,Z), the paper's)\n"
     "  --no-figures       skip figures/\n"
     "  --cache DIR        operator cache (default as `pandas train`)\n"
     "  --threads T        OpenMP/OpenBLAS threads\n"
@@ -101,6 +103,7 @@ int pn_cmd_experiment(int argc, char **argv) {
             continue;
         }
         if (!strcmp(a, "--no-figures")) { o.figures = 0; continue; }
+        if (!strcmp(a, "--residual")) { o.residual = 1; continue; }
         return cli_usage_error(cmd, "unknown option '%s'", a);
     }
     if (!o.data_dir) return cli_usage_error(cmd, "--data DIR is required");

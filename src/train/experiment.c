@@ -333,7 +333,7 @@ static pn_status eval_sequences(int kind, const char *model, const pn_experiment
             }
             if (kind == METH_MODEL) {
                 PN_TRY(pn_edit_partial(&ses.e, from_x ? NULL : z, z + ses.e.r, a, NULL,
-                                       PN_EDIT_RESIDUAL, V));
+                                       o->residual ? PN_EDIT_RESIDUAL : PN_EDIT_PLAIN, V));
             } else if (kind == METH_LINEAR) {
                 pn_baseline_linear(V, Y0.V, Yl.V, X.nv, a);
             } else {
@@ -402,7 +402,8 @@ static pn_status eval_partials(int kind, const char *model, const pn_experiment_
             z = pn_malloc_array((size_t)ses.e.r, sizeof *z);
             if (!z) { s = PN_ERR_NOMEM; goto fail; }
             PN_TRY(pn_edit_session_code(&ses, p->full, z));
-            PN_TRY(pn_edit_partial(&ses.e, NULL, z, 1.0, m, PN_EDIT_RESIDUAL, V));
+            PN_TRY(pn_edit_partial(&ses.e, NULL, z, 1.0, m,
+                                   o->residual ? PN_EDIT_RESIDUAL : PN_EDIT_PLAIN, V));
         } else if (kind == METH_ARAP) {
             PN_TRY(pn_baseline_arap_partial(&X, &Y, m, V, NULL, NULL));
         } else {
@@ -688,9 +689,10 @@ static pn_status write_report_md(const pn_experiment_options *o, const items *it
     }
     fprintf(f, "\n## Tables 2–3 — interpolation against the ground-truth frames\n\n");
     fprintf(f, "Latent interpolation from the first frame (the template: code 0, or a pose: its "
-               "code) to the last frame, decoded at each frame's t (residual decoding); linear = "
+               "code) to the last frame, decoded at each frame's t (%s decoding); linear = "
                "(1 - t) first + t last; errors (centred shapes) averaged over the intermediate "
-               "frames (strictly between the first and the last) of every sequence.\n\n");
+               "frames (strictly between the first and the last) of every sequence.\n\n",
+            o->residual ? "residual: X + D(f, Z) - D(f, 0)" : "plain: D(f, Z), the paper's");
     fprintf(f, "| method | MSE per vertex | × identity | Chamfer |");
     for (int q = 0; q < it->n_seq; q++) fprintf(f, " %s |", it->seq[q].name);
     fprintf(f, "\n|---|---|---|---|");
@@ -712,10 +714,11 @@ static pn_status write_report_md(const pn_experiment_options *o, const items *it
         fprintf(f, "\n");
     }
     fprintf(f, "\n## Partial deformation against ground truth\n\n");
-    fprintf(f, "partial(X → full pose, part mask) against the pose with only that part's joints "
-               "rotated; MSE inside / outside the mask (vertices of masked faces / the others, not "
+    fprintf(f, "partial(X → full pose, part mask) (%s decoding, anchored on the unmasked region) "
+               "against the pose with only that part's joints rotated; MSE inside / outside the mask (vertices of masked faces / the others, not "
                "centred); distortion on the masked faces against the true pose: mean |edge-length "
-               "ratio − 1|, mean |area ratio − 1|, mean normal-angle change (degrees).\n\n");
+               "ratio − 1|, mean |area ratio − 1|, mean normal-angle change (degrees).\n\n",
+            o->residual ? "residual" : "plain");
     fprintf(f, "| method | MSE inside | × identity | MSE outside | edge ratio err | area ratio err | normal angle (°) |\n");
     fprintf(f, "|---|---|---|---|---|---|---|\n");
     for (int i = 0; i < nm; i++) {
@@ -772,6 +775,7 @@ static pn_status write_report_json(const pn_experiment_options *o, const items *
     cJSON_AddNumberToObject(root, "lr", lr);
     cJSON_AddNumberToObject(root, "batch", o->batch);
     cJSON_AddStringToObject(root, "model_size", o->small ? "small" : "paper");
+    cJSON_AddStringToObject(root, "decoding", o->residual ? "residual" : "plain");
     cJSON_AddNumberToObject(root, "nproc", nproc);
     cJSON_AddStringToObject(root, "cpu", cpu);
     cJSON_AddStringToObject(root, "commit", o->commit ? o->commit : "unknown");

@@ -48,6 +48,8 @@ typedef struct pn_experiment_options {
     const char *cache_dir;   /* operator cache (NULL = default) */
     const char *commit;      /* recorded in the report (NULL = "unknown") */
     int         figures;     /* 1: write figures/ */
+    int         residual;    /* interpolation / partial decoding: 0 plain D(f, Z) (the paper's;
+                              * default), 1 residual X + D(f, Z) - D(f, 0) (the editing default) */
 } pn_experiment_options;
 
 void pn_experiment_options_default(pn_experiment_options *o);
