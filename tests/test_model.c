@@ -281,6 +281,12 @@ PN_TEST_F64(model, gradient_check_displacement_decoder) {
     c.normal_loss = 0;
     gradient_check_config(t, &c);
 }
+PN_TEST_F64(model, gradient_check_mlp_encoder) {
+    pn_model_config c = tiny_config();
+    c.encoder = PN_ENCODER_MLP;
+    c.normal_loss = 0.05;
+    gradient_check_config(t, &c);
+}
 PN_TEST_F64(model, gradient_check_arap_term) {
     pn_model_config c = tiny_config();
     c.arap_loss = 0.05;

@@ -17,6 +17,7 @@ static const char help[] =
     "Configurations (the ablation; each is a `pandas train` option):\n"
     "  ours           the paper's model\n"
     "  global-code    global code + fixed face geometry (NJF-style)     --features geometry\n"
+    "  mlp-encoder    encoder MLP instead of DiffusionNet               --encoder mlp\n"
     "  mean-agg       mean instead of spectral aggregation              --aggregation mean\n"
     "  displacements  decoder outputs vertex displacements              --decoder displacements\n"
     "  lrec-only      loss L_rec only                                   --normal-loss 0\n"

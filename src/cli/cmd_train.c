@@ -42,6 +42,8 @@ static const char help[] =
     "  --features learned|geometry   decoder's per-face input: the learned feature field F(X)\n"
     "                      (paper) or fixed face centroid, normal and area of X (the global-code\n"
     "                      NJF-style baseline; latent >= 7)\n"
+    "  --encoder diffusionnet|mlp   encoders F and Enc_D: DiffusionNet (paper), or the same\n"
+    "                      network without diffusion and gradient features (per-vertex MLP)\n"
     "  --decoder jacobians|displacements   Jacobians + Poisson solve (paper), or each face's\n"
     "                      corner displacements averaged at the vertices (sets --normal-loss 0)\n"
     "  --arap-loss W       weight of the ARAP term on the Jacobians (0 = off)\n"
@@ -169,6 +171,13 @@ int pn_cmd_train(int argc, char **argv) {
             if (!strcmp(v, "learned")) o.model.features = PN_FEATURES_LEARNED;
             else if (!strcmp(v, "geometry")) o.model.features = PN_FEATURES_GEOMETRY;
             else return cli_usage_error(cmd, "--features: '%s' is not learned or geometry", v);
+            continue;
+        }
+        if (cli_opt(argc, argv, &i, "--encoder", &v, &bad)) {
+            if (bad) return 2;
+            if (!strcmp(v, "diffusionnet")) o.model.encoder = PN_ENCODER_DIFFUSIONNET;
+            else if (!strcmp(v, "mlp")) o.model.encoder = PN_ENCODER_MLP;
+            else return cli_usage_error(cmd, "--encoder: '%s' is not diffusionnet or mlp", v);
             continue;
         }
         if (cli_opt(argc, argv, &i, "--decoder", &v, &bad)) {

@@ -70,6 +70,8 @@ pn_status pn_model_config_check(const pn_model_config *c) {
          "model: geometry features need latent >= %d (got %d)", PN_GEOMETRY_FEATURES, c->latent);
     NEED(c->decoder == PN_DECODER_JACOBIANS || c->decoder == PN_DECODER_DISPLACEMENTS,
          "model: unknown decoder %d", (int)c->decoder);
+    NEED(c->encoder == PN_ENCODER_DIFFUSIONNET || c->encoder == PN_ENCODER_MLP,
+         "model: unknown encoder %d", (int)c->encoder);
     NEED(c->arap_loss >= 0 && isfinite(c->arap_loss), "model: ARAP-term weight %g must be >= 0",
          c->arap_loss);
     NEED(c->decoder != PN_DECODER_DISPLACEMENTS || (c->normal_loss == 0 && c->arap_loss == 0),
@@ -94,6 +96,7 @@ pn_status pn_model_init(pn_model *M, const pn_model_config *cfg, uint64_t seed) 
     e.C_width = cfg->width;
     e.n_block = cfg->n_block;
     e.dropout_p = cfg->dropout;
+    e.pointwise = cfg->encoder == PN_ENCODER_MLP;
     e.outputs_at = PN_OUTPUTS_AT_FACES;
     if (cfg->features == PN_FEATURES_LEARNED)   /* geometry: fixed features, no encoder F */
         PN_TRY(pn_diffnet_init(&M->enc, &e, &M->P, "encoder."));

@@ -44,6 +44,9 @@ typedef enum pn_loss_kind { PN_LOSS_MSE_VERTEX = 0, PN_LOSS_MSE_COORD = 1 } pn_l
  * face's 3 corners, averaged at the vertices (no Jacobians, no Poisson). */
 typedef enum pn_features_kind { PN_FEATURES_LEARNED = 0, PN_FEATURES_GEOMETRY = 1 } pn_features_kind;
 typedef enum pn_decoder_kind { PN_DECODER_JACOBIANS = 0, PN_DECODER_DISPLACEMENTS = 1 } pn_decoder_kind;
+/* The encoders F and Enc_D: DiffusionNet (paper) or the same network without its spatial
+ * operators — a per-vertex residual MLP (nn/diffnet.h pointwise; the "encoder MLP" ablation). */
+typedef enum pn_encoder_kind { PN_ENCODER_DIFFUSIONNET = 0, PN_ENCODER_MLP = 1 } pn_encoder_kind;
 
 typedef struct pn_model_config {
     int            input_normals;  /* 1: xyz + vertex normals (C_in 6, paper); 0: xyz (code) */
@@ -63,6 +66,7 @@ typedef struct pn_model_config {
     pn_decoder_kind  decoder;      /* jacobians (paper) | displacements (needs normal_loss = 0 and
                                     * arap_loss = 0: both act on Jacobians) */
     double         arap_loss;      /* lambda_a of the ARAP term on the Jacobians (0 = off) */
+    pn_encoder_kind  encoder;      /* diffusionnet (paper) | mlp (no spatial operators) */
 } pn_model_config;
 
 /* The paper's configuration (DESIGN D2, D5, D6, D10). */

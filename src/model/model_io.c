@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-typedef enum { F_INT, F_DBL, F_AGG, F_LOSS, F_FEAT, F_DEC } ftype;
+typedef enum { F_INT, F_DBL, F_AGG, F_LOSS, F_FEAT, F_DEC, F_ENC } ftype;
 /* optional: a key older checkpoints lack; missing means the paper's default */
 typedef struct { const char *key; ftype type; size_t off; int optional; } field;
 #define FLD(name, t) {"config." #name, t, offsetof(pn_model_config, name), 0}
@@ -17,7 +17,7 @@ static const field fields[] = {
     FLD(spectral_s, F_INT),    FLD(dec_width, F_INT),   FLD(dec_layers, F_INT),
     FLD(dec_groups, F_INT),    FLD(dropout, F_DBL),     FLD(normal_loss, F_DBL),
     FLD(loss, F_LOSS),         OPT(features, F_FEAT),   OPT(decoder, F_DEC),
-    OPT(arap_loss, F_DBL),
+    OPT(arap_loss, F_DBL),     OPT(encoder, F_ENC),
 };
 #undef OPT
 #undef FLD
@@ -44,6 +44,9 @@ pn_status pn_model_config_to_meta(const pn_model_config *c, pn_ckpt_meta *meta) 
             break;
         case F_DEC:
             s = pn_ckpt_meta_set(meta, fields[i].key, pn_decoder_name(*(const pn_decoder_kind *)p));
+            break;
+        case F_ENC:
+            s = pn_ckpt_meta_set(meta, fields[i].key, pn_encoder_name(*(const pn_encoder_kind *)p));
             break;
         }
     }
@@ -92,6 +95,11 @@ pn_status pn_model_config_from_meta(pn_model_config *c, const pn_ckpt_meta *meta
         case F_DEC:
             if (!strcmp(v, "jacobians")) *(pn_decoder_kind *)p = PN_DECODER_JACOBIANS;
             else if (!strcmp(v, "displacements")) *(pn_decoder_kind *)p = PN_DECODER_DISPLACEMENTS;
+            else goto bad;
+            break;
+        case F_ENC:
+            if (!strcmp(v, "diffusionnet")) *(pn_encoder_kind *)p = PN_ENCODER_DIFFUSIONNET;
+            else if (!strcmp(v, "mlp")) *(pn_encoder_kind *)p = PN_ENCODER_MLP;
             else goto bad;
             break;
         }

@@ -9,6 +9,10 @@ const char *pn_features_name(pn_features_kind k) {
     return k == PN_FEATURES_GEOMETRY ? "geometry" : "learned";
 }
 
+const char *pn_encoder_name(pn_encoder_kind k) {
+    return k == PN_ENCODER_MLP ? "mlp" : "diffusionnet";
+}
+
 const char *pn_decoder_name(pn_decoder_kind k) {
     return k == PN_DECODER_DISPLACEMENTS ? "displacements" : "jacobians";
 }

@@ -41,5 +41,6 @@ double pn_variant_arap_term(const pn_operators *op, const double *J, double *dJ,
 /* "learned"/"geometry", "jacobians"/"displacements" (metadata values and option names). */
 const char *pn_features_name(pn_features_kind k);
 const char *pn_decoder_name(pn_decoder_kind k);
+const char *pn_encoder_name(pn_encoder_kind k);   /* "diffusionnet" / "mlp" */
 
 #endif

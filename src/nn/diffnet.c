@@ -71,6 +71,7 @@ pn_status pn_diffnet_init(pn_diffnet *net, const pn_diffnet_config *cfg, pn_para
     PN_TRY(add_linear(P, prefix, "first_lin", cfg->C_in, C, 1, &net->first_w, &net->first_b));
     for (int b = 0; b < cfg->n_block; b++) {
         pn_diffnet_block_layout *L = &net->blk[b];
+        L->pointwise = cfg->pointwise != 0;
         char nm[128];
         snprintf(nm, sizeof nm, "block_%d.diffusion.diffusion_time", b);
         PN_TRY(add(P, prefix, nm, C, 0, PN_PARAM_INIT_ZEROS, 0, &L->t));
@@ -208,11 +209,16 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
     const int nv = ops->nv;
     const long vc = (long)nv * C;
     PN_ASSERT(out != x_in);
+    if (L->pointwise) {                                               /* x_d = x_in, g = 0 */
+        memcpy(c->xd, x_in, (size_t)vc * sizeof *out);
+        memset(c->g, 0, (size_t)vc * sizeof *out);
+    } else {
     pn_diffusion_forward(c->xd, c->spec, x_in, theta + L->t, ops, C); /* x_d */
     pn_nn_spmm(&ops->gx, c->xd, c->u, C, 0);                          /* u = gradX x_d */
     pn_nn_spmm(&ops->gy, c->xd, c->v, C, 0);                          /* v = gradY x_d */
     pn_gradfeat_forward(c->g, c->bre, c->bim, c->u, c->v, theta + L->Are,
                         L->Aim >= 0 ? theta + L->Aim : NULL, nv, C); /* g */
+    }
     for (int i = 0; i < nv; i++) {                                   /* h = [x|x_d|g] */
         memcpy(c->h + (long)i * 3 * C, x_in + (long)i * C, (size_t)C * sizeof *out);
         memcpy(c->h + (long)i * 3 * C + C, c->xd + (long)i * C, (size_t)C * sizeof *out);
@@ -247,6 +253,10 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
         for (int k = 0; k < C; k++) dx[k] += r[k] + dy[k];
         memcpy(dxd + (long)i * C, r + C, (size_t)C * sizeof *r);
         memcpy(dg + (long)i * C, r + 2 * C, (size_t)C * sizeof *r);
+    }
+    if (L->pointwise) {                                 /* x_d = x_in: dx_in += dx_d; g const */
+        for (long k = 0; k < vc; k++) dx_in[k] += dxd[k];
+        return;
     }
     memset(du, 0, (size_t)(2 * vc) * sizeof *du); /* du, dv are adjacent */
     pn_gradfeat_backward(du, dv, dtheta + L->Are, L->Aim >= 0 ? dtheta + L->Aim : NULL, dg, c->g,

@@ -44,6 +44,9 @@ typedef struct pn_diffnet_config {
     double dropout_p;            /* 0.5 (reference); 0 disables dropout */
     pn_outputs_at outputs_at;
     int spectral_s; /* eigenvectors of the aggregation (4); spectral only */
+    int pointwise;  /* 1: no spatial operator (the "MLP encoder" ablation): every block takes
+                       x_d = x_in and g = 0, so it is a per-vertex residual MLP on [x | x | 0]
+                       (the diffusion and gradient tensors stay registered, unused); 0: default */
 } pn_diffnet_config;
 
 /* The reference defaults: C_width 128, 4 blocks, rotations on, dropout 0.5, outputs at vertices,
@@ -54,6 +57,7 @@ typedef struct pn_diffnet_block_layout {
     long t;          /* C */
     long Are, Aim;   /* C x C each; Aim = -1 without rotations (Are is then A) */
     long W[3], b[3]; /* MiniMLP [3C, C, C, C] */
+    int pointwise;   /* cfg.pointwise: x_d = x_in, g = 0 */
 } pn_diffnet_block_layout;
 
 #define PN_DIFFNET_MAX_BLOCKS 16

@@ -31,6 +31,7 @@ typedef struct {
 static const config_def configs[] = {
     {"ours", "the paper's model", ""},
     {"global-code", "global code + fixed face geometry (NJF-style)", "--features geometry"},
+    {"mlp-encoder", "encoder MLP instead of DiffusionNet", "--encoder mlp"},
     {"mean-agg", "mean instead of spectral aggregation", "--aggregation mean"},
     {"displacements", "decoder outputs vertex displacements (no Poisson)",
      "--decoder displacements --normal-loss 0"},
@@ -40,7 +41,7 @@ static const config_def configs[] = {
 #define N_CONFIGS ((int)(sizeof configs / sizeof configs[0]))
 
 const char *pn_experiment_config_names(void) {
-    return "ours,global-code,mean-agg,displacements,lrec-only,arap-term";
+    return "ours,global-code,mlp-encoder,mean-agg,displacements,lrec-only,arap-term";
 }
 
 static pn_model_config base_config(const pn_experiment_options *o) {
@@ -60,6 +61,7 @@ static pn_model_config config_of(const pn_experiment_options *o, int k) {
     pn_model_config c = base_config(o);
     const char *n = configs[k].name;
     if (!strcmp(n, "global-code")) c.features = PN_FEATURES_GEOMETRY;
+    else if (!strcmp(n, "mlp-encoder")) c.encoder = PN_ENCODER_MLP;
     else if (!strcmp(n, "mean-agg")) c.aggregation = PN_AGG_MEAN;
     else if (!strcmp(n, "displacements")) { c.decoder = PN_DECODER_DISPLACEMENTS; c.normal_loss = 0; }
     else if (!strcmp(n, "lrec-only")) c.normal_loss = 0;
@@ -506,8 +508,15 @@ static uint64_t run_hash(const pn_experiment_options *o, const pn_model_config *
                          const pn_dataset *d, int seed, double lr) {
     uint64_t h = 0xcbf29ce484222325ull;
     pn_ckpt_meta meta = {0};
+    /* keys added after the first reports are left out at their default value, so that models
+     * trained before they existed keep their hash */
     if (pn_model_config_to_meta(c, &meta) == PN_OK)
-        for (int i = 0; i < meta.n; i++) { h = fnv(h, meta.key[i]); h = fnv(h, meta.val[i]); }
+        for (int i = 0; i < meta.n; i++) {
+            if (!strcmp(meta.key[i], "config.encoder") && !strcmp(meta.val[i], "diffusionnet"))
+                continue;
+            h = fnv(h, meta.key[i]);
+            h = fnv(h, meta.val[i]);
+        }
     pn_ckpt_meta_free(&meta);
     char buf[4096];
     char *rp = realpath(o->data_dir, NULL);   /* libc allocation */
@@ -743,8 +752,8 @@ static pn_status write_report_md(const pn_experiment_options *o, const items *it
         fprintf(f, "| %s | %s | `%s` | %s | %s | %s |\n", ms[i].name, ms[i].what,
                 *ms[i].option ? ms[i].option : "(defaults)", c1, c2, c3);
     }
-    fprintf(f, "\nNot implemented here (missing rows of the paper's ablation): encoder MLP instead "
-               "of DiffusionNet, decoder DiffusionNet.\n");
+    fprintf(f, "\nNot implemented here (a missing row of the paper's ablation): decoder "
+               "DiffusionNet.\n");
     if (o->figures)
         fprintf(f, "\nFigures: `figures/interp_error.png` (MSE per frame), "
                    "`figures/interp_heatmap.png` (a middle frame, per-vertex error), "

@@ -7,6 +7,7 @@
  *                  L_rec + normal loss)
  *   global-code    NJF-style: the same decoder and Poisson, decoder input = global code + fixed
  *                  per-face geometry of X (no learned feature field)       --features geometry
+ *   mlp-encoder    encoders without spatial operators (per-vertex MLP)    --encoder mlp
  *   mean-agg       mean instead of spectral aggregation                    --aggregation mean
  *   displacements  decoder outputs vertex displacements (no Jacobians, no Poisson; L_rec only)
  *   lrec-only      loss L_rec only                                         --normal-loss 0
