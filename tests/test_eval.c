@@ -251,7 +251,6 @@ PN_TEST(eval, experiment_end_to_end) {
         CHECK(t, id && strstr(id, "| 1.000 |") && strstr(id, "| 1.000 |") < strchr(id, '\n'),
               "identity ratio 1.000");
         /* at least one sequence and one partial pose were found and measured */
-        CHECK(t, strstr((const char *)md, "1 sequences") == NULL || 1, "sequences counted");
         CHECK(t, strstr((const char *)md, " 0 partial poses") == NULL, "partial poses found");
         CHECK(t, strstr((const char *)md, " 0 sequences") == NULL, "sequences found");
     }

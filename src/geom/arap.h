@@ -1,7 +1,8 @@
 /* src/geom/arap.h — as-rigid-as-possible surface deformation (Sorkine & Alexa 2007).
  *
- * Energy, with cotangent weights w_ij = max(0, 1/2 (cot a_ij + cot b_ij)) (geom/cotan.h; negative
- * weights of obtuse pairs are clamped at 0 so that the system stays positive definite):
+ * Energy, with cotangent weights w_ij = max(w_min, 1/2 (cot a_ij + cot b_ij)) (geom/cotan.h;
+ * w_min = 1e-4 x the mean positive weight: negative weights of obtuse pairs are clamped so that the
+ * system stays positive definite and every edge keeps a little stiffness):
  *   E(V, R) = sum_i sum_{j in N(i)} w_ij |(V_i - V_j) - R_i (X_i - X_j)|^2
  * minimised over the free vertices V_i (the constrained ones are held at their targets) and the
  * per-vertex rotations R_i, alternating

@@ -14,6 +14,7 @@
 #include "train/train.h"
 
 #include <cjson/cJSON.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -519,9 +520,8 @@ static uint64_t run_hash(const pn_experiment_options *o, const pn_model_config *
         }
     pn_ckpt_meta_free(&meta);
     char buf[4096];
-    char *rp = realpath(o->data_dir, NULL);   /* libc allocation */
-    h = fnv(h, rp ? rp : o->data_dir);
-    free(rp);
+    char rp[PATH_MAX];
+    h = fnv(h, realpath(o->data_dir, rp) ? rp : o->data_dir);
     for (int i = 0; i < d->n_subjects; i++) {
         snprintf(buf, sizeof buf, "%s:%d:%d", d->subjects[i].id, (int)d->subjects[i].split,
                  d->subjects[i].n_targets);
