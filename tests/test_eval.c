@@ -257,6 +257,20 @@ PN_TEST(eval, experiment_end_to_end) {
     pn_free(md);
     snprintf(p, sizeof p, "%s/rep/report.json", dir);
     CHECK(t, file_mtime_ns(p) > 0, "report.json written");
+    unsigned char *js = NULL;
+    CHECK_OK(t, pn_read_file(p, 1 << 24, &js, &n));
+    if (js) {   /* per-pose rows of every run, and no per-pose value missing for the model */
+        const char *r = strstr((const char *)js, "\"ours\"");
+        const char *q = r ? strstr(r, "\"recon_pose_mse\":") : NULL;
+        CHECK(t, q != NULL, "report.json has the per-pose reconstruction rows of ours");
+        if (q) {
+            const char *end = strchr(q, ']'), *x = q;
+            int nulls = 0;
+            for (; end && x < end; x++) nulls += !strncmp(x, "null", 4);
+            CHECK(t, end && nulls == 0 && strchr(q, ',') < end, "every test pose has a value");
+        }
+    }
+    pn_free(js);
     snprintf(p, sizeof p, "%s/rep/figures/interp_error.png", dir);
     CHECK(t, file_mtime_ns(p) > 0, "interpolation figure written");
     snprintf(p, sizeof p, "%s/rep/figures/partial_heatmap.png", dir);

@@ -251,6 +251,7 @@ typedef struct {
     double *frame_cd;
     double *seq_mse;      /* n_seq: mean over the intermediate frames */
     double *part_in;      /* n_part */
+    double *rec_mse;      /* n_rec: MSE per vertex of every reconstruction target */
     double *fig_part;     /* figure: the first partial item's result (nv x 3), or NULL */
     double *fig_interp;   /* figure: the first sequence's middle frame (nv x 3), or NULL */
 } result;
@@ -262,7 +263,10 @@ static pn_status result_init(result *r, const items *it) {
     r->frame_cd = pn_malloc_array((size_t)it->n_frames + 1, sizeof *r->frame_cd);
     r->seq_mse = pn_malloc_array((size_t)it->n_seq + 1, sizeof *r->seq_mse);
     r->part_in = pn_malloc_array((size_t)it->n_part + 1, sizeof *r->part_in);
-    if (!r->frame_mse || !r->frame_cd || !r->seq_mse || !r->part_in) return PN_ERR_NOMEM;
+    r->rec_mse = pn_malloc_array((size_t)it->n_rec + 1, sizeof *r->rec_mse);
+    if (!r->frame_mse || !r->frame_cd || !r->seq_mse || !r->part_in || !r->rec_mse)
+        return PN_ERR_NOMEM;
+    for (int k = 0; k < it->n_rec; k++) r->rec_mse[k] = NAN;
     for (int k = 0; k < it->n_frames; k++) r->frame_mse[k] = r->frame_cd[k] = NAN;
     for (int k = 0; k < it->n_seq; k++) r->seq_mse[k] = NAN;
     for (int k = 0; k < it->n_part; k++) r->part_in[k] = NAN;
@@ -271,6 +275,7 @@ static pn_status result_init(result *r, const items *it) {
 
 static void result_free(result *r) {
     pn_free(r->frame_mse); pn_free(r->frame_cd); pn_free(r->seq_mse); pn_free(r->part_in);
+    pn_free(r->rec_mse);
     pn_free(r->fig_part); pn_free(r->fig_interp);
     memset(r, 0, sizeof *r);
 }
@@ -445,6 +450,7 @@ static pn_status eval_recon_identity(const items *it, result *r) {
             s = PN_FAIL(PN_ERR_INVALID, "%s: not registered to %s", it->rec[q].target, it->rec[q].tmpl);
         if (s == PN_OK) {
             double mse = pn_mse_vertex(X.V, Y.V, X.nv, 1);
+            r->rec_mse[q] = mse;
             s_mse += mse;
             s_sq += mse * mse;
             s_cd += chamfer_centred(X.V, Y.V, X.nv, scr);
@@ -468,7 +474,7 @@ static pn_status eval_recon_identity(const items *it, result *r) {
 }
 
 static pn_status eval_recon_model(const char *model, const pn_experiment_options *o,
-                                  result *r) {
+                                  const items *it, result *r) {
     pn_model M;
     pn_eval_options eo;
     pn_eval_report rep;
@@ -491,6 +497,12 @@ static pn_status eval_recon_model(const char *model, const pn_experiment_options
             v += (rep.rows[i].mse_vertex - rep.mean.mse_vertex) *
                  (rep.rows[i].mse_vertex - rep.mean.mse_vertex);
         r->m[M_REC_SD] = rep.n > 1 ? sqrt(v / (rep.n - 1)) : 0;
+        for (int q = 0, i = 0; q < it->n_rec; q++)   /* rows by name (both in dataset order) */
+            for (int k = 0; k < rep.n; k++, i = (i + 1) % rep.n)
+                if (!strcmp(rep.rows[i].name, it->rec[q].name)) {
+                    r->rec_mse[q] = rep.rows[i].mse_vertex;
+                    break;
+                }
     }
     pn_eval_report_free(&rep);
     return PN_OK;
@@ -804,6 +816,8 @@ static pn_status write_report_json(const pn_experiment_options *o, const items *
         cJSON_AddItemToArray(parts, p);
     }
     cJSON_AddNumberToObject(root, "recon_targets", it->n_rec);
+    cJSON *rp = cJSON_AddArrayToObject(root, "recon_poses");
+    for (int q = 0; rp && q < it->n_rec; q++) cJSON_AddItemToArray(rp, cJSON_CreateString(it->rec[q].name));
     cJSON *meths = cJSON_AddArrayToObject(root, "methods");
     for (int i = 0; i < nm; i++) {
         cJSON *m = cJSON_CreateObject();
@@ -828,6 +842,7 @@ static pn_status write_report_json(const pn_experiment_options *o, const items *
             cJSON_AddItemToObject(o2, "frame_chamfer", json_array(x->frame_cd, it->n_frames));
             cJSON_AddItemToObject(o2, "sequence_mse", json_array(x->seq_mse, it->n_seq));
             cJSON_AddItemToObject(o2, "partial_mse_inside", json_array(x->part_in, it->n_part));
+            cJSON_AddItemToObject(o2, "recon_pose_mse", json_array(x->rec_mse, it->n_rec));
             cJSON_AddItemToArray(runs, o2);
         }
         cJSON_AddItemToArray(meths, m);
@@ -1092,7 +1107,7 @@ pn_status pn_experiment_run(const pn_experiment_options *o) {
             }
             r->m[M_STEPS] = (double)ri.steps;
             r->m[M_SECONDS] = ri.seconds;
-            PN_TRY(eval_recon_model(model, o, r));
+            PN_TRY(eval_recon_model(model, o, &it, r));
             PN_TRY(eval_sequences(METH_MODEL, model, o, &it, r));
             PN_TRY(eval_partials(METH_MODEL, model, o, &it, r));
             done_runs++;
