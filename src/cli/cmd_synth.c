@@ -19,8 +19,9 @@ static const char outputs[] =
     "  poses/s_<pose>.ply         named poses (hand: thumb-flex index-flex middle-flex ring-flex\n"
     "                             pinky-flex index-spread; body: larm-raise rarm-raise\n"
     "                             lelbow-bend relbow-bend lknee-lift rknee-lift head-turn),\n"
-    "                             random poses s_p000..., sequence frames s_seqK-fNN (all\n"
-    "                             registered to the template)\n"
+    "                             random poses s_p000..., sequence frames s_seqK-fNN,\n"
+    "                             part-restricted poses s_pNNN-<part>only (all registered to\n"
+    "                             the template)\n"
     "  labels/s_parts.npy         int32 part label per face: index into the manifest's parts\n"
     "                             (hand: palm thumb index middle ring pinky;\n"
     "                              body: torso head larm rarm lleg rleg)\n"
@@ -56,6 +57,9 @@ int pn_cmd_synth(int argc, char **argv) {
          "angles (1-t) a + t b, so the first and last frames are the endpoint poses", .lo = 2, .hi = 10000},
         {"--vertices", CLI_INT, &c.vertices, "N", "target vertices per template (about ±10%)",
          .lo = 100, .hi = 1000000, .def = vdef},
+        {"--partials", CLI_INT, &c.partials, "N", "random poses per subject also written restricted to one\n"
+         "part (s_pNNN-<part>only: only that part's joints rotated, the others at rest; the ground\n"
+         "truth of a partial deformation)", .lo = 0, .hi = 100000},
         {"--remeshed", CLI_INT, &c.remeshed, "N", "poses per subject also written on a second triangulation\n"
          "(1.3x the vertices, another grid), in remeshed/ (0 = none)", .lo = 0, .hi = 100000},
         {"--seed", CLI_LONG, &seed, "S", "random seed, 0 <= S < 2^53", .lo = 0, .hi = 9007199254740991.0},

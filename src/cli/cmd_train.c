@@ -95,6 +95,7 @@ int pn_cmd_train(int argc, char **argv) {
     if (!apply_config(&o, argc, argv)) return 2;
     pn_model_config *m = &o.model;
     int config = 0, agg = (int)m->aggregation, loss = (int)m->loss;
+    int features = (int)m->features, encoder = (int)m->encoder, decoder = (int)m->decoder;
     long seed = (long)o.seed, budget = (long)(o.budget_bytes >> 20);
     int threads = 0;   /* 0: leave OpenMP/OpenBLAS as they are */
     if (!cli_peek(argc, argv, "--epochs") && !cli_peek(argc, argv, "--steps") &&
@@ -139,6 +140,18 @@ int pn_cmd_train(int argc, char **argv) {
         {"--decoder-layers", CLI_INT, &m->dec_layers, "N", "decoder hidden layers", .lo = 1, .hi = 7},
         {"--decoder-groups", CLI_INT, &m->dec_groups, "G", "GroupNorm groups", .lo = 1, .hi = 4096},
         {"--dropout", CLI_DBL, &m->dropout, "P", "DiffusionNet MiniMLP dropout", .lo = 0, .hi = 0.99},
+        CLI_HEADING("Ablation variants (docs/model.md \"Variants\"):"),
+        {"--features", CLI_ENUM, &features, NULL, "decoder's per-face input: the learned feature field\n"
+         "F(X) (paper) or fixed face centroid, normal and area of X (the global-code NJF-style\n"
+         "baseline; latent >= 7)", .choices = "learned|geometry"},
+        {"--encoder", CLI_ENUM, &encoder, NULL, "encoders F and Enc_D: DiffusionNet (paper), or the same\n"
+         "network without diffusion and gradient features (per-vertex MLP)",
+         .choices = "diffusionnet|mlp"},
+        {"--decoder", CLI_ENUM, &decoder, NULL, "Jacobians + Poisson solve (paper), or each face's corner\n"
+         "displacements averaged at the vertices (sets --normal-loss 0 unless given)",
+         .choices = "jacobians|displacements"},
+        {"--arap-loss", CLI_DBL, &m->arap_loss, "W", "weight of the ARAP term on the Jacobians (0 = off)",
+         .lo = 0, .hi = 1e6},
         CLI_HEADING("Data and files:"),
         {"--train", CLI_STR, &o.train_subjects, "IDS", "comma-separated subject ids overriding the\n"
          "manifest's train split (e.g. --train h01,h02,h03 --test h04)", .flags = 0},
@@ -165,6 +178,11 @@ int pn_cmd_train(int argc, char **argv) {
     if (!cli_parse(&c, argc, argv, &rc)) return rc;
     m->aggregation = (pn_aggregation)agg;
     m->loss = (pn_loss_kind)loss;
+    m->features = (pn_features_kind)features;
+    m->encoder = (pn_encoder_kind)encoder;
+    m->decoder = (pn_decoder_kind)decoder;
+    if (m->decoder == PN_DECODER_DISPLACEMENTS && !cli_peek(argc, argv, "--normal-loss"))
+        m->normal_loss = 0;
     o.seed = (uint64_t)seed;
     o.budget_bytes = (size_t)budget << 20;
     if (m->spectral_s > m->k_eig)
