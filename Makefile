@@ -5,6 +5,9 @@
 #   make asan       the same suite under AddressSanitizer + UndefinedBehaviorSanitizer
 #   make bench      benchmarks, with the PyTorch reference measured in the same run
 #   make demo       the main job on the embedded synthetic data
+#   make fuzz       every libFuzzer harness fuzz/fuzz_*.c for FUZZ_SECONDS each (clang; build/fuzz)
+#   make fuzz-ci    the same, briefly (FUZZ_CI_SECONDS each), as .ci/run does
+#   make valgrind   a representative part of the suite under valgrind (docs/reliability.md)
 #   make clean
 #
 # BUILD=dir puts every output under dir (default build/); tests/benches can run from parallel
@@ -42,7 +45,7 @@ BENCH_OBJ := $(BENCH_SRC:%.c=$(BUILD)/obj/%.o)
 
 DEPS_STAMP := $(BUILD)/.deps-ok
 
-.PHONY: all test asan bench demo clean deps fixtures
+.PHONY: all test asan bench demo clean deps fixtures fuzz fuzz-ci fuzz-build fuzz-corpus valgrind
 all: $(BUILD)/pandas $(BUILD)/libpandas.a
 
 deps: $(DEPS_STAMP)
@@ -102,8 +105,56 @@ fixtures:
 	/usr/bin/python3 tools/make_reference.py tests/data
 	/usr/bin/python3 tools/make_model_reference.py tests/data
 
+# ---- fuzzing (docs/reliability.md) ----------------------------------------------------------
+# Every fuzz/fuzz_<name>.c defines LLVMFuzzerTestOneInput; its seed corpus is fuzz/corpus/<name>/.
+# The library is compiled again with clang, coverage and ASan+UBSan, and -DPN_FUZZING (which
+# turns on the allocation limit of src/core/alloc.c; never in the product build).
+FUZZ_BUILD   ?= $(BUILD)/fuzz
+FUZZ_CC      ?= clang
+FUZZ_SECONDS ?= 60
+FUZZ_CI_SECONDS ?= 8
+FUZZ_SRC  := $(sort $(wildcard fuzz/fuzz_*.c))
+FUZZ_BIN  := $(FUZZ_SRC:fuzz/%.c=$(FUZZ_BUILD)/%)
+FUZZ_LIB_OBJ := $(LIB_SRC:%.c=$(FUZZ_BUILD)/obj/%.o)
+FUZZ_SAN  = -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+FUZZ_CFLAGS = -std=c11 -O1 -g -fopenmp $(WARN) -Wno-unknown-pragmas -Wno-pass-failed $(FUZZ_SAN) -DPN_FUZZING
+FUZZ_STAMP := $(FUZZ_BUILD)/.deps-ok
+
+$(FUZZ_STAMP): tools/setup-deps.sh
+	@mkdir -p $(FUZZ_BUILD)
+	@sh tools/setup-deps.sh fuzz
+	@touch $@
+
+$(FUZZ_BUILD)/obj/%.o: %.c | $(FUZZ_STAMP)
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(CPPFLAGS) $(FUZZ_CFLAGS) -fsanitize=fuzzer-no-link -c $< -o $@
+
+$(FUZZ_BUILD)/libpandas.a: $(FUZZ_LIB_OBJ)
+	@rm -f $@
+	ar rcs $@ $^
+
+$(FUZZ_BUILD)/fuzz_%: fuzz/fuzz_%.c $(wildcard fuzz/*.h) $(FUZZ_BUILD)/libpandas.a
+	$(FUZZ_CC) $(CPPFLAGS) -Ifuzz $(FUZZ_CFLAGS) -fsanitize=fuzzer -o $@ $< \
+	    $(FUZZ_BUILD)/libpandas.a -L/usr/lib/$(MULTIARCH)/hdf5/serial $(LDLIBS)
+
+fuzz-build: $(FUZZ_BIN)
+
+# Regenerates the committed seeds (fuzz/make_corpus.c, ordinary build).
+fuzz-corpus: $(BUILD)/libpandas.a
+	$(CC) $(CPPFLAGS) -Ifuzz $(CFLAGS) -o $(BUILD)/make_corpus fuzz/make_corpus.c $(BUILD)/libpandas.a \
+	    $(LDFLAGS) $(LDLIBS)
+	rm -rf fuzz/corpus && $(BUILD)/make_corpus fuzz/corpus
+
+# Fails on a crash, a leak, a hang (> 1 s on one input), an allocation over the limit or RSS
+# over FUZZ_RSS_MB.  New inputs go to $(FUZZ_BUILD)/corpus/<name>/ (the committed seeds are read).
+fuzz: $(FUZZ_BIN)
+	sh fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_SECONDS) $(FUZZ_BIN)
+
+fuzz-ci: $(FUZZ_BIN)
+	sh fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_CI_SECONDS) $(FUZZ_BIN)
+
 clean:
 	rm -rf build
 
 -include $(wildcard $(LIB_OBJ:.o=.d) $(LIB64_OBJ:.o=.d) $(CLI_OBJ:.o=.d) $(TEST_OBJ:.o=.d) \
-             $(TEST64_OBJ:.o=.d) $(BENCH_OBJ:.o=.d))
+             $(TEST64_OBJ:.o=.d) $(BENCH_OBJ:.o=.d) $(FUZZ_LIB_OBJ:.o=.d))

@@ -1,12 +1,14 @@
 #!/bin/sh
 # tools/setup-deps.sh — installs the Debian packages the build needs, only when missing.
 #
-#   tools/setup-deps.sh [build|bench|fixtures]
+#   tools/setup-deps.sh [build|bench|fixtures|fuzz|valgrind]
 #
 # build    (default) the libraries the product links against and what the tests use
 #          (python3-numpy: a test reads a C-written checkpoint with tools/read_safetensors.py);
 # bench    adds python3-torch and libopenblas0-openmp for the PyTorch comparison in `make bench`;
-# fixtures adds python3-torch to regenerate the reference fixtures (tools/make_reference.py).
+# fixtures adds python3-torch to regenerate the reference fixtures (tools/make_reference.py);
+# fuzz     adds clang, its libFuzzer/sanitizer runtimes and libomp for `make fuzz` / `make fuzz-ci`;
+# valgrind adds valgrind for `make valgrind`.
 # Runs `apt-get update` once, then `apt-get install -y` for the missing packages.  When it cannot
 # install (not root, no apt-get, no network) it prints the exact command to run and exits 1.
 set -eu
@@ -15,12 +17,16 @@ BUILD_PKGS="build-essential libopenblas-dev liblapacke-dev libsuitesparse-dev li
 libpng-dev libcjson-dev libhdf5-dev python3-numpy"
 BENCH_PKGS="python3-torch libopenblas0-openmp"
 FIXTURE_PKGS="python3-torch"
+FUZZ_PKGS="clang libclang-rt-dev libomp-dev"
+VALGRIND_PKGS="valgrind"
 
 case "${1:-build}" in
     build)    want="$BUILD_PKGS" ;;
     bench)    want="$BUILD_PKGS $BENCH_PKGS" ;;
     fixtures) want="$BUILD_PKGS $FIXTURE_PKGS" ;;
-    *) echo "usage: $0 [build|bench|fixtures]" >&2; exit 2 ;;
+    fuzz)     want="$BUILD_PKGS $FUZZ_PKGS" ;;
+    valgrind) want="$BUILD_PKGS $VALGRIND_PKGS" ;;
+    *) echo "usage: $0 [build|bench|fixtures|fuzz|valgrind]" >&2; exit 2 ;;
 esac
 
 missing=""

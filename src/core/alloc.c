@@ -9,6 +9,30 @@
 static long live_blocks;   /* accessed with __atomic builtins */
 static long fail_countdown; /* 0 = disabled */
 
+#ifdef PN_FUZZING
+/* Fuzzing build only (Makefile FUZZ_CFLAGS; never in the product): the bytes held through the
+ * counted allocator are summed, and going over the limit a harness sets for the current input
+ * aborts (libFuzzer reports it as a crash with the input that caused it). */
+#include <malloc.h>
+#include <stdio.h>
+static size_t fuzz_live_bytes, fuzz_limit;
+void pn_fuzz_alloc_limit(size_t bytes) { fuzz_limit = bytes; }
+size_t pn_fuzz_alloc_live_bytes(void) { return fuzz_live_bytes; }
+static void fuzz_add(void *p) {
+    if (!p) return;
+    fuzz_live_bytes += malloc_usable_size(p);
+    if (fuzz_limit && fuzz_live_bytes > fuzz_limit) {
+        fprintf(stderr, "pn_fuzz: %zu bytes held, over the limit of %zu for this input\n",
+                fuzz_live_bytes, fuzz_limit);
+        abort();
+    }
+}
+static void fuzz_sub(void *p) { if (p) fuzz_live_bytes -= malloc_usable_size(p); }
+#else
+#define fuzz_add(p) ((void)0)
+#define fuzz_sub(p) ((void)0)
+#endif
+
 static bool inject_failure(void) {
     long c = __atomic_load_n(&fail_countdown, __ATOMIC_RELAXED);
     if (c <= 0) return false;
@@ -21,6 +45,7 @@ static void *counted(void *p, size_t size) {
         return NULL;
     }
     __atomic_add_fetch(&live_blocks, 1, __ATOMIC_RELAXED);
+    fuzz_add(p);
     return p;
 }
 
@@ -52,14 +77,21 @@ void *pn_realloc(void *p, size_t size) {
         PN_FAIL(PN_ERR_NOMEM, "out of memory (reallocating to %zu bytes)", size);
         return NULL;
     }
+#ifdef PN_FUZZING
+    size_t old = malloc_usable_size(p);
+#endif
     void *q = realloc(p, size ? size : 1);
     if (!q) PN_FAIL(PN_ERR_NOMEM, "out of memory (reallocating to %zu bytes)", size);
+#ifdef PN_FUZZING
+    if (q) { fuzz_live_bytes -= old; fuzz_add(q); }
+#endif
     return q;   /* on failure p stays valid and counted */
 }
 
 void pn_free(void *p) {
     if (!p) return;
     __atomic_sub_fetch(&live_blocks, 1, __ATOMIC_RELAXED);
+    fuzz_sub(p);
     free(p);
 }
 

@@ -67,6 +67,12 @@ pn_status pn_reserve(void **p, long *cap, long need, size_t elem);
 long  pn_alloc_live(void);
 /* Failure injection for tests: the n-th allocation from now fails (n >= 1); n = 0 disables. */
 void  pn_alloc_fail_after(long n);
+#ifdef PN_FUZZING
+/* Fuzzing build only (docs/reliability.md): abort when the bytes held through pn_malloc & co.
+ * exceed `bytes` (0 = no limit); the bytes held now. */
+void   pn_fuzz_alloc_limit(size_t bytes);
+size_t pn_fuzz_alloc_live_bytes(void);
+#endif
 
 /* ---- small utilities ------------------------------------------------------------------------- */
 

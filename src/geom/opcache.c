@@ -232,15 +232,29 @@ pn_status pn_operators_save(const pn_operators *op, const char *path) {
 pn_status pn_operators_load(pn_operators *op, const pn_mesh *m, const pn_operators_opts *opts,
                             const char *path) {
     memset(op, 0, sizeof *op);
-    if (opts)
-        op->opts = *opts;
-    else
-        pn_operators_opts_default(&op->opts);
     const double t0 = pn_now();
     unsigned char *data = NULL;
     size_t size = 0;
     pn_status s = pn_read_file(path, (size_t)1 << 34, &data, &size);
     if (s != PN_OK) return s;
+    s = pn_operators_parse(op, m, opts, path, data, size);
+    pn_free(data);
+    if (s == PN_OK) {
+        op->info.t_cache += pn_now() - t0 - op->info.t_total;
+        op->info.t_total = pn_now() - t0;
+    }
+    return s;
+}
+
+pn_status pn_operators_parse(pn_operators *op, const pn_mesh *m, const pn_operators_opts *opts,
+                             const char *path, const unsigned char *data, size_t size) {
+    memset(op, 0, sizeof *op);
+    if (opts)
+        op->opts = *opts;
+    else
+        pn_operators_opts_default(&op->opts);
+    const double t0 = pn_now();
+    pn_status s = PN_OK;
     const pn_operators_opts *o = &op->opts;
     const uint64_t key = pn_operators_key(m, o);
 #define BAD(...)                                                                                   \
@@ -307,8 +321,6 @@ pn_status pn_operators_load(pn_operators *op, const pn_mesh *m, const pn_operato
     if (r.at != r.n) BAD("%s: %zu unexpected bytes after the payload", path, r.n - r.at);
     for (int v = 0; v < nv; v++)
         if (!(op->mass[v] > 0)) BAD("%s: mass[%d] = %g", path, v, op->mass[v]);
-    pn_free(data);
-    data = NULL;
     /* never trust: the eigenpairs must fit the stored L and M */
     s = pn_eigs_verify(&op->L, op->mass, op->evals, op->evecs, nv, K, &in->max_residual,
                        &in->max_orth_error);
@@ -324,7 +336,6 @@ pn_status pn_operators_load(pn_operators *op, const pn_mesh *m, const pn_operato
     return PN_OK;
 #undef BAD
 fail:
-    pn_free(data);
     pn_operators_free(op);
     return s;
 }

@@ -105,6 +105,10 @@ pn_status pn_operators_load_or_build(pn_operators *op, const pn_mesh *m,
 pn_status pn_operators_save(const pn_operators *op, const char *path);
 pn_status pn_operators_load(pn_operators *op, const pn_mesh *m, const pn_operators_opts *opts,
                             const char *path);
+/* pn_operators_load on a file image held in memory (data, size bytes; path names it in
+ * messages).  data is only read during the call. */
+pn_status pn_operators_parse(pn_operators *op, const pn_mesh *m, const pn_operators_opts *opts,
+                             const char *path, const unsigned char *data, size_t size);
 
 /* Default cache folder (see above) into buf (size n).  Fails (PN_ERR_INVALID) when neither
  * PANDAS_CACHE, XDG_CACHE_HOME nor HOME is set, or the path does not fit. */

@@ -89,12 +89,7 @@ static pn_status plan_epoch(epoch_plan *p, const pn_loader *L, int B, uint64_t s
 
 /* ---- training state --------------------------------------------------------------------- */
 
-typedef struct {
-    long     step, epoch, batch_pos;   /* next batch to run: batch_pos of epoch */
-    pn_rng   rng;
-    double   best_val;
-    double   seconds;                  /* training wall time before this run */
-} train_state;
+typedef pn_train_state train_state;
 
 static void put_u64(FILE *f, uint64_t v) {
     unsigned char b[8];
@@ -152,6 +147,14 @@ static pn_status state_read(const char *path, train_state *st, pn_model *M, pn_a
         pn_error_prefix("--resume: ");
         return s;
     }
+    s = pn_train_state_parse(st, M, A, seed, path, d, n);
+    pn_free(d);
+    return s;
+}
+
+pn_status pn_train_state_parse(pn_train_state *st, pn_model *M, pn_adam *A, uint64_t seed,
+                               const char *path, const unsigned char *d, size_t n) {
+    pn_status s = PN_OK;
     const long total = M->P.total;
     const size_t need = 8 + 8 * 8 + 4 * 8 + 2 * 8 + 3 * (size_t)total * sizeof(pn_real) + 8;
     if (n < 8 || memcmp(d, STATE_MAGIC, 8) != 0) {
@@ -211,7 +214,6 @@ static pn_status state_read(const char *path, train_state *st, pn_model *M, pn_a
     st->best_val = dh[0];
     st->seconds = dh[1];
 done:
-    pn_free(d);
     return s;
 }
 

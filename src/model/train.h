@@ -22,7 +22,9 @@
 #ifndef PN_MODEL_TRAIN_H
 #define PN_MODEL_TRAIN_H
 
+#include "core/rng.h"
 #include "model/model.h"
+#include "nn/adam.h"
 
 typedef struct pn_train_options {
     const char     *data_dir;          /* dataset folder (data/dataset.h layouts) */
@@ -62,5 +64,21 @@ typedef struct pn_train_result {
 /* Trains (or resumes) as described above.  Progress goes to stderr (core/progress.h).  Errors
  * name the file, subject or option at fault. */
 pn_status pn_train(const pn_train_options *o, pn_train_result *r);
+
+/* Where a run stands, as OUT.state saves it. */
+typedef struct pn_train_state {
+    long     step, epoch, batch_pos;   /* next batch to run: batch_pos of epoch */
+    pn_rng   rng;
+    double   best_val;
+    double   seconds;                  /* training wall time before this run */
+} pn_train_state;
+
+/* Parses a training state held in memory (d, n bytes; name in messages) for model M and its
+ * optimiser A, laid out by the same options: on success M's parameters, A's moments and step
+ * and *st take the saved values.  Errors: PN_ERR_FORMAT (not a state, other version, wrong size,
+ * checksum mismatch), PN_ERR_INVALID (a model of another size or precision, another seed); M
+ * and A are unspecified afterwards.  --resume reads OUT.state with it. */
+pn_status pn_train_state_parse(pn_train_state *st, pn_model *M, pn_adam *A, uint64_t seed,
+                               const char *name, const unsigned char *d, size_t n);
 
 #endif
