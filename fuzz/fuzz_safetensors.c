@@ -1,5 +1,5 @@
-/* fuzz/fuzz_safetensors.c — the safetensors checkpoint reader: metadata only, the tensors of a
- * fixed tiny model, and pn_model_load (which builds the model the metadata describes). */
+/* fuzz/fuzz_safetensors.c — the safetensors checkpoint reader: pn_model_load (the metadata, the
+ * model it describes, then its tensors) and the tensors of a fixed tiny model. */
 #include "fuzz_util.h"
 #include "fuzz_fixtures.h"
 #include "model/checkpoint.h"
@@ -18,7 +18,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     const char *path = fuzz_temp_file(data, size, ".safetensors");
     fuzz_begin(size);
     pn_ckpt_meta meta = {0};
-    if (pn_checkpoint_read_meta(path, &meta) == PN_OK) pn_ckpt_meta_free(&meta);
     (void)pn_checkpoint_read(path, &M.P, NULL);
     pn_model L;
     if (pn_model_load(&L, path, &meta) == PN_OK) {

@@ -15,7 +15,7 @@ shift 2
 RSS=${FUZZ_RSS_MB:-2048}
 MAL=${FUZZ_MALLOC_MB:-512}
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 PANDAS_QUIET=1
-export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0}
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:quarantine_size_mb=16}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 mkdir -p "$B/logs" "$B/artifacts"
 status=0

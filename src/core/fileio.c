@@ -1,11 +1,63 @@
-/* src/core/fileio.c — atomic writes (temporary + rename), bounded whole-file reads, mkdir -p. */
+/* src/core/fileio.c — atomic writes (temporary + rename), bounded whole-file reads, mkdir -p,
+ * lock files.
+ *
+ * The temporary is written through a stdio stream over our own write(2) loop (fopencookie), so
+ * that every write the OS sees goes through one function, which the test program can make fail
+ * (pn_test_io_fault, see fileio.h). */
+#define _GNU_SOURCE /* fopencookie */
 #include "core/fileio.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
 #include <sys/stat.h>
+#include <sys/types.h>
 #include <unistd.h>
+
+/* Weak: only a test program defines it; in the product the address is NULL and no fault is ever
+ * injected. */
+extern int pn_test_io_fault(pn_io_op op, const char *path) __attribute__((weak));
+
+static int injected(pn_io_op op, const char *path) {
+    return pn_test_io_fault ? pn_test_io_fault(op, path) : 0;
+}
+
+typedef struct io_cookie {
+    int fd;
+    int err;             /* first errno of a failed write (0 = none) */
+    const char *path;    /* the final path (borrowed from the pn_atomic_file) */
+} io_cookie;
+
+static ssize_t cookie_write(void *c, const char *buf, size_t n) {
+    io_cookie *k = c;
+    size_t done = 0;
+    while (done < n) {
+        int e = injected(PN_IO_WRITE, k->path);
+        ssize_t w;
+        if (e) {
+            errno = e;
+            w = -1;
+        } else {
+            w = write(k->fd, buf + done, n - done);
+        }
+        if (w < 0) {
+            if (errno == EINTR) continue;
+            if (!k->err) k->err = errno;
+            return -1;
+        }
+        done += (size_t)w;
+    }
+    return (ssize_t)n;
+}
+
+static int cookie_close(void *c) {
+    io_cookie *k = c;
+    int r = k->fd >= 0 ? close(k->fd) : 0;
+    k->fd = -1;
+    return r;
+}
 
 pn_status pn_atomic_open(pn_atomic_file *a, const char *path) {
     static long counter;
@@ -13,14 +65,26 @@ pn_status pn_atomic_open(pn_atomic_file *a, const char *path) {
     size_t n = strlen(path) + 64;
     a->path = pn_strdup(path);
     a->tmp = pn_malloc(n);
-    if (!a->path || !a->tmp) { pn_atomic_abort(a); return PN_ERR_NOMEM; }
-    long k = __atomic_add_fetch(&counter, 1, __ATOMIC_RELAXED);
-    snprintf(a->tmp, n, "%s.tmp.%ld.%ld", path, (long)getpid(), k);
-    a->f = fopen(a->tmp, "wb");
-    if (!a->f) {
+    io_cookie *k = pn_calloc(1, sizeof *k);
+    a->cookie_ = k;
+    if (!a->path || !a->tmp || !k) { pn_atomic_abort(a); return PN_ERR_NOMEM; }
+    k->fd = -1;
+    k->path = a->path;
+    long c = __atomic_add_fetch(&counter, 1, __ATOMIC_RELAXED);
+    snprintf(a->tmp, n, "%s.tmp.%ld.%ld", path, (long)getpid(), c);
+    k->fd = open(a->tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    if (k->fd < 0) {
         pn_status s = PN_FAIL(PN_ERR_IO, "%s: cannot create file: %s", path, strerror(errno));
-        pn_free(a->tmp); pn_free(a->path);
-        memset(a, 0, sizeof *a);
+        pn_free(a->tmp);
+        a->tmp = NULL;   /* nothing to remove */
+        pn_atomic_abort(a);
+        return s;
+    }
+    cookie_io_functions_t fns = {NULL, cookie_write, NULL, cookie_close};
+    a->f = fopencookie(k, "wb", fns);
+    if (!a->f) {
+        pn_status s = PN_FAIL(PN_ERR_NOMEM, "%s: cannot open a stream: %s", path, strerror(errno));
+        pn_atomic_abort(a);
         return s;
     }
     return PN_OK;
@@ -28,18 +92,25 @@ pn_status pn_atomic_open(pn_atomic_file *a, const char *path) {
 
 pn_status pn_atomic_commit(pn_atomic_file *a) {
     pn_status s = PN_OK;
-    int bad = ferror(a->f) || fflush(a->f) != 0 || fsync(fileno(a->f)) != 0;
-    int err = errno;
-    if (fclose(a->f) != 0 && !bad) { bad = 1; err = errno; }
+    io_cookie *k = a->cookie_;
+    int err = 0, e;
+    if (fflush(a->f) != 0 || ferror(a->f)) err = k->err ? k->err : errno ? errno : EIO;
+    if (!err) {
+        if ((e = injected(PN_IO_FSYNC, a->path)) != 0) err = e;
+        else if (fsync(k->fd) != 0) err = errno;
+    }
+    if (fclose(a->f) != 0 && !err) err = k->err ? k->err : errno;
     a->f = NULL;
-    if (bad) {
+    if (err) {
         s = PN_FAIL(PN_ERR_IO, "%s: write failed: %s", a->path, strerror(err));
         remove(a->tmp);
-    } else if (rename(a->tmp, a->path) != 0) {
+    } else if ((e = injected(PN_IO_RENAME, a->path)) != 0 || rename(a->tmp, a->path) != 0) {
+        if (!e) e = errno;
         s = PN_FAIL(PN_ERR_IO, "%s: cannot rename temporary file into place: %s", a->path,
-                    strerror(errno));
+                    strerror(e));
         remove(a->tmp);
     }
+    pn_free(k);
     pn_free(a->tmp);
     pn_free(a->path);
     memset(a, 0, sizeof *a);
@@ -47,8 +118,11 @@ pn_status pn_atomic_commit(pn_atomic_file *a) {
 }
 
 void pn_atomic_abort(pn_atomic_file *a) {
+    io_cookie *k = a->cookie_;
     if (a->f) fclose(a->f);
+    else if (k && k->fd >= 0) close(k->fd);
     if (a->tmp) remove(a->tmp);
+    pn_free(k);
     pn_free(a->tmp);
     pn_free(a->path);
     memset(a, 0, sizeof *a);
@@ -103,4 +177,64 @@ pn_status pn_mkdir_p(const char *path) {
     if (stat(path, &st) != 0 || !S_ISDIR(st.st_mode))
         return PN_FAIL(PN_ERR_IO, "%s: exists and is not a directory", path);
     return PN_OK;
+}
+
+/* ---- lock files ----------------------------------------------------------------------------- */
+
+pn_status pn_lock_acquire(pn_lock *l, const char *path, const char *what) {
+    l->fd = -1;
+    l->path = NULL;
+    size_t n = strlen(path) + 6;
+    char *lp = pn_malloc(n);
+    if (!lp) return PN_ERR_NOMEM;
+    snprintf(lp, n, "%s.lock", path);
+    for (;;) {
+        int fd = open(lp, O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+        if (fd < 0) {
+            pn_status s =
+                PN_FAIL(PN_ERR_IO, "%s: cannot create the lock file: %s", lp, strerror(errno));
+            pn_free(lp);
+            return s;
+        }
+        if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+            int e = errno;
+            char pid[32] = "";
+            ssize_t r = pread(fd, pid, sizeof pid - 1, 0);
+            pid[r > 0 ? r : 0] = 0;
+            pid[strcspn(pid, "\n")] = 0;
+            close(fd);
+            pn_status s =
+                e == EWOULDBLOCK
+                    ? PN_FAIL(PN_ERR_IO, "%s is locked by another process%s%s%s (%s); wait for "
+                              "it to finish or choose another path", lp, *pid ? " (pid " : "",
+                              pid, *pid ? ")" : "", what)
+                    : PN_FAIL(PN_ERR_IO, "%s: cannot lock: %s", lp, strerror(e));
+            pn_free(lp);
+            return s;
+        }
+        /* The holder removes the file when it releases: if we locked a file that was removed
+         * (or replaced) meanwhile, our lock guards nothing; open the path again. */
+        struct stat a, b;
+        if (fstat(fd, &a) == 0 && stat(lp, &b) == 0 && a.st_dev == b.st_dev &&
+            a.st_ino == b.st_ino) {
+            char pid[32];   /* the holder's pid, for the message above (informative) */
+            int k = snprintf(pid, sizeof pid, "%ld\n", (long)getpid());
+            if (ftruncate(fd, 0) != 0 || pwrite(fd, pid, (size_t)k, 0) != k) { /* informative */ }
+            l->fd = fd;
+            l->path = lp;
+            return PN_OK;
+        }
+        close(fd);
+    }
+}
+
+void pn_lock_release(pn_lock *l) {
+    if (l->fd >= 0) {
+        /* remove while still holding it, so a waiting process never locks a file about to go */
+        if (l->path) unlink(l->path);
+        close(l->fd);
+    }
+    pn_free(l->path);
+    l->fd = -1;
+    l->path = NULL;
 }

@@ -16,11 +16,14 @@ typedef struct pn_atomic_file {
     FILE *f;      /* write here */
     char *tmp;    /* temporary path (owned) */
     char *path;   /* final path (owned) */
+    void *cookie_;/* internal: the descriptor behind f */
 } pn_atomic_file;
 
 pn_status pn_atomic_open(pn_atomic_file *a, const char *path);
-/* Checks ferror, flushes, fsyncs, closes, renames.  On failure the temporary is removed.  The
- * struct is released either way. */
+/* Flushes, checks every write, fsyncs, closes, renames.  On failure (PN_ERR_IO, the message
+ * names the final path and the system's reason: "out.ply: write failed: No space left on
+ * device") the temporary is removed and the previous file at path is untouched.  The struct is
+ * released either way. */
 pn_status pn_atomic_commit(pn_atomic_file *a);
 /* Closes and removes the temporary; safe on a zeroed struct. */
 void pn_atomic_abort(pn_atomic_file *a);
@@ -46,5 +49,28 @@ static inline void pn_put_le64(unsigned char *p, uint64_t v) {
 
 /* Creates a directory and its parents (mkdir -p); existing directories are fine. */
 pn_status pn_mkdir_p(const char *path);
+
+/* Fault injection, for the test program only.  The atomic-file layer asks
+ *     int pn_test_io_fault(pn_io_op op, const char *path)
+ * before each write(2) of a temporary, before its fsync and before the rename (path = the final
+ * path); a non-zero return is taken as that call failing with that errno (ENOSPC, EIO).  The
+ * library declares it weak and never defines it: only a program that defines it (tests/
+ * test_fault.c) injects anything; in the product the check is a NULL test. */
+typedef enum pn_io_op { PN_IO_WRITE = 0, PN_IO_FSYNC = 1, PN_IO_RENAME = 2 } pn_io_op;
+int pn_test_io_fault(pn_io_op op, const char *path);
+
+/* Lock files.  pn_lock_acquire takes an exclusive advisory lock (flock) on "<path>.lock",
+ * creating it (and writing the holder's pid into it, for messages).  The lock belongs to the
+ * open descriptor, so it ends when the process ends however it ends: a lock file left by a
+ * killed process is stale and simply locked again (never trusted by its existence).  When
+ * another process holds it: PN_ERR_IO, "OUT.lock is locked by another process (pid 123)
+ * (<what>); wait for it to finish or choose another path".  pn_lock_release unlocks and removes
+ * the file; safe on a lock that failed or was released. */
+typedef struct pn_lock {
+    int   fd;     /* -1 when not held */
+    char *path;   /* "<path>.lock" (owned) */
+} pn_lock;
+pn_status pn_lock_acquire(pn_lock *l, const char *path, const char *what);
+void pn_lock_release(pn_lock *l);
 
 #endif

@@ -482,6 +482,7 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     pn_progress prog;
     pn_progress_init(&prog, "train", total_steps);
     r->first_loss = NAN;
+    if (o->steps > 0 && T.st.step >= o->steps) stop = 1;   /* resumed a finished run */
     while (!stop) {
         if (o->epochs > 0 && T.st.epoch >= o->epochs) break;
         PN_TRY(plan_epoch(&T.plan, &T.Ltr, o->batch, o->seed, T.st.epoch));
