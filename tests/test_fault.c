@@ -27,6 +27,7 @@
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* ---- the hook ------------------------------------------------------------------------------ */
 
@@ -388,4 +389,90 @@ PN_TEST(fault, training_keeps_the_last_good_checkpoint) {
     CHECK(t, !same_file(state, good_state, n_state), "the state was not replaced");
     pn_free(good_state);
     pn_free(good_model);
+}
+
+/* ---- concurrency: one cache, one --out ------------------------------------------------------ */
+
+static const char *TINY_TRAIN = "--width 8 --blocks 1 --k-eig 8 --latent 4 --decoder-width 8 "
+                                "--decoder-layers 1 --dropout 0 --train s1 --val-every 0 "
+                                "--threads 1";
+
+/* Two `pandas prepare` and two `pandas train --cache` on one empty cache at once: all four
+ * finish with status 0, no temporary is left, and every mesh's bundle then loads from the
+ * cache (each file complete and valid). */
+PN_TEST(fault, concurrent_prepare_and_train_share_one_cache) {
+    const char *pandas = getenv("PN_PANDAS");
+    if (!pandas) { pn_test_skip(t, "PN_PANDAS not set (make test sets it)"); return; }
+    char dir[1700], cache[1700], tmpname[256];
+    snprintf(dir, sizeof dir, "%s", pn_test_tmp_path(t, "set"));
+    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
+    if (!tiny_set(t, dir)) return;
+    const char *tmp = pn_test_tmpdir(t);
+    char cmd[16384], out[8192];
+    snprintf(cmd, sizeof cmd,
+             "cd '%s' && P='%s'; "
+             "($P prepare '%s' --cache '%s' -k 8 --threads 1 > p1.log 2>&1; echo $? > rc.p1) & "
+             "($P prepare '%s' --cache '%s' -k 8 --threads 1 > p2.log 2>&1; echo $? > rc.p2) & "
+             "($P train --data '%s' --cache '%s' --out a.safetensors --steps 3 %s > t1.log 2>&1;"
+             " echo $? > rc.t1) & "
+             "($P train --data '%s' --cache '%s' --out b.safetensors --steps 3 %s > t2.log 2>&1;"
+             " echo $? > rc.t2) & "
+             "wait; cat rc.p1 rc.p2 rc.t1 rc.t2 | tr '\\n' ' '",
+             tmp, pandas, dir, cache, dir, cache, dir, cache, TINY_TRAIN, dir, cache, TINY_TRAIN);
+    int rc = pn_test_run(t, cmd, out, sizeof out);
+    CHECK(t, rc == 0 && strstr(out, "0 0 0 0") != NULL,
+          "exit statuses (prepare, prepare, train, train): \"%s\" (logs in %s)", out, tmp);
+    CHECK(t, temporaries_in(cache, tmpname, sizeof tmpname) == 0, "temporary %s left", tmpname);
+    pn_operators_opts oo;
+    pn_operators_opts_default(&oo);
+    oo.K = 8;
+    int n_loaded = 0;
+    for (int k = -1; k < 4; k++) {
+        char path[2048];
+        if (k < 0) snprintf(path, sizeof path, "%s/templates/s1_rest.ply", dir);
+        else snprintf(path, sizeof path, "%s/poses/s1_p%d.ply", dir, k);
+        pn_mesh m;
+        CHECK_OK(t, pn_mesh_read(&m, path));
+        char cpath[2048];
+        CHECK_OK(t, pn_operators_cache_path(cpath, sizeof cpath, cache, pn_operators_key(&m, &oo)));
+        pn_operators op;
+        pn_status s = pn_operators_load(&op, &m, &oo, cpath);
+        CHECK(t, s == PN_OK, "%s: %s", cpath, pn_last_error());
+        if (s == PN_OK) { n_loaded++; pn_operators_free(&op); }
+        pn_mesh_free(&m);
+    }
+    CHECK(t, n_loaded == 5, "%d of 5 bundles valid in the cache", n_loaded);
+}
+
+/* A second training on the same --out refuses at once, naming the lock file; a lock file left
+ * behind (stale, not held) does not block; the lock file is removed when training ends. */
+PN_TEST(fault, second_training_on_one_out_refuses) {
+    const char *pandas = getenv("PN_PANDAS");
+    if (!pandas) { pn_test_skip(t, "PN_PANDAS not set (make test sets it)"); return; }
+    char dir[1700], cache[1700], model[1700], lockpath[1800];
+    snprintf(dir, sizeof dir, "%s", pn_test_tmp_path(t, "set"));
+    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
+    snprintf(model, sizeof model, "%s", pn_test_tmp_path(t, "m.safetensors"));
+    snprintf(lockpath, sizeof lockpath, "%s.lock", model);
+    if (!tiny_set(t, dir)) return;
+    /* in one process, a second acquisition of a held lock fails too (flock per descriptor) */
+    pn_lock held, again;
+    CHECK_OK(t, pn_lock_acquire(&held, model, "the test holds it"));
+    CHECK_FAILS(t, pn_lock_acquire(&again, model, "second"), PN_ERR_IO, "is locked by another");
+    char cmd[16384], out[8192];
+    snprintf(cmd, sizeof cmd, "'%s' train --data '%s' --cache '%s' --out '%s' --steps 2 %s",
+             pandas, dir, cache, model, TINY_TRAIN);
+    int rc = pn_test_run(t, cmd, out, sizeof out);
+    CHECK(t, rc != 0, "the second training ran (status %d)", rc);
+    CHECK(t, strstr(out, lockpath) && strstr(out, "locked by another process"),
+          "the refusal does not name %s: \"%s\"", lockpath, out);
+    CHECK(t, access(model, F_OK) != 0, "the refused training wrote %s", model);
+    pn_lock_release(&held);
+    pn_lock_release(&held);   /* safe twice */
+    CHECK(t, access(lockpath, F_OK) != 0, "release left %s", lockpath);
+    /* a stale lock file (its process gone) is simply locked again */
+    CHECK(t, pn_test_write_file(t, lockpath, "999999\n", 7), "stale lock");
+    rc = pn_test_run(t, cmd, out, sizeof out);
+    CHECK(t, rc == 0, "training with a stale lock file: status %d: %s", rc, out);
+    CHECK(t, access(lockpath, F_OK) != 0, "training left %s", lockpath);
 }

@@ -1,5 +1,6 @@
 /* src/cli/cmd_train.c — `pandas train`: train a PaNDaS model on a dataset folder. */
 #include "cli/cli.h"
+#include "core/fileio.h"
 #include "model/train.h"
 
 #include <math.h>
@@ -53,7 +54,8 @@ static const char help[] =
     "Outputs: MODEL (safetensors: tensors named as the reference modules, configuration and\n"
     "provenance in __metadata__, readable with Python's safetensors or numpy), MODEL.best.safetensors,\n"
     "MODEL.state (training state for --resume), MODEL.log.jsonl (every step's losses and every\n"
-    "validation).  All are written atomically.\n"
+    "validation).  All are written atomically.  While it runs, MODEL.lock (flock) makes a second\n"
+    "training with the same --out refuse to start; a lock file left by a killed run is reused.\n"
     "\n"
     "Example (a small model in a few minutes on 2 cores):\n"
     "  pandas train --data hands/ --out hand.safetensors --width 32 --blocks 2 --k-eig 32 \\\n"
@@ -174,7 +176,12 @@ int pn_cmd_train(int argc, char **argv) {
         return cli_usage_error(cmd, "--spectral-s %d exceeds --k-eig %d", o.model.spectral_s,
                                o.model.k_eig);
     pn_train_result r;
-    if (pn_train(&o, &r) != PN_OK) return cli_fail();
+    pn_lock lock;   /* one training per --out at a time (core/fileio.h) */
+    if (pn_lock_acquire(&lock, o.out, "another `pandas train` writes this model") != PN_OK)
+        return cli_fail();
+    pn_status st = pn_train(&o, &r);
+    pn_lock_release(&lock);
+    if (st != PN_OK) return cli_fail();
     printf("trained %ld steps (%ld epochs) in %.1f s, %.2f samples/s\n", r.steps, r.epochs,
            r.seconds, r.samples_per_second);
     printf("mean training loss: first epoch %.6g, last epoch %.6g\n", r.first_loss, r.last_loss);
