@@ -153,6 +153,18 @@ fuzz: $(FUZZ_BIN)
 fuzz-ci: $(FUZZ_BIN)
 	sh fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_CI_SECONDS) $(FUZZ_BIN)
 
+# ---- valgrind (docs/reliability.md) ----------------------------------------------------------
+# A representative part of the suite (the file readers and writers, the atomic-file layer under
+# injected faults, masks, images, the operator bundle, checkpoints, one training and its resume)
+# under valgrind memcheck, in its own build without -march=native (valgrind does not know
+# AVX-512).  Children (the `pandas` command the CLI tests run) are traced too.
+VALGRIND_TESTS ?= core/ mesh/ data/npy data/manifest fault/ ckpt/ edit_mask/ render/png \
+                  render/gif_roundtrip geom/operators_cache linalg/ train/resume_is_exact
+valgrind:
+	@sh tools/setup-deps.sh valgrind
+	$(MAKE) BUILD=build/valgrind MARCH= OPT=-O1 build/valgrind/pn_tests build/valgrind/pandas
+	sh tools/valgrind.sh build/valgrind $(VALGRIND_TESTS)
+
 clean:
 	rm -rf build
 

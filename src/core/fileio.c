@@ -45,7 +45,9 @@ static ssize_t cookie_write(void *c, const char *buf, size_t n) {
         if (w < 0) {
             if (errno == EINTR) continue;
             if (!k->err) k->err = errno;
-            return -1;
+            /* fopencookie(3): report an error as a short count, never -1 (glibc's fwrite then
+             * sets the error flag; -1 makes it read past the caller's buffer) */
+            return (ssize_t)done;
         }
         done += (size_t)w;
     }
