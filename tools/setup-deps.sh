@@ -7,7 +7,8 @@
 #          (python3-numpy: a test reads a C-written checkpoint with tools/read_safetensors.py);
 # bench    adds python3-torch and libopenblas0-openmp for the PyTorch comparison in `make bench`;
 # fixtures adds python3-torch to regenerate the reference fixtures (tools/make_reference.py);
-# fuzz     adds clang, its libFuzzer/sanitizer runtimes and libomp for `make fuzz` / `make fuzz-ci`;
+# fuzz     adds clang, its libFuzzer/sanitizer runtimes, libomp and time (/usr/bin/time) for
+#          `make fuzz` / `make fuzz-ci`;
 # valgrind adds valgrind for `make valgrind`.
 # Runs `apt-get update` once, then `apt-get install -y` for the missing packages.  When it cannot
 # install (not root, no apt-get, no network) it prints the exact command to run and exits 1.
@@ -17,7 +18,7 @@ BUILD_PKGS="build-essential libopenblas-dev liblapacke-dev libsuitesparse-dev li
 libpng-dev libcjson-dev libhdf5-dev python3-numpy"
 BENCH_PKGS="python3-torch libopenblas0-openmp"
 FIXTURE_PKGS="python3-torch"
-FUZZ_PKGS="clang libclang-rt-dev libomp-dev"
+FUZZ_PKGS="clang libclang-rt-dev libomp-dev time"
 VALGRIND_PKGS="valgrind"
 
 case "${1:-build}" in
