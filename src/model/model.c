@@ -9,6 +9,7 @@
 #include "nn/groupnorm.h"
 #include "nn/linear.h"
 
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -74,6 +75,11 @@ static pn_status add_tensor(pn_params *P, const char *name, int d0, int d1, pn_p
 }
 
 pn_status pn_model_init(pn_model *M, const pn_model_config *cfg, uint64_t seed) {
+    return pn_model_init_at_most(M, cfg, seed, LONG_MAX);
+}
+
+pn_status pn_model_init_at_most(pn_model *M, const pn_model_config *cfg, uint64_t seed,
+                                long max_params) {
     pn_status s;
     memset(M, 0, sizeof *M);
     if ((s = pn_model_config_check(cfg)) != PN_OK) return s;
@@ -106,6 +112,11 @@ pn_status pn_model_init(pn_model *M, const pn_model_config *cfg, uint64_t seed) 
         PN_TRY(add_tensor(&M->P, name, out, 0, PN_PARAM_INIT_ONES, 0, &M->gn_w[i]));
         snprintf(name, sizeof name, "decoder.%d.bias", 3 * i + 1);
         PN_TRY(add_tensor(&M->P, name, out, 0, PN_PARAM_INIT_ZEROS, 0, &M->gn_b[i]));
+    }
+    if (M->P.total > max_params) {
+        s = PN_FAIL(PN_ERR_FORMAT, "model: the configuration has %ld parameters, more than the %ld "
+                    "allowed", M->P.total, max_params);
+        goto fail;
     }
     PN_TRY(pn_params_alloc(&M->P));
     pn_params_init_values(&M->P, seed);

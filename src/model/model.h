@@ -76,6 +76,11 @@ typedef struct pn_model {
  * (Linear), decoder.<3i+1>.{weight,bias} (GroupNorm), decoder.<3n>.{weight,bias} (last Linear),
  * the indices of the reference's nn.Sequential.  Free with pn_model_free. */
 pn_status pn_model_init(pn_model *M, const pn_model_config *cfg, uint64_t seed);
+/* pn_model_init, but a configuration of more than max_params parameters is refused
+ * (PN_ERR_FORMAT "model: the configuration has N parameters, more than the M allowed") before
+ * anything is allocated: a loader bounds what a file's metadata may ask for by the file's size. */
+pn_status pn_model_init_at_most(pn_model *M, const pn_model_config *cfg, uint64_t seed,
+                                long max_params);
 void pn_model_free(pn_model *M);
 
 /* A mesh prepared for the network: its operators in pn_real and its input features. */

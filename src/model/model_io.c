@@ -4,6 +4,7 @@
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 typedef enum { F_INT, F_DBL, F_AGG, F_LOSS } ftype;
 typedef struct { const char *key; ftype type; size_t off; } field;
@@ -91,7 +92,17 @@ pn_status pn_model_load(pn_model *M, const char *path, pn_ckpt_meta *meta_out) {
     if (meta_out) memset(meta_out, 0, sizeof *meta_out);
     if ((s = pn_checkpoint_read_meta(path, &meta)) != PN_OK) return s;
     if ((s = pn_model_config_from_meta(&cfg, &meta, path)) != PN_OK) goto done;
-    if ((s = pn_model_init(M, &cfg, 0)) != PN_OK) goto done;
+    /* every parameter takes at least 4 bytes (F32) of the file: metadata that describes a
+     * bigger model is refused before allocating for it */
+    struct stat st;
+    memset(&st, 0, sizeof st);
+    long max_params = stat(path, &st) == 0 ? (long)(st.st_size / 4) : 0;
+    if ((s = pn_model_init_at_most(M, &cfg, 0, max_params)) != PN_OK) {
+        if (s == PN_ERR_FORMAT)
+            pn_error_prefix("%s: the metadata does not match the file (%lld bytes): ", path,
+                            (long long)st.st_size);
+        goto done;
+    }
     if ((s = pn_checkpoint_read(path, &M->P, NULL)) != PN_OK) { pn_model_free(M); goto done; }
 done:
     if (s == PN_OK && meta_out) *meta_out = meta;
