@@ -1,6 +1,6 @@
 /* fuzz/fuzz_mask_painted.c — painted-colour masks: a PLY (or OBJ) copy of a fixed mesh in
- * vertex colours, read by pn_mask_read as a face mask (most-frequent-colour rule and an
- * explicit colour with a tolerance). */
+ * vertex colours, read by pn_mask_read as a face mask: inputs of even size by the
+ * most-frequent-colour rule, odd size by an explicit colour (red) within a tolerance of 16. */
 #include "fuzz_util.h"
 #include "fuzz_fixtures.h"
 #include "edit/mask.h"
@@ -20,11 +20,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     double *m = malloc((size_t)X.nf * sizeof *m);
     if (!m) abort();
     fuzz_begin(size);
-    for (int k = 0; k < 2; k++)
-        if (pn_mask_read(path, &X, 0, k ? PN_MASK_ALL : PN_MASK_ANY, k ? red : NULL, k ? 16 : 0,
-                         m) == PN_OK)
-            for (int f = 0; f < X.nf; f++)
-                if (!(m[f] >= 0 && m[f] <= 1)) abort();
+    int k = (int)(size & 1);   /* the rule: one read per input (each read is a file) */
+    if (pn_mask_read(path, &X, 0, k ? PN_MASK_ALL : PN_MASK_ANY, k ? red : NULL, k ? 16 : 0, m) ==
+        PN_OK)
+        for (int f = 0; f < X.nf; f++)
+            if (!(m[f] >= 0 && m[f] <= 1)) abort();
     fuzz_end();
     free(m);
     return 0;
