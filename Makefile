@@ -7,6 +7,7 @@
 #   make demo       the main job on the embedded synthetic data
 #   make fuzz       every libFuzzer harness fuzz/fuzz_*.c for FUZZ_SECONDS each (clang; build/fuzz)
 #   make fuzz-ci    the same, briefly (FUZZ_CI_SECONDS each), as .ci/run does
+#   make fuzz-corpus  regenerate the committed seeds fuzz/corpus/ (fuzz/make_corpus.c)
 #   make valgrind   a representative part of the suite under valgrind (docs/reliability.md)
 #   make clean
 #
