@@ -410,7 +410,7 @@ PN_TEST(fault, concurrent_prepare_and_train_share_one_cache) {
     const char *tmp = pn_test_tmpdir(t);
     char cmd[16384], out[8192];
     snprintf(cmd, sizeof cmd,
-             "cd '%s' && P='%s'; "
+             "cd '%s' || exit 9; P='%s'; "
              "($P prepare '%s' --cache '%s' -k 8 --threads 1 > p1.log 2>&1; echo $? > rc.p1) & "
              "($P prepare '%s' --cache '%s' -k 8 --threads 1 > p2.log 2>&1; echo $? > rc.p2) & "
              "($P train --data '%s' --cache '%s' --out a.safetensors --steps 3 %s > t1.log 2>&1;"
