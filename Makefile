@@ -10,6 +10,10 @@
 #   make examples   the programs of examples/ built against the installed header and pkg-config
 #   make web        the editor page of `pandas serve` (npm ci + esbuild -> BUILD/web); needs npm
 #   make test-web   the page in headless Debian chromium against the real server (needs npm)
+#   make fuzz       every libFuzzer harness fuzz/fuzz_*.c for FUZZ_SECONDS each (clang; build/fuzz)
+#   make fuzz-ci    the same, briefly (FUZZ_CI_SECONDS each), as .ci/run does
+#   make fuzz-corpus  regenerate the committed seeds fuzz/corpus/ (fuzz/make_corpus.c)
+#   make valgrind   a representative part of the suite under valgrind (docs/reliability.md)
 #   make clean
 #
 # BUILD=dir puts every output under dir (default build/); tests/benches can run from parallel
@@ -71,7 +75,8 @@ BINDIR  ?= $(PREFIX)/bin
 PCDIR   ?= $(LIBDIR)/pkgconfig
 PC_LIBS_PRIVATE := -fopenmp $(LDFLAGS:-fopenmp=) $(LDLIBS)
 
-.PHONY: all test asan bench demo clean deps fixtures install uninstall shared examples web test-web
+.PHONY: all test asan bench demo clean deps fixtures install uninstall shared examples web test-web \
+        fuzz fuzz-ci fuzz-build fuzz-corpus valgrind
 all: $(BUILD)/pandas $(BUILD)/libpandas.a $(BUILD)/libpandas.so
 shared: $(BUILD)/libpandas.so
 
@@ -206,9 +211,69 @@ fixtures:
 	/usr/bin/python3 tools/make_reference.py tests/data
 	/usr/bin/python3 tools/make_model_reference.py tests/data
 
+# ---- fuzzing (docs/reliability.md) ----------------------------------------------------------
+# Every fuzz/fuzz_<name>.c defines LLVMFuzzerTestOneInput; its seed corpus is fuzz/corpus/<name>/.
+# The library is compiled again with clang, coverage and ASan+UBSan, and -DPN_FUZZING (which
+# turns on the allocation limit of src/core/alloc.c; never in the product build).
+FUZZ_BUILD   ?= $(BUILD)/fuzz
+FUZZ_CC      ?= clang
+FUZZ_SECONDS ?= 60
+FUZZ_CI_SECONDS ?= 8
+FUZZ_SRC  := $(sort $(wildcard fuzz/fuzz_*.c))
+FUZZ_BIN  := $(FUZZ_SRC:fuzz/%.c=$(FUZZ_BUILD)/%)
+FUZZ_LIB_OBJ := $(LIB_SRC:%.c=$(FUZZ_BUILD)/obj/%.o)
+FUZZ_SAN  = -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+FUZZ_CFLAGS = -std=c11 -O1 -g -fopenmp $(WARN) -Wno-unknown-pragmas -Wno-pass-failed $(FUZZ_SAN) -DPN_FUZZING
+FUZZ_STAMP := $(FUZZ_BUILD)/.deps-ok
+
+$(FUZZ_STAMP): tools/setup-deps.sh
+	@mkdir -p $(FUZZ_BUILD)
+	@sh tools/setup-deps.sh fuzz
+	@touch $@
+
+$(FUZZ_BUILD)/obj/%.o: %.c | $(FUZZ_STAMP)
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(CPPFLAGS) $(FUZZ_CFLAGS) -fsanitize=fuzzer-no-link -c $< -o $@
+
+$(FUZZ_BUILD)/libpandas.a: $(FUZZ_LIB_OBJ)
+	@rm -f $@
+	ar rcs $@ $^
+
+$(FUZZ_BUILD)/fuzz_%: fuzz/fuzz_%.c $(wildcard fuzz/*.h) $(FUZZ_BUILD)/libpandas.a
+	$(FUZZ_CC) $(CPPFLAGS) -Ifuzz $(FUZZ_CFLAGS) -fsanitize=fuzzer -o $@ $< \
+	    $(FUZZ_BUILD)/libpandas.a -L/usr/lib/$(MULTIARCH)/hdf5/serial $(LDLIBS)
+
+fuzz-build: $(FUZZ_BIN)
+
+# Regenerates the committed seeds (fuzz/make_corpus.c, ordinary build).
+fuzz-corpus: $(BUILD)/libpandas.a
+	$(CC) $(CPPFLAGS) -Ifuzz $(CFLAGS) -o $(BUILD)/make_corpus fuzz/make_corpus.c $(BUILD)/libpandas.a \
+	    $(LDFLAGS) $(LDLIBS)
+	rm -rf fuzz/corpus && $(BUILD)/make_corpus fuzz/corpus
+
+# Fails on a crash, a leak, a hang (> 1 s on one input), an allocation over the limit or RSS
+# over FUZZ_RSS_MB.  New inputs go to $(FUZZ_BUILD)/corpus/<name>/ (the committed seeds are read).
+fuzz: $(FUZZ_BIN)
+	sh fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_SECONDS) $(FUZZ_BIN)
+
+fuzz-ci: $(FUZZ_BIN)
+	sh fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_CI_SECONDS) $(FUZZ_BIN)
+
+# ---- valgrind (docs/reliability.md) ----------------------------------------------------------
+# A representative part of the suite (the file readers and writers, the atomic-file layer under
+# injected faults, masks, images, the operator bundle, checkpoints, one training and its resume)
+# under valgrind memcheck, in its own build without -march=native (valgrind does not know
+# AVX-512).  Children (the `pandas` command the CLI tests run) are traced too.
+VALGRIND_TESTS ?= core/ mesh/ data/npy data/manifest fault/ ckpt/ edit_mask/ render/png \
+                  render/gif_roundtrip geom/operators_cache linalg/ train/resume_is_exact
+valgrind:
+	@sh tools/setup-deps.sh valgrind
+	$(MAKE) BUILD=build/valgrind MARCH= OPT=-O1 build/valgrind/pn_tests build/valgrind/pandas
+	sh tools/valgrind.sh build/valgrind $(VALGRIND_TESTS)
+
 clean:
 	rm -rf build
 
 -include $(wildcard $(HOOK_OBJ:.o=.d) $(LIB_OBJ:.o=.d) $(LIB64_OBJ:.o=.d) $(LIBPIC_OBJ:.o=.d) \
              $(CLI_OBJ:.o=.d) $(TEST_OBJ:.o=.d) \
-             $(TEST64_OBJ:.o=.d) $(BENCH_OBJ:.o=.d))
+             $(TEST64_OBJ:.o=.d) $(BENCH_OBJ:.o=.d) $(FUZZ_LIB_OBJ:.o=.d))

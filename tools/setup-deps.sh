@@ -1,7 +1,7 @@
 #!/bin/sh
 # tools/setup-deps.sh — installs the Debian packages the build needs, only when missing.
 #
-#   tools/setup-deps.sh [build|bench|fixtures|web]
+#   tools/setup-deps.sh [build|bench|fixtures|web|fuzz|valgrind]
 #
 # build    (default) the libraries the product links against and what the tests use
 #          (python3-numpy: a test reads a C-written checkpoint with tools/read_safetensors.py, and
@@ -11,6 +11,9 @@
 # bench    adds python3-torch and libopenblas0-openmp for the PyTorch comparison in `make bench`;
 # fixtures adds python3-torch to regenerate the reference fixtures (tools/make_reference.py);
 # web      adds chromium (driven headless by `make test-web`) and node + npm (the page's bundle).
+# fuzz     adds clang, its libFuzzer/sanitizer runtimes, libomp and time (/usr/bin/time) for
+#          `make fuzz` / `make fuzz-ci`;
+# valgrind adds valgrind for `make valgrind`.
 # Runs `apt-get update` once, then `apt-get install -y` for the missing packages.  When it cannot
 # install (not root, no apt-get, no network) it prints the exact command to run and exits 1.
 set -eu
@@ -20,13 +23,17 @@ libpng-dev libcjson-dev libhdf5-dev libmicrohttpd-dev python3-numpy pkgconf libo
 WEB_PKGS="chromium"
 BENCH_PKGS="python3-torch libopenblas0-openmp"
 FIXTURE_PKGS="python3-torch"
+FUZZ_PKGS="clang libclang-rt-dev libomp-dev time"
+VALGRIND_PKGS="valgrind"
 
 case "${1:-build}" in
     build)    want="$BUILD_PKGS" ;;
     bench)    want="$BUILD_PKGS $BENCH_PKGS" ;;
     fixtures) want="$BUILD_PKGS $FIXTURE_PKGS" ;;
     web)      want="$BUILD_PKGS $WEB_PKGS" ;;
-    *) echo "usage: $0 [build|bench|fixtures|web]" >&2; exit 2 ;;
+    fuzz)     want="$BUILD_PKGS $FUZZ_PKGS" ;;
+    valgrind) want="$BUILD_PKGS $VALGRIND_PKGS" ;;
+    *) echo "usage: $0 [build|bench|fixtures|web|fuzz|valgrind]" >&2; exit 2 ;;
 esac
 
 missing=""

@@ -1,5 +1,6 @@
 /* src/cli/cmd_train.c — `pandas train`: train a PaNDaS model on a dataset folder. */
 #include "cli/cli.h"
+#include "core/fileio.h"
 #include "core/progress.h"
 #include "train/dist.h"
 #include "train/train.h"
@@ -22,7 +23,9 @@ static const char outputs[] =
     "  MODEL.best.safetensors   the best validation model\n"
     "  MODEL.state         training state for --resume\n"
     "  MODEL.log.jsonl     every step's losses and every validation\n"
-    "  All are written atomically.\n";
+    "  All are written atomically.  While it runs, MODEL.lock (flock, held by rank 0) makes a\n"
+    "  second training with the same --out refuse to start; a lock file left by a killed run is\n"
+    "  reused.\n";
 
 static const char notes[] =
     "Several processes (data-parallel, MPI; docs/train.md has a Slurm example):\n"
@@ -51,7 +54,20 @@ static int run_training(pn_train_options *o, int threads) {
     if (rank > 0) pn_progress_set_quiet(1);
     if (threads == 0 && !getenv("OMP_NUM_THREADS")) threads = pn_dist_default_threads();
     pn_set_threads(threads);
-    if (pn_train(o, &r) != PN_OK) {
+    pn_lock lock = {-1, NULL};   /* one training per --out at a time (core/fileio.h) */
+    if (rank == 0 && pn_lock_acquire(&lock, o->out, "another `pandas train` writes this model") != PN_OK) {
+        if (ranks > 1) {
+            fprintf(stderr, "pandas: rank 0 of %d: %s\n", ranks, pn_last_error());
+            fflush(stderr);
+            pn_dist_abort(1);
+        }
+        int rc = cli_fail();
+        pn_dist_finalize();
+        return rc;
+    }
+    pn_status ts = pn_train(o, &r);
+    pn_lock_release(&lock);
+    if (ts != PN_OK) {
         if (ranks > 1) {   /* the other ranks may wait in a collective: end them all */
             fprintf(stderr, "pandas: rank %d of %d: %s\n", rank, ranks,
                     pn_last_error()[0] ? pn_last_error() : "failed");

@@ -90,12 +90,7 @@ static pn_status plan_epoch(epoch_plan *p, const pn_loader *L, int B, uint64_t s
 
 /* ---- training state --------------------------------------------------------------------- */
 
-typedef struct {
-    long     step, epoch, batch_pos;   /* next batch to run: batch_pos of epoch */
-    pn_rng   rng;
-    double   best_val;
-    double   seconds;                  /* training wall time before this run */
-} train_state;
+typedef pn_train_state train_state;
 
 static void put_u64(FILE *f, uint64_t v) {
     unsigned char b[8];
@@ -158,6 +153,15 @@ static pn_status state_read(const char *path, train_state *st, pn_model *M, pn_a
         pn_error_prefix("--resume: ");
         return s;
     }
+    s = pn_train_state_parse(st, M, A, seed, gbatch, ranks, path, d, n);
+    pn_free(d);
+    return s;
+}
+
+pn_status pn_train_state_parse(pn_train_state *st, pn_model *M, pn_adam *A, uint64_t seed,
+                               int gbatch, int ranks, const char *path, const unsigned char *d,
+                               size_t n) {
+    pn_status s = PN_OK;
     const long total = M->P.total;
     size_t need = 8 + 8 * 8 + 4 * 8 + 2 * 8 + 3 * (size_t)total * sizeof(pn_real) + 8;
     if (n < 8 || memcmp(d, STATE_MAGIC, 8) != 0) {
@@ -191,7 +195,7 @@ static pn_status state_read(const char *path, train_state *st, pn_model *M, pn_a
                     (unsigned long long)head[2], (unsigned long long)seed);
         goto done;
     }
-    if (head[8] != 0 && head[8] != (uint64_t)gbatch) {
+    if (gbatch > 0 && head[8] != 0 && head[8] != (uint64_t)gbatch) {
         s = PN_FAIL(PN_ERR_INVALID, "%s: trained with a global batch of %llu targets per step (%llu "
                     "rank(s) x --batch %llu); this run has %d rank(s) x --batch %d = %d: the position "
                     "in the epoch counts global batches, so resume with ranks x --batch = %llu (any "
@@ -230,7 +234,6 @@ static pn_status state_read(const char *path, train_state *st, pn_model *M, pn_a
     st->best_val = dh[0];
     st->seconds = dh[1];
 done:
-    pn_free(d);
     return s;
 }
 
@@ -619,6 +622,7 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     pn_progress prog;
     pn_progress_init(&prog, "train", total_steps);
     r->first_loss = NAN;
+    if (o->steps > 0 && T.st.step >= o->steps) stop = 1;   /* resumed a finished run */
     while (!stop) {
         if (o->epochs > 0 && T.st.epoch >= o->epochs) break;
         PN_TRY(plan_epoch(&T.plan, &T.Ltr, T.Bg, o->seed, T.st.epoch));
