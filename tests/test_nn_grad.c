@@ -187,7 +187,7 @@ PN_TEST_F64(grad, gradfeat) {
 enum { MN = 5, M0 = 6, M1 = 7, M2 = 5, M3 = 4 };
 typedef struct {
     pn_real x[MN * M0], W0[M1 * M0], b0[M1], W1[M2 * M1], b1[M2], W2[M3 * M2], b2[M3];
-    pn_real a0[MN * M1], d0[MN * M1], a1[MN * M2], d1[MN * M2], y[MN * M3], w[MN * M3];
+    pn_real d0[MN * M1], d1[MN * M2], y[MN * M3], w[MN * M3];
     uint8_t k0[MN * M1], k1[MN * M2];
     pn_mlp_cache cache;
 } mlp_ctx;
@@ -202,15 +202,13 @@ static double mlp_loss(void *p) {
 }
 static uint64_t mlp_pattern(void *p) {
     mlp_ctx *c = p;
-    return pn_sign_hash(pn_sign_hash(1, c->a0, MN * M1), c->a1, MN * M2);
+    return pn_sign_hash(pn_sign_hash(1, c->d0, MN * M1), c->d1, MN * M2); /* relu x keep */
 }
 PN_TEST_F64(grad, mlp_dropout) {
     mlp_ctx c;
     memset(&c, 0, sizeof c);
-    c.cache.act[0] = c.a0;
     c.cache.drop[0] = c.d0;
     c.cache.keep[0] = c.k0;
-    c.cache.act[1] = c.a1;
     c.cache.drop[1] = c.d1;
     c.cache.keep[1] = c.k1;
     pn_rng r;
@@ -266,7 +264,7 @@ static uint64_t net_pattern(void *p) {
     uint64_t h = 1;
     const long vc = (long)c->ops.nv * c->net.cfg.C_width;
     for (int b = 0; b < c->net.cfg.n_block; b++)
-        for (int j = 0; j < 2; j++) h = pn_sign_hash(h, c->ws.blk[b].mlp.act[j], vc);
+        for (int j = 0; j < 2; j++) h = pn_sign_hash(h, c->ws.blk[b].mlp.drop[j], vc);
     return h;
 }
 

@@ -39,13 +39,17 @@ void pn_dropout_forward(pn_real *y, uint8_t *keep, const pn_real *x, long n, dou
         return;
     }
     const pn_real scale = (pn_real)(1.0 / (1.0 - p));
+    pn_dropout_mask(keep, n, p, rng);
+#pragma omp simd
+    for (long i = 0; i < n; i++) y[i] = keep[i] ? x[i] * scale : 0;
+}
+
+void pn_dropout_mask(uint8_t *keep, long n, double p, pn_rng *rng) {
     const uint32_t thr = (uint32_t)(p * 65536.0 + 0.5);   /* keep when a 16-bit draw >= p 2^16 */
     for (long i = 0; i < n; i += 4) {
         uint64_t r = pn_rng_u64(rng);                      /* four 16-bit draws per call */
         for (long j = i; j < i + 4 && j < n; j++, r >>= 16) keep[j] = (uint32_t)(r & 0xffff) >= thr;
     }
-#pragma omp simd
-    for (long i = 0; i < n; i++) y[i] = keep[i] ? x[i] * scale : 0;
 }
 
 void pn_dropout_backward(pn_real *dx, const pn_real *dy, const uint8_t *keep, long n, double p) {

@@ -54,6 +54,9 @@ void pn_tanh_backward(pn_real *dx, const pn_real *dy, const pn_real *y, long n);
  * (16 bits per element, four per pn_rng_u64: kept when the draw >= round(p 2^16), so p is
  * realised to 1.5e-5), so a given seed gives the same mask. */
 void pn_dropout_forward(pn_real *y, uint8_t *keep, const pn_real *x, long n, double p, pn_rng *rng);
+/* keep (n bytes) = the dropout mask pn_dropout_forward draws (same stream of rng draws): 1 with
+ * probability 1 - p.  rng required, 0 <= p < 1. */
+void pn_dropout_mask(uint8_t *keep, long n, double p, pn_rng *rng);
 void pn_dropout_backward(pn_real *dx, const pn_real *dy, const uint8_t *keep, long n, double p);
 
 #endif

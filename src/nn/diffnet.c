@@ -5,6 +5,8 @@
  * it differentiates.
  */
 #include "nn/diffnet.h"
+#include "nn/act.h"
+#include "nn/gemm.h"
 #include "nn/diffusion.h"
 #include "nn/gradfeat.h"
 #include "nn/linear.h"
@@ -113,6 +115,10 @@ long pn_diffnet_out_size(const pn_diffnet *net, int nv, int nf) {
 
 /* ---- workspace ------------------------------------------------------------------------------ */
 
+long pn_diffnet_scratch_size(int C, int nv, int K) {
+    return 12L * nv * C + (long)K * C;
+}
+
 /* Assigns the workspace pointers from base (or only counts when base == NULL); returns the number
  * of pn_real used.  keep arrays are counted in *nkeep bytes. */
 static long ws_layout(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, int K,
@@ -135,15 +141,9 @@ static long ws_layout(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, 
     for (int b = 0; b < N; b++) {
         pn_diffnet_block_cache *c = &ws->blk[b];
         TAKE(c->spec, 2L * K * C);
-        TAKE(c->xd, vc);
-        TAKE(c->u, vc);
-        TAKE(c->v, vc);
         TAKE(c->bre, vc);
         TAKE(c->bim, vc);
-        TAKE(c->g, vc);
-        TAKE(c->h, 3 * vc);
         for (int j = 0; j < 2; j++) {
-            TAKE(c->mlp.act[j], vc);
             TAKE(c->mlp.drop[j], vc);
             TAKEK(c->mlp.keep[j], vc);
         }
@@ -155,9 +155,6 @@ static long ws_layout(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, 
     TAKE(ws->dP, (long)s * Co);
     TAKE(ws->dyv, (long)nv * Co);
     TAKE(ws->dyf, (long)nf * Co);
-    TAKE(ws->dXa, vc);
-    TAKE(ws->dXb, vc);
-    TAKE(ws->scratch, 9 * vc + (long)K * C);
 #undef TAKE
 #undef TAKEK
     *nkeep = kat;
@@ -170,14 +167,35 @@ static int same_layout(const pn_diffnet_config *a, const pn_diffnet_config *b) {
            a->outputs_at == b->outputs_at && a->spectral_s == b->spectral_s;
 }
 
+/* The scratch a workspace uses (its own or the one it borrows). */
+static pn_real *ws_scratch(const pn_diffnet_ws *ws, long need) {
+    const pn_diffnet_ws *o = ws->scratch_from ? ws->scratch_from : ws;
+    PN_ASSERT(o->scratch && o->scratch_cap >= need);
+    return o->scratch;
+}
+
 pn_status pn_diffnet_ws_reserve(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, int K) {
+    pn_diffnet_ws *so = ws->scratch_from ? ws->scratch_from : ws;
+    const long need = pn_diffnet_scratch_size(net->cfg.C_width, nv, K);
+    if (so->scratch_cap < need) {
+        pn_free(so->scratch);
+        so->scratch_cap = 0;
+        if (!(so->scratch = pn_malloc_array((size_t)need, sizeof *so->scratch)))
+            return PN_FAIL(PN_ERR_NOMEM, "diffusionnet scratch: %ld values for %d vertices", need,
+                           nv);
+        so->scratch_cap = need;
+    }
     if (ws->arena && same_layout(&ws->cfg, &net->cfg) && nv <= ws->nv_cap && nf <= ws->nf_cap &&
         K <= ws->K_cap)
         return PN_OK;
     int nvc = nv > ws->nv_cap ? nv : ws->nv_cap;
     int nfc = nf > ws->nf_cap ? nf : ws->nf_cap;
     int Kc = K > ws->K_cap ? K : ws->K_cap;
-    pn_diffnet_ws_free(ws);
+    pn_free(ws->arena);
+    pn_free(ws->keep_arena);
+    ws->arena = NULL;
+    ws->keep_arena = NULL;
+    ws->nv_cap = ws->nf_cap = ws->K_cap = 0;
     long nk, n = ws_layout(ws, net, nvc, nfc, Kc, NULL, NULL, &nk);
     ws->arena = pn_malloc_array((size_t)n + 1, sizeof *ws->arena);
     ws->keep_arena = pn_malloc_array((size_t)nk + 1, 1);
@@ -197,60 +215,114 @@ void pn_diffnet_ws_free(pn_diffnet_ws *ws) {
     if (!ws) return;
     pn_free(ws->arena);
     pn_free(ws->keep_arena);
+    pn_free(ws->scratch);
     memset(ws, 0, sizeof *ws);
 }
 
 /* ---- block ---------------------------------------------------------------------------------- */
 
+/* x_d = Diffusion(x_in) from the saved S' (x_d = Phi S'), u = gradX x_d, v = gradY x_d,
+ * g = tanh(u . b_re + v . b_im): what the forward computed, rebuilt from the cache. */
+static void block_rebuild(pn_real *xd, pn_real *u, pn_real *v, pn_real *g,
+                          const pn_diffnet_block_cache *c, const pn_nn_ops *ops, int C) {
+    const int nv = ops->nv, K = ops->K;
+    const long N = (long)nv * C;
+    pn_nn_gemm(0, 0, nv, C, K, 1, ops->evecs, K, c->spec + (long)K * C, C, 0, xd, C);
+    pn_nn_spmm(&ops->gx, xd, u, C, 0);
+    pn_nn_spmm(&ops->gy, xd, v, C, 0);
+    const pn_real *bre = c->bre, *bim = c->bim;
+#pragma omp parallel for simd schedule(static) if (N > 65536)
+    for (long i = 0; i < N; i++) g[i] = pn_tanh_real(u[i] * bre[i] + v[i] * bim[i]);
+}
+
+/* y (n x C) = relu(y) * keep / (1 - p), in place, drawing keep (dropout; p = 0 or rng NULL: keep
+ * everything).  The same stream of draws as pn_dropout_forward. */
+static void relu_dropout(pn_real *y, uint8_t *keep, long n, double p, pn_rng *rng) {
+    if (!rng || p == 0) {
+#pragma omp parallel for simd schedule(static) if (n > 65536)
+        for (long i = 0; i < n; i++) {
+            y[i] = y[i] > 0 ? y[i] : 0;
+            keep[i] = 1;
+        }
+        return;
+    }
+    const pn_real scale = (pn_real)(1.0 / (1.0 - p));
+    pn_dropout_mask(keep, n, p, rng);
+#pragma omp parallel for simd schedule(static) if (n > 65536)
+    for (long i = 0; i < n; i++) y[i] = keep[i] && y[i] > 0 ? y[i] * scale : 0;
+}
+
+/* d (n x C) = d * keep / (1 - p) * [drop > 0], in place: back through dropout and ReLU given
+ * the dropout output drop (drop > 0 exactly where the ReLU passed and the unit was kept). */
+static void relu_dropout_backward(pn_real *d, const pn_real *drop, const uint8_t *keep, long n,
+                                  double p) {
+    const pn_real scale = (pn_real)(1.0 / (1.0 - p));
+#pragma omp parallel for simd schedule(static) if (n > 65536)
+    for (long i = 0; i < n; i++) d[i] = (keep[i] && drop[i] > 0) ? d[i] * scale : 0;
+}
+
 void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_real *x_in,
                               const pn_real *theta, const pn_diffnet_block_layout *L,
-                              const pn_nn_ops *ops, int C, double p, pn_rng *rng) {
+                              const pn_nn_ops *ops, int C, double p, pn_rng *rng,
+                              pn_real *scratch) {
     const int nv = ops->nv;
     const long vc = (long)nv * C;
     PN_ASSERT(out != x_in);
-    pn_diffusion_forward(c->xd, c->spec, x_in, theta + L->t, ops, C); /* x_d */
-    pn_nn_spmm(&ops->gx, c->xd, c->u, C, 0);                          /* u = gradX x_d */
-    pn_nn_spmm(&ops->gy, c->xd, c->v, C, 0);                          /* v = gradY x_d */
-    pn_gradfeat_forward(c->g, c->bre, c->bim, c->u, c->v, theta + L->Are,
+    pn_real *xd = scratch, *u = xd + vc, *v = u + vc, *g = v + vc;
+    pn_diffusion_forward(xd, c->spec, x_in, theta + L->t, ops, C); /* x_d */
+    pn_nn_spmm(&ops->gx, xd, u, C, 0);                             /* u = gradX x_d */
+    pn_nn_spmm(&ops->gy, xd, v, C, 0);                             /* v = gradY x_d */
+    pn_gradfeat_forward(g, c->bre, c->bim, u, v, theta + L->Are,
                         L->Aim >= 0 ? theta + L->Aim : NULL, nv, C); /* g */
-    for (int i = 0; i < nv; i++) {                                   /* h = [x|x_d|g] */
-        memcpy(c->h + (long)i * 3 * C, x_in + (long)i * C, (size_t)C * sizeof *out);
-        memcpy(c->h + (long)i * 3 * C + C, c->xd + (long)i * C, (size_t)C * sizeof *out);
-        memcpy(c->h + (long)i * 3 * C + 2 * C, c->g + (long)i * C, (size_t)C * sizeof *out);
-    }
-    const int dims[4] = {3 * C, C, C, C};
-    const pn_real *W[3] = {theta + L->W[0], theta + L->W[1], theta + L->W[2]};
-    const pn_real *b[3] = {theta + L->b[0], theta + L->b[1], theta + L->b[2]};
-    pn_mlp_forward(out, &c->mlp, c->h, W, b, dims, 3, nv, p, rng); /* MLP(h) */
-    for (long i = 0; i < vc; i++) out[i] += x_in[i];               /* + x_in */
+    /* MiniMLP([3C, C, C, C]) on h = [x|x_d|g] without forming h: layer 0 is the sum of three
+     * products with the column blocks W0[:, 0:C], W0[:, C:2C], W0[:, 2C:3C] */
+    c->mlp.p_used = rng ? p : 0;
+    const pn_real *W0 = theta + L->W[0], *parts[3] = {x_in, xd, g};
+    pn_real *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
+    for (int i = 0; i < nv; i++) memcpy(a0 + (long)i * C, theta + L->b[0], (size_t)C * sizeof *a0);
+    for (int j = 0; j < 3; j++)
+        pn_nn_gemm(0, 1, nv, C, C, 1, parts[j], C, W0 + (long)j * C, 3 * C, 1, a0, C);
+    relu_dropout(a0, c->mlp.keep[0], vc, c->mlp.p_used, rng);
+    pn_linear_forward(a1, a0, theta + L->W[1], theta + L->b[1], nv, C, C);
+    relu_dropout(a1, c->mlp.keep[1], vc, c->mlp.p_used, rng);
+    pn_linear_forward(out, a1, theta + L->W[2], theta + L->b[2], nv, C, C);
+#pragma omp parallel for simd schedule(static) if (vc > 65536)
+    for (long i = 0; i < vc; i++) out[i] += x_in[i]; /* + x_in */
 }
 
 void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *dout,
                                const pn_diffnet_block_cache *c, const pn_real *x_in,
                                const pn_real *theta, const pn_diffnet_block_layout *L,
                                const pn_nn_ops *ops, int C, pn_real *scratch) {
-    (void)x_in; /* saved as the first C columns of h */
     const int nv = ops->nv;
     const long vc = (long)nv * C;
-    pn_real *dh = scratch, *dxd = scratch + 3 * vc, *dg = dxd + vc, *du = dg + vc, *dv = du + vc,
-            *tmp = dv + vc; /* tmp: 2 vc (+ K C) */
-    memset(dh, 0, (size_t)(3 * vc) * sizeof *dh);
-    const int dims[4] = {3 * C, C, C, C};
-    const pn_real *W[3] = {theta + L->W[0], theta + L->W[1], theta + L->W[2]};
-    pn_real *dW[3] = {dtheta + L->W[0], dtheta + L->W[1], dtheta + L->W[2]};
-    pn_real *db[3] = {dtheta + L->b[0], dtheta + L->b[1], dtheta + L->b[2]};
-    pn_mlp_backward(dh, dW, db, dout, &c->mlp, c->h, W, dims, 3, nv, tmp); /* MLP(h) */
-    for (int i = 0; i < nv; i++) { /* h = [x|x_d|g]; out += x_in */
-        const pn_real *r = dh + (long)i * 3 * C;
-        pn_real *dx = dx_in + (long)i * C;
-        const pn_real *dy = dout + (long)i * C;
-        for (int k = 0; k < C; k++) dx[k] += r[k] + dy[k];
-        memcpy(dxd + (long)i * C, r + C, (size_t)C * sizeof *r);
-        memcpy(dg + (long)i * C, r + 2 * C, (size_t)C * sizeof *r);
-    }
+    pn_real *xd = scratch, *u = xd + vc, *v = u + vc, *g = v + vc, *dxd = g + vc, *dg = dxd + vc,
+            *du = dg + vc, *dv = du + vc, *d1 = dv + vc, *d0 = d1 + vc,
+            *tmp = d1; /* tmp: 2 vc (+ K C), free once d0, d1 are spent */
+    block_rebuild(xd, u, v, g, c, ops, C);
+    const pn_real *W0 = theta + L->W[0], *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
+    pn_real *dW0 = dtheta + L->W[0];
+    const double p = c->mlp.p_used;
+    /* out = a1 W2^T + b2 + x_in */
+    pn_nn_gemm(0, 0, nv, C, C, 1, dout, C, theta + L->W[2], C, 0, d1, C); /* d a1 = dout W2 */
+    pn_linear_backward(NULL, dtheta + L->W[2], dtheta + L->b[2], dout, a1, NULL, nv, C, C);
+    relu_dropout_backward(d1, a1, c->mlp.keep[1], vc, p);                /* a1 = drop(relu) */
+    pn_nn_gemm(0, 0, nv, C, C, 1, d1, C, theta + L->W[1], C, 0, d0, C); /* a1 = a0 W1^T + b1 */
+    pn_linear_backward(NULL, dtheta + L->W[1], dtheta + L->b[1], d1, a0, NULL, nv, C, C);
+    relu_dropout_backward(d0, a0, c->mlp.keep[0], vc, p);                /* a0 = drop(relu) */
+    /* layer 0 = x_in W0a^T + x_d W0b^T + g W0c^T + b0 (column blocks of W0, leading dim 3C) */
+    const pn_real *parts[3] = {x_in, xd, g};
+    for (int j = 0; j < 3; j++)
+        pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, parts[j], C, 1, dW0 + (long)j * C, 3 * C);
+    pn_linear_backward(NULL, NULL, dtheta + L->b[0], d0, NULL, NULL, nv, C, C);
+    pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0, 3 * C, 1, dx_in, C);          /* dx_in += d0 W0a */
+    pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + C, 3 * C, 0, dxd, C);        /* dx_d = d0 W0b */
+    pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + 2L * C, 3 * C, 0, dg, C);    /* dg = d0 W0c */
+#pragma omp parallel for simd schedule(static) if (vc > 65536)
+    for (long i = 0; i < vc; i++) dx_in[i] += dout[i];                      /* + x_in */
     memset(du, 0, (size_t)(2 * vc) * sizeof *du); /* du, dv are adjacent */
-    pn_gradfeat_backward(du, dv, dtheta + L->Are, L->Aim >= 0 ? dtheta + L->Aim : NULL, dg, c->g,
-                         c->bre, c->bim, c->u, c->v, theta + L->Are,
+    pn_gradfeat_backward(du, dv, dtheta + L->Are, L->Aim >= 0 ? dtheta + L->Aim : NULL, dg, g,
+                         c->bre, c->bim, u, v, theta + L->Are,
                          L->Aim >= 0 ? theta + L->Aim : NULL, nv, C, tmp); /* g */
     pn_nn_spmm(&ops->gxT, du, dxd, C, 1);                                  /* dx_d += gradX^T du */
     pn_nn_spmm(&ops->gyT, dv, dxd, C, 1);                                  /* dx_d += gradY^T dv */
@@ -273,9 +345,10 @@ void pn_diffnet_forward(const pn_diffnet *net, pn_real *theta, pn_diffnet_ws *ws
     for (int b = 0; b < N; b++) pn_diffusion_clamp_times(theta + net->blk[b].t, C);
 
     pn_linear_forward(ws->X, x, theta + net->first_w, theta + net->first_b, nv, cf->C_in, C);
+    pn_real *scratch = ws_scratch(ws, pn_diffnet_scratch_size(C, nv, ops->K));
     for (int b = 0; b < N; b++)
         pn_diffnet_block_forward(ws->X + (b + 1) * vc, &ws->blk[b], ws->X + b * vc, theta,
-                                 &net->blk[b], ops, C, cf->dropout_p, rng);
+                                 &net->blk[b], ops, C, cf->dropout_p, rng, scratch);
     pn_linear_forward(ws->yv, ws->X + N * vc, theta + net->last_w, theta + net->last_b, nv, C, Co);
 
     switch (cf->outputs_at) {
@@ -366,14 +439,15 @@ void pn_diffnet_backward(const pn_diffnet *net, const pn_real *theta, pn_real *d
         break;
     }
     }
-    pn_real *g = ws->dXa, *gn = ws->dXb; /* gradient w.r.t. x_N, then x_{b} */
+    pn_real *scratch = ws_scratch(ws, pn_diffnet_scratch_size(C, nv, ops->K));
+    pn_real *g = scratch + 10 * vc + (long)ops->K * C, *gn = g + vc; /* d x_N, then d x_b */
     memset(g, 0, (size_t)vc * sizeof *g);
     pn_linear_backward(g, dtheta + net->last_w, dtheta + net->last_b, dyv, ws->X + N * vc,
                        theta + net->last_w, nv, C, Co); /* y = last_lin(x_N) */
     for (int b = N - 1; b >= 0; b--) {
         memset(gn, 0, (size_t)vc * sizeof *gn);
         pn_diffnet_block_backward(gn, dtheta, g, &ws->blk[b], ws->X + b * vc, theta, &net->blk[b],
-                                  ops, C, ws->scratch); /* x_{b+1} = Block(x_b) */
+                                  ops, C, scratch); /* x_{b+1} = Block(x_b) */
         pn_real *t = g;
         g = gn;
         gn = t;

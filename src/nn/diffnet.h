@@ -74,16 +74,25 @@ pn_status pn_diffnet_init(pn_diffnet *net, const pn_diffnet_config *cfg, pn_para
 /* Number of scalars the network's outputs hold for a mesh (nv x C_out, nf x C_out or C_out). */
 long pn_diffnet_out_size(const pn_diffnet *net, int nv, int nf);
 
-/* Saved activations of one block application (pointers into a workspace). */
+/* Saved activations of one block application (pointers into a workspace).  Only what the
+ * backward cannot rebuild cheaply is kept: the spectral coefficients (x_d = Phi spec' is one
+ * nv x K x C product, u and v two sparse products, g an element-wise tanh, all recomputed by the
+ * backward), the rotated gradients b_re / b_im (four C x C products to rebuild), and the MiniMLP's
+ * dropout outputs with their masks (the ReLU mask is drop > 0 where kept).  The block input x_in
+ * is the network's X[b]; h = [x_in | x_d | g] is never formed (the first MLP layer is three
+ * products with column blocks of its weight). */
 typedef struct pn_diffnet_block_cache {
-    pn_real *spec;                       /* 2 x K x C */
-    pn_real *xd, *u, *v, *bre, *bim, *g; /* nv x C each */
-    pn_real *h;                          /* nv x 3C */
-    pn_mlp_cache mlp;
+    pn_real *spec;       /* 2 x K x C: S = (m Phi)^T x, S' = exp(-lambda t) S */
+    pn_real *bre, *bim;  /* nv x C each */
+    pn_mlp_cache mlp;    /* drop[0..1] nv x C, keep[0..1] nv x C bytes */
 } pn_diffnet_block_cache;
 
 /* Activations and scratch for one forward/backward of one network on one mesh.  Reserve before
- * use; reserving only ever grows it (nothing is allocated per step). */
+ * use; reserving only ever grows it (nothing is allocated per step).
+ * Scratch (transient buffers of one block's forward or backward, pn_diffnet_scratch_size values)
+ * may be shared: set scratch_from to another workspace before reserving, and this one uses (and
+ * grows, at reserve) that one's scratch instead of its own; the owner must outlive it and the two
+ * must not run at the same time.  A zeroed workspace owns its scratch. */
 typedef struct pn_diffnet_ws {
     pn_diffnet_config cfg; /* configuration it was laid out for (widths, blocks, outputs) */
     int nv_cap, nf_cap, K_cap;
@@ -99,19 +108,26 @@ typedef struct pn_diffnet_ws {
     pn_real *ef;        /* nf x s */
     pn_real *P, *dP;    /* s x C_out */
     pn_real *dyv, *dyf; /* nv x C_out, nf x C_out */
-    pn_real *dXa, *dXb; /* nv x C each */
-    pn_real *scratch;   /* 9 x nv x C + K x C */
+    pn_real *scratch;   /* owned: pn_diffnet_scratch_size(C, nv_cap, K_cap) values (or NULL) */
+    long scratch_cap;
+    struct pn_diffnet_ws *scratch_from; /* NULL: own scratch; else borrowed from that one */
 } pn_diffnet_ws;
+
+/* Values of scratch a network of width C needs on nv vertices and K eigenpairs
+ * (12 nv C + K C: the block buffers, and the two gradients of the backward's block chain). */
+long pn_diffnet_scratch_size(int C, int nv, int K);
 
 pn_status pn_diffnet_ws_reserve(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, int K);
 void pn_diffnet_ws_free(pn_diffnet_ws *ws);
 
 /* One block: out (nv x C, overwritten, distinct from x_in) = Block(x_in); theta: the params data
- * (only the block's tensors are read).  rng NULL = eval (no dropout). */
+ * (only the block's tensors are read).  rng NULL = eval (no dropout).  scratch: 4 nv C. */
 void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_real *x_in,
                               const pn_real *theta, const pn_diffnet_block_layout *L,
-                              const pn_nn_ops *ops, int C, double p, pn_rng *rng);
-/* Accumulates dx_in (nv x C) and the block's gradients in dtheta.  scratch: 9 nv C + K C. */
+                              const pn_nn_ops *ops, int C, double p, pn_rng *rng,
+                              pn_real *scratch);
+/* Accumulates dx_in (nv x C) and the block's gradients in dtheta; recomputes x_d, u, v, g from
+ * the cache.  scratch: 10 nv C + K C. */
 void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *dout,
                                const pn_diffnet_block_cache *c, const pn_real *x_in,
                                const pn_real *theta, const pn_diffnet_block_layout *L,

@@ -19,10 +19,19 @@ void pn_mlp_forward(pn_real *y, pn_mlp_cache *c, const pn_real *x, const pn_real
             break;
         }
         const long N = (long)n * dims[i + 1];
-        pn_linear_forward(c->act[i], in, W[i], b[i], n, dims[i], dims[i + 1]);
-        pn_relu_forward(c->act[i], c->act[i], N);
-        pn_dropout_forward(c->drop[i], c->keep[i], c->act[i], N, c->p_used, rng);
-        in = c->drop[i];
+        pn_real *d = c->drop[i];
+        pn_linear_forward(d, in, W[i], b[i], n, dims[i], dims[i + 1]);
+        if (rng && c->p_used > 0) { /* relu, then dropout (mask drawn as pn_dropout_forward) */
+            const pn_real scale = (pn_real)(1.0 / (1.0 - c->p_used));
+            uint8_t *k = c->keep[i];
+            pn_dropout_mask(k, N, c->p_used, rng);
+#pragma omp simd
+            for (long j = 0; j < N; j++) d[j] = k[j] && d[j] > 0 ? d[j] * scale : 0;
+        } else {
+            pn_relu_forward(d, d, N);
+            memset(c->keep[i], 1, (size_t)N);
+        }
+        in = d;
     }
 }
 
@@ -44,9 +53,9 @@ void pn_mlp_backward(pn_real *dx, pn_real *const *dW, pn_real *const *db, const 
         const long N = (long)n * dims[i];
         memset(d, 0, (size_t)N * sizeof *d);
         pn_linear_backward(d, dW[i], db[i], g, in, W[i], n, dims[i], dims[i + 1]);
-        /* through dropout (keep / (1 - p)) and ReLU ([act > 0]), in place */
+        /* through dropout (keep / (1 - p)) and ReLU ([act > 0] = [drop > 0] where kept) */
         const pn_real scale = (pn_real)(1.0 / (1.0 - c->p_used));
-        const pn_real *a = c->act[i - 1];
+        const pn_real *a = c->drop[i - 1];
         const uint8_t *k = c->keep[i - 1];
 #pragma omp simd
         for (long j = 0; j < N; j++) d[j] = (k[j] && a[j] > 0) ? d[j] * scale : 0;

@@ -15,10 +15,10 @@
 #define PN_MLP_MAX_LAYERS 8
 
 /* Saved activations of one forward (buffers owned by the caller, e.g. a workspace):
- * for hidden layer i < L-1: act[i] (ReLU output) and drop[i] (dropout output, the input of layer
- * i+1), both n x dims[i+1]; keep[i] n x dims[i+1] bytes.  p_used is set by the forward. */
+ * for hidden layer i < L-1: drop[i] (dropout output relu(a) keep / (1 - p), the input of layer
+ * i+1), n x dims[i+1]; keep[i] n x dims[i+1] bytes.  The ReLU output itself is not stored: the
+ * backward's ReLU mask is drop > 0 where kept.  p_used is set by the forward. */
 typedef struct pn_mlp_cache {
-    pn_real *act[PN_MLP_MAX_LAYERS];
     pn_real *drop[PN_MLP_MAX_LAYERS];
     uint8_t *keep[PN_MLP_MAX_LAYERS];
     double p_used;
