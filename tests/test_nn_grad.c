@@ -116,6 +116,48 @@ PN_TEST_F64(grad, groupnorm) {
     pn_fd_check(t, "dbeta", gn_loss, &c, c.b, db, GC, 0, TOL, 3, NULL);
 }
 
+/* fused GroupNorm + ReLU + dropout (the decoder's kernel): every coordinate, dropout on */
+typedef struct {
+    gn_ctx g;
+    uint8_t keep[GN * GC];
+    pn_real ys[GN * GC];
+} gnr_ctx;
+static double gnr_loss(void *p) {
+    gnr_ctx *c = p;
+    pn_rng r;
+    pn_rng_init(&r, 41); /* the same mask every time */
+    pn_groupnorm_relu_forward(c->g.y, c->g.xh, c->g.rs, c->g.x, c->g.g, c->g.b, c->keep, 0.3, &r,
+                              GN, GC, GG, 1e-5);
+    return dot(c->g.y, c->g.w, GN * GC);
+}
+static uint64_t gnr_pattern(void *p) {
+    gnr_ctx *c = p;
+    for (int i = 0; i < GN * GC; i++) /* the pre-ReLU value's sign */
+        c->ys[i] = c->g.g[i % GC] * c->g.xh[i] + c->g.b[i % GC];
+    return pn_sign_hash(1, c->ys, GN * GC);
+}
+PN_TEST_F64(grad, groupnorm_relu_dropout) {
+    gnr_ctx c;
+    pn_rng r;
+    pn_rng_init(&r, 13);
+    fill(c.g.x, GN * GC, &r, -1, 2);
+    fill(c.g.g, GC, &r, 0.5, 1.5);
+    fill(c.g.b, GC, &r, -0.5, 0.5);
+    fill(c.g.w, GN * GC, &r, -1, 1);
+    pn_real dx[GN * GC], dg[GC] = {0}, db[GC] = {0};
+    gnr_loss(&c);
+    long kept = 0, pos = 0;
+    gnr_pattern(&c);
+    for (int i = 0; i < GN * GC; i++) { kept += c.keep[i]; pos += c.ys[i] > 0; }
+    CHECK(t, kept > 0 && kept < GN * GC && pos > 0 && pos < GN * GC,
+          "kept %ld, positive %ld of %d: the check must see both branches", kept, pos, GN * GC);
+    pn_groupnorm_relu_backward(dx, dg, db, c.g.w, c.g.xh, c.g.rs, c.g.g, c.g.b, c.keep, 0.3, GN,
+                               GC, GG);
+    pn_fd_check(t, "dx", gnr_loss, &c, c.g.x, dx, GN * GC, 0, TOL, 3, gnr_pattern);
+    pn_fd_check(t, "dgamma", gnr_loss, &c, c.g.g, dg, GC, 0, TOL, 3, gnr_pattern);
+    pn_fd_check(t, "dbeta", gnr_loss, &c, c.g.b, db, GC, 0, TOL, 3, gnr_pattern);
+}
+
 /* ---- diffusion and gradient features on random operators --------------------------------------
  */
 

@@ -8,6 +8,7 @@
 #include "test_nn_util.h"
 #include "core/rng.h"
 #include "nn/act.h"
+#include "nn/groupnorm.h"
 #include "nn/adam.h"
 #include "nn/diffnet.h"
 #include "nn/gemm.h"
@@ -138,6 +139,79 @@ PN_TEST(nn, dropout) {
     pn_free(y2);
     pn_free(dx);
     pn_free(k);
+    pn_free(k2);
+}
+
+/* The fused GroupNorm + ReLU + dropout kernel against the three unfused layers, forward and
+ * backward, with and without dropout, on enough rows to take the threaded path. */
+PN_TEST(nn, groupnorm_relu_fused_vs_unfused) {
+    enum { N = 700, C = 128, G = 4 };
+    const long NC = (long)N * C;
+    pn_real *x = pn_malloc_array(NC, sizeof *x), *dy = pn_malloc_array(NC, sizeof *dy);
+    pn_real *y1 = pn_malloc_array(NC, sizeof *y1), *xh1 = pn_malloc_array(NC, sizeof *xh1);
+    pn_real *a1 = pn_malloc_array(NC, sizeof *a1), *y2 = pn_malloc_array(NC, sizeof *y2);
+    pn_real *xh2 = pn_malloc_array(NC, sizeof *xh2), *y3 = pn_malloc_array(NC, sizeof *y3);
+    pn_real *rs1 = pn_malloc_array((size_t)N * G, sizeof *rs1);
+    pn_real *rs2 = pn_malloc_array((size_t)N * G, sizeof *rs2);
+    pn_real *d1 = pn_calloc(NC, sizeof *d1), *d2 = pn_calloc(NC, sizeof *d2);
+    pn_real *t1 = pn_calloc(NC, sizeof *t1);
+    uint8_t *k1 = pn_malloc(NC), *k2 = pn_malloc(NC);
+    pn_real gam[C], bet[C];
+    pn_rng r;
+    pn_rng_init(&r, 21);
+    for (long i = 0; i < NC; i++) {
+        x[i] = (pn_real)pn_rng_range(&r, -2, 3);
+        dy[i] = (pn_real)pn_rng_range(&r, -1, 1);
+    }
+    for (int c = 0; c < C; c++) {
+        gam[c] = (pn_real)pn_rng_range(&r, 0.5, 1.5);
+        bet[c] = (pn_real)pn_rng_range(&r, -0.5, 0.5);
+    }
+    for (int drop = 0; drop < 2; drop++) {
+        const double p = drop ? 0.5 : 0;
+        pn_rng ra, rb;
+        pn_rng_init(&ra, 9);
+        pn_rng_init(&rb, 9);
+        /* unfused: GN, ReLU, dropout; backward: dropout, ReLU, GN */
+        pn_groupnorm_forward(a1, xh1, rs1, x, gam, bet, N, C, G, 1e-5);
+        pn_relu_forward(a1, a1, NC);
+        pn_dropout_forward(y1, k1, a1, NC, p, drop ? &ra : NULL);
+        memset(t1, 0, (size_t)NC * sizeof *t1);
+        memset(d1, 0, (size_t)NC * sizeof *d1);
+        pn_real g1[C] = {0}, b1[C] = {0}, g2[C] = {0}, b2[C] = {0};
+        pn_dropout_backward(t1, dy, k1, NC, p);
+        memset(y3, 0, (size_t)NC * sizeof *y3);
+        pn_relu_backward(y3, t1, a1, NC);
+        pn_groupnorm_backward(d1, g1, b1, y3, xh1, rs1, gam, N, C, G);
+        /* fused, in place (x copied into xh2 first, as the decoder does) */
+        memcpy(xh2, x, (size_t)NC * sizeof *x);
+        pn_groupnorm_relu_forward(y2, xh2, rs2, xh2, gam, bet, drop ? k2 : NULL, p,
+                                  drop ? &rb : NULL, N, C, G, 1e-5);
+        pn_groupnorm_relu_output(y3, xh2, gam, bet, drop ? k2 : NULL, p, N, C);
+        memcpy(d2, dy, (size_t)NC * sizeof *dy);   /* dx may alias dy */
+        pn_groupnorm_relu_backward(d2, g2, b2, d2, xh2, rs2, gam, bet, drop ? k2 : NULL, p, N, C,
+                                   G);
+        double ey = 0, er = 0, ex = 0, eg = 0, sx = 0, sg = 0;
+        for (long i = 0; i < NC; i++) {
+            ey = fmax(ey, fabs((double)y1[i] - y2[i]));
+            er = fmax(er, fabs((double)y2[i] - y3[i]));
+            ex = fmax(ex, fabs((double)d1[i] - d2[i]));
+            sx = fmax(sx, fabs((double)d1[i]));
+        }
+        for (int c = 0; c < C; c++) {
+            eg = fmax(eg, fmax(fabs((double)g1[c] - g2[c]), fabs((double)b1[c] - b2[c])));
+            sg = fmax(sg, fmax(fabs((double)g1[c]), fabs((double)b1[c])));
+        }
+        CHECK(t, !drop || memcmp(k1, k2, (size_t)NC) == 0, "dropout masks differ");
+        CHECK(t, ey <= 1e-5, "dropout %d: fused forward differs by %g", drop, ey);
+        CHECK(t, er == 0, "dropout %d: rebuilt output differs from the forward's by %g", drop, er);
+        CHECK(t, ex <= 1e-5 * sx, "dropout %d: fused dx differs by %g (scale %g)", drop, ex, sx);
+        CHECK(t, eg <= 1e-4 * sg, "dropout %d: fused dgamma/dbeta differ by %g (scale %g)", drop, eg,
+              sg);
+        CHECK(t, sx > 0 && sg > 0, "degenerate case: zero gradients");
+    }
+    pn_free(x); pn_free(dy); pn_free(y1); pn_free(xh1); pn_free(a1); pn_free(y2); pn_free(xh2);
+    pn_free(y3); pn_free(rs1); pn_free(rs2); pn_free(d1); pn_free(d2); pn_free(t1); pn_free(k1);
     pn_free(k2);
 }
 

@@ -6,6 +6,7 @@
  */
 #include "model/model.h"
 #include "nn/act.h"
+#include "nn/gemm.h"
 #include "nn/groupnorm.h"
 #include "nn/linear.h"
 
@@ -168,11 +169,10 @@ void pn_model_ws_free(pn_model_ws *ws) {
     pn_diffnet_ws_free(&ws->wsDX);
     pn_diffnet_ws_free(&ws->wsDY);
     pn_free(ws->f); pn_free(ws->df); pn_free(ws->zX); pn_free(ws->zY); pn_free(ws->dz);
-    pn_free(ws->dzX); pn_free(ws->field); pn_free(ws->dfield);
-    for (int i = 0; i < PN_MODEL_MAX_DEC; i++) {
-        pn_free(ws->lin[i]); pn_free(ws->xhat[i]); pn_free(ws->rstd[i]); pn_free(ws->act[i]);
-    }
-    pn_free(ws->ga); pn_free(ws->gb); pn_free(ws->J); pn_free(ws->dJ); pn_free(ws->U);
+    pn_free(ws->dzX); pn_free(ws->field); pn_free(ws->P0); pn_free(ws->dP0); pn_free(ws->o9);
+    pn_free(ws->zw); pn_free(ws->cs);
+    for (int i = 0; i < PN_MODEL_MAX_DEC; i++) { pn_free(ws->xhat[i]); pn_free(ws->rstd[i]); }
+    pn_free(ws->ga); pn_free(ws->gb); pn_free(ws->gc); pn_free(ws->J); pn_free(ws->dJ); pn_free(ws->U);
     pn_free(ws->dU); pn_free(ws->Yc); pn_free(ws->cacc); pn_free(ws->active);
     memset(ws, 0, sizeof *ws);
 }
@@ -180,6 +180,8 @@ void pn_model_ws_free(pn_model_ws *ws) {
 static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_mesh *src) {
     pn_status s;
     const pn_nn_ops *o = &src->nn;
+    ws->wsDX.scratch_from = &ws->wsF;   /* the three networks run one after the other */
+    ws->wsDY.scratch_from = &ws->wsF;
     if ((s = pn_diffnet_ws_reserve(&ws->wsF, &M->enc, o->nv, o->nf, o->K)) != PN_OK) return s;
     if ((s = pn_diffnet_ws_reserve(&ws->wsDX, &M->enc_def, o->nv, o->nf, o->K)) != PN_OK) return s;
     if (ws->f && o->nv <= ws->nv_cap && o->nf <= ws->nf_cap) return PN_OK;
@@ -191,21 +193,20 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
     pn_model_ws_free(ws);
     ws->wsF = keepF; ws->wsDX = keepX; ws->wsDY = keepY;
     const int l = M->cfg.latent, w = M->cfg.dec_width > 9 ? M->cfg.dec_width : 9;
-    const int G = M->cfg.dec_groups;
+    const int G = M->cfg.dec_groups, W1 = M->dims[1];
     const size_t R = sizeof(pn_real), D = sizeof(double);
     int ok = 1;
 #define GET(ptr, n, sz) ok &= ((ptr) = pn_malloc_array((size_t)(n), (sz))) != NULL
     GET(ws->f, (long)nf * l, R); GET(ws->df, (long)nf * l, R);
     GET(ws->zX, l, R); GET(ws->zY, l, R); GET(ws->dz, l, R); GET(ws->dzX, l, R);
-    GET(ws->field, (long)nf * 2 * l, R); GET(ws->dfield, (long)nf * 2 * l, R);
-    for (int i = 0; i < M->n_lin; i++) {
-        GET(ws->lin[i], (long)nf * M->dims[i + 1], R);
-        if (i == M->n_lin - 1) break;
+    GET(ws->field, (long)nf * l, R);
+    GET(ws->P0, (long)nf * W1, R); GET(ws->dP0, (long)nf * W1, R); GET(ws->o9, (long)nf * 9, R);
+    GET(ws->zw, W1, R); GET(ws->cs, W1, D);
+    for (int i = 0; i < M->n_lin - 1; i++) {
         GET(ws->xhat[i], (long)nf * M->dims[i + 1], R);
         GET(ws->rstd[i], (long)nf * G, R);
-        GET(ws->act[i], (long)nf * M->dims[i + 1], R);
     }
-    GET(ws->ga, (long)nf * w, R); GET(ws->gb, (long)nf * w, R);
+    GET(ws->ga, (long)nf * w, R); GET(ws->gb, (long)nf * w, R); GET(ws->gc, (long)nf * w, R);
     GET(ws->J, (long)nf * 9, D); GET(ws->dJ, (long)nf * 9, D);
     GET(ws->U, (long)nv * 3, D); GET(ws->dU, (long)nv * 3, D); GET(ws->Yc, (long)nv * 3, D);
     GET(ws->cacc, (long)nv * 6, D);   /* also the anchor sums (6 ncomp <= 6 nv) */
@@ -222,45 +223,71 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
 
 /* ---- decoder -------------------------------------------------------------------------------- */
 
-/* lin[n_lin-1] (nf x 9) = D(field);  J = I + that (double). */
-static void decoder_forward(const pn_model *M, pn_model_ws *ws, int nf) {
+/* The first layer splits over field = [f_t, Z_t]: lin0_t = (f_t W0f^T + b0) + Z_t W0z^T with
+ * W0f = W0[:, :l], W0z = W0[:, l:].  P0 = f W0f^T + b0 depends on the source only (computed once
+ * per step, or once per source for inference); a training target's code z is the same on every
+ * face, so its part is one vector z W0z^T added to every row.  The decoder's backward is then
+ * summed over the targets on the f side (dP0) and reduced to column sums on the z side. */
+
+/* P (nf x W1, written) = f W0f^T + b0. */
+static void decoder_first_source(const pn_model *M, const pn_real *f, int nf, pn_real *P) {
     const pn_real *th = M->P.data;
-    const pn_real *in = ws->field;
-    for (int i = 0; i < M->n_lin; i++) {
-        int a = M->dims[i], b = M->dims[i + 1];
-        pn_linear_forward(ws->lin[i], in, th + M->dec_w[i], th + M->dec_b[i], nf, a, b);
-        if (i == M->n_lin - 1) break;
-        pn_groupnorm_forward(ws->act[i], ws->xhat[i], ws->rstd[i], ws->lin[i], th + M->gn_w[i],
-                             th + M->gn_b[i], nf, b, M->cfg.dec_groups, GN_EPS);
-        pn_relu_forward(ws->act[i], ws->act[i], (long)nf * b);
-        in = ws->act[i];
-    }
-    const pn_real *o = ws->lin[M->n_lin - 1];
-    for (long k = 0; k < 9L * nf; k++) ws->J[k] = (double)o[k] + ((k % 9) % 4 == 0 ? 1.0 : 0.0);
+    const int l = M->cfg.latent, W1 = M->dims[1];
+    for (int t = 0; t < nf; t++) memcpy(P + (long)t * W1, th + M->dec_b[0], (size_t)W1 * sizeof *P);
+    pn_nn_gemm(0, 1, nf, W1, l, 1, f, l, th + M->dec_w[0], 2 * l, 1, P, W1);
 }
 
-/* Accumulates the decoder's parameter gradients and writes dfield (nf x 2l) from do = dJ. */
-static void decoder_backward(pn_model *M, pn_model_ws *ws, int nf) {
+/* zw (W1, written) = W0z z. */
+static void decoder_first_code(const pn_model *M, const pn_real *z, pn_real *zw) {
+    const pn_real *W0 = M->P.data + M->dec_w[0];
+    const int l = M->cfg.latent, W1 = M->dims[1];
+    for (int o = 0; o < W1; o++) {
+        double acc = 0;
+        for (int c = 0; c < l; c++) acc += (double)W0[(long)o * 2 * l + l + c] * z[c];
+        zw[o] = (pn_real)acc;
+    }
+}
+
+/* Given lin0 in xhat[0] (n x W1, pre-GroupNorm): the rest of the decoder, J = I + D(field)
+ * (n x 9, double).  Hidden layers: fused GroupNorm + ReLU (xhat normalised in place; the ReLU
+ * output, the next layer's input, is transient and rebuilt by the backward). */
+static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n) {
+    const pn_real *th = M->P.data;
+    pn_real *bufs[2] = {ws->ga, ws->gb};
+    for (int i = 0; i < M->n_lin - 1; i++) {
+        const int a = M->dims[i + 1], b = M->dims[i + 2];
+        pn_real *act = bufs[i & 1];
+        pn_groupnorm_relu_forward(act, ws->xhat[i], ws->rstd[i], ws->xhat[i], th + M->gn_w[i],
+                                  th + M->gn_b[i], NULL, 0, NULL, n, a, M->cfg.dec_groups, GN_EPS);
+        pn_real *out = i + 1 == M->n_lin - 1 ? ws->o9 : ws->xhat[i + 1];
+        pn_linear_forward(out, act, th + M->dec_w[i + 1], th + M->dec_b[i + 1], n, a, b);
+    }
+    const pn_real *o = ws->o9;
+    double *J = ws->J;
+#pragma omp parallel for schedule(static) if (n > 8192)
+    for (long k = 0; k < 9L * n; k++) J[k] = (double)o[k] + ((k % 9) % 4 == 0 ? 1.0 : 0.0);
+}
+
+/* From dJ (n x 9): accumulates the gradients of decoder layers 1 .. n_lin-1 and of the GroupNorms,
+ * and returns d lin0 (n x W1, in a scratch buffer of ws) for the first layer's split backward. */
+static pn_real *decoder_backward(pn_model *M, pn_model_ws *ws, int n) {
     const pn_real *th = M->P.data;
     pn_real *g = M->P.grad;
-    pn_real *cur = ws->ga, *other = ws->gb;
-    for (long k = 0; k < 9L * nf; k++) cur[k] = (pn_real)ws->dJ[k];    /* J = I + o */
-    for (int i = M->n_lin - 1; i >= 0; i--) {
-        int a = M->dims[i], b = M->dims[i + 1];
-        const pn_real *in = i == 0 ? ws->field : ws->act[i - 1];
-        pn_real *dst = i == 0 ? ws->dfield : other;
-        memset(dst, 0, (size_t)nf * a * sizeof *dst);
-        pn_linear_backward(dst, g + M->dec_w[i], g + M->dec_b[i], cur, in, th + M->dec_w[i],
-                           nf, a, b);                                   /* lin_i = in W^T + b */
-        if (i == 0) break;
-        memset(cur, 0, (size_t)nf * a * sizeof *cur);
-        pn_relu_backward(cur, dst, ws->act[i - 1], (long)nf * a);       /* act = relu(gn) */
-        memset(dst, 0, (size_t)nf * a * sizeof *dst);
-        pn_groupnorm_backward(dst, g + M->gn_w[i - 1], g + M->gn_b[i - 1], cur, ws->xhat[i - 1],
-                              ws->rstd[i - 1], th + M->gn_w[i - 1], nf, a,
-                              M->cfg.dec_groups);                       /* gn = GN(lin_{i-1}) */
-        pn_real *t = cur; cur = dst; other = t;
+    pn_real *cur = ws->ga, *other = ws->gb, *act = ws->gc;
+    for (long k = 0; k < 9L * n; k++) cur[k] = (pn_real)ws->dJ[k];     /* J = I + o */
+    for (int i = M->n_lin - 1; i >= 1; i--) {
+        const int a = M->dims[i], b = M->dims[i + 1];
+        pn_groupnorm_relu_output(act, ws->xhat[i - 1], th + M->gn_w[i - 1], th + M->gn_b[i - 1],
+                                 NULL, 0, n, a);                        /* act_{i-1}, rebuilt */
+        pn_linear_backward(NULL, g + M->dec_w[i], g + M->dec_b[i], cur, act, NULL, n, a, b);
+        pn_nn_gemm(0, 0, n, a, b, 1, cur, b, th + M->dec_w[i], a, 0, other, a); /* d act */
+        pn_groupnorm_relu_backward(other, g + M->gn_w[i - 1], g + M->gn_b[i - 1], other,
+                                   ws->xhat[i - 1], ws->rstd[i - 1], th + M->gn_w[i - 1],
+                                   th + M->gn_b[i - 1], NULL, 0, n, a,
+                                   M->cfg.dec_groups);                  /* act = relu(GN(lin)) */
+        pn_real *t = cur; cur = other; other = t;
     }
+    return cur;
 }
 
 /* ---- losses --------------------------------------------------------------------------------- */
@@ -332,7 +359,8 @@ pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh 
     pn_real *th = M->P.data;
     pn_diffnet_forward(&M->enc, th, &ws->wsF, src->x, &src->nn, rng, ws->f);       /* f = F(X) */
     pn_diffnet_forward(&M->enc_def, th, &ws->wsDX, src->x, &src->nn, rng, ws->zX); /* zX */
-    memset(ws->df, 0, (size_t)nf * l * sizeof *ws->df);
+    decoder_first_source(M, ws->f, nf, ws->P0);                  /* P0 = f W0f^T + b0 */
+    memset(ws->dP0, 0, (size_t)nf * M->dims[1] * sizeof *ws->dP0);
     memset(ws->dzX, 0, (size_t)l * sizeof *ws->dzX);
     ws->src = src;
     ws->B = B;
@@ -357,10 +385,12 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
     if ((s = pn_diffnet_ws_reserve(&ws->wsDY, &M->enc_def, Y->nn.nv, Y->nn.nf, Y->nn.K)))
         return s;
     pn_diffnet_forward(&M->enc_def, th, &ws->wsDY, Y->x, &Y->nn, rng, ws->zY);      /* zY */
-    for (int t = 0; t < nf; t++) {                                      /* field = [f_t, zY - zX] */
-        memcpy(ws->field + (long)t * 2 * l, ws->f + (long)t * l, (size_t)l * sizeof(pn_real));
-        for (int c = 0; c < l; c++) ws->field[(long)t * 2 * l + l + c] = ws->zY[c] - ws->zX[c];
-    }
+    const int W1 = M->dims[1];
+    for (int c = 0; c < l; c++) ws->zY[c] -= ws->zX[c];                /* zY now holds z */
+    decoder_first_code(M, ws->zY, ws->zw);                              /* zw = W0z z */
+    for (int t = 0; t < nf; t++)                          /* lin0 = P0 + zw (field = [f_t, z]) */
+        for (int o = 0; o < W1; o++)
+            ws->xhat[0][(long)t * W1 + o] = ws->P0[(long)t * W1 + o] + ws->zw[o];
     decoder_forward(M, ws, nf);                                         /* J = I + D(field) */
     if ((s = pn_poisson_solve(P, ws->J, ws->U, 1)) != PN_OK) {          /* U = Poisson(J) */
         pn_error_prefix("target %d: ", b);
@@ -393,14 +423,28 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
         pn_error_prefix("target %d: ", b);
         return s;
     }
-    decoder_backward(M, ws, nf);                                        /* dfield, d decoder */
-    memset(ws->dz, 0, (size_t)l * sizeof *ws->dz);
+    const pn_real *dlin0 = decoder_backward(M, ws, nf);                 /* d decoder */
+    /* lin0 = P0 + 1 (W0z z)^T: dP0 += dlin0 (f side, summed over targets, see step_end);
+     * cs = column sums; dW0z += cs z^T; dz = W0z^T cs */
+    double *csd = ws->cs;
+    memset(csd, 0, (size_t)W1 * sizeof *csd);
     for (int t = 0; t < nf; t++) {
-        const pn_real *d = ws->dfield + (long)t * 2 * l;
-        for (int c = 0; c < l; c++) {
-            ws->df[(long)t * l + c] += d[c];                            /* f_t is shared */
-            ws->dz[c] += d[l + c];                                      /* z is on every face */
+        const pn_real *d = dlin0 + (long)t * W1;
+        pn_real *acc = ws->dP0 + (long)t * W1;
+        for (int o = 0; o < W1; o++) {
+            acc[o] += d[o];
+            csd[o] += d[o];
         }
+    }
+    pn_real *gW0 = g + M->dec_w[0];
+    const pn_real *W0 = th + M->dec_w[0];
+    for (int o = 0; o < W1; o++) {
+        for (int c = 0; c < l; c++) gW0[(long)o * 2 * l + l + c] += (pn_real)(csd[o] * ws->zY[c]);
+    }
+    for (int c = 0; c < l; c++) {
+        double acc = 0;
+        for (int o = 0; o < W1; o++) acc += (double)W0[(long)o * 2 * l + l + c] * csd[o];
+        ws->dz[c] = (pn_real)acc;                                       /* z is on every face */
     }
     for (int c = 0; c < l; c++) ws->dzX[c] -= ws->dz[c];               /* z = zY - zX */
     pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDY, ws->dz, &Y->nn, NULL);
@@ -427,6 +471,11 @@ pn_status pn_model_step_end(pn_model *M, pn_model_ws *ws) {
     const pn_model_mesh *src = ws->src;
     PN_ASSERT(src && ws->done == ws->B);
     pn_real *th = M->P.data, *g = M->P.grad;
+    const int nf = src->nn.nf, l = M->cfg.latent, W1 = M->dims[1];
+    /* P0 = f W0f^T + b0 with dP0 = sum over the targets of d lin0 */
+    pn_nn_gemm(1, 0, W1, l, nf, 1, ws->dP0, W1, ws->f, l, 1, g + M->dec_w[0], 2 * l); /* dW0f */
+    pn_linear_backward(NULL, NULL, g + M->dec_b[0], ws->dP0, NULL, NULL, nf, l, W1);   /* db0 */
+    pn_nn_gemm(0, 0, nf, l, W1, 1, ws->dP0, W1, th + M->dec_w[0], 2 * l, 0, ws->df, l); /* df */
     pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDX, ws->dzX, &src->nn, NULL);
     pn_diffnet_backward(&M->enc, th, g, &ws->wsF, ws->df, &src->nn, NULL);
     ws->src = NULL;
@@ -478,6 +527,7 @@ void pn_model_source_free(pn_model_source *s) {
     pn_free(s->f);
     pn_free(s->zX);
     pn_free(s->J0);
+    pn_free(s->P0);
     memset(s, 0, sizeof *s);
 }
 
@@ -492,18 +542,18 @@ pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_me
     out->f = pn_malloc_array((size_t)nf * l, sizeof *out->f);
     out->zX = pn_malloc_array((size_t)l, sizeof *out->zX);
     out->J0 = pn_malloc_array((size_t)nf * 9, sizeof *out->J0);
-    if (!out->f || !out->zX || !out->J0) { pn_model_source_free(out); return PN_ERR_NOMEM; }
+    out->W = M->dims[1];
+    out->P0 = pn_malloc_array((size_t)nf * out->W, sizeof *out->P0);
+    if (!out->f || !out->zX || !out->J0 || !out->P0) { pn_model_source_free(out); return PN_ERR_NOMEM; }
     pn_diffnet_forward(&M->enc, M->P.data, &ws->wsF, src->x, &src->nn, NULL, out->f);
     pn_diffnet_forward(&M->enc_def, M->P.data, &ws->wsDX, src->x, &src->nn, NULL, out->zX);
     if (!all_finite(out->f, (long)nf * l) || !all_finite(out->zX, l)) {
         pn_model_source_free(out);
         return PN_FAIL(PN_ERR_NUMERIC, "model: non-finite source encoding");
     }
-    for (int t = 0; t < nf; t++) {                                      /* J0 = I + D(f, 0) */
-        memcpy(ws->field + (long)t * 2 * l, out->f + (long)t * l, (size_t)l * sizeof(pn_real));
-        memset(ws->field + (long)t * 2 * l + l, 0, (size_t)l * sizeof(pn_real));
-    }
-    decoder_forward(M, ws, nf);
+    decoder_first_source(M, out->f, nf, out->P0);                      /* P0 = f W0f^T + b0 */
+    memcpy(ws->xhat[0], out->P0, (size_t)nf * out->W * sizeof *out->P0);
+    decoder_forward(M, ws, nf);                                         /* J0 = I + D(f, 0) */
     memcpy(out->J0, ws->J, 9L * nf * sizeof *out->J0);
     return PN_OK;
 }
@@ -526,20 +576,25 @@ pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src
     if ((st = ws_reserve(ws, M, src)) != PN_OK) return st;
     const int nv = src->nn.nv, nf = src->nn.nf, l = s->l;
     PN_ASSERT(s->nf == nf);
-    /* the decoder on the faces with a non-zero code only (gathered in order), J0 elsewhere */
+    /* the decoder on the faces with a non-zero code only (gathered in order), J0 elsewhere:
+     * lin0 = P0_t + Z_t W0z^T on those faces */
+    PN_ASSERT(s->P0 && s->W == M->dims[1]);
+    const int W1 = s->W;
     int *act = ws->active, na = 0;
     for (int t = 0; t < nf; t++) {
         const pn_real *z = Z + (long)t * l;
         int nz = !s->J0;
         for (int c = 0; c < l && !nz; c++) nz = z[c] != 0;
         if (!nz) continue;
-        memcpy(ws->field + (long)na * 2 * l, s->f + (long)t * l, (size_t)l * sizeof(pn_real));
-        memcpy(ws->field + (long)na * 2 * l + l, z, (size_t)l * sizeof(pn_real));
+        memcpy(ws->field + (long)na * l, z, (size_t)l * sizeof(pn_real));
+        memcpy(ws->xhat[0] + (long)na * W1, s->P0 + (long)t * W1, (size_t)W1 * sizeof(pn_real));
         act[na++] = t;
     }
     double *J = ws->dJ;   /* the full field of Jacobians (dJ is free outside training) */
     if (s->J0) memcpy(J, s->J0, 9L * nf * sizeof *J);
     if (na > 0) {
+        pn_nn_gemm(0, 1, na, W1, l, 1, ws->field, l, M->P.data + M->dec_w[0] + l, 2 * l, 1,
+                   ws->xhat[0], W1);
         decoder_forward(M, ws, na);
         for (int q = 0; q < na; q++) memcpy(J + 9L * act[q], ws->J + 9L * q, 9 * sizeof *J);
     }

@@ -99,16 +99,22 @@ void pn_model_mesh_free(pn_model_mesh *mm);
  * flipped vectors. */
 int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src);
 
-/* Workspace for one source mesh size; grows as needed.  Zero it before first use. */
+/* Workspace for one source mesh size; grows as needed.  Zero it before first use.  The decoder
+ * keeps, per hidden layer, only the normalised xhat (and rstd): its ReLU output is rebuilt by the
+ * backward.  Its first layer is split into the source part P0 = f W0f^T + b0 (once per step) and
+ * the code part (one vector per target), see model.c. */
 typedef struct pn_model_ws {
-    pn_diffnet_ws wsF, wsDX, wsDY;
+    pn_diffnet_ws wsF, wsDX, wsDY;   /* wsDX, wsDY borrow wsF's scratch */
     int      nv_cap, nf_cap;
     pn_real *f, *df;                 /* nf x l */
-    pn_real *zX, *zY, *dz, *dzX;     /* r each */
-    pn_real *field, *dfield;         /* nf x (l + r) */
-    pn_real *lin[PN_MODEL_MAX_DEC];  /* nf x dims[i+1]: linear outputs (pre-GroupNorm) */
-    pn_real *xhat[PN_MODEL_MAX_DEC], *rstd[PN_MODEL_MAX_DEC], *act[PN_MODEL_MAX_DEC];
-    pn_real *ga, *gb;                /* nf x max width: backward scratch */
+    pn_real *zX, *zY, *dz, *dzX;     /* r each (zY holds the code z = zY - zX after the forward) */
+    pn_real *field;                  /* nf x r: gathered per-face codes (decode) */
+    pn_real *P0, *dP0;               /* nf x W: decoder layer 0 on f (+ bias); sum of its grads */
+    pn_real *zw;                     /* W: W0z z */
+    double  *cs;                     /* W: column sums of d lin0 */
+    pn_real *xhat[PN_MODEL_MAX_DEC], *rstd[PN_MODEL_MAX_DEC];   /* nf x W, nf x G per hidden */
+    pn_real *o9;                     /* nf x 9: last linear output */
+    pn_real *ga, *gb, *gc;           /* nf x max width: forward / backward scratch */
     double  *J, *dJ;                 /* nf x 9 */
     double  *U, *dU, *Yc;            /* nv x 3 */
     double  *cacc;                   /* 6 nv: per-component sums (Yc doubles as 2 ncomp) */
@@ -159,10 +165,11 @@ void pn_model_identity_losses(const pn_model *M, const pn_model_mesh *src,
  * faces whose code is not zero and takes J0 elsewhere, so a partial edit costs in proportion to
  * its mask. */
 typedef struct pn_model_source {
-    int      nf, l, r;
+    int      nf, l, r, W;
     pn_real *f;
     pn_real *zX;
     double  *J0;
+    pn_real *P0;    /* nf x W: the decoder's first layer on f, f W0[:, :l]^T + b0 (cached) */
 } pn_model_source;
 pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                                  pn_model_source *out);

@@ -3,8 +3,14 @@
  * Shape legend: n rows, C channels, G groups, Cg = C / G.  Sums are accumulated in double.
  */
 #include "nn/groupnorm.h"
+#include "nn/act.h"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 #include <math.h>
+#include <string.h>
 
 void pn_groupnorm_forward(pn_real *y, pn_real *xhat, pn_real *rstd, const pn_real *x,
                           const pn_real *gamma, const pn_real *beta, int n, int C, int G,
@@ -62,4 +68,123 @@ void pn_groupnorm_backward(pn_real *dx, pn_real *dgamma, pn_real *dbeta, const p
             }
         }
     }
+}
+
+/* ---- fused GroupNorm + ReLU + dropout -------------------------------------------------------- */
+
+void pn_groupnorm_relu_forward(pn_real *y, pn_real *xhat, pn_real *rstd, const pn_real *x,
+                               const pn_real *gamma, const pn_real *beta, uint8_t *keep, double p,
+                               pn_rng *rng, int n, int C, int G, double eps) {
+    PN_ASSERT(G > 0 && C % G == 0);
+    const int Cg = C / G;
+    const int drop = rng && p > 0;
+    if (drop) pn_dropout_mask(keep, (long)n * C, p, rng); /* serial: one stream */
+    const pn_real scale = drop ? (pn_real)(1.0 / (1.0 - p)) : 1;
+#pragma omp parallel for schedule(static) if ((long)n * C > 65536)
+    for (int i = 0; i < n; i++) {
+        for (int g = 0; g < G; g++) {
+            const long o = (long)i * C + (long)g * Cg;
+            double mu = 0, var = 0;
+            for (int c = 0; c < Cg; c++) mu += x[o + c];
+            mu /= Cg;
+            for (int c = 0; c < Cg; c++) {
+                double d = x[o + c] - mu;
+                var += d * d;
+            }
+            var /= Cg;
+            const double r = 1.0 / sqrt(var + eps);
+            rstd[(long)i * G + g] = (pn_real)r;
+            for (int c = 0; c < Cg; c++) {
+                const int ch = g * Cg + c;
+                const pn_real xh = (pn_real)((x[o + c] - mu) * r);
+                const pn_real a = gamma[ch] * xh + beta[ch];
+                xhat[o + c] = xh;
+                y[o + c] = a > 0 && (!drop || keep[o + c]) ? a * scale : 0;
+            }
+        }
+    }
+}
+
+void pn_groupnorm_relu_output(pn_real *y, const pn_real *xhat, const pn_real *gamma,
+                              const pn_real *beta, const uint8_t *keep, double p, int n, int C) {
+    const pn_real scale = keep ? (pn_real)(1.0 / (1.0 - p)) : 1;
+#pragma omp parallel for schedule(static) if ((long)n * C > 65536)
+    for (int i = 0; i < n; i++) {
+        const long o = (long)i * C;
+#pragma omp simd
+        for (int c = 0; c < C; c++) {
+            const pn_real a = gamma[c] * xhat[o + c] + beta[c];
+            y[o + c] = a > 0 && (!keep || keep[o + c]) ? a * scale : 0;
+        }
+    }
+}
+
+void pn_groupnorm_relu_backward(pn_real *dx, pn_real *dgamma, pn_real *dbeta, const pn_real *dy,
+                                const pn_real *xhat, const pn_real *rstd, const pn_real *gamma,
+                                const pn_real *beta, const uint8_t *keep, double p, int n, int C,
+                                int G) {
+    const int Cg = C / G;
+    const pn_real scale = keep ? (pn_real)(1.0 / (1.0 - p)) : 1;
+    /* per-thread partial sums of dgamma, dbeta, added in thread order (deterministic for a given
+     * thread count) */
+    int nth = 1;
+#ifdef _OPENMP
+    if ((long)n * C > 65536) nth = omp_get_max_threads();
+#endif
+    if (nth > 16) nth = 16;
+    double part[16 * 2 * 256];
+    const int use_part = C <= 256;
+    if (use_part) memset(part, 0, sizeof(double) * 2 * (size_t)C * (size_t)nth);
+#pragma omp parallel num_threads(nth) if (nth > 1)
+    {
+        int tid = 0;
+#ifdef _OPENMP
+        tid = omp_get_thread_num();
+#endif
+        double *pg = part + (long)tid * 2 * C, *pb = pg + C;
+#pragma omp for schedule(static)
+        for (int i = 0; i < n; i++) {
+            const long o = (long)i * C;
+            pn_real gl[256]; /* dy through dropout and ReLU (C <= 256 on this path) */
+            pn_real *gh = use_part ? gl : NULL;
+            for (int g = 0; g < G; g++) {
+                const int c0 = g * Cg;
+                double m1 = 0, m2 = 0; /* mean(gh gamma), mean(gh gamma xhat) */
+                for (int c = c0; c < c0 + Cg; c++) {
+                    const pn_real a = gamma[c] * xhat[o + c] + beta[c];
+                    const pn_real d =
+                        a > 0 && (!keep || keep[o + c]) ? dy[o + c] * scale : 0; /* d gn */
+                    if (gh) {
+                        gh[c] = d;
+                        pg[c] += (double)d * xhat[o + c];
+                        pb[c] += d;
+                    } else {
+#pragma omp critical(pn_gn_relu_params)
+                        {
+                            if (dgamma) dgamma[c] += d * xhat[o + c];
+                            if (dbeta) dbeta[c] += d;
+                        }
+                    }
+                    const double q = (double)d * gamma[c];
+                    m1 += q;
+                    m2 += q * xhat[o + c];
+                }
+                m1 /= Cg;
+                m2 /= Cg;
+                const double r = rstd[(long)i * G + g];
+                for (int c = c0; c < c0 + Cg; c++) {
+                    const pn_real a = gamma[c] * xhat[o + c] + beta[c];
+                    const pn_real d = gh ? gh[c]
+                                         : a > 0 && (!keep || keep[o + c]) ? dy[o + c] * scale : 0;
+                    dx[o + c] = (pn_real)(r * ((double)d * gamma[c] - m1 - xhat[o + c] * m2));
+                }
+            }
+        }
+    }
+    if (use_part)
+        for (int t = 0; t < nth; t++)
+            for (int c = 0; c < C; c++) {
+                if (dgamma) dgamma[c] += (pn_real)part[(long)t * 2 * C + c];
+                if (dbeta) dbeta[c] += (pn_real)part[(long)t * 2 * C + C + c];
+            }
 }
