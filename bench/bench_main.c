@@ -80,7 +80,8 @@ int main(int argc, char **argv) {
     qsort(reg, (size_t)nreg, sizeof *reg, cmp_entry);
     int failed = 0;
     for (int i = 0; i < nreg; i++) {
-        int match = argc < 2;
+        /* "solo_" benchmarks run only when named (a process of their own: peak RSS) */
+        int match = argc < 2 && strncmp(reg[i].name, "solo_", 5) != 0;
         for (int p = 1; p < argc && !match; p++)
             match = !strncmp(reg[i].name, argv[p], strlen(argv[p]));
         if (!match) continue;

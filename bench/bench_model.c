@@ -1,12 +1,39 @@
 /* bench/bench_model.c — one training step (batch 1 and batch 8 targets of one subject) and one
  * inference from a cached source (encode the new pose + decode), with the paper's configuration,
- * on mh_hand (800 v) and mh_body (2000 v).  bench/torch_model.py measures the same in PyTorch. */
+ * on mh_hand (800 v) and mh_body (2000 v); and the batch-1 step with its peak RSS on mh_body
+ * subdivided once at edge midpoints (7994 v, "solo_model_body8k": run in a process of its own so
+ * that its peak RSS is its own).  bench/torch_model.py measures the same in PyTorch.
+ * Every median is over >= 5 repetitions.  The OpenBLAS kernel in use is printed first. */
 #include "bench_util.h"
 #include "geom/operators.h"
+#include "geom/primitives.h"
 #include "model/model.h"
 
+#include <cblas.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+
+static void print_blas(void) {
+    static int done;
+    if (done++) return;
+    const int par = openblas_get_parallel();
+    printf("  openblas: core %s, %d threads, %s build (OPENBLAS_CORETYPE=%s)\n",
+           openblas_get_corename(), openblas_get_num_threads(),
+           par == 2 ? "OpenMP" : par == 1 ? "pthread" : "sequential",
+           getenv("OPENBLAS_CORETYPE") ? getenv("OPENBLAS_CORETYPE") : "(unset)");
+}
+
+/* mesh read from `rel` in the shared data, subdivided `subdiv` (0 or 1) times */
+static pn_status read_mesh(pn_mesh *m, const char *path, int subdiv) {
+    if (!subdiv) return pn_mesh_read(m, path);
+    pn_mesh c;
+    pn_status s = pn_mesh_read(&c, path);
+    if (s != PN_OK) return s;
+    s = pn_subdivide_midpoint(m, &c);
+    pn_mesh_free(&c);
+    return s;
+}
 
 typedef struct {
     pn_model       M;
@@ -59,8 +86,9 @@ static void bm_free(bm *b) {
 }
 
 static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const char *const *poses,
-                    const char *key) {
+                    const char *key, int subdiv) {
     static bm b;
+    print_blas();
     memset(&b, 0, sizeof b);
     char path[4096];
     const char *root = pn_bench_shared_data(tmpl);
@@ -76,16 +104,17 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
             for (long k = 0; k < b.M.P.t[i].numel; k++)
                 b.M.P.data[b.M.P.t[i].offset + k] += 1e-3f * (float)((k * 7919) % 13 - 6);
     snprintf(path, sizeof path, "%s", root);
-    if (pn_mesh_read(&b.X, path) != PN_OK || pn_operators_init(&b.oX, &b.X, &oo) != PN_OK ||
+    if (read_mesh(&b.X, path, subdiv) != PN_OK || pn_operators_init(&b.oX, &b.X, &oo) != PN_OK ||
         pn_model_mesh_init(&b.mX, &b.M, &b.X, &b.oX) != PN_OK) {
         pn_bench_fail(c, set);
         bm_free(&b);
         return;
     }
     oo.poisson = 0;
-    for (int i = 0; i < 8; i++) {
+    const int npose = subdiv ? 1 : 8;
+    for (int i = 0; i < npose; i++) {
         const char *p = pn_bench_shared_data(poses[i]);
-        if (!p || pn_mesh_read(&b.Y[i], p) != PN_OK || pn_operators_init(&b.oY[i], &b.Y[i], &oo) != PN_OK ||
+        if (!p || read_mesh(&b.Y[i], p, subdiv) != PN_OK || pn_operators_init(&b.oY[i], &b.Y[i], &oo) != PN_OK ||
             pn_model_mesh_init(&b.mY[i], &b.M, &b.Y[i], &b.oY[i]) != PN_OK) {
             pn_bench_fail(c, poses[i]);
             bm_free(&b);
@@ -95,6 +124,7 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
         b.tg[i] = &b.mY[i];
     }
     const int nv = b.X.nv, nf = b.X.nf, K = cfg.k_eig;
+    printf("    %d vertices, %d faces; peak RSS after the setup %.1f MiB\n", nv, nf, pn_bench_peak_rss_mib());
     const long nnzX = b.oX.gradX.nnz, nnzY = b.oY[0].gradX.nnz;
     /* FLOPs (reference-spec §9): three DiffusionNet passes forward and backward, the decoder
      * (2 x weights per face, x3 for forward + backward), the solves are negligible */
@@ -103,15 +133,16 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
     double enc = pn_diffnet_flops(&b.M.enc, nv, nf, K, nnzX, 0) + pn_diffnet_flops(&b.M.enc, nv, nf, K, nnzX, 1);
     double encd = pn_diffnet_flops(&b.M.enc_def, nv, nf, K, nnzY, 0) + pn_diffnet_flops(&b.M.enc_def, nv, nf, K, nnzY, 1);
     char k[96];
-    for (int B = 1; B <= 8; B *= 8) {
+    for (int B = 1; B <= npose; B *= 8) {
         b.B = B;
-        double ms = pn_bench_median_ms(step, &b, B == 1 ? 7 : 3);
+        double ms = pn_bench_median_ms(step, &b, B == 1 ? 7 : 5);
         if (b.s != PN_OK) { pn_bench_fail(c, "step"); break; }
         double gflop = (enc + encd + B * (encd + 3 * dec)) * 1e-9;
         snprintf(k, sizeof k, "model/train_step_b%d/%s", B, key);
         pn_bench_report(c, k, ms, gflop, pn_bench_peak_rss_mib());
         printf("    %.2f samples/s\n", B / (ms * 1e-3));
     }
+    if (subdiv) { bm_free(&b); return; }
     if (pn_model_encode_source(&b.M, &b.ws, &b.mX, &b.src) != PN_OK) { pn_bench_fail(c, "encode"); bm_free(&b); return; }
     b.Z = pn_malloc_array((size_t)nf * b.src.r, sizeof *b.Z);
     b.V = pn_malloc_array((size_t)nv * 3, sizeof *b.V);
@@ -130,12 +161,17 @@ PN_BENCH(model_hand) {
     static const char *poses[8] = {"mh_hand/poses/h01_fist.ply", "mh_hand/poses/h01_point.ply",
         "mh_hand/poses/h01_claw.ply", "mh_hand/poses/h01_hook.ply", "mh_hand/poses/h01_ok.ply",
         "mh_hand/poses/h01_rock.ply", "mh_hand/poses/h01_peace.ply", "mh_hand/poses/h01_three.ply"};
-    run_set(b, "hand", "mh_hand/templates/h01_rest.ply", poses, "hand800");
+    run_set(b, "hand", "mh_hand/templates/h01_rest.ply", poses, "hand800", 0);
 }
 
 PN_BENCH(model_body) {
     static const char *poses[8] = {"mh_body/poses/b01_tpose.ply", "mh_body/poses/b01_benchmark.ply",
         "mh_body/poses/b01_fight01.ply", "mh_body/poses/b01_fight02.ply", "mh_body/poses/b01_fly01.ply",
         "mh_body/poses/b01_gym01.ply", "mh_body/poses/b01_run01.ply", "mh_body/poses/b01_sit01.ply"};
-    run_set(b, "body", "mh_body/templates/b01_rest.ply", poses, "body2000");
+    run_set(b, "body", "mh_body/templates/b01_rest.ply", poses, "body2000", 0);
+}
+
+PN_BENCH(solo_model_body8k) {   /* mh_body subdivided once: 7994 vertices, batch 1 + peak RSS */
+    static const char *poses[1] = {"mh_body/poses/b01_benchmark.ply"};
+    run_set(b, "body8k", "mh_body/templates/b01_rest.ply", poses, "body7994", 1);
 }

@@ -116,7 +116,12 @@ long pn_diffnet_out_size(const pn_diffnet *net, int nv, int nf) {
 /* ---- workspace ------------------------------------------------------------------------------ */
 
 long pn_diffnet_scratch_size(int C, int nv, int K) {
-    return 12L * nv * C + (long)K * C;
+    return 13L * nv * C + (long)K * C;
+}
+
+/* The dropout mask bytes (nv C) in the scratch, after the block buffers and the chain gradients. */
+static uint8_t *scratch_keep(pn_real *scratch, long vc, int K, int C) {
+    return (uint8_t *)(scratch + 12 * vc + (long)K * C);
 }
 
 /* Assigns the workspace pointers from base (or only counts when base == NULL); returns the number
@@ -143,10 +148,7 @@ static long ws_layout(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, 
         TAKE(c->spec, 2L * K * C);
         TAKE(c->bre, vc);
         TAKE(c->bim, vc);
-        for (int j = 0; j < 2; j++) {
-            TAKE(c->mlp.drop[j], vc);
-            TAKEK(c->mlp.keep[j], vc);
-        }
+        for (int j = 0; j < 2; j++) TAKE(c->mlp.drop[j], vc); /* masks: re-drawn (mask_rng) */
     }
     TAKE(ws->yv, (long)nv * Co);
     TAKE(ws->yf, (long)nf * Co);
@@ -240,10 +242,7 @@ static void block_rebuild(pn_real *xd, pn_real *u, pn_real *v, pn_real *g,
 static void relu_dropout(pn_real *y, uint8_t *keep, long n, double p, pn_rng *rng) {
     if (!rng || p == 0) {
 #pragma omp parallel for simd schedule(static) if (n > 65536)
-        for (long i = 0; i < n; i++) {
-            y[i] = y[i] > 0 ? y[i] : 0;
-            keep[i] = 1;
-        }
+        for (long i = 0; i < n; i++) y[i] = y[i] > 0 ? y[i] : 0;
         return;
     }
     const pn_real scale = (pn_real)(1.0 / (1.0 - p));
@@ -253,12 +252,12 @@ static void relu_dropout(pn_real *y, uint8_t *keep, long n, double p, pn_rng *rn
 }
 
 /* d (n x C) = d * keep / (1 - p) * [drop > 0], in place: back through dropout and ReLU given
- * the dropout output drop (drop > 0 exactly where the ReLU passed and the unit was kept). */
-static void relu_dropout_backward(pn_real *d, const pn_real *drop, const uint8_t *keep, long n,
-                                  double p) {
+ * the dropout output drop (drop > 0 exactly where the ReLU passed and the unit was kept, so the
+ * mask itself is not needed: dropped units have drop = 0). */
+static void relu_dropout_backward(pn_real *d, const pn_real *drop, long n, double p) {
     const pn_real scale = (pn_real)(1.0 / (1.0 - p));
 #pragma omp parallel for simd schedule(static) if (n > 65536)
-    for (long i = 0; i < n; i++) d[i] = (keep[i] && drop[i] > 0) ? d[i] * scale : 0;
+    for (long i = 0; i < n; i++) d[i] = drop[i] > 0 ? d[i] * scale : 0;
 }
 
 void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_real *x_in,
@@ -282,9 +281,10 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
     for (int i = 0; i < nv; i++) memcpy(a0 + (long)i * C, theta + L->b[0], (size_t)C * sizeof *a0);
     for (int j = 0; j < 3; j++)
         pn_nn_gemm(0, 1, nv, C, C, 1, parts[j], C, W0 + (long)j * C, 3 * C, 1, a0, C);
-    relu_dropout(a0, c->mlp.keep[0], vc, c->mlp.p_used, rng);
+    uint8_t *keep = scratch_keep(scratch, vc, ops->K, C);
+    relu_dropout(a0, keep, vc, c->mlp.p_used, rng);
     pn_linear_forward(a1, a0, theta + L->W[1], theta + L->b[1], nv, C, C);
-    relu_dropout(a1, c->mlp.keep[1], vc, c->mlp.p_used, rng);
+    relu_dropout(a1, keep, vc, c->mlp.p_used, rng);
     pn_linear_forward(out, a1, theta + L->W[2], theta + L->b[2], nv, C, C);
 #pragma omp parallel for simd schedule(static) if (vc > 65536)
     for (long i = 0; i < vc; i++) out[i] += x_in[i]; /* + x_in */
@@ -306,10 +306,10 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
     /* out = a1 W2^T + b2 + x_in */
     pn_nn_gemm(0, 0, nv, C, C, 1, dout, C, theta + L->W[2], C, 0, d1, C); /* d a1 = dout W2 */
     pn_linear_backward(NULL, dtheta + L->W[2], dtheta + L->b[2], dout, a1, NULL, nv, C, C);
-    relu_dropout_backward(d1, a1, c->mlp.keep[1], vc, p);                /* a1 = drop(relu) */
+    relu_dropout_backward(d1, a1, vc, p);                                /* a1 = drop(relu) */
     pn_nn_gemm(0, 0, nv, C, C, 1, d1, C, theta + L->W[1], C, 0, d0, C); /* a1 = a0 W1^T + b1 */
     pn_linear_backward(NULL, dtheta + L->W[1], dtheta + L->b[1], d1, a0, NULL, nv, C, C);
-    relu_dropout_backward(d0, a0, c->mlp.keep[0], vc, p);                /* a0 = drop(relu) */
+    relu_dropout_backward(d0, a0, vc, p);                                /* a0 = drop(relu) */
     /* layer 0 = x_in W0a^T + x_d W0b^T + g W0c^T + b0 (column blocks of W0, leading dim 3C) */
     const pn_real *parts[3] = {x_in, xd, g};
     for (int j = 0; j < 3; j++)

@@ -78,13 +78,13 @@ long pn_diffnet_out_size(const pn_diffnet *net, int nv, int nf);
  * backward cannot rebuild cheaply is kept: the spectral coefficients (x_d = Phi spec' is one
  * nv x K x C product, u and v two sparse products, g an element-wise tanh, all recomputed by the
  * backward), the rotated gradients b_re / b_im (four C x C products to rebuild), and the MiniMLP's
- * dropout outputs with their masks (the ReLU mask is drop > 0 where kept).  The block input x_in
+ * dropout outputs (not the masks: a unit passed ReLU and dropout exactly where drop > 0).  The block input x_in
  * is the network's X[b]; h = [x_in | x_d | g] is never formed (the first MLP layer is three
  * products with column blocks of its weight). */
 typedef struct pn_diffnet_block_cache {
     pn_real *spec;       /* 2 x K x C: S = (m Phi)^T x, S' = exp(-lambda t) S */
     pn_real *bre, *bim;  /* nv x C each */
-    pn_mlp_cache mlp;    /* drop[0..1] nv x C, keep[0..1] nv x C bytes */
+    pn_mlp_cache mlp;    /* drop[0..1] nv x C (keep unused), p_used */
 } pn_diffnet_block_cache;
 
 /* Activations and scratch for one forward/backward of one network on one mesh.  Reserve before
@@ -114,7 +114,8 @@ typedef struct pn_diffnet_ws {
 } pn_diffnet_ws;
 
 /* Values of scratch a network of width C needs on nv vertices and K eigenpairs
- * (12 nv C + K C: the block buffers, and the two gradients of the backward's block chain). */
+ * (13 nv C + K C: the block buffers, the two gradients of the backward's block chain, and the
+ * forward's transient dropout mask bytes). */
 long pn_diffnet_scratch_size(int C, int nv, int K);
 
 pn_status pn_diffnet_ws_reserve(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, int K);
