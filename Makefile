@@ -24,9 +24,20 @@ endif
 CPPFLAGS = -Iinclude -Isrc -Itests -I/usr/include/suitesparse -I/usr/include/hdf5/serial \
            -D_XOPEN_SOURCE=700 -MMD -MP
 CFLAGS  = -std=c11 $(OPT) -g $(MARCH) -fopenmp $(WARN) $(SAN)
-LDFLAGS = -fopenmp $(SAN) -L/usr/lib/$(MULTIARCH)/hdf5/serial
+# OpenBLAS: the OpenMP build (Debian libopenblas0-openmp), whatever the system's alternatives
+# point to.  Its threads are the same libgomp pool as the library's own OpenMP loops (the
+# pthread build keeps a second pool spinning in sched_yield, and the two fought over the cores;
+# docs/nn.md "Threading").  The executables carry an RPATH (not RUNPATH: it also covers the
+# libraries' own dependencies) to its directory and name libblas.so.3 / liblapack.so.3
+# themselves, so that CHOLMOD, ARPACK and LAPACKE bind to the same copy.  OPENBLAS_DIR= (empty)
+# links whatever the alternatives select instead.
+OPENBLAS_DIR ?= /usr/lib/$(MULTIARCH)/openblas-openmp
+BLAS_RPATH = $(if $(OPENBLAS_DIR),-Wl$(comma)--disable-new-dtags$(comma)-rpath$(comma)$(OPENBLAS_DIR))
+comma := ,
+LDFLAGS = -fopenmp $(SAN) -L/usr/lib/$(MULTIARCH)/hdf5/serial $(BLAS_RPATH)
 LDLIBS  = -lcholmod -lamd -lcolamd -lcamd -lccolamd -lsuitesparseconfig -larpack -llapacke \
-          -llapack -lopenblas -lpng -lcjson -lhdf5 -lz -lm
+          -Wl,--push-state,--no-as-needed -lopenblas -llapack -lblas -Wl,--pop-state \
+          -lpng -lcjson -lhdf5 -lz -lm
 
 LIB_SRC  := $(sort $(filter-out src/cli/%,$(wildcard src/*/*.c)))
 CLI_SRC  := $(sort $(wildcard src/cli/*.c))

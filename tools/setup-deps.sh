@@ -3,17 +3,20 @@
 #
 #   tools/setup-deps.sh [build|bench|fixtures]
 #
-# build    (default) the libraries the product links against and what the tests use
-#          (python3-numpy: a test reads a C-written checkpoint with tools/read_safetensors.py);
-# bench    adds python3-torch and libopenblas0-openmp for the PyTorch comparison in `make bench`;
+# build    (default) the libraries the product links against (OpenBLAS: the OpenMP build,
+#          libopenblas0-openmp, which the Makefile links by path, see OPENBLAS_DIR) and what the
+#          tests use (python3-numpy: a test reads a C-written checkpoint with
+#          tools/read_safetensors.py);
+# bench    adds python3-torch (run on the same OpenMP OpenBLAS) and python3-threadpoolctl (to
+#          print which OpenBLAS kernel it chose) for the PyTorch comparison in `make bench`;
 # fixtures adds python3-torch to regenerate the reference fixtures (tools/make_reference.py).
 # Runs `apt-get update` once, then `apt-get install -y` for the missing packages.  When it cannot
 # install (not root, no apt-get, no network) it prints the exact command to run and exits 1.
 set -eu
 
-BUILD_PKGS="build-essential libopenblas-dev liblapacke-dev libsuitesparse-dev libarpack2-dev \
-libpng-dev libcjson-dev libhdf5-dev python3-numpy"
-BENCH_PKGS="python3-torch libopenblas0-openmp"
+BUILD_PKGS="build-essential libopenblas-dev libopenblas0-openmp liblapacke-dev libsuitesparse-dev \
+libarpack2-dev libpng-dev libcjson-dev libhdf5-dev python3-numpy"
+BENCH_PKGS="python3-torch python3-threadpoolctl"
 FIXTURE_PKGS="python3-torch"
 
 case "${1:-build}" in

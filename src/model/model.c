@@ -388,6 +388,7 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
     const int W1 = M->dims[1];
     for (int c = 0; c < l; c++) ws->zY[c] -= ws->zX[c];                /* zY now holds z */
     decoder_first_code(M, ws->zY, ws->zw);                              /* zw = W0z z */
+#pragma omp parallel for schedule(static) if ((long)nf * W1 > 65536)
     for (int t = 0; t < nf; t++)                          /* lin0 = P0 + zw (field = [f_t, z]) */
         for (int o = 0; o < W1; o++)
             ws->xhat[0][(long)t * W1 + o] = ws->P0[(long)t * W1 + o] + ws->zw[o];

@@ -18,7 +18,7 @@ void pn_gradfeat_forward(pn_real *g, pn_real *bre, pn_real *bim, const pn_real *
         pn_nn_gemm(0, 1, n, C, C, 1, u, C, Aim, C, 1, bim, C);  /* b_im += u Aim^T */
     }
     const long N = (long)n * C;
-#pragma omp simd
+#pragma omp parallel for simd schedule(static) if (N > 65536)
     for (long i = 0; i < N; i++) g[i] = pn_tanh_real(u[i] * bre[i] + v[i] * bim[i]);
 }
 
@@ -28,6 +28,7 @@ void pn_gradfeat_backward(pn_real *du, pn_real *dv, pn_real *dAre, pn_real *dAim
                           const pn_real *Aim, int n, int C, pn_real *scratch) {
     const long N = (long)n * C;
     pn_real *dbre = scratch, *dbim = scratch + N;
+#pragma omp parallel for simd schedule(static) if (N > 65536)
     for (long i = 0; i < N; i++) {
         const pn_real dp = dg[i] * (1 - g[i] * g[i]); /* d(pre-tanh) */
         dbre[i] = dp * u[i];

@@ -191,6 +191,7 @@ int pn_nn_ops_align_signs(pn_nn_ops *o, const pn_nn_ops *ref) {
 }
 
 void pn_nn_spmm(const pn_nn_sparse *A, const pn_real *X, pn_real *Y, int C, int accumulate) {
+#pragma omp parallel for schedule(static) if ((long)A->rows * C > 65536)
     for (int i = 0; i < A->rows; i++) {
         pn_real *restrict y = Y + (long)i * C;
         if (!accumulate) memset(y, 0, (size_t)C * sizeof *y);

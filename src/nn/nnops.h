@@ -58,7 +58,7 @@ void pn_nn_ops_free(pn_nn_ops *o);
 int pn_nn_ops_align_signs(pn_nn_ops *o, const pn_nn_ops *ref);
 
 /* Y = A X (accumulate = 0) or Y += A X (accumulate = 1).  X: A.cols x C, Y: A.rows x C.
- * Serial (see docs/nn.md "Threading": the network's threads are OpenBLAS's). */
+ * Rows run on OpenMP threads above 64 Ki outputs (see docs/nn.md "Threading"). */
 void pn_nn_spmm(const pn_nn_sparse *A, const pn_real *X, pn_real *Y, int C, int accumulate);
 /* Y += A^T X by scattering over the rows of A (serial): the naive twin of
  * pn_nn_spmm(A^T, X, Y, C, 1) with the precomputed transpose.  X: A.rows x C, Y: A.cols x C. */
