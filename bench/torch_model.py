@@ -69,8 +69,11 @@ class Poisson:
                                          torch.tensor(vals.ravel()), (3 * nf, nv)).coalesce()
         self.GT = self.G.t().coalesce()
         self.w = torch.tensor(np.tile(dbl, 3))[:, None]   # M_F
-        A = torch.sparse.mm(self.GT, (self.G.to_dense() * self.w)).to_dense()
+        Gw = torch.sparse_coo_tensor(self.G.indices(), self.G.values() * self.w[self.G.indices()[0], 0],
+                                     self.G.shape).coalesce()
+        A = torch.sparse.mm(self.GT, Gw).to_dense()    # sparse product; dense nv x nv for Cholesky
         self.Lc = torch.linalg.cholesky(A[1:, 1:])
+        del A
         self.nf = nf
 
     def __call__(self, J):                                # J: nf x 3 x 3 (float32)
@@ -88,9 +91,26 @@ def decoder():
     return nn.Sequential(*layers).float()
 
 
-def bench(data, tmpl, poses, tag):
+def subdivide(V, F):
+    """Midpoint subdivision: a vertex at every edge midpoint, every triangle split in four (the
+    same mesh as pn_subdivide_midpoint, up to the order of the new vertices)."""
+    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    uE, inv = np.unique(E, axis=0, return_inverse=True)
+    inv = inv.reshape(3, len(F)) + len(V)
+    ab, bc, ca = inv
+    V2 = np.concatenate([V, 0.5 * (V[uE[:, 0]] + V[uE[:, 1]])])
+    F2 = np.concatenate([np.stack([F[:, 0], ab, ca], 1), np.stack([F[:, 1], bc, ab], 1),
+                         np.stack([F[:, 2], ca, bc], 1), np.stack([ab, bc, ca], 1)])
+    return V2, F2.astype(F.dtype)
+
+
+def bench(data, tmpl, poses, tag, subdiv=False):
     V, F = read_ply(os.path.join(data, tmpl))
     Ys = [read_ply(os.path.join(data, p))[0] for p in poses]
+    if subdiv:
+        F0 = F
+        V, F = subdivide(V, F0)
+        Ys = [subdivide(Y, F0)[0] for Y in Ys]
     rng = np.random.default_rng(1)
     nv, nf = len(V), len(F)
     oX = random_ops(V, F, rng)
@@ -141,38 +161,60 @@ def bench(data, tmpl, poses, tag):
     fenc, fencb = diffnet_flops(nv, oX["nnz"])
     decf = 2 * nf * (2 * L_LAT * 128 + 3 * 128 * 128 + 128 * 9) * 1e-9
     peak = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    for B in (1, 8):
-        ms = median_ms(lambda: step(B), 5 if B == 1 else 2)
+    for B in (1, 8) if len(Ys) >= 8 else (1,):
+        ms = median_ms(lambda: step(B), 5)
         gf = 2 * fencb + B * (fencb + 3 * decf)
         print("  torch %-36s %10.3f ms %8.2f GFLOP/s" % ("model/train_step_b%d/%s" % (B, tag), ms, gf / ms * 1e3))
         print("RESULT torch:model/train_step_b%d/%s %.6f %.6f %.3f" % (B, tag, ms, gf, peak()))
+    if len(Ys) < 8:
+        return
     with torch.no_grad():
         f = enc(xX, *args(oX))
         zX = encd(xX, *args(oX))
         ms = median_ms(lambda: P(decode(f, encd(xY[0], *args(oY[0])) - zX)), 9)
+        print("  torch %-36s %10.3f ms" % ("model/infer_cached_source/" + tag, ms))
         print("RESULT torch:model/infer_cached_source/%s %.6f %.6f %.3f" % (tag, ms, fenc + decf, peak()))
         z = encd(xY[0], *args(oY[0])) - zX
         ms = median_ms(lambda: P(decode(f, z)), 15)
+        print("  torch %-36s %10.3f ms" % ("model/decode/" + tag, ms))
         print("RESULT torch:model/decode/%s %.6f %.6f %.3f" % (tag, ms, decf, peak()))
+
+
+def blas_info():
+    try:
+        from threadpoolctl import threadpool_info
+        for p in threadpool_info():
+            if p.get("internal_api") == "openblas":
+                return "core %s, %s threads, %s build (%s)" % (p.get("architecture"), p.get("num_threads"),
+                                                            p.get("threading_layer"), p.get("filepath"))
+        return "no OpenBLAS loaded (%s)" % torch.__config__.show().split("\n")[0]
+    except ImportError:
+        return "threadpoolctl absent"
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=os.cpu_count())
+    ap.add_argument("--only", default="", help="comma-separated mesh tags (hand800, body2000, body7994)")
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
+    torch.mm(torch.ones(64, 64), torch.ones(64, 64))   # load BLAS
+    print("  torch openblas: %s (OPENBLAS_CORETYPE=%s)" % (blas_info(), os.environ.get("OPENBLAS_CORETYPE", "(unset)")))
     data = os.environ.get("PN_SHARED_DATA", os.path.join(HERE, "..", "..", "shared", "data"))
     sets = [("mh_hand/templates/h01_rest.ply",
              ["mh_hand/poses/h01_%s.ply" % p for p in "fist point claw hook ok rock peace three".split()],
              "hand800"),
             ("mh_body/templates/b01_rest.ply",
              ["mh_body/poses/b01_%s.ply" % p for p in
-              "tpose benchmark fight01 fight02 fly01 gym01 run01 sit01".split()], "body2000")]
+              "tpose benchmark fight01 fight02 fly01 gym01 run01 sit01".split()], "body2000"),
+            ("mh_body/templates/b01_rest.ply", ["mh_body/poses/b01_benchmark.ply"], "body7994")]
     for tmpl, poses, tag in sets:
+        if a.only and tag not in a.only.split(","):
+            continue
         if not os.path.exists(os.path.join(data, tmpl)):
             print("  torch model: %s absent, skipped" % tmpl)
             continue
-        bench(data, tmpl, poses, tag)
+        bench(data, tmpl, poses, tag, subdiv=tag == "body7994")
 
 
 if __name__ == "__main__":

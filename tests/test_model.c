@@ -264,6 +264,60 @@ PN_TEST_F64(model, gradient_check_spectral) { gradient_check(t, PN_AGG_SPECTRAL)
 PN_TEST_F64(model, gradient_check_mean) { gradient_check(t, PN_AGG_MEAN); }
 #endif
 
+/* The step's shared source work (f, z_X, the decoder's first layer on f, whose gradient is
+ * summed over the targets and applied once in step_end) must give exactly the mean of the
+ * per-target gradients: step(B = 2) == (step(Y0) + step(Y1)) / 2 to round-off, losses too. */
+PN_TEST(model, batched_step_equals_mean_of_single_steps) {
+    pn_model M;
+    pn_model_config c = tiny_config();
+    c.normal_loss = 0.05;
+    CHECK_OK(t, pn_model_init(&M, &c, 5));
+    pn_rng r;
+    pn_rng_init(&r, 17);
+    for (int i = 0; i < M.P.n; i++) {   /* away from the initial point (zero last layer) */
+        const pn_param_tensor *T = &M.P.t[i];
+        if (!strncmp(T->name, "decoder.", 8) || strstr(T->name, "bias"))
+            for (long k = 0; k < T->numel; k++)
+                M.P.data[T->offset + k] += (pn_real)(0.2 * (pn_rng_uniform(&r) - 0.5));
+    }
+    fixture fx;
+    CHECK_OK(t, fixture_init(&fx, &M, 1, 6));
+    pn_model_ws ws = {0};
+    const long n = M.P.total;
+    pn_real *g1 = pn_calloc((size_t)n, sizeof *g1);
+    pn_model_losses L1 = {0}, L2;
+    for (int b = 0; b < 2; b++) {
+        const pn_model_mesh *one[1] = {&fx.mY[b]};
+        pn_model_losses l;
+        pn_params_zero_grad(&M.P);
+        CHECK_OK(t, pn_model_step(&M, &ws, &fx.mX, one, 1, NULL, &l));
+        for (long k = 0; k < n; k++) g1[k] += M.P.grad[k] / 2;
+        L1.total += l.total / 2;
+        L1.rec += l.rec / 2;
+    }
+    const pn_model_mesh *both[2] = {&fx.mY[0], &fx.mY[1]};
+    pn_params_zero_grad(&M.P);
+    CHECK_OK(t, pn_model_step(&M, &ws, &fx.mX, both, 2, NULL, &L2));
+    double gmax = 0, emax = 0;
+    for (long k = 0; k < n; k++) {
+        gmax = fmax(gmax, fabs((double)g1[k]));
+        emax = fmax(emax, fabs((double)g1[k] - M.P.grad[k]));
+    }
+    const double tol = PN_REAL_IS_DOUBLE ? 1e-12 : 1e-5;
+    pn_test_note_error(t, "gradient (rel. to max)", emax / gmax);
+    CHECK(t, gmax > 0, "zero gradient: the check is vacuous");
+    CHECK(t, emax <= tol * gmax, "batched gradient differs from the mean of single steps by %.3e "
+          "(max |g| %.3e)", emax, gmax);
+    CHECK(t, fabs(L1.total - L2.total) <= 1e-12 * fabs(L1.total) + 1e-300 &&
+             fabs(L1.rec - L2.rec) <= 1e-12 * fabs(L1.rec) + 1e-300,
+          "losses: batched %.17g / %.17g, mean of singles %.17g / %.17g", L2.total, L2.rec,
+          L1.total, L1.rec);
+    pn_free(g1);
+    pn_model_ws_free(&ws);
+    fixture_free(&fx);
+    pn_model_free(&M);
+}
+
 #include "model/metrics.h"
 
 PN_TEST(model, hausdorff_chamfer_analytic) {
