@@ -344,3 +344,45 @@ PN_TEST(model, hausdorff_chamfer_analytic) {
     double hd0 = pn_hausdorff_distance(A, 27, A, 27);
     CHECK(t, hd0 == 0 && pn_chamfer_distance(A, 27, A, 27) == 0, "distance to itself is 0");
 }
+
+/* pn_model_eval reuses the source's encodings across calls: the same losses as a fresh
+ * workspace, for either target in any order, and a parameter change is seen. */
+PN_TEST(model, eval_source_cache_matches_fresh) {
+    pn_model M;
+    pn_model_config c = tiny_config();
+    CHECK_OK(t, pn_model_init(&M, &c, 8));
+    for (int i = 0; i < M.P.n; i++)
+        if (!strncmp(M.P.t[i].name, "decoder.", 8))
+            for (long k = 0; k < M.P.t[i].numel; k++)
+                M.P.data[M.P.t[i].offset + k] += (pn_real)(0.01 * ((k * 7) % 5 - 2));
+    fixture fx;
+    CHECK_OK(t, fixture_init(&fx, &M, 1, 6));
+    pn_model_ws ws = {0};
+    pn_model_losses a[2], b;
+    for (int k = 0; k < 2; k++) CHECK_OK(t, pn_model_eval(&M, &ws, &fx.mX, &fx.mY[k], &a[k]));
+    for (int k = 1; k >= 0; k--) {   /* cached, other order */
+        CHECK_OK(t, pn_model_eval(&M, &ws, &fx.mX, &fx.mY[k], &b));
+        CHECK(t, b.total == a[k].total && b.mse_vertex == a[k].mse_vertex,
+              "target %d: cached eval %.17g, first %.17g", k, b.total, a[k].total);
+    }
+    pn_model_ws fresh = {0};
+    CHECK_OK(t, pn_model_eval(&M, &fresh, &fx.mX, &fx.mY[1], &b));
+    CHECK(t, b.total == a[1].total, "fresh workspace %.17g, cached %.17g", b.total, a[1].total);
+    /* a parameter of the source encoder changes: the cache must not be used */
+    M.P.data[M.enc.first_b] += 0.5f;
+    pn_model_losses c1, c2;
+    CHECK_OK(t, pn_model_eval(&M, &ws, &fx.mX, &fx.mY[1], &c1));
+    CHECK_OK(t, pn_model_eval(&M, &fresh, &fx.mX, &fx.mY[1], &c2));   /* fresh reference */
+    pn_model_ws ws3 = {0};
+    pn_model_losses c3;
+    CHECK_OK(t, pn_model_eval(&M, &ws3, &fx.mX, &fx.mY[1], &c3));
+    CHECK(t, c1.total == c3.total && c2.total == c3.total,
+          "after a parameter change: cached ws %.17g, reused ws %.17g, new ws %.17g", c1.total,
+          c2.total, c3.total);
+    CHECK(t, c3.total != a[1].total, "the parameter change did not change the loss (vacuous)");
+    pn_model_ws_free(&ws3);
+    pn_model_ws_free(&fresh);
+    pn_model_ws_free(&ws);
+    fixture_free(&fx);
+    pn_model_free(&M);
+}

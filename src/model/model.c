@@ -172,7 +172,8 @@ void pn_model_ws_free(pn_model_ws *ws) {
     pn_free(ws->dzX); pn_free(ws->field); pn_free(ws->P0); pn_free(ws->dP0); pn_free(ws->o9);
     pn_free(ws->zw); pn_free(ws->cs);
     for (int i = 0; i < PN_MODEL_MAX_DEC; i++) { pn_free(ws->xhat[i]); pn_free(ws->rstd[i]); }
-    pn_free(ws->ga); pn_free(ws->gb); pn_free(ws->gc); pn_free(ws->J); pn_free(ws->dJ); pn_free(ws->U);
+    pn_free(ws->ga); pn_free(ws->gb); pn_free(ws->gc); pn_free(ws->J);
+    pn_free(ws->eval_theta); pn_free(ws->eval_x); pn_free(ws->eval_evecs); pn_free(ws->dJ); pn_free(ws->U);
     pn_free(ws->dU); pn_free(ws->Yc); pn_free(ws->cacc); pn_free(ws->active);
     memset(ws, 0, sizeof *ws);
 }
@@ -190,7 +191,7 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
     memset(&ws->wsF, 0, sizeof ws->wsF);
     memset(&ws->wsDX, 0, sizeof ws->wsDX);
     memset(&ws->wsDY, 0, sizeof ws->wsDY);
-    pn_model_ws_free(ws);
+    pn_model_ws_free(ws);   /* (also drops the eval cache) */
     ws->wsF = keepF; ws->wsDX = keepX; ws->wsDY = keepY;
     const int l = M->cfg.latent, w = M->cfg.dec_width > 9 ? M->cfg.dec_width : 9;
     const int G = M->cfg.dec_groups, W1 = M->dims[1];
@@ -355,6 +356,7 @@ pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh 
     pn_status s;
     PN_ASSERT(B >= 1);
     if ((s = ws_reserve(ws, M, src)) != PN_OK) return s;
+    ws->eval_valid = 0;
     const int nf = src->nn.nf, l = M->cfg.latent;
     pn_real *th = M->P.data;
     pn_diffnet_forward(&M->enc, th, &ws->wsF, src->x, &src->nn, rng, ws->f);       /* f = F(X) */
@@ -458,11 +460,45 @@ pn_status pn_model_step_target(pn_model *M, pn_model_ws *ws, const pn_model_mesh
     return target_pass(M, ws, Y, rng, loss, 1);
 }
 
+/* Copies x (n values) into *dst (grown to *cap); returns 0 on NOMEM. */
+static int keep_copy(pn_real **dst, long *cap, const pn_real *x, long n) {
+    if (*cap != n) {
+        pn_free(*dst);
+        *cap = 0;
+        if (!(*dst = pn_malloc_array((size_t)n + 1, sizeof **dst))) return 0;
+        *cap = n;
+    }
+    memcpy(*dst, x, (size_t)n * sizeof *x);
+    return 1;
+}
+
+/* Whether ws's eval cache holds the encodings of src under the current parameters. */
+static int eval_cache_hit(const pn_model *M, const pn_model_ws *ws, const pn_model_mesh *src) {
+    const long nx = (long)src->nn.nv * src->C_in, ne = (long)src->nn.nv * src->nn.K;
+    return ws->eval_valid && ws->eval_ntheta == M->P.total && ws->eval_nx == nx &&
+           ws->eval_nevecs == ne && ws->nv_cap >= src->nn.nv &&
+           !memcmp(ws->eval_x, src->x, (size_t)nx * sizeof *src->x) &&
+           !memcmp(ws->eval_evecs, src->nn.evecs, (size_t)ne * sizeof *src->nn.evecs) &&
+           !memcmp(ws->eval_theta, M->P.data, (size_t)M->P.total * sizeof *M->P.data);
+}
+
 pn_status pn_model_eval(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                         const pn_model_mesh *tgt, pn_model_losses *loss) {
     pn_status s;
     memset(loss, 0, sizeof *loss);
-    if ((s = pn_model_step_begin(M, ws, src, 1, NULL)) != PN_OK) return s;
+    if (eval_cache_hit(M, ws, src)) {   /* f, zX, P0 of this source are in ws */
+        ws->src = src;
+        ws->B = 1;
+        ws->done = 0;
+    } else {
+        if ((s = pn_model_step_begin(M, ws, src, 1, NULL)) != PN_OK) return s;
+        /* begin cleared the cache; the clamp of the diffusion times has run, so copy after it */
+        ws->eval_valid =
+            keep_copy(&ws->eval_theta, &ws->eval_ntheta, M->P.data, M->P.total) &&
+            keep_copy(&ws->eval_x, &ws->eval_nx, src->x, (long)src->nn.nv * src->C_in) &&
+            keep_copy(&ws->eval_evecs, &ws->eval_nevecs, src->nn.evecs,
+                      (long)src->nn.nv * src->nn.K);
+    }
     s = target_pass(M, ws, tgt, NULL, loss, 0);
     ws->src = NULL;
     return s;

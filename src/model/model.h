@@ -121,6 +121,11 @@ typedef struct pn_model_ws {
     int     *active;                 /* nf: faces a decode runs the decoder on */
     const struct pn_model_mesh *src; /* step in progress: its source (borrowed), B, targets done */
     int      B, done;
+    /* pn_model_eval's source cache: f, zX, P0 hold eval-mode encodings of a source whose input
+     * (x, eigenvectors, sizes) and parameters equal these copies (any training step clears it) */
+    int      eval_valid;
+    pn_real *eval_theta, *eval_x, *eval_evecs;
+    long     eval_ntheta, eval_nx, eval_nevecs;
 } pn_model_ws;
 void pn_model_ws_free(pn_model_ws *ws);
 
@@ -148,7 +153,10 @@ pn_status pn_model_step_target(pn_model *M, pn_model_ws *ws, const pn_model_mesh
                                pn_rng *rng, pn_model_losses *loss);
 pn_status pn_model_step_end(pn_model *M, pn_model_ws *ws);
 /* Losses of one registered target in eval mode (no dropout, no gradient): what validation and
- * the test metrics use. */
+ * the test metrics use.  The source's encodings are reused from the previous call when the
+ * source (its input features and eigenvectors, compared by value) and the parameters (compared
+ * by value) are the same, so evaluating many targets of one source runs the source encoders
+ * once; a training step on ws invalidates them. */
 pn_status pn_model_eval(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                         const pn_model_mesh *tgt, pn_model_losses *loss);
 
