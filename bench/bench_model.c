@@ -10,9 +10,13 @@
 #include "model/model.h"
 
 #include <cblas.h>
+#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 static void print_blas(void) {
     static int done;
@@ -85,6 +89,40 @@ static void bm_free(bm *b) {
     pn_model_free(&b->M);
 }
 
+/* Operators of m: built here, or (fork_build, for the peak-RSS benchmark) built in a child process
+ * that writes them to a temporary file which this process then loads, as `pandas train` loads
+ * them from its operator cache: the eigensolver's peak is then not this process's (the child's
+ * is printed).  Called before any threaded work (fork keeps only the calling thread). */
+static pn_status operators_for(pn_operators *op, const pn_mesh *m, const pn_operators_opts *oo,
+                               int fork_build) {
+    if (!fork_build) return pn_operators_init(op, m, oo);
+    char path[256];
+    snprintf(path, sizeof path, "%s/pn_bench_ops_%ld.pnops", getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp",
+             (long)getpid());
+    fflush(stdout);
+    pid_t pid = fork();
+    if (pid < 0) return PN_FAIL(PN_ERR_IO, "fork: %s", strerror(errno));
+    if (pid == 0) {
+        pn_operators o;
+        int ok = pn_operators_init(&o, m, oo) == PN_OK && pn_operators_save(&o, path) == PN_OK;
+        _exit(ok ? 0 : 1);
+    }
+    int st = 0;
+    if (waitpid(pid, &st, 0) < 0 || !WIFEXITED(st) || WEXITSTATUS(st) != 0) {
+        remove(path);
+        return PN_FAIL(PN_ERR_IO, "building the operators in a child process failed");
+    }
+    struct rusage ru;
+    getrusage(RUSAGE_CHILDREN, &ru);
+    printf("    operators of %d vertices built in a child process (its peak RSS %.1f MiB)\n", m->nv,
+           ru.ru_maxrss / 1024.0);
+    pn_status s = pn_operators_load(op, m, oo, path);
+    remove(path);
+    return s;
+}
+
+static int profile_reps;   /* > 0: batch-1 steps only, this many (solo_profile_step_*) */
+
 static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const char *const *poses,
                     const char *key, int subdiv) {
     static bm b;
@@ -104,17 +142,18 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
             for (long k = 0; k < b.M.P.t[i].numel; k++)
                 b.M.P.data[b.M.P.t[i].offset + k] += 1e-3f * (float)((k * 7919) % 13 - 6);
     snprintf(path, sizeof path, "%s", root);
-    if (read_mesh(&b.X, path, subdiv) != PN_OK || pn_operators_init(&b.oX, &b.X, &oo) != PN_OK ||
+    if (read_mesh(&b.X, path, subdiv) != PN_OK || operators_for(&b.oX, &b.X, &oo, subdiv) != PN_OK ||
         pn_model_mesh_init(&b.mX, &b.M, &b.X, &b.oX) != PN_OK) {
         pn_bench_fail(c, set);
         bm_free(&b);
         return;
     }
     oo.poisson = 0;
-    const int npose = subdiv ? 1 : 8;
+    const int npose = subdiv || profile_reps ? 1 : 8;
     for (int i = 0; i < npose; i++) {
         const char *p = pn_bench_shared_data(poses[i]);
-        if (!p || read_mesh(&b.Y[i], p, subdiv) != PN_OK || pn_operators_init(&b.oY[i], &b.Y[i], &oo) != PN_OK ||
+        if (!p || read_mesh(&b.Y[i], p, subdiv) != PN_OK ||
+            operators_for(&b.oY[i], &b.Y[i], &oo, subdiv) != PN_OK ||
             pn_model_mesh_init(&b.mY[i], &b.M, &b.Y[i], &b.oY[i]) != PN_OK) {
             pn_bench_fail(c, poses[i]);
             bm_free(&b);
@@ -135,14 +174,14 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
     char k[96];
     for (int B = 1; B <= npose; B *= 8) {
         b.B = B;
-        double ms = pn_bench_median_ms(step, &b, B == 1 ? 7 : 5);
+        double ms = pn_bench_median_ms(step, &b, profile_reps ? profile_reps : B == 1 ? 7 : 5);
         if (b.s != PN_OK) { pn_bench_fail(c, "step"); break; }
         double gflop = (enc + encd + B * (encd + 3 * dec)) * 1e-9;
         snprintf(k, sizeof k, "model/train_step_b%d/%s", B, key);
         pn_bench_report(c, k, ms, gflop, pn_bench_peak_rss_mib());
         printf("    %.2f samples/s\n", B / (ms * 1e-3));
     }
-    if (subdiv) { bm_free(&b); return; }
+    if (subdiv || profile_reps) { bm_free(&b); return; }
     if (pn_model_encode_source(&b.M, &b.ws, &b.mX, &b.src) != PN_OK) { pn_bench_fail(c, "encode"); bm_free(&b); return; }
     b.Z = pn_malloc_array((size_t)nf * b.src.r, sizeof *b.Z);
     b.V = pn_malloc_array((size_t)nv * 3, sizeof *b.V);
@@ -174,4 +213,12 @@ PN_BENCH(model_body) {
 PN_BENCH(solo_model_body8k) {   /* mh_body subdivided once: 7994 vertices, batch 1 + peak RSS */
     static const char *poses[1] = {"mh_body/poses/b01_benchmark.ply"};
     run_set(b, "body8k", "mh_body/templates/b01_rest.ply", poses, "body7994", 1);
+}
+
+/* For profiles (perf record build/pn_bench solo_profile_step_hand): 40 batch-1 steps, hand. */
+PN_BENCH(solo_profile_step_hand) {
+    static const char *poses[1] = {"mh_hand/poses/h01_fist.ply"};
+    profile_reps = 40;
+    run_set(b, "hand", "mh_hand/templates/h01_rest.ply", poses, "hand800_profile", 0);
+    profile_reps = 0;
 }
