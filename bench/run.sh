@@ -67,19 +67,22 @@ summary() {
     cat "$OUT/$name.c.txt" "$OUT/$name.torch.txt" | awk '
         $1 == "RESULT" { k = $2; side = "c"; if (k ~ /^torch:/) { side = "t"; k = substr(k, 7) }
                          ms[side, k] = $3; rss[side, k] = $5 }
-        function row(label, key, kind, goal, goalop,    tv, cv, r, ok) {
+        function row(label, key, kind, goal, goalop,    tv, cv, r, ok, ts, cs, rs, unit) {
             tv = ""; cv = ""
             if (kind == "ms") { tv = ms["t", key]; cv = ms["c", key] }
             else if (kind == "sps") { if (ms["t", key] > 0) tv = 8000 / ms["t", key]; if (ms["c", key] > 0) cv = 8000 / ms["c", key] }
             else if (kind == "rss") { tv = rss["t", key]; cv = rss["c", key] }
             r = (tv != "" && cv != "" && cv > 0 && tv > 0) ? (kind == "sps" ? cv / tv : tv / cv) : 0
             ok = cv == "" ? "?" : (goalop == "<=" ? (cv <= goal ? "met" : "not met") : (cv >= goal ? "met" : "not met"))
-            printf "| %-44s | %12s | %12s | %7s | %s %g %-4s %-7s |\n", label,
-                   tv == "" ? "-" : sprintf("%.2f", tv), cv == "" ? "-" : sprintf("%.2f", cv),
-                   r > 0 ? sprintf("%.2fx", r) : "-", goalop, goal, kind == "ms" ? "ms" : kind == "rss" ? "MiB" : "/s", ok
+            ts = (tv == "") ? "-" : sprintf("%.2f", tv)
+            cs = (cv == "") ? "-" : sprintf("%.2f", cv)
+            rs = (r > 0) ? sprintf("%.2fx", r) : "-"
+            unit = (kind == "ms") ? "ms" : ((kind == "rss") ? "MiB" : "/s")
+            printf("| %-48s | %10s | %10s | %7s | %-12s %-7s |\n", label, ts, cs, rs,
+                   sprintf("%s %g %s", goalop, goal, unit), ok)
         }
         END {
-            printf "| %-44s | %12s | %12s | %7s | %-21s |\n", "", "pytorch", "pandas", "ratio", "goal"
+            printf("| %-48s | %10s | %10s | %7s | %-20s |\n", "", "pytorch", "pandas", "ratio", "goal")
             row("train step, batch 1, hand 800 v (ms)", "model/train_step_b1/hand800", "ms", 40, "<=")
             row("train step, batch 1, body 2000 v (ms)", "model/train_step_b1/body2000", "ms", 100, "<=")
             row("train step, batch 1, body 7994 v (ms)", "model/train_step_b1/body7994", "ms", 450, "<=")
