@@ -116,12 +116,12 @@ long pn_diffnet_out_size(const pn_diffnet *net, int nv, int nf) {
 /* ---- workspace ------------------------------------------------------------------------------ */
 
 long pn_diffnet_scratch_size(int C, int nv, int K) {
-    return 13L * nv * C + (long)K * C;
+    return 14L * nv * C + (long)K * C;
 }
 
 /* The dropout mask bytes (nv C) in the scratch, after the block buffers and the chain gradients. */
 static uint8_t *scratch_keep(pn_real *scratch, long vc, int K, int C) {
-    return (uint8_t *)(scratch + 12 * vc + (long)K * C);
+    return (uint8_t *)(scratch + 13 * vc + (long)K * C);
 }
 
 /* Assigns the workspace pointers from base (or only counts when base == NULL); returns the number
@@ -237,6 +237,17 @@ static void block_rebuild(pn_real *xd, pn_real *u, pn_real *v, pn_real *g,
     for (long i = 0; i < N; i++) g[i] = pn_tanh_real(u[i] * bre[i] + v[i] * bim[i]);
 }
 
+/* h (nv x 3C) = [x | x_d | g] row by row. */
+static void concat3(pn_real *h, const pn_real *x, const pn_real *xd, const pn_real *g, int nv,
+                    int C) {
+#pragma omp parallel for schedule(static) if ((long)nv * C > 65536)
+    for (int i = 0; i < nv; i++) {
+        memcpy(h + (long)i * 3 * C, x + (long)i * C, (size_t)C * sizeof *h);
+        memcpy(h + (long)i * 3 * C + C, xd + (long)i * C, (size_t)C * sizeof *h);
+        memcpy(h + (long)i * 3 * C + 2 * C, g + (long)i * C, (size_t)C * sizeof *h);
+    }
+}
+
 /* y (n x C) = relu(y) * keep / (1 - p), in place, drawing keep (dropout; p = 0 or rng NULL: keep
  * everything).  The same stream of draws as pn_dropout_forward. */
 static void relu_dropout(pn_real *y, uint8_t *keep, long n, double p, pn_rng *rng) {
@@ -273,14 +284,11 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
     pn_nn_spmm(&ops->gy, xd, v, C, 0);                             /* v = gradY x_d */
     pn_gradfeat_forward(g, c->bre, c->bim, u, v, theta + L->Are,
                         L->Aim >= 0 ? theta + L->Aim : NULL, nv, C); /* g */
-    /* MiniMLP([3C, C, C, C]) on h = [x|x_d|g] without forming h: layer 0 is the sum of three
-     * products with the column blocks W0[:, 0:C], W0[:, C:2C], W0[:, 2C:3C] */
+    /* MiniMLP([3C, C, C, C]) on h = [x|x_d|g], h transient (scratch; rebuilt by the backward) */
     c->mlp.p_used = rng ? p : 0;
-    const pn_real *W0 = theta + L->W[0], *parts[3] = {x_in, xd, g};
-    pn_real *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
-    for (int i = 0; i < nv; i++) memcpy(a0 + (long)i * C, theta + L->b[0], (size_t)C * sizeof *a0);
-    for (int j = 0; j < 3; j++)
-        pn_nn_gemm(0, 1, nv, C, C, 1, parts[j], C, W0 + (long)j * C, 3 * C, 1, a0, C);
+    pn_real *h = g + vc, *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
+    concat3(h, x_in, xd, g, nv, C);
+    pn_linear_forward(a0, h, theta + L->W[0], theta + L->b[0], nv, 3 * C, C);
     uint8_t *keep = scratch_keep(scratch, vc, ops->K, C);
     relu_dropout(a0, keep, vc, c->mlp.p_used, rng);
     pn_linear_forward(a1, a0, theta + L->W[1], theta + L->b[1], nv, C, C);
@@ -296,12 +304,12 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
                                const pn_nn_ops *ops, int C, pn_real *scratch) {
     const int nv = ops->nv;
     const long vc = (long)nv * C;
-    pn_real *xd = scratch, *u = xd + vc, *v = u + vc, *g = v + vc, *dxd = g + vc, *dg = dxd + vc,
-            *du = dg + vc, *dv = du + vc, *d1 = dv + vc, *d0 = d1 + vc,
-            *tmp = d1; /* tmp: 2 vc (+ K C), free once d0, d1 are spent */
+    /* scratch: xd u v g | h (3 vc; then dh, then du dv) | d1 (then dxd) | d0 (then dg) | tmp */
+    pn_real *xd = scratch, *u = xd + vc, *v = u + vc, *g = v + vc, *h = g + vc, *d1 = h + 3 * vc,
+            *d0 = d1 + vc, *tmp = d0 + vc; /* tmp: 2 vc + K C */
+    pn_real *dh = h, *du = h, *dv = h + vc, *dxd = d1, *dg = d0;
     block_rebuild(xd, u, v, g, c, ops, C);
-    const pn_real *W0 = theta + L->W[0], *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
-    pn_real *dW0 = dtheta + L->W[0];
+    const pn_real *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
     const double p = c->mlp.p_used;
     /* out = a1 W2^T + b2 + x_in */
     pn_nn_gemm(0, 0, nv, C, C, 1, dout, C, theta + L->W[2], C, 0, d1, C); /* d a1 = dout W2 */
@@ -310,16 +318,18 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
     pn_nn_gemm(0, 0, nv, C, C, 1, d1, C, theta + L->W[1], C, 0, d0, C); /* a1 = a0 W1^T + b1 */
     pn_linear_backward(NULL, dtheta + L->W[1], dtheta + L->b[1], d1, a0, NULL, nv, C, C);
     relu_dropout_backward(d0, a0, vc, p);                                /* a0 = drop(relu) */
-    /* layer 0 = x_in W0a^T + x_d W0b^T + g W0c^T + b0 (column blocks of W0, leading dim 3C) */
-    const pn_real *parts[3] = {x_in, xd, g};
-    for (int j = 0; j < 3; j++)
-        pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, parts[j], C, 1, dW0 + (long)j * C, 3 * C);
-    pn_linear_backward(NULL, NULL, dtheta + L->b[0], d0, NULL, NULL, nv, C, C);
-    pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0, 3 * C, 1, dx_in, C);          /* dx_in += d0 W0a */
-    pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + C, 3 * C, 0, dxd, C);        /* dx_d = d0 W0b */
-    pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + 2L * C, 3 * C, 0, dg, C);    /* dg = d0 W0c */
-#pragma omp parallel for simd schedule(static) if (vc > 65536)
-    for (long i = 0; i < vc; i++) dx_in[i] += dout[i];                      /* + x_in */
+    concat3(h, x_in, xd, g, nv, C);                                      /* h, rebuilt */
+    pn_linear_backward(NULL, dtheta + L->W[0], dtheta + L->b[0], d0, h, NULL, nv, 3 * C, C);
+    pn_nn_gemm(0, 0, nv, 3 * C, C, 1, d0, C, theta + L->W[0], 3 * C, 0, dh, 3 * C); /* dh = d0 W0 */
+    /* h = [x|x_d|g]; out += x_in (dxd, dg overwrite d1, d0, which are spent) */
+#pragma omp parallel for schedule(static) if (vc > 65536)
+    for (int i = 0; i < nv; i++) {
+        const pn_real *r = dh + (long)i * 3 * C, *dy = dout + (long)i * C;
+        pn_real *dx = dx_in + (long)i * C;
+        for (int k = 0; k < C; k++) dx[k] += r[k] + dy[k];
+        memcpy(dxd + (long)i * C, r + C, (size_t)C * sizeof *r);
+        memcpy(dg + (long)i * C, r + 2 * C, (size_t)C * sizeof *r);
+    }
     memset(du, 0, (size_t)(2 * vc) * sizeof *du); /* du, dv are adjacent */
     pn_gradfeat_backward(du, dv, dtheta + L->Are, L->Aim >= 0 ? dtheta + L->Aim : NULL, dg, g,
                          c->bre, c->bim, u, v, theta + L->Are,
@@ -440,7 +450,7 @@ void pn_diffnet_backward(const pn_diffnet *net, const pn_real *theta, pn_real *d
     }
     }
     pn_real *scratch = ws_scratch(ws, pn_diffnet_scratch_size(C, nv, ops->K));
-    pn_real *g = scratch + 10 * vc + (long)ops->K * C, *gn = g + vc; /* d x_N, then d x_b */
+    pn_real *g = scratch + 11 * vc + (long)ops->K * C, *gn = g + vc; /* d x_N, then d x_b */
     memset(g, 0, (size_t)vc * sizeof *g);
     pn_linear_backward(g, dtheta + net->last_w, dtheta + net->last_b, dyv, ws->X + N * vc,
                        theta + net->last_w, nv, C, Co); /* y = last_lin(x_N) */

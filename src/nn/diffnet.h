@@ -79,8 +79,8 @@ long pn_diffnet_out_size(const pn_diffnet *net, int nv, int nf);
  * nv x K x C product, u and v two sparse products, g an element-wise tanh, all recomputed by the
  * backward), the rotated gradients b_re / b_im (four C x C products to rebuild), and the MiniMLP's
  * dropout outputs (not the masks: a unit passed ReLU and dropout exactly where drop > 0).  The block input x_in
- * is the network's X[b]; h = [x_in | x_d | g] is never formed (the first MLP layer is three
- * products with column blocks of its weight). */
+ * is the network's X[b]; h = [x_in | x_d | g] lives only in the scratch (the backward rebuilds
+ * it from x_in, x_d, g). */
 typedef struct pn_diffnet_block_cache {
     pn_real *spec;       /* 2 x K x C: S = (m Phi)^T x, S' = exp(-lambda t) S */
     pn_real *bre, *bim;  /* nv x C each */
@@ -114,7 +114,7 @@ typedef struct pn_diffnet_ws {
 } pn_diffnet_ws;
 
 /* Values of scratch a network of width C needs on nv vertices and K eigenpairs
- * (13 nv C + K C: the block buffers, the two gradients of the backward's block chain, and the
+ * (14 nv C + K C: the block buffers (h transient), the two gradients of the block chain, and the
  * forward's transient dropout mask bytes). */
 long pn_diffnet_scratch_size(int C, int nv, int K);
 
