@@ -207,7 +207,11 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
         GET(ws->xhat[i], (long)nf * M->dims[i + 1], R);
         GET(ws->rstd[i], (long)nf * G, R);
     }
-    GET(ws->ga, (long)nf * w, R); GET(ws->gb, (long)nf * w, R); GET(ws->gc, (long)nf * w, R);
+    /* the decoder's three nf x w buffers: inside the DiffusionNet scratch when it is large enough
+     * (the decoder never runs while a network does), else owned */
+    if (3L * nf * w > pn_diffnet_scratch_size(M->cfg.width, nv, o->K)) {
+        GET(ws->ga, (long)nf * w, R); GET(ws->gb, (long)nf * w, R); GET(ws->gc, (long)nf * w, R);
+    }
     GET(ws->J, (long)nf * 9, D); GET(ws->dJ, (long)nf * 9, D);
     GET(ws->U, (long)nv * 3, D); GET(ws->dU, (long)nv * 3, D); GET(ws->Yc, (long)nv * 3, D);
     GET(ws->cacc, (long)nv * 6, D);   /* also the anchor sums (6 ncomp <= 6 nv) */
@@ -249,12 +253,27 @@ static void decoder_first_code(const pn_model *M, const pn_real *z, pn_real *zw)
     }
 }
 
+/* The decoder's scratch buffers (nf_cap x w each): owned, or the start of wsF's scratch (resolved
+ * at every use: the scratch may have been regrown since ws_reserve). */
+static void decoder_buffers(const pn_model *M, pn_model_ws *ws, pn_real **a, pn_real **b,
+                            pn_real **c) {
+    if (ws->ga) {
+        *a = ws->ga; *b = ws->gb; *c = ws->gc;
+        return;
+    }
+    const long n = (long)ws->nf_cap * (M->cfg.dec_width > 9 ? M->cfg.dec_width : 9);
+    PN_ASSERT(ws->wsF.scratch && ws->wsF.scratch_cap >= 3 * n);
+    *a = ws->wsF.scratch; *b = *a + n; *c = *b + n;
+}
+
 /* Given lin0 in xhat[0] (n x W1, pre-GroupNorm): the rest of the decoder, J = I + D(field)
  * (n x 9, double).  Hidden layers: fused GroupNorm + ReLU (xhat normalised in place; the ReLU
  * output, the next layer's input, is transient and rebuilt by the backward). */
 static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n) {
     const pn_real *th = M->P.data;
-    pn_real *bufs[2] = {ws->ga, ws->gb};
+    pn_real *ga, *gb, *gc;
+    decoder_buffers(M, ws, &ga, &gb, &gc);
+    pn_real *bufs[2] = {ga, gb};
     for (int i = 0; i < M->n_lin - 1; i++) {
         const int a = M->dims[i + 1], b = M->dims[i + 2];
         pn_real *act = bufs[i & 1];
@@ -274,7 +293,8 @@ static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n) {
 static pn_real *decoder_backward(pn_model *M, pn_model_ws *ws, int n) {
     const pn_real *th = M->P.data;
     pn_real *g = M->P.grad;
-    pn_real *cur = ws->ga, *other = ws->gb, *act = ws->gc;
+    pn_real *cur, *other, *act;
+    decoder_buffers(M, ws, &cur, &other, &act);
     for (long k = 0; k < 9L * n; k++) cur[k] = (pn_real)ws->dJ[k];     /* J = I + o */
     for (int i = M->n_lin - 1; i >= 1; i--) {
         const int a = M->dims[i], b = M->dims[i + 1];

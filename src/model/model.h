@@ -114,7 +114,8 @@ typedef struct pn_model_ws {
     double  *cs;                     /* W: column sums of d lin0 */
     pn_real *xhat[PN_MODEL_MAX_DEC], *rstd[PN_MODEL_MAX_DEC];   /* nf x W, nf x G per hidden */
     pn_real *o9;                     /* nf x 9: last linear output */
-    pn_real *ga, *gb, *gc;           /* nf x max width: forward / backward scratch */
+    pn_real *ga, *gb, *gc;           /* nf x max width: decoder scratch, NULL when it lives in
+                                        wsF's DiffusionNet scratch (large enough, idle then) */
     double  *J, *dJ;                 /* nf x 9 */
     double  *U, *dU, *Yc;            /* nv x 3 */
     double  *cacc;                   /* 6 nv: per-component sums (Yc doubles as 2 ncomp) */
