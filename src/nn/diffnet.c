@@ -151,12 +151,13 @@ static long ws_layout(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, 
         for (int j = 0; j < 2; j++) TAKE(c->mlp.drop[j], vc); /* masks: re-drawn (mask_rng) */
     }
     TAKE(ws->yv, (long)nv * Co);
-    TAKE(ws->yf, (long)nf * Co);
+    const long nfs = s ? (long)nf * Co : 0; /* face outputs: written to out, read from dout */
+    TAKE(ws->yf, nfs);
     TAKE(ws->ef, (long)nf * s);
     TAKE(ws->P, (long)s * Co);
     TAKE(ws->dP, (long)s * Co);
     TAKE(ws->dyv, (long)nv * Co);
-    TAKE(ws->dyf, (long)nf * Co);
+    TAKE(ws->dyf, nfs);
 #undef TAKE
 #undef TAKEK
     *nkeep = kat;

@@ -104,10 +104,10 @@ typedef struct pn_diffnet_ws {
     pn_real *X; /* (n_block + 1) x nv x C: x_0 .. x_N */
     pn_diffnet_block_cache blk[PN_DIFFNET_MAX_BLOCKS];
     pn_real *yv;        /* nv x C_out (last_lin output) */
-    pn_real *yf;        /* nf x C_out */
+    pn_real *yf;        /* nf x C_out (spectral outputs only) */
     pn_real *ef;        /* nf x s */
     pn_real *P, *dP;    /* s x C_out */
-    pn_real *dyv, *dyf; /* nv x C_out, nf x C_out */
+    pn_real *dyv, *dyf; /* nv x C_out, nf x C_out (dyf: spectral outputs only) */
     pn_real *scratch;   /* owned: pn_diffnet_scratch_size(C, nv_cap, K_cap) values (or NULL) */
     long scratch_cap;
     struct pn_diffnet_ws *scratch_from; /* NULL: own scratch; else borrowed from that one */
