@@ -295,6 +295,60 @@ PN_TEST_F64(model, gradient_check_arap_term) {
 }
 #endif
 
+/* The step's shared source work (f, z_X, the decoder's first layer on f, whose gradient is
+ * summed over the targets and applied once in step_end) must give exactly the mean of the
+ * per-target gradients: step(B = 2) == (step(Y0) + step(Y1)) / 2 to round-off, losses too. */
+PN_TEST(model, batched_step_equals_mean_of_single_steps) {
+    pn_model M;
+    pn_model_config c = tiny_config();
+    c.normal_loss = 0.05;
+    CHECK_OK(t, pn_model_init(&M, &c, 5));
+    pn_rng r;
+    pn_rng_init(&r, 17);
+    for (int i = 0; i < M.P.n; i++) {   /* away from the initial point (zero last layer) */
+        const pn_param_tensor *T = &M.P.t[i];
+        if (!strncmp(T->name, "decoder.", 8) || strstr(T->name, "bias"))
+            for (long k = 0; k < T->numel; k++)
+                M.P.data[T->offset + k] += (pn_real)(0.2 * (pn_rng_uniform(&r) - 0.5));
+    }
+    fixture fx;
+    CHECK_OK(t, fixture_init(&fx, &M, 1, 6));
+    pn_model_ws ws = {0};
+    const long n = M.P.total;
+    pn_real *g1 = pn_calloc((size_t)n, sizeof *g1);
+    pn_model_losses L1 = {0}, L2;
+    for (int b = 0; b < 2; b++) {
+        const pn_model_mesh *one[1] = {&fx.mY[b]};
+        pn_model_losses l;
+        pn_params_zero_grad(&M.P);
+        CHECK_OK(t, pn_model_step(&M, &ws, &fx.mX, one, 1, NULL, &l));
+        for (long k = 0; k < n; k++) g1[k] += M.P.grad[k] / 2;
+        L1.total += l.total / 2;
+        L1.rec += l.rec / 2;
+    }
+    const pn_model_mesh *both[2] = {&fx.mY[0], &fx.mY[1]};
+    pn_params_zero_grad(&M.P);
+    CHECK_OK(t, pn_model_step(&M, &ws, &fx.mX, both, 2, NULL, &L2));
+    double gmax = 0, emax = 0;
+    for (long k = 0; k < n; k++) {
+        gmax = fmax(gmax, fabs((double)g1[k]));
+        emax = fmax(emax, fabs((double)g1[k] - M.P.grad[k]));
+    }
+    const double tol = PN_REAL_IS_DOUBLE ? 1e-12 : 1e-5;
+    pn_test_note_error(t, "gradient (rel. to max)", emax / gmax);
+    CHECK(t, gmax > 0, "zero gradient: the check is vacuous");
+    CHECK(t, emax <= tol * gmax, "batched gradient differs from the mean of single steps by %.3e "
+          "(max |g| %.3e)", emax, gmax);
+    CHECK(t, fabs(L1.total - L2.total) <= 1e-12 * fabs(L1.total) + 1e-300 &&
+             fabs(L1.rec - L2.rec) <= 1e-12 * fabs(L1.rec) + 1e-300,
+          "losses: batched %.17g / %.17g, mean of singles %.17g / %.17g", L2.total, L2.rec,
+          L1.total, L1.rec);
+    pn_free(g1);
+    pn_model_ws_free(&ws);
+    fixture_free(&fx);
+    pn_model_free(&M);
+}
+
 #include "model/metrics.h"
 
 PN_TEST(model, hausdorff_chamfer_analytic) {
@@ -320,4 +374,46 @@ PN_TEST(model, hausdorff_chamfer_analytic) {
     check_close(t, "CD with an outlier", &cd, &want_cd, 1, 1e-12, 0);
     double hd0 = pn_hausdorff_distance(A, 27, A, 27);
     CHECK(t, hd0 == 0 && pn_chamfer_distance(A, 27, A, 27) == 0, "distance to itself is 0");
+}
+
+/* pn_model_eval reuses the source's encodings across calls: the same losses as a fresh
+ * workspace, for either target in any order, and a parameter change is seen. */
+PN_TEST(model, eval_source_cache_matches_fresh) {
+    pn_model M;
+    pn_model_config c = tiny_config();
+    CHECK_OK(t, pn_model_init(&M, &c, 8));
+    for (int i = 0; i < M.P.n; i++)
+        if (!strncmp(M.P.t[i].name, "decoder.", 8))
+            for (long k = 0; k < M.P.t[i].numel; k++)
+                M.P.data[M.P.t[i].offset + k] += (pn_real)(0.01 * ((k * 7) % 5 - 2));
+    fixture fx;
+    CHECK_OK(t, fixture_init(&fx, &M, 1, 6));
+    pn_model_ws ws = {0};
+    pn_model_losses a[2], b;
+    for (int k = 0; k < 2; k++) CHECK_OK(t, pn_model_eval(&M, &ws, &fx.mX, &fx.mY[k], &a[k]));
+    for (int k = 1; k >= 0; k--) {   /* cached, other order */
+        CHECK_OK(t, pn_model_eval(&M, &ws, &fx.mX, &fx.mY[k], &b));
+        CHECK(t, b.total == a[k].total && b.mse_vertex == a[k].mse_vertex,
+              "target %d: cached eval %.17g, first %.17g", k, b.total, a[k].total);
+    }
+    pn_model_ws fresh = {0};
+    CHECK_OK(t, pn_model_eval(&M, &fresh, &fx.mX, &fx.mY[1], &b));
+    CHECK(t, b.total == a[1].total, "fresh workspace %.17g, cached %.17g", b.total, a[1].total);
+    /* a parameter of the source encoder changes: the cache must not be used */
+    M.P.data[M.enc.first_b] += 0.5f;
+    pn_model_losses c1, c2;
+    CHECK_OK(t, pn_model_eval(&M, &ws, &fx.mX, &fx.mY[1], &c1));
+    CHECK_OK(t, pn_model_eval(&M, &fresh, &fx.mX, &fx.mY[1], &c2));   /* fresh reference */
+    pn_model_ws ws3 = {0};
+    pn_model_losses c3;
+    CHECK_OK(t, pn_model_eval(&M, &ws3, &fx.mX, &fx.mY[1], &c3));
+    CHECK(t, c1.total == c3.total && c2.total == c3.total,
+          "after a parameter change: cached ws %.17g, reused ws %.17g, new ws %.17g", c1.total,
+          c2.total, c3.total);
+    CHECK(t, c3.total != a[1].total, "the parameter change did not change the loss (vacuous)");
+    pn_model_ws_free(&ws3);
+    pn_model_ws_free(&fresh);
+    pn_model_ws_free(&ws);
+    fixture_free(&fx);
+    pn_model_free(&M);
 }

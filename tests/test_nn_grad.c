@@ -116,6 +116,48 @@ PN_TEST_F64(grad, groupnorm) {
     pn_fd_check(t, "dbeta", gn_loss, &c, c.b, db, GC, 0, TOL, 3, NULL);
 }
 
+/* fused GroupNorm + ReLU + dropout (the decoder's kernel): every coordinate, dropout on */
+typedef struct {
+    gn_ctx g;
+    uint8_t keep[GN * GC];
+    pn_real ys[GN * GC];
+} gnr_ctx;
+static double gnr_loss(void *p) {
+    gnr_ctx *c = p;
+    pn_rng r;
+    pn_rng_init(&r, 41); /* the same mask every time */
+    pn_groupnorm_relu_forward(c->g.y, c->g.xh, c->g.rs, c->g.x, c->g.g, c->g.b, c->keep, 0.3, &r,
+                              GN, GC, GG, 1e-5);
+    return dot(c->g.y, c->g.w, GN * GC);
+}
+static uint64_t gnr_pattern(void *p) {
+    gnr_ctx *c = p;
+    for (int i = 0; i < GN * GC; i++) /* the pre-ReLU value's sign */
+        c->ys[i] = c->g.g[i % GC] * c->g.xh[i] + c->g.b[i % GC];
+    return pn_sign_hash(1, c->ys, GN * GC);
+}
+PN_TEST_F64(grad, groupnorm_relu_dropout) {
+    gnr_ctx c;
+    pn_rng r;
+    pn_rng_init(&r, 13);
+    fill(c.g.x, GN * GC, &r, -1, 2);
+    fill(c.g.g, GC, &r, 0.5, 1.5);
+    fill(c.g.b, GC, &r, -0.5, 0.5);
+    fill(c.g.w, GN * GC, &r, -1, 1);
+    pn_real dx[GN * GC], dg[GC] = {0}, db[GC] = {0};
+    gnr_loss(&c);
+    long kept = 0, pos = 0;
+    gnr_pattern(&c);
+    for (int i = 0; i < GN * GC; i++) { kept += c.keep[i]; pos += c.ys[i] > 0; }
+    CHECK(t, kept > 0 && kept < GN * GC && pos > 0 && pos < GN * GC,
+          "kept %ld, positive %ld of %d: the check must see both branches", kept, pos, GN * GC);
+    pn_groupnorm_relu_backward(dx, dg, db, c.g.w, c.g.xh, c.g.rs, c.g.g, c.g.b, c.keep, 0.3, GN,
+                               GC, GG);
+    pn_fd_check(t, "dx", gnr_loss, &c, c.g.x, dx, GN * GC, 0, TOL, 3, gnr_pattern);
+    pn_fd_check(t, "dgamma", gnr_loss, &c, c.g.g, dg, GC, 0, TOL, 3, gnr_pattern);
+    pn_fd_check(t, "dbeta", gnr_loss, &c, c.g.b, db, GC, 0, TOL, 3, gnr_pattern);
+}
+
 /* ---- diffusion and gradient features on random operators --------------------------------------
  */
 
@@ -187,7 +229,7 @@ PN_TEST_F64(grad, gradfeat) {
 enum { MN = 5, M0 = 6, M1 = 7, M2 = 5, M3 = 4 };
 typedef struct {
     pn_real x[MN * M0], W0[M1 * M0], b0[M1], W1[M2 * M1], b1[M2], W2[M3 * M2], b2[M3];
-    pn_real a0[MN * M1], d0[MN * M1], a1[MN * M2], d1[MN * M2], y[MN * M3], w[MN * M3];
+    pn_real d0[MN * M1], d1[MN * M2], y[MN * M3], w[MN * M3];
     uint8_t k0[MN * M1], k1[MN * M2];
     pn_mlp_cache cache;
 } mlp_ctx;
@@ -202,15 +244,13 @@ static double mlp_loss(void *p) {
 }
 static uint64_t mlp_pattern(void *p) {
     mlp_ctx *c = p;
-    return pn_sign_hash(pn_sign_hash(1, c->a0, MN * M1), c->a1, MN * M2);
+    return pn_sign_hash(pn_sign_hash(1, c->d0, MN * M1), c->d1, MN * M2); /* relu x keep */
 }
 PN_TEST_F64(grad, mlp_dropout) {
     mlp_ctx c;
     memset(&c, 0, sizeof c);
-    c.cache.act[0] = c.a0;
     c.cache.drop[0] = c.d0;
     c.cache.keep[0] = c.k0;
-    c.cache.act[1] = c.a1;
     c.cache.drop[1] = c.d1;
     c.cache.keep[1] = c.k1;
     pn_rng r;
@@ -266,7 +306,7 @@ static uint64_t net_pattern(void *p) {
     uint64_t h = 1;
     const long vc = (long)c->ops.nv * c->net.cfg.C_width;
     for (int b = 0; b < c->net.cfg.n_block; b++)
-        for (int j = 0; j < 2; j++) h = pn_sign_hash(h, c->ws.blk[b].mlp.act[j], vc);
+        for (int j = 0; j < 2; j++) h = pn_sign_hash(h, c->ws.blk[b].mlp.drop[j], vc);
     return h;
 }
 

@@ -3,12 +3,14 @@
 #
 #   tools/setup-deps.sh [build|bench|fixtures|web|fuzz|valgrind]
 #
-# build    (default) the libraries the product links against and what the tests use
+# build    (default) the libraries the product links against (OpenBLAS: the OpenMP build,
+#          libopenblas0-openmp, which the Makefile links by path, see OPENBLAS_DIR) and what the tests use
 #          (python3-numpy: a test reads a C-written checkpoint with tools/read_safetensors.py, and
 #          the Python package test; pkgconf: the examples are built with `pkg-config pandas`;
 #          libopenmpi-dev + openmpi-bin: data-parallel training, src/train/dist.c, and mpirun
 #          for its tests);
-# bench    adds python3-torch and libopenblas0-openmp for the PyTorch comparison in `make bench`;
+# bench    adds python3-torch (run on the same OpenMP OpenBLAS) and python3-threadpoolctl (to
+#          print which OpenBLAS kernel it chose) for the PyTorch comparison in `make bench`;
 # fixtures adds python3-torch to regenerate the reference fixtures (tools/make_reference.py);
 # web      adds chromium (driven headless by `make test-web`) and node + npm (the page's bundle).
 # fuzz     adds clang, its libFuzzer/sanitizer runtimes, libomp and time (/usr/bin/time) for
@@ -18,10 +20,11 @@
 # install (not root, no apt-get, no network) it prints the exact command to run and exits 1.
 set -eu
 
-BUILD_PKGS="build-essential libopenblas-dev liblapacke-dev libsuitesparse-dev libarpack2-dev \
-libpng-dev libcjson-dev libhdf5-dev libmicrohttpd-dev python3-numpy pkgconf libopenmpi-dev openmpi-bin"
+BUILD_PKGS="build-essential libopenblas-dev libopenblas0-openmp liblapacke-dev libsuitesparse-dev \
+libarpack2-dev libpng-dev libcjson-dev libhdf5-dev libmicrohttpd-dev python3-numpy pkgconf libopenmpi-dev \
+openmpi-bin"
 WEB_PKGS="chromium"
-BENCH_PKGS="python3-torch libopenblas0-openmp"
+BENCH_PKGS="python3-torch python3-threadpoolctl"
 FIXTURE_PKGS="python3-torch"
 FUZZ_PKGS="clang libclang-rt-dev libomp-dev time"
 VALGRIND_PKGS="valgrind"

@@ -8,6 +8,7 @@
 #include "core/vec3.h"
 #include "model/variants.h"
 #include "nn/act.h"
+#include "nn/gemm.h"
 #include "nn/groupnorm.h"
 #include "nn/linear.h"
 
@@ -195,11 +196,12 @@ void pn_model_ws_free(pn_model_ws *ws) {
     pn_diffnet_ws_free(&ws->wsDX);
     pn_diffnet_ws_free(&ws->wsDY);
     pn_free(ws->f); pn_free(ws->df); pn_free(ws->zX); pn_free(ws->zY); pn_free(ws->dz);
-    pn_free(ws->dzX); pn_free(ws->field); pn_free(ws->dfield);
-    for (int i = 0; i < PN_MODEL_MAX_DEC; i++) {
-        pn_free(ws->lin[i]); pn_free(ws->xhat[i]); pn_free(ws->rstd[i]); pn_free(ws->act[i]);
-    }
-    pn_free(ws->ga); pn_free(ws->gb); pn_free(ws->J); pn_free(ws->dJ); pn_free(ws->Jfield); pn_free(ws->U);
+    pn_free(ws->dzX); pn_free(ws->field); pn_free(ws->P0); pn_free(ws->dP0); pn_free(ws->o9);
+    pn_free(ws->zw); pn_free(ws->cs);
+    for (int i = 0; i < PN_MODEL_MAX_DEC; i++) { pn_free(ws->xhat[i]); pn_free(ws->rstd[i]); }
+    pn_free(ws->ga); pn_free(ws->gb); pn_free(ws->gc); pn_free(ws->J);
+    pn_free(ws->eval_theta); pn_free(ws->eval_x); pn_free(ws->eval_evecs);
+    pn_free(ws->dJ); pn_free(ws->Jfield); pn_free(ws->U);
     pn_free(ws->dU); pn_free(ws->Yc); pn_free(ws->cacc); pn_free(ws->active);
     memset(ws, 0, sizeof *ws);
 }
@@ -207,7 +209,9 @@ void pn_model_ws_free(pn_model_ws *ws) {
 static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_mesh *src) {
     pn_status s;
     const pn_nn_ops *o = &src->nn;
-    if (M->cfg.features == PN_FEATURES_LEARNED &&
+    ws->wsDX.scratch_from = &ws->wsF;   /* the three networks run one after the other */
+    ws->wsDY.scratch_from = &ws->wsF;
+    if (M->cfg.features == PN_FEATURES_LEARNED &&   /* geometry: no F (wsDX reserves the scratch) */
         (s = pn_diffnet_ws_reserve(&ws->wsF, &M->enc, o->nv, o->nf, o->K)) != PN_OK) return s;
     if ((s = pn_diffnet_ws_reserve(&ws->wsDX, &M->enc_def, o->nv, o->nf, o->K)) != PN_OK) return s;
     if (ws->f && o->nv <= ws->nv_cap && o->nf <= ws->nf_cap) return PN_OK;
@@ -216,24 +220,27 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
     memset(&ws->wsF, 0, sizeof ws->wsF);
     memset(&ws->wsDX, 0, sizeof ws->wsDX);
     memset(&ws->wsDY, 0, sizeof ws->wsDY);
-    pn_model_ws_free(ws);
+    pn_model_ws_free(ws);   /* (also drops the eval cache) */
     ws->wsF = keepF; ws->wsDX = keepX; ws->wsDY = keepY;
     const int l = M->cfg.latent, w = M->cfg.dec_width > 9 ? M->cfg.dec_width : 9;
-    const int G = M->cfg.dec_groups;
+    const int G = M->cfg.dec_groups, W1 = M->dims[1];
     const size_t R = sizeof(pn_real), D = sizeof(double);
     int ok = 1;
 #define GET(ptr, n, sz) ok &= ((ptr) = pn_malloc_array((size_t)(n), (sz))) != NULL
     GET(ws->f, (long)nf * l, R); GET(ws->df, (long)nf * l, R);
     GET(ws->zX, l, R); GET(ws->zY, l, R); GET(ws->dz, l, R); GET(ws->dzX, l, R);
-    GET(ws->field, (long)nf * 2 * l, R); GET(ws->dfield, (long)nf * 2 * l, R);
-    for (int i = 0; i < M->n_lin; i++) {
-        GET(ws->lin[i], (long)nf * M->dims[i + 1], R);
-        if (i == M->n_lin - 1) break;
+    GET(ws->field, (long)nf * l, R);
+    GET(ws->P0, (long)nf * W1, R); GET(ws->dP0, (long)nf * W1, R); GET(ws->o9, (long)nf * 9, R);
+    GET(ws->zw, W1, R); GET(ws->cs, W1, D);
+    for (int i = 0; i < M->n_lin - 1; i++) {
         GET(ws->xhat[i], (long)nf * M->dims[i + 1], R);
         GET(ws->rstd[i], (long)nf * G, R);
-        GET(ws->act[i], (long)nf * M->dims[i + 1], R);
     }
-    GET(ws->ga, (long)nf * w, R); GET(ws->gb, (long)nf * w, R);
+    /* the decoder's three nf x w buffers: inside the DiffusionNet scratch when it is large enough
+     * (the decoder never runs while a network does), else owned */
+    if (3L * nf * w > pn_diffnet_scratch_size(M->cfg.width, nv, o->K)) {
+        GET(ws->ga, (long)nf * w, R); GET(ws->gb, (long)nf * w, R); GET(ws->gc, (long)nf * w, R);
+    }
     GET(ws->J, (long)nf * 9, D); GET(ws->dJ, (long)nf * 9, D); GET(ws->Jfield, (long)nf * 9, D);
     GET(ws->U, (long)nv * 3, D); GET(ws->dU, (long)nv * 3, D); GET(ws->Yc, (long)nv * 3, D);
     GET(ws->cacc, (long)nv * 6, D);   /* per-component sums: centring (3 ncomp), anchor (8 ncomp) */
@@ -250,45 +257,87 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
 
 /* ---- decoder -------------------------------------------------------------------------------- */
 
-/* lin[n_lin-1] (nf x 9) = D(field);  J = I + that (double). */
-static void decoder_forward(const pn_model *M, pn_model_ws *ws, int nf) {
+/* The first layer splits over field = [f_t, Z_t]: lin0_t = (f_t W0f^T + b0) + Z_t W0z^T with
+ * W0f = W0[:, :l], W0z = W0[:, l:].  P0 = f W0f^T + b0 depends on the source only (computed once
+ * per step, or once per source for inference); a training target's code z is the same on every
+ * face, so its part is one vector z W0z^T added to every row.  The decoder's backward is then
+ * summed over the targets on the f side (dP0) and reduced to column sums on the z side. */
+
+/* P (nf x W1, written) = f W0f^T + b0. */
+static void decoder_first_source(const pn_model *M, const pn_real *f, int nf, pn_real *P) {
     const pn_real *th = M->P.data;
-    const pn_real *in = ws->field;
-    for (int i = 0; i < M->n_lin; i++) {
-        int a = M->dims[i], b = M->dims[i + 1];
-        pn_linear_forward(ws->lin[i], in, th + M->dec_w[i], th + M->dec_b[i], nf, a, b);
-        if (i == M->n_lin - 1) break;
-        pn_groupnorm_forward(ws->act[i], ws->xhat[i], ws->rstd[i], ws->lin[i], th + M->gn_w[i],
-                             th + M->gn_b[i], nf, b, M->cfg.dec_groups, GN_EPS);
-        pn_relu_forward(ws->act[i], ws->act[i], (long)nf * b);
-        in = ws->act[i];
-    }
-    const pn_real *o = ws->lin[M->n_lin - 1];
-    for (long k = 0; k < 9L * nf; k++) ws->J[k] = (double)o[k] + ((k % 9) % 4 == 0 ? 1.0 : 0.0);
+    const int l = M->cfg.latent, W1 = M->dims[1];
+    for (int t = 0; t < nf; t++) memcpy(P + (long)t * W1, th + M->dec_b[0], (size_t)W1 * sizeof *P);
+    pn_nn_gemm(0, 1, nf, W1, l, 1, f, l, th + M->dec_w[0], 2 * l, 1, P, W1);
 }
 
-/* Accumulates the decoder's parameter gradients and writes dfield (nf x 2l) from do = dJ. */
-static void decoder_backward(pn_model *M, pn_model_ws *ws, int nf) {
+/* zw (W1, written) = W0z z. */
+static void decoder_first_code(const pn_model *M, const pn_real *z, pn_real *zw) {
+    const pn_real *W0 = M->P.data + M->dec_w[0];
+    const int l = M->cfg.latent, W1 = M->dims[1];
+    for (int o = 0; o < W1; o++) {
+        double acc = 0;
+        for (int c = 0; c < l; c++) acc += (double)W0[(long)o * 2 * l + l + c] * z[c];
+        zw[o] = (pn_real)acc;
+    }
+}
+
+/* The decoder's scratch buffers (nf_cap x w each): owned, or the start of wsF's scratch (resolved
+ * at every use: the scratch may have been regrown since ws_reserve). */
+static void decoder_buffers(const pn_model *M, pn_model_ws *ws, pn_real **a, pn_real **b,
+                            pn_real **c) {
+    if (ws->ga) {
+        *a = ws->ga; *b = ws->gb; *c = ws->gc;
+        return;
+    }
+    const long n = (long)ws->nf_cap * (M->cfg.dec_width > 9 ? M->cfg.dec_width : 9);
+    PN_ASSERT(ws->wsF.scratch && ws->wsF.scratch_cap >= 3 * n);
+    *a = ws->wsF.scratch; *b = *a + n; *c = *b + n;
+}
+
+/* Given lin0 in xhat[0] (n x W1, pre-GroupNorm): the rest of the decoder, J = I + D(field)
+ * (n x 9, double).  Hidden layers: fused GroupNorm + ReLU (xhat normalised in place; the ReLU
+ * output, the next layer's input, is transient and rebuilt by the backward). */
+static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n) {
+    const pn_real *th = M->P.data;
+    pn_real *ga, *gb, *gc;
+    decoder_buffers(M, ws, &ga, &gb, &gc);
+    pn_real *bufs[2] = {ga, gb};
+    for (int i = 0; i < M->n_lin - 1; i++) {
+        const int a = M->dims[i + 1], b = M->dims[i + 2];
+        pn_real *act = bufs[i & 1];
+        pn_groupnorm_relu_forward(act, ws->xhat[i], ws->rstd[i], ws->xhat[i], th + M->gn_w[i],
+                                  th + M->gn_b[i], NULL, 0, NULL, n, a, M->cfg.dec_groups, GN_EPS);
+        pn_real *out = i + 1 == M->n_lin - 1 ? ws->o9 : ws->xhat[i + 1];
+        pn_linear_forward(out, act, th + M->dec_w[i + 1], th + M->dec_b[i + 1], n, a, b);
+    }
+    const pn_real *o = ws->o9;
+    double *J = ws->J;
+#pragma omp parallel for schedule(static) if (n > 8192)
+    for (long k = 0; k < 9L * n; k++) J[k] = (double)o[k] + ((k % 9) % 4 == 0 ? 1.0 : 0.0);
+}
+
+/* From dJ (n x 9): accumulates the gradients of decoder layers 1 .. n_lin-1 and of the GroupNorms,
+ * and returns d lin0 (n x W1, in a scratch buffer of ws) for the first layer's split backward. */
+static pn_real *decoder_backward(pn_model *M, pn_model_ws *ws, int n) {
     const pn_real *th = M->P.data;
     pn_real *g = M->P.grad;
-    pn_real *cur = ws->ga, *other = ws->gb;
-    for (long k = 0; k < 9L * nf; k++) cur[k] = (pn_real)ws->dJ[k];    /* J = I + o */
-    for (int i = M->n_lin - 1; i >= 0; i--) {
-        int a = M->dims[i], b = M->dims[i + 1];
-        const pn_real *in = i == 0 ? ws->field : ws->act[i - 1];
-        pn_real *dst = i == 0 ? ws->dfield : other;
-        memset(dst, 0, (size_t)nf * a * sizeof *dst);
-        pn_linear_backward(dst, g + M->dec_w[i], g + M->dec_b[i], cur, in, th + M->dec_w[i],
-                           nf, a, b);                                   /* lin_i = in W^T + b */
-        if (i == 0) break;
-        memset(cur, 0, (size_t)nf * a * sizeof *cur);
-        pn_relu_backward(cur, dst, ws->act[i - 1], (long)nf * a);       /* act = relu(gn) */
-        memset(dst, 0, (size_t)nf * a * sizeof *dst);
-        pn_groupnorm_backward(dst, g + M->gn_w[i - 1], g + M->gn_b[i - 1], cur, ws->xhat[i - 1],
-                              ws->rstd[i - 1], th + M->gn_w[i - 1], nf, a,
-                              M->cfg.dec_groups);                       /* gn = GN(lin_{i-1}) */
-        pn_real *t = cur; cur = dst; other = t;
+    pn_real *cur, *other, *act;
+    decoder_buffers(M, ws, &cur, &other, &act);
+    for (long k = 0; k < 9L * n; k++) cur[k] = (pn_real)ws->dJ[k];     /* J = I + o */
+    for (int i = M->n_lin - 1; i >= 1; i--) {
+        const int a = M->dims[i], b = M->dims[i + 1];
+        pn_groupnorm_relu_output(act, ws->xhat[i - 1], th + M->gn_w[i - 1], th + M->gn_b[i - 1],
+                                 NULL, 0, n, a);                        /* act_{i-1}, rebuilt */
+        pn_linear_backward(NULL, g + M->dec_w[i], g + M->dec_b[i], cur, act, NULL, n, a, b);
+        pn_nn_gemm(0, 0, n, a, b, 1, cur, b, th + M->dec_w[i], a, 0, other, a); /* d act */
+        pn_groupnorm_relu_backward(other, g + M->gn_w[i - 1], g + M->gn_b[i - 1], other,
+                                   ws->xhat[i - 1], ws->rstd[i - 1], th + M->gn_w[i - 1],
+                                   th + M->gn_b[i - 1], NULL, 0, n, a,
+                                   M->cfg.dec_groups);                  /* act = relu(GN(lin)) */
+        pn_real *t = cur; cur = other; other = t;
     }
+    return cur;
 }
 
 /* ---- losses --------------------------------------------------------------------------------- */
@@ -350,12 +399,14 @@ pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh 
     pn_status s;
     PN_ASSERT(B >= 1);
     if ((s = ws_reserve(ws, M, src)) != PN_OK) return s;
+    ws->eval_valid = 0;
     const int nf = src->nn.nf, l = M->cfg.latent;
     pn_real *th = M->P.data;
     if (M->cfg.features == PN_FEATURES_GEOMETRY) pn_variant_geometry_features(src, ws->f, l);
     else pn_diffnet_forward(&M->enc, th, &ws->wsF, src->x, &src->nn, rng, ws->f);  /* f = F(X) */
     pn_diffnet_forward(&M->enc_def, th, &ws->wsDX, src->x, &src->nn, rng, ws->zX); /* zX */
-    memset(ws->df, 0, (size_t)nf * l * sizeof *ws->df);
+    decoder_first_source(M, ws->f, nf, ws->P0);                  /* P0 = f W0f^T + b0 */
+    memset(ws->dP0, 0, (size_t)nf * M->dims[1] * sizeof *ws->dP0);
     memset(ws->dzX, 0, (size_t)l * sizeof *ws->dzX);
     ws->src = src;
     ws->B = B;
@@ -380,10 +431,13 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
     if ((s = pn_diffnet_ws_reserve(&ws->wsDY, &M->enc_def, Y->nn.nv, Y->nn.nf, Y->nn.K)))
         return s;
     pn_diffnet_forward(&M->enc_def, th, &ws->wsDY, Y->x, &Y->nn, rng, ws->zY);      /* zY */
-    for (int t = 0; t < nf; t++) {                                      /* field = [f_t, zY - zX] */
-        memcpy(ws->field + (long)t * 2 * l, ws->f + (long)t * l, (size_t)l * sizeof(pn_real));
-        for (int c = 0; c < l; c++) ws->field[(long)t * 2 * l + l + c] = ws->zY[c] - ws->zX[c];
-    }
+    const int W1 = M->dims[1];
+    for (int c = 0; c < l; c++) ws->zY[c] -= ws->zX[c];                /* zY now holds z */
+    decoder_first_code(M, ws->zY, ws->zw);                              /* zw = W0z z */
+#pragma omp parallel for schedule(static) if ((long)nf * W1 > 65536)
+    for (int t = 0; t < nf; t++)                          /* lin0 = P0 + zw (field = [f_t, z]) */
+        for (int o = 0; o < W1; o++)
+            ws->xhat[0][(long)t * W1 + o] = ws->P0[(long)t * W1 + o] + ws->zw[o];
     decoder_forward(M, ws, nf);                                         /* J = I + D(field) */
     if ((s = pn_variant_solve(M, src, ws->J, ws->U)) != PN_OK) {        /* U = Poisson(J) */
         pn_error_prefix("target %d: ", b);
@@ -419,14 +473,28 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
         pn_error_prefix("target %d: ", b);
         return s;
     }
-    decoder_backward(M, ws, nf);                                        /* dfield, d decoder */
-    memset(ws->dz, 0, (size_t)l * sizeof *ws->dz);
+    const pn_real *dlin0 = decoder_backward(M, ws, nf);                 /* d decoder */
+    /* lin0 = P0 + 1 (W0z z)^T: dP0 += dlin0 (f side, summed over targets, see step_end);
+     * cs = column sums; dW0z += cs z^T; dz = W0z^T cs */
+    double *csd = ws->cs;
+    memset(csd, 0, (size_t)W1 * sizeof *csd);
     for (int t = 0; t < nf; t++) {
-        const pn_real *d = ws->dfield + (long)t * 2 * l;
-        for (int c = 0; c < l; c++) {
-            ws->df[(long)t * l + c] += d[c];                            /* f_t is shared */
-            ws->dz[c] += d[l + c];                                      /* z is on every face */
+        const pn_real *d = dlin0 + (long)t * W1;
+        pn_real *acc = ws->dP0 + (long)t * W1;
+        for (int o = 0; o < W1; o++) {
+            acc[o] += d[o];
+            csd[o] += d[o];
         }
+    }
+    pn_real *gW0 = g + M->dec_w[0];
+    const pn_real *W0 = th + M->dec_w[0];
+    for (int o = 0; o < W1; o++) {
+        for (int c = 0; c < l; c++) gW0[(long)o * 2 * l + l + c] += (pn_real)(csd[o] * ws->zY[c]);
+    }
+    for (int c = 0; c < l; c++) {
+        double acc = 0;
+        for (int o = 0; o < W1; o++) acc += (double)W0[(long)o * 2 * l + l + c] * csd[o];
+        ws->dz[c] = (pn_real)acc;                                       /* z is on every face */
     }
     for (int c = 0; c < l; c++) ws->dzX[c] -= ws->dz[c];               /* z = zY - zX */
     pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDY, ws->dz, &Y->nn, NULL);
@@ -439,11 +507,45 @@ pn_status pn_model_step_target(pn_model *M, pn_model_ws *ws, const pn_model_mesh
     return target_pass(M, ws, Y, rng, loss, 1);
 }
 
+/* Copies x (n values) into *dst (grown to *cap); returns 0 on NOMEM. */
+static int keep_copy(pn_real **dst, long *cap, const pn_real *x, long n) {
+    if (*cap != n) {
+        pn_free(*dst);
+        *cap = 0;
+        if (!(*dst = pn_malloc_array((size_t)n + 1, sizeof **dst))) return 0;
+        *cap = n;
+    }
+    memcpy(*dst, x, (size_t)n * sizeof *x);
+    return 1;
+}
+
+/* Whether ws's eval cache holds the encodings of src under the current parameters. */
+static int eval_cache_hit(const pn_model *M, const pn_model_ws *ws, const pn_model_mesh *src) {
+    const long nx = (long)src->nn.nv * src->C_in, ne = (long)src->nn.nv * src->nn.K;
+    return ws->eval_valid && ws->eval_ntheta == M->P.total && ws->eval_nx == nx &&
+           ws->eval_nevecs == ne && ws->nv_cap >= src->nn.nv &&
+           !memcmp(ws->eval_x, src->x, (size_t)nx * sizeof *src->x) &&
+           !memcmp(ws->eval_evecs, src->nn.evecs, (size_t)ne * sizeof *src->nn.evecs) &&
+           !memcmp(ws->eval_theta, M->P.data, (size_t)M->P.total * sizeof *M->P.data);
+}
+
 pn_status pn_model_eval(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                         const pn_model_mesh *tgt, pn_model_losses *loss) {
     pn_status s;
     memset(loss, 0, sizeof *loss);
-    if ((s = pn_model_step_begin(M, ws, src, 1, NULL)) != PN_OK) return s;
+    if (eval_cache_hit(M, ws, src)) {   /* f, zX, P0 of this source are in ws */
+        ws->src = src;
+        ws->B = 1;
+        ws->done = 0;
+    } else {
+        if ((s = pn_model_step_begin(M, ws, src, 1, NULL)) != PN_OK) return s;
+        /* begin cleared the cache; the clamp of the diffusion times has run, so copy after it */
+        ws->eval_valid =
+            keep_copy(&ws->eval_theta, &ws->eval_ntheta, M->P.data, M->P.total) &&
+            keep_copy(&ws->eval_x, &ws->eval_nx, src->x, (long)src->nn.nv * src->C_in) &&
+            keep_copy(&ws->eval_evecs, &ws->eval_nevecs, src->nn.evecs,
+                      (long)src->nn.nv * src->nn.K);
+    }
     s = target_pass(M, ws, tgt, NULL, loss, 0);
     ws->src = NULL;
     return s;
@@ -453,6 +555,11 @@ pn_status pn_model_step_end(pn_model *M, pn_model_ws *ws) {
     const pn_model_mesh *src = ws->src;
     PN_ASSERT(src && ws->done == ws->B);
     pn_real *th = M->P.data, *g = M->P.grad;
+    const int nf = src->nn.nf, l = M->cfg.latent, W1 = M->dims[1];
+    /* P0 = f W0f^T + b0 with dP0 = sum over the targets of d lin0 */
+    pn_nn_gemm(1, 0, W1, l, nf, 1, ws->dP0, W1, ws->f, l, 1, g + M->dec_w[0], 2 * l); /* dW0f */
+    pn_linear_backward(NULL, NULL, g + M->dec_b[0], ws->dP0, NULL, NULL, nf, l, W1);   /* db0 */
+    pn_nn_gemm(0, 0, nf, l, W1, 1, ws->dP0, W1, th + M->dec_w[0], 2 * l, 0, ws->df, l); /* df */
     pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDX, ws->dzX, &src->nn, NULL);
     if (M->cfg.features == PN_FEATURES_LEARNED)
         pn_diffnet_backward(&M->enc, th, g, &ws->wsF, ws->df, &src->nn, NULL);
@@ -505,6 +612,7 @@ void pn_model_source_free(pn_model_source *s) {
     pn_free(s->f);
     pn_free(s->zX);
     pn_free(s->J0);
+    pn_free(s->P0);
     memset(s, 0, sizeof *s);
 }
 
@@ -519,7 +627,9 @@ pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_me
     out->f = pn_malloc_array((size_t)nf * l, sizeof *out->f);
     out->zX = pn_malloc_array((size_t)l, sizeof *out->zX);
     out->J0 = pn_malloc_array((size_t)nf * 9, sizeof *out->J0);
-    if (!out->f || !out->zX || !out->J0) { pn_model_source_free(out); return PN_ERR_NOMEM; }
+    out->W = M->dims[1];
+    out->P0 = pn_malloc_array((size_t)nf * out->W, sizeof *out->P0);
+    if (!out->f || !out->zX || !out->J0 || !out->P0) { pn_model_source_free(out); return PN_ERR_NOMEM; }
     if (M->cfg.features == PN_FEATURES_GEOMETRY) pn_variant_geometry_features(src, out->f, l);
     else pn_diffnet_forward(&M->enc, M->P.data, &ws->wsF, src->x, &src->nn, NULL, out->f);
     pn_diffnet_forward(&M->enc_def, M->P.data, &ws->wsDX, src->x, &src->nn, NULL, out->zX);
@@ -527,11 +637,9 @@ pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_me
         pn_model_source_free(out);
         return PN_FAIL(PN_ERR_NUMERIC, "model: non-finite source encoding");
     }
-    for (int t = 0; t < nf; t++) {                                      /* J0 = I + D(f, 0) */
-        memcpy(ws->field + (long)t * 2 * l, out->f + (long)t * l, (size_t)l * sizeof(pn_real));
-        memset(ws->field + (long)t * 2 * l + l, 0, (size_t)l * sizeof(pn_real));
-    }
-    decoder_forward(M, ws, nf);
+    decoder_first_source(M, out->f, nf, out->P0);                      /* P0 = f W0f^T + b0 */
+    memcpy(ws->xhat[0], out->P0, (size_t)nf * out->W * sizeof *out->P0);
+    decoder_forward(M, ws, nf);                                         /* J0 = I + D(f, 0) */
     memcpy(out->J0, ws->J, 9L * nf * sizeof *out->J0);
     return PN_OK;
 }
@@ -554,20 +662,25 @@ pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src
     if ((st = ws_reserve(ws, M, src)) != PN_OK) return st;
     const int nv = src->nn.nv, nf = src->nn.nf, l = s->l;
     PN_ASSERT(s->nf == nf);
-    /* the decoder on the faces with a non-zero code only (gathered in order), J0 elsewhere */
+    /* the decoder on the faces with a non-zero code only (gathered in order), J0 elsewhere:
+     * lin0 = P0_t + Z_t W0z^T on those faces */
+    PN_ASSERT(s->P0 && s->W == M->dims[1]);
+    const int W1 = s->W;
     int *act = ws->active, na = 0;
     for (int t = 0; t < nf; t++) {
         const pn_real *z = Z + (long)t * l;
         int nz = !s->J0;
         for (int c = 0; c < l && !nz; c++) nz = z[c] != 0;
         if (!nz) continue;
-        memcpy(ws->field + (long)na * 2 * l, s->f + (long)t * l, (size_t)l * sizeof(pn_real));
-        memcpy(ws->field + (long)na * 2 * l + l, z, (size_t)l * sizeof(pn_real));
+        memcpy(ws->field + (long)na * l, z, (size_t)l * sizeof(pn_real));
+        memcpy(ws->xhat[0] + (long)na * W1, s->P0 + (long)t * W1, (size_t)W1 * sizeof(pn_real));
         act[na++] = t;
     }
     double *J = ws->Jfield;   /* the full field of Jacobians */
     if (s->J0) memcpy(J, s->J0, 9L * nf * sizeof *J);
     if (na > 0) {
+        pn_nn_gemm(0, 1, na, W1, l, 1, ws->field, l, M->P.data + M->dec_w[0] + l, 2 * l, 1,
+                   ws->xhat[0], W1);
         decoder_forward(M, ws, na);
         for (int q = 0; q < na; q++) memcpy(J + 9L * act[q], ws->J + 9L * q, 9 * sizeof *J);
     }

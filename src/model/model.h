@@ -121,16 +121,23 @@ void pn_model_mesh_free(pn_model_mesh *mm);
  * flipped vectors. */
 int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src);
 
-/* Workspace for one source mesh size; grows as needed.  Zero it before first use. */
+/* Workspace for one source mesh size; grows as needed.  Zero it before first use.  The decoder
+ * keeps, per hidden layer, only the normalised xhat (and rstd): its ReLU output is rebuilt by the
+ * backward.  Its first layer is split into the source part P0 = f W0f^T + b0 (once per step) and
+ * the code part (one vector per target), see model.c. */
 typedef struct pn_model_ws {
-    pn_diffnet_ws wsF, wsDX, wsDY;
+    pn_diffnet_ws wsF, wsDX, wsDY;   /* wsDX, wsDY borrow wsF's scratch */
     int      nv_cap, nf_cap;
     pn_real *f, *df;                 /* nf x l */
-    pn_real *zX, *zY, *dz, *dzX;     /* r each */
-    pn_real *field, *dfield;         /* nf x (l + r) */
-    pn_real *lin[PN_MODEL_MAX_DEC];  /* nf x dims[i+1]: linear outputs (pre-GroupNorm) */
-    pn_real *xhat[PN_MODEL_MAX_DEC], *rstd[PN_MODEL_MAX_DEC], *act[PN_MODEL_MAX_DEC];
-    pn_real *ga, *gb;                /* nf x max width: backward scratch */
+    pn_real *zX, *zY, *dz, *dzX;     /* r each (zY holds the code z = zY - zX after the forward) */
+    pn_real *field;                  /* nf x r: gathered per-face codes (decode) */
+    pn_real *P0, *dP0;               /* nf x W: decoder layer 0 on f (+ bias); sum of its grads */
+    pn_real *zw;                     /* W: W0z z */
+    double  *cs;                     /* W: column sums of d lin0 */
+    pn_real *xhat[PN_MODEL_MAX_DEC], *rstd[PN_MODEL_MAX_DEC];   /* nf x W, nf x G per hidden */
+    pn_real *o9;                     /* nf x 9: last linear output */
+    pn_real *ga, *gb, *gc;           /* nf x max width: decoder scratch, NULL when it lives in
+                                        wsF's DiffusionNet scratch (large enough, idle then) */
     double  *J, *dJ;                 /* nf x 9: decoder Jacobians (active faces) and gradient */
     double  *Jfield;                 /* nf x 9: a decode's full field of Jacobians */
     double  *U, *dU, *Yc;            /* nv x 3 */
@@ -138,6 +145,11 @@ typedef struct pn_model_ws {
     int     *active;                 /* nf: faces a decode runs the decoder on */
     const struct pn_model_mesh *src; /* step in progress: its source (borrowed), B, targets done */
     int      B, done;
+    /* pn_model_eval's source cache: f, zX, P0 hold eval-mode encodings of a source whose input
+     * (x, eigenvectors, sizes) and parameters equal these copies (any training step clears it) */
+    int      eval_valid;
+    pn_real *eval_theta, *eval_x, *eval_evecs;
+    long     eval_ntheta, eval_nx, eval_nevecs;
 } pn_model_ws;
 void pn_model_ws_free(pn_model_ws *ws);
 
@@ -165,7 +177,10 @@ pn_status pn_model_step_target(pn_model *M, pn_model_ws *ws, const pn_model_mesh
                                pn_rng *rng, pn_model_losses *loss);
 pn_status pn_model_step_end(pn_model *M, pn_model_ws *ws);
 /* Losses of one registered target in eval mode (no dropout, no gradient): what validation and
- * the test metrics use. */
+ * the test metrics use.  The source's encodings are reused from the previous call when the
+ * source (its input features and eigenvectors, compared by value) and the parameters (compared
+ * by value) are the same, so evaluating many targets of one source runs the source encoders
+ * once; a training step on ws invalidates them. */
 pn_status pn_model_eval(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                         const pn_model_mesh *tgt, pn_model_losses *loss);
 
@@ -182,10 +197,11 @@ void pn_model_identity_losses(const pn_model *M, const pn_model_mesh *src,
  * faces whose code is not zero and takes J0 elsewhere, so a partial edit costs in proportion to
  * its mask. */
 typedef struct pn_model_source {
-    int      nf, l, r;
+    int      nf, l, r, W;
     pn_real *f;
     pn_real *zX;
     double  *J0;
+    pn_real *P0;    /* nf x W: the decoder's first layer on f, f W0[:, :l]^T + b0 (cached) */
 } pn_model_source;
 pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                                  pn_model_source *out);
