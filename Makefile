@@ -246,6 +246,8 @@ $(FUZZ_BUILD)/obj/%.o: %.c | $(FUZZ_STAMP)
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(CPPFLAGS) $(FUZZ_CFLAGS) -fsanitize=fuzzer-no-link -c $< -o $@
 
+$(FUZZ_BUILD)/obj/src/train/dist.o: CPPFLAGS += $(MPI_CFLAGS)
+
 $(FUZZ_BUILD)/libpandas.a: $(FUZZ_LIB_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
