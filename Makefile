@@ -59,6 +59,10 @@ $(BUILD)/obj64/%.o: %.c | $(DEPS_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) -DPN_REAL_DOUBLE $(CFLAGS) -c $< -o $@
 
+# `--model NAME` finds models/NAME.safetensors of this source tree (src/model/model_io.h)
+$(BUILD)/obj/src/model/model_io.o $(BUILD)/obj64/src/model/model_io.o: \
+    CPPFLAGS += -DPN_SOURCE_DIR='"$(CURDIR)"'
+
 $(BUILD)/libpandas.a: $(LIB_OBJ)
 	@rm -f $@
 	ar rcs $@ $^

@@ -22,14 +22,16 @@ static const char help[] =
     "--split defaults to test; --train/--val/--test override the\n"
     "dataset's splits with comma-separated subject ids, as for `pandas train` (an unknown id is an\n"
     "error); --poses keeps the targets whose pose name (after \"<subject>_\") matches a shell\n"
-    "pattern, e.g. --poses 'rnd*'.\n"
+    "pattern, e.g. --poses 'rnd*'.  The means are also given per pose family, from the pose name:\n"
+    "sequence (\"<base>-t<digits>\" frames), part (\"*-flex\", \"*only\"), random (\"rnd<digits>\"),\n"
+    "public (every other name).\n"
     "\n"
     "example: pandas eval --model hand.safetensors --data hands --test s05,s06 --poses 'p0*'\n";
 
 static void print_report(const pn_eval_report *r, const char *model, pn_split split, int json) {
     if (json) printf("{\"model\": \"%s\", \"split\": \"%s\", \"targets\": [\n", model,
                      pn_split_name(split));
-    else printf("%-28s %14s %14s %10s %12s %12s\n", "target", "MSE/vertex", "identity", "ratio",
+    else printf("%-28s %-8s %14s %14s %10s %12s %12s\n", "target", "family", "MSE/vertex", "identity", "ratio",
                 "Hausdorff", "Chamfer");
     for (int i = 0; i < r->n; i++) {
         const pn_eval_row *w = &r->rows[i];
@@ -39,23 +41,38 @@ static void print_report(const pn_eval_report *r, const char *model, pn_split sp
                          i ? ",\n" : "", w->name, r->subject_ids[w->subject], w->mse_vertex,
                          w->mse_coord, w->identity_mse_vertex, w->identity_mse_coord, w->hausdorff,
                          w->chamfer);
-        else printf("%-28s %14.6g %14.6g %10.3f %12.6g %12.6g\n", w->name, w->mse_vertex,
+        else printf("%-28s %-8s %14.6g %14.6g %10.3f %12.6g %12.6g\n", w->name,
+                    pn_pose_family_name((pn_pose_family)w->family), w->mse_vertex,
                     w->identity_mse_vertex, w->identity_mse_vertex > 0
                         ? w->mse_vertex / w->identity_mse_vertex : NAN, w->hausdorff, w->chamfer);
     }
     const pn_eval_row *m = &r->mean;
-    if (json)
-        printf("\n], \"n\": %d, \"mse_vertex\": %.9g, \"mse_coord\": %.9g, "
+    if (json) {
+        printf("\n], \"families\": {");
+        for (int f = 0, k = 0; f < PN_FAMILY_COUNT; f++) {
+            const pn_eval_row *q = &r->family_mean[f];
+            if (!r->family_n[f]) continue;
+            printf("%s\"%s\": {\"n\": %d, \"mse_vertex\": %.9g, \"identity_mse_vertex\": %.9g}",
+                   k++ ? ", " : "", pn_pose_family_name((pn_pose_family)f), r->family_n[f],
+                   q->mse_vertex, q->identity_mse_vertex);
+        }
+        printf("}, \"n\": %d, \"mse_vertex\": %.9g, \"mse_coord\": %.9g, "
                "\"identity_mse_vertex\": %.9g, \"identity_mse_coord\": %.9g, "
                "\"hausdorff\": %.9g, \"chamfer\": %.9g}\n", r->n, m->mse_vertex, m->mse_coord,
                m->identity_mse_vertex, m->identity_mse_coord, m->hausdorff, m->chamfer);
-    else if (r->n > 0)
+    } else if (r->n > 0) {
         printf("\n%s split, %d targets: per-vertex MSE %.6g (identity %.6g, ratio %.3f); "
                "per-coordinate MSE %.6g (identity %.6g); Hausdorff %.6g; Chamfer %.6g\n",
                pn_split_name(split), r->n, m->mse_vertex, m->identity_mse_vertex,
                m->mse_vertex / m->identity_mse_vertex, m->mse_coord, m->identity_mse_coord,
                m->hausdorff, m->chamfer);
-    else printf("\n%s split: no target selected\n", pn_split_name(split));
+        for (int f = 0; f < PN_FAMILY_COUNT; f++)
+            if (r->family_n[f])
+                printf("  %-8s %4d targets: per-vertex MSE %.6g (identity %.6g, ratio %.3f)\n",
+                       pn_pose_family_name((pn_pose_family)f), r->family_n[f],
+                       r->family_mean[f].mse_vertex, r->family_mean[f].identity_mse_vertex,
+                       r->family_mean[f].mse_vertex / r->family_mean[f].identity_mse_vertex);
+    } else printf("\n%s split: no target selected\n", pn_split_name(split));
 }
 
 int pn_cmd_eval(int argc, char **argv) {

@@ -2,8 +2,10 @@
 #include "model/model_io.h"
 
 #include <errno.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 typedef enum { F_INT, F_DBL, F_AGG, F_LOSS } ftype;
 typedef struct { const char *key; ftype type; size_t off; } field;
@@ -83,12 +85,48 @@ pn_status pn_model_config_from_meta(pn_model_config *c, const pn_ckpt_meta *meta
     return s;
 }
 
-pn_status pn_model_load(pn_model *M, const char *path, pn_ckpt_meta *meta_out) {
+#ifndef PN_MODELS_DIR
+#define PN_MODELS_DIR "/usr/local/share/pandas/models"
+#endif
+
+static int file_exists(const char *path) {
+    struct stat st;
+    return stat(path, &st) == 0 && S_ISREG(st.st_mode);
+}
+
+pn_status pn_model_resolve(const char *name, char *buf, size_t n) {
+    size_t len = strlen(name);
+    const char *ext = ".safetensors";
+    if (file_exists(name) || strchr(name, '/') ||
+        (len >= strlen(ext) && !strcmp(name + len - strlen(ext), ext)) || !len) {
+        if (len + 1 > n) return PN_FAIL(PN_ERR_INVALID, "%s: path too long", name);
+        memcpy(buf, name, len + 1);
+        return PN_OK;
+    }
+    const char *env = getenv("PANDAS_MODELS");
+    const char *dirs[3] = {env && *env ? env : NULL, PN_MODELS_DIR, NULL};
+#ifdef PN_SOURCE_DIR
+    dirs[2] = PN_SOURCE_DIR "/models";
+#endif
+    for (int i = 0; i < 3; i++) {
+        if (!dirs[i]) continue;
+        int k = snprintf(buf, n, "%s/%s%s", dirs[i], name, ext);
+        if (k < 0 || (size_t)k >= n) return PN_FAIL(PN_ERR_INVALID, "%s: path too long", dirs[i]);
+        if (file_exists(buf)) return PN_OK;
+    }
+    return PN_FAIL(PN_ERR_IO, "--model %s: no such file, and no shipped model %s%s in "
+                   "$PANDAS_MODELS (%s), %s or %s", name, name, ext, env && *env ? env : "unset",
+                   PN_MODELS_DIR, dirs[2] ? dirs[2] : "(no source tree)");
+}
+
+pn_status pn_model_load(pn_model *M, const char *name, pn_ckpt_meta *meta_out) {
     pn_ckpt_meta meta = {0};
     pn_model_config cfg;
     pn_status s;
+    char path[4096];
     memset(M, 0, sizeof *M);
     if (meta_out) memset(meta_out, 0, sizeof *meta_out);
+    if ((s = pn_model_resolve(name, path, sizeof path)) != PN_OK) return s;
     if ((s = pn_checkpoint_read_meta(path, &meta)) != PN_OK) return s;
     if ((s = pn_model_config_from_meta(&cfg, &meta, path)) != PN_OK) goto done;
     if ((s = pn_model_init(M, &cfg, 0)) != PN_OK) goto done;

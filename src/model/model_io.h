@@ -19,6 +19,16 @@ pn_status pn_model_config_from_meta(pn_model_config *c, const pn_ckpt_meta *meta
 /* Builds *M from path's metadata and loads its tensors.  meta_out (may be NULL) receives the whole
  * metadata (free with pn_ckpt_meta_free).  Errors name the file and the key or tensor. */
 pn_status pn_model_load(pn_model *M, const char *path, pn_ckpt_meta *meta_out);
+
+/* The file of a --model argument, a path or the name of a shipped model (models/README.md):
+ * a string that names an existing file, contains '/' or ends in ".safetensors" is a path, used
+ * as is; any other string NAME is looked up as NAME.safetensors in, in order, $PANDAS_MODELS, the
+ * install share folder (PN_MODELS_DIR, default /usr/local/share/pandas/models) and the source
+ * tree's models/ (PN_SOURCE_DIR/models, set by the Makefile), the first that exists.  Writes the
+ * path into buf (size n).  Errors: PN_ERR_IO naming every folder searched, PN_ERR_INVALID when
+ * the path does not fit.  pn_model_load resolves its path through this function, so every
+ * command that takes --model accepts a name. */
+pn_status pn_model_resolve(const char *name_or_path, char *buf, size_t n);
 /* Writes M's tensors and meta (which should include the config keys) atomically. */
 pn_status pn_model_save(const pn_model *M, const char *path, const pn_ckpt_meta *meta);
 

@@ -21,12 +21,39 @@ void pn_eval_report_free(pn_eval_report *r) {
     memset(r, 0, sizeof *r);
 }
 
-static int pose_selected(const pn_eval_options *o, const pn_pair *p) {
-    if (!o->poses) return 1;
+static const char *pose_name(const pn_pair *p) {
     size_t n = strlen(p->subject_id);
-    const char *pose = !strncmp(p->name, p->subject_id, n) && p->name[n] == '_' ? p->name + n + 1
-                                                                                : p->name;
-    return fnmatch(o->poses, pose, 0) == 0;
+    return !strncmp(p->name, p->subject_id, n) && p->name[n] == '_' ? p->name + n + 1 : p->name;
+}
+
+static int pose_selected(const pn_eval_options *o, const pn_pair *p) {
+    return !o->poses || fnmatch(o->poses, pose_name(p), 0) == 0;
+}
+
+static int ends_with(const char *s, const char *suffix) {
+    size_t n = strlen(s), k = strlen(suffix);
+    return n >= k && !strcmp(s + n - k, suffix);
+}
+
+pn_pose_family pn_pose_family_of(const char *pose) {
+    const char *t = strrchr(pose, '-');
+    if (t && t > pose && t[1] == 't' && t[2]) {
+        const char *q = t + 2;
+        while (*q >= '0' && *q <= '9') q++;
+        if (!*q) return PN_FAMILY_SEQUENCE;
+    }
+    if (ends_with(pose, "-flex") || ends_with(pose, "only")) return PN_FAMILY_PART;
+    if (!strncmp(pose, "rnd", 3) && pose[3]) {
+        const char *q = pose + 3;
+        while (*q >= '0' && *q <= '9') q++;
+        if (!*q) return PN_FAMILY_RANDOM;
+    }
+    return PN_FAMILY_PUBLIC;
+}
+
+const char *pn_pose_family_name(pn_pose_family f) {
+    static const char *const names[PN_FAMILY_COUNT] = {"public", "random", "part", "sequence"};
+    return f >= 0 && f < PN_FAMILY_COUNT ? names[f] : "?";
 }
 
 /* Reconstructs one pair and fills its row (name excluded). */
@@ -54,19 +81,29 @@ static pn_status eval_pair(pn_model *M, pn_model_ws *ws, pn_model_mesh *mX, cons
     return s;
 }
 
-static void report_means(pn_eval_report *r) {
-    pn_eval_row *m = &r->mean;
+/* Means over the rows of family f (f < 0: all rows) into *m; returns their count. */
+static int rows_mean(const pn_eval_report *r, int f, pn_eval_row *m) {
     memset(m, 0, sizeof *m);
     m->subject = -1;
+    m->family = f;
+    int n = 0;
+    for (int i = 0; i < r->n; i++) n += f < 0 || r->rows[i].family == f;
     for (int i = 0; i < r->n; i++) {
         const pn_eval_row *w = &r->rows[i];
-        m->mse_vertex += w->mse_vertex / r->n;
-        m->mse_coord += w->mse_coord / r->n;
-        m->identity_mse_vertex += w->identity_mse_vertex / r->n;
-        m->identity_mse_coord += w->identity_mse_coord / r->n;
-        m->hausdorff += w->hausdorff / r->n;
-        m->chamfer += w->chamfer / r->n;
+        if (f >= 0 && w->family != f) continue;
+        m->mse_vertex += w->mse_vertex / n;
+        m->mse_coord += w->mse_coord / n;
+        m->identity_mse_vertex += w->identity_mse_vertex / n;
+        m->identity_mse_coord += w->identity_mse_coord / n;
+        m->hausdorff += w->hausdorff / n;
+        m->chamfer += w->chamfer / n;
     }
+    return n;
+}
+
+static void report_means(pn_eval_report *r) {
+    rows_mean(r, -1, &r->mean);
+    for (int f = 0; f < PN_FAMILY_COUNT; f++) r->family_n[f] = rows_mean(r, f, &r->family_mean[f]);
 }
 
 pn_status pn_evaluate(pn_model *M, const pn_eval_options *o, pn_eval_report *r) {
@@ -103,6 +140,7 @@ pn_status pn_evaluate(pn_model *M, const pn_eval_options *o, pn_eval_report *r) 
         pn_eval_row *row = &r->rows[r->n];
         PN_TRY(eval_pair(M, &ws, &mX[p.subject], &p, row));
         if (!(row->name = pn_strdup(p.name))) { s = PN_ERR_NOMEM; goto fail; }
+        row->family = (int)pn_pose_family_of(pose_name(&p));
         r->n++;
     }
     report_means(r);

@@ -8,6 +8,14 @@
  *   hausdorff   max of the two directed maxima of nearest-vertex distances (not squared)
  *   chamfer     sum of the two mean squared nearest-vertex distances
  * and the identity baseline y^ = X measured the same way (identity_mse_*).
+ *
+ * Pose families (pn_pose_family, from the pose name = the target's name after "<subject>_"):
+ *   sequence  ground-truth intermediate frames "<base>-t<digits>" (e.g. fist-t050), the frames
+ *             the dataset scan turns into sequences;
+ *   part      single-part (localized) poses: "*-flex" (one finger, mh_hand) and "*only"
+ *             (-armsonly, -legsonly, -larmonly, -rarmonly: mh_body);
+ *   random    "rnd<digits>" (the random poses of mh_hand_xl / mh_body_xl);
+ *   public    every other name (the named poses shared by all subjects).
  */
 #ifndef PN_TRAIN_EVALUATE_H
 #define PN_TRAIN_EVALUATE_H
@@ -26,9 +34,18 @@ typedef struct pn_eval_options {
 
 void pn_eval_options_default(pn_eval_options *o);
 
+typedef enum pn_pose_family {
+    PN_FAMILY_PUBLIC = 0, PN_FAMILY_RANDOM, PN_FAMILY_PART, PN_FAMILY_SEQUENCE, PN_FAMILY_COUNT
+} pn_pose_family;
+
+/* The family of a pose name (see above); "public", "random", "part", "sequence". */
+pn_pose_family pn_pose_family_of(const char *pose);
+const char *pn_pose_family_name(pn_pose_family f);
+
 typedef struct pn_eval_row {
     char   *name;               /* the target's sample name (owned by the report) */
     int     subject;            /* index into the dataset's subjects */
+    int     family;             /* pn_pose_family of the pose name */
     double  mse_vertex, mse_coord, identity_mse_vertex, identity_mse_coord;
     double  hausdorff, chamfer;
 } pn_eval_row;
@@ -37,6 +54,8 @@ typedef struct pn_eval_report {
     int          n;             /* rows */
     pn_eval_row *rows;          /* n, in dataset order */
     pn_eval_row  mean;          /* means over the rows (name NULL, subject -1) */
+    pn_eval_row  family_mean[PN_FAMILY_COUNT];   /* means over each family's rows */
+    int          family_n[PN_FAMILY_COUNT];      /* rows per family (0: mean all zero) */
     char       **subject_ids;   /* n_subjects ids (owned), to name rows[i].subject */
     int          n_subjects;
 } pn_eval_report;

@@ -1,9 +1,11 @@
-/* src/train/train.c — the training loop: batches per subject, Adam/AdamW, validation, exact
- * resume from an atomic state file, JSONL log, checkpoints (see train.h). */
+/* src/train/train.c — the training loop: per-subject or mixed batches, the recipe (lr schedule,
+ * clipping, augmentation, pose blending, early stopping), Adam/AdamW, validation, exact resume
+ * from an atomic state file, JSONL log, checkpoints (see train.h). */
 #include "train/train.h"
 #include "core/fileio.h"
 #include "core/progress.h"
 #include "data/loader.h"
+#include "geom/operators.h"
 #include "model/model_io.h"
 #include "nn/adam.h"
 
@@ -17,6 +19,10 @@
 #define PN_GIT_REV "unknown"
 #endif
 
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
 #define STATE_MAGIC   "PNTRAIN1"
 #define STATE_VERSION 1u
 
@@ -28,6 +34,57 @@ void pn_train_options_default(pn_train_options *o) {
     o->checkpoint_epochs = 1;
     o->model = pn_model_config_default();
     o->budget_bytes = (size_t)2 << 30;
+    o->lr_min = 0.01;
+    o->lr_gamma = 0.3;
+}
+
+pn_status pn_train_recipe_apply(pn_train_options *o, const char *name) {
+    pn_train_options d;
+    pn_train_options_default(&d);
+    if (!strcmp(name, "paper")) {
+        /* everything the recipe covers, back to the paper's values */
+    } else if (!strcmp(name, "default")) {
+        /* the measured best on held-out subjects of mh_hand_xl (docs/model.md) */
+        d.lr = 3e-4;
+        d.lr_schedule = PN_LR_COSINE;
+        d.warmup_steps = 100;
+        d.batch = 8;
+        d.batch_mix = PN_BATCH_SUBJECT;
+        d.clip = 1.0;
+    } else {
+        return PN_FAIL(PN_ERR_INVALID, "--recipe: '%s' is not paper or default", name);
+    }
+    o->lr = d.lr;
+    o->batch = d.batch;
+    o->adamw = d.adamw;
+    o->weight_decay = d.weight_decay;
+    o->clip = d.clip;
+    o->lr_schedule = d.lr_schedule;
+    o->warmup_steps = d.warmup_steps;
+    o->lr_min = d.lr_min;
+    o->lr_step_every = d.lr_step_every;
+    o->lr_gamma = d.lr_gamma;
+    o->batch_mix = d.batch_mix;
+    o->patience = d.patience;
+    o->aug_rotate_deg = d.aug_rotate_deg;
+    o->aug_scale = d.aug_scale;
+    o->blend_prob = d.blend_prob;
+    o->model.dropout = d.model.dropout;
+    return PN_OK;
+}
+
+double pn_train_lr_at(const pn_train_options *o, long step, long total) {
+    double lr = o->lr;
+    if (o->warmup_steps > 0 && step < o->warmup_steps)
+        return lr * (double)(step + 1) / (double)o->warmup_steps;
+    if (o->lr_schedule == PN_LR_COSINE && total > o->warmup_steps) {
+        double t = (double)(step - o->warmup_steps) / (double)(total - o->warmup_steps);
+        if (t > 1) t = 1;
+        return lr * (o->lr_min + (1 - o->lr_min) * 0.5 * (1 + cos(M_PI * t)));
+    }
+    if (o->lr_schedule == PN_LR_STEP && o->lr_step_every > 0)
+        return lr * pow(o->lr_gamma, (double)((step - o->warmup_steps) / o->lr_step_every));
+    return lr;
 }
 
 /* ---- the plan of one epoch -------------------------------------------------------------- */
@@ -49,7 +106,8 @@ static uint64_t mix64(uint64_t a, uint64_t b) {
     return x;
 }
 
-static pn_status plan_epoch(epoch_plan *p, const pn_loader *L, int B, uint64_t seed, long epoch) {
+static pn_status plan_epoch(epoch_plan *p, const pn_loader *L, int B, int mix, uint64_t seed,
+                            long epoch) {
     plan_free(p);
     const int n = L->n_pairs, ns = L->d->n_subjects;
     p->pairs = pn_malloc_array((size_t)n, sizeof *p->pairs);
@@ -65,6 +123,18 @@ static pn_status plan_epoch(epoch_plan *p, const pn_loader *L, int B, uint64_t s
     pn_rng r;
     pn_rng_init(&r, mix64(seed, (uint64_t)epoch + 1));
     int pos = 0, nb = 0;
+    if (mix == PN_BATCH_MIXED) {            /* all pairs shuffled, cut into batches */
+        for (int i = 0; i < n; i++) p->pairs[i] = i;
+        pn_rng_shuffle_int(&r, p->pairs, n);
+        for (int a = 0; a < n; a += B) {
+            p->start[nb] = a;
+            p->len[nb] = n - a < B ? n - a : B;
+            nb++;
+        }
+        p->n_batches = nb;
+        pn_free(sub); pn_free(bs); pn_free(bl); pn_free(order);
+        return PN_OK;
+    }
     for (int s = 0; s < ns; s++) {          /* each subject's pairs, shuffled, cut into batches */
         int k = 0;
         for (int i = 0; i < n; i++) if (L->pair_subject[i] == s) sub[k++] = i;
@@ -257,6 +327,15 @@ typedef struct {
     double          last_epoch_loss;
     double          t0;       /* start of this run */
     pn_operators_opts ops_opts;
+    double          grad_norm;    /* of the last step, before clipping (logged) */
+    long            total_steps;  /* the run's step budget for the lr schedule (0 = unknown) */
+    pn_real        *acc;          /* P.total: gradient accumulator across subject groups */
+    pn_real        *xsave;        /* max nv x C_in: the source's input features during augmentation */
+    long            xsave_n;
+    int            *grp;          /* scratch: a step's pairs sorted by subject */
+    int             grp_n;
+    int           **subj_pairs;   /* n_subjects: the training pairs of each subject (blending) */
+    int            *subj_npairs;
 } trainer;
 
 static pn_status model_meta(trainer *T, pn_ckpt_meta *m, double loss, double val) {
@@ -320,6 +399,13 @@ static pn_status validate(trainer *T, double *mse) {
 }
 
 static void trainer_free(trainer *T) {
+    pn_free(T->acc);
+    pn_free(T->xsave);
+    pn_free(T->grp);
+    if (T->subj_pairs)
+        for (int i = 0; i < T->d.n_subjects; i++) pn_free(T->subj_pairs[i]);
+    pn_free(T->subj_pairs);
+    pn_free(T->subj_npairs);
     if (T->mX)
         for (int i = 0; i < T->d.n_subjects; i++) pn_model_mesh_free(&T->mX[i]);
     pn_free(T->mX);
@@ -340,13 +426,21 @@ static pn_status trainer_init(trainer *T, const pn_train_options *o) {
     T->st.best_val = NAN;
     if (o->batch < 1) return PN_FAIL(PN_ERR_INVALID, "--batch %d must be >= 1", o->batch);
     if (!(o->lr > 0)) return PN_FAIL(PN_ERR_INVALID, "--lr %g must be > 0", o->lr);
+    if (o->patience > 0 && o->val_every <= 0)
+        return PN_FAIL(PN_ERR_INVALID, "--patience needs validation (--val-every >= 1)");
+    if (o->aug_scale < 0 || o->aug_scale >= 0.5)
+        return PN_FAIL(PN_ERR_INVALID, "--aug-scale %g must be in [0, 0.5)", o->aug_scale);
+    if (o->blend_prob < 0 || o->blend_prob > 1)
+        return PN_FAIL(PN_ERR_INVALID, "--blend %g must be in [0, 1]", o->blend_prob);
     PN_TRY(derived_path(T->state_path, sizeof T->state_path, o->out, ".state", 0));
     PN_TRY(derived_path(T->best_path, sizeof T->best_path, o->out, ".best.safetensors", 1));
     PN_TRY(derived_path(T->log_path, sizeof T->log_path, o->out, ".log.jsonl", 0));
     PN_TRY(pn_dataset_open(&T->d, o->data_dir, NULL));
     {
         const char *lists[3] = {o->train_subjects, o->val_subjects, o->test_subjects};
-        PN_TRY(pn_dataset_override_splits(&T->d, lists, PN_SPLIT_NONE));
+        /* without --train, the subjects not listed in --val/--test train */
+        PN_TRY(pn_dataset_override_splits(&T->d, lists,
+                                          o->train_subjects ? PN_SPLIT_NONE : PN_SPLIT_TRAIN));
     }
     T->data_hash = dataset_hash(&T->d);
     pn_operators_opts_default(&T->ops_opts);   /* the loaders keep a pointer to it */
@@ -369,7 +463,28 @@ static pn_status trainer_init(trainer *T, const pn_train_options *o) {
     PN_TRY(pn_model_init(&T->M, &o->model, o->seed));
     PN_TRY(pn_adam_init(&T->A, T->M.P.total, o->lr, 0.9, 0.999, 1e-8, o->weight_decay, o->adamw));
     T->mX = pn_calloc((size_t)T->d.n_subjects, sizeof *T->mX);
-    if (!T->mX) { s = PN_ERR_NOMEM; goto fail; }
+    T->acc = pn_malloc_array((size_t)T->M.P.total, sizeof *T->acc);
+    T->grp = pn_malloc_array((size_t)o->batch, sizeof *T->grp);
+    T->grp_n = o->batch;
+    T->subj_pairs = pn_calloc((size_t)T->d.n_subjects + 1, sizeof *T->subj_pairs);
+    T->subj_npairs = pn_calloc((size_t)T->d.n_subjects + 1, sizeof *T->subj_npairs);
+    if (!T->mX || !T->acc || !T->grp || !T->subj_pairs || !T->subj_npairs) {
+        s = PN_ERR_NOMEM;
+        goto fail;
+    }
+    for (int i = 0; i < T->Ltr.n_pairs; i++) T->subj_npairs[T->Ltr.pair_subject[i]]++;
+    for (int i = 0; i < T->d.n_subjects; i++) {
+        if (!T->subj_npairs[i]) continue;
+        if (!(T->subj_pairs[i] = pn_malloc_array((size_t)T->subj_npairs[i], sizeof(int)))) {
+            s = PN_ERR_NOMEM;
+            goto fail;
+        }
+        T->subj_npairs[i] = 0;
+    }
+    for (int i = 0; i < T->Ltr.n_pairs; i++) {
+        int sj = T->Ltr.pair_subject[i];
+        T->subj_pairs[sj][T->subj_npairs[sj]++] = i;
+    }
     for (int i = 0; i < T->d.n_subjects; i++) {
         const pn_loader *L = T->Ltr.X[i].nv ? &T->Ltr : T->have_val && T->Lval.X[i].nv ? &T->Lval
                                                                                         : NULL;
@@ -405,34 +520,200 @@ fail:
     return s;
 }
 
-static pn_status run_batch(trainer *T, int bi, pn_model_losses *l, const char **who) {
+/* ---- one step ----------------------------------------------------------------------------- */
+
+/* A random rigid rotation (angle <= max_deg about a uniform axis) and scale in [1-a, 1+a]. */
+static void draw_augmentation(const pn_train_options *o, pn_rng *r, double R[9], double *scale) {
+    double ax[3], n2 = 0;
+    for (int k = 0; k < 3; k++) { ax[k] = pn_rng_normal(r); n2 += ax[k] * ax[k]; }
+    const double n = sqrt(n2) > 0 ? sqrt(n2) : 1, th = pn_rng_range(r, -1, 1) * o->aug_rotate_deg
+                                                                          * M_PI / 180;
+    for (int k = 0; k < 3; k++) ax[k] /= n;
+    const double c = cos(th), sn = sin(th), t = 1 - c;   /* Rodrigues */
+    R[0] = c + t * ax[0] * ax[0];          R[1] = t * ax[0] * ax[1] - sn * ax[2];
+    R[2] = t * ax[0] * ax[2] + sn * ax[1]; R[3] = t * ax[0] * ax[1] + sn * ax[2];
+    R[4] = c + t * ax[1] * ax[1];          R[5] = t * ax[1] * ax[2] - sn * ax[0];
+    R[6] = t * ax[0] * ax[2] - sn * ax[1]; R[7] = t * ax[1] * ax[2] + sn * ax[0];
+    R[8] = c + t * ax[2] * ax[2];
+    *scale = 1 + pn_rng_range(r, -1, 1) * o->aug_scale;
+}
+
+/* x <- c + s R (x - c) on the positions, R n on the normals of an input feature array. */
+static void apply_augmentation(pn_real *x, int nv, int C_in, const double R[9], double scale,
+                               const double c[3]) {
+    for (int v = 0; v < nv; v++) {
+        pn_real *p = x + (long)v * C_in;
+        double d[3] = {p[0] - c[0], p[1] - c[1], p[2] - c[2]}, q[3];
+        for (int i = 0; i < 3; i++) q[i] = R[3 * i] * d[0] + R[3 * i + 1] * d[1] + R[3 * i + 2] * d[2];
+        for (int i = 0; i < 3; i++) p[i] = (pn_real)(c[i] + scale * q[i]);
+        if (C_in >= 6) {
+            double m[3] = {p[3], p[4], p[5]};
+            for (int i = 0; i < 3; i++)
+                p[3 + i] = (pn_real)(R[3 * i] * m[0] + R[3 * i + 1] * m[1] + R[3 * i + 2] * m[2]);
+        }
+    }
+}
+
+/* A blended target (1-t) Y_a + t Y_b, with its own operator bundle (no Poisson factor, as the
+ * loader's targets).  V owned here; F borrowed from Y_a. */
+typedef struct {
+    pn_mesh      Y;
+    pn_operators op;
+} blended_target;
+
+static void blended_free(blended_target *b) {
+    pn_free(b->Y.V);
+    pn_operators_free(&b->op);
+    memset(b, 0, sizeof *b);
+}
+
+static pn_status blend_target(trainer *T, int pair, const pn_pair *pa, blended_target *bt) {
     pn_status s;
-    const int start = T->plan.start[bi], B = T->plan.len[bi];
-    const int subj = T->Ltr.pair_subject[T->plan.pairs[start]];
+    memset(bt, 0, sizeof *bt);
+    const int sj = pa->subject, np = T->subj_npairs[sj];
+    if (np < 2) return PN_OK;               /* nothing to blend with */
+    int other = T->subj_pairs[sj][pn_rng_below(&T->st.rng, (uint64_t)np - 1)];
+    if (other == pair) other = T->subj_pairs[sj][np - 1];
+    const double t = pn_rng_uniform(&T->st.rng);
+    const int nv = pa->Y->nv;
+    bt->Y = *pa->Y;
+    bt->Y.vcolor = NULL;
+    if (!(bt->Y.V = pn_malloc_array((size_t)nv * 3, sizeof *bt->Y.V))) return PN_ERR_NOMEM;
+    memcpy(bt->Y.V, pa->Y->V, (size_t)nv * 3 * sizeof *bt->Y.V);
+    pn_pair pb;
+    if ((s = pn_loader_get(&T->Ltr, other, &pb)) != PN_OK) goto fail;
+    for (long k = 0; k < 3L * nv; k++) bt->Y.V[k] = (1 - t) * bt->Y.V[k] + t * pb.Y->V[k];
+    pn_operators_opts oo = T->ops_opts;
+    oo.poisson = 0;
+    if ((s = pn_operators_init(&bt->op, &bt->Y, &oo)) != PN_OK) goto fail;
+    return PN_OK;
+fail:
+    pn_free(bt->Y.V);
+    memset(bt, 0, sizeof *bt);
+    return s;
+}
+
+/* Runs the pairs grp[0..b) (all of one subject) as one pn_model_step_begin/target/end group:
+ * adds the gradient of the MEAN loss over the b pairs into M.P.grad and the mean losses into *l.
+ * Applies the augmentation and the pose blending of the recipe. */
+static pn_status subject_group(trainer *T, const int *grp, int b, pn_model_losses *l,
+                               const char **who) {
+    pn_status s;
+    const pn_train_options *o = T->o;
+    const int subj = T->Ltr.pair_subject[grp[0]];
     pn_model_mesh *mX = &T->mX[subj];
-    memset(l, 0, sizeof *l);
-    pn_params_zero_grad(&T->M.P);
+    const int aug = o->aug_rotate_deg > 0 || o->aug_scale > 0;
+    double R[9], scale = 1, c[3] = {0, 0, 0};
+    const long nx = (long)mX->mesh->nv * mX->C_in;
     *who = T->d.subjects[subj].id;
-    if ((s = pn_model_step_begin(&T->M, &T->ws, mX, B, &T->st.rng)) != PN_OK) return s;
-    for (int b = 0; b < B; b++) {
+    if (aug) {
+        if (T->xsave_n < nx) {
+            pn_free(T->xsave);
+            T->xsave_n = 0;
+            if (!(T->xsave = pn_malloc_array((size_t)nx, sizeof *T->xsave))) return PN_ERR_NOMEM;
+            T->xsave_n = nx;
+        }
+        memcpy(T->xsave, mX->x, (size_t)nx * sizeof *T->xsave);
+        draw_augmentation(o, &T->st.rng, R, &scale);
+        for (int v = 0; v < mX->mesh->nv; v++)
+            for (int k = 0; k < 3; k++) c[k] += mX->mesh->V[3 * v + k] / mX->mesh->nv;
+        apply_augmentation(mX->x, mX->mesh->nv, mX->C_in, R, scale, c);
+    }
+    if ((s = pn_model_step_begin(&T->M, &T->ws, mX, b, &T->st.rng)) != PN_OK) goto done;
+    for (int k = 0; k < b; k++) {
         pn_pair p;
         pn_model_mesh mY;
-        if ((s = pn_loader_get(&T->Ltr, T->plan.pairs[start + b], &p)) != PN_OK) goto fail;
+        blended_target bt = {0};
+        if ((s = pn_loader_get(&T->Ltr, grp[k], &p)) != PN_OK) goto fail;
         *who = p.name;
-        if ((s = pn_model_mesh_init(&mY, &T->M, p.Y, p.ops_Y)) != PN_OK) goto fail;
-        pn_model_mesh_align_signs(&mY, mX);
-        s = pn_model_step_target(&T->M, &T->ws, &mY, &T->st.rng, l);
-        pn_model_mesh_free(&mY);
+        if (o->blend_prob > 0 && pn_rng_uniform(&T->st.rng) < o->blend_prob) {
+            if ((s = blend_target(T, grp[k], &p, &bt)) != PN_OK) goto fail;
+            if (bt.Y.V) { p.Y = &bt.Y; p.ops_Y = &bt.op; }
+        }
+        s = pn_model_mesh_init(&mY, &T->M, p.Y, p.ops_Y);
+        if (s == PN_OK) {
+            if (aug) apply_augmentation(mY.x, mY.mesh->nv, mY.C_in, R, scale, c);
+            pn_model_mesh_align_signs(&mY, mX);
+            s = pn_model_step_target(&T->M, &T->ws, &mY, &T->st.rng, l);
+            pn_model_mesh_free(&mY);
+        }
+        blended_free(&bt);
         if (s != PN_OK) goto fail;
     }
     *who = T->d.subjects[subj].id;
-    if ((s = pn_model_step_end(&T->M, &T->ws)) != PN_OK) return s;
-    if (T->o->clip > 0) pn_params_clip_grad_norm(&T->M.P, T->o->clip);
-    pn_adam_step(&T->A, T->M.P.data, T->M.P.grad);
-    return PN_OK;
+    s = pn_model_step_end(&T->M, &T->ws);
+    goto done;
 fail:
     T->ws.src = NULL;
+done:
+    if (aug) memcpy(mX->x, T->xsave, (size_t)nx * sizeof *T->xsave);
     return s;
+}
+
+/* The contract shared with the data-parallel layer: ADDS into M.P.grad the gradient of
+ * (1/B_total) sum of the losses of the n listed pairs (training-loader pair indices), and into *l
+ * the losses weighted the same way, so that summing over disjoint slices of a step's pair list
+ * gives the step's mean.  The pairs are grouped by subject (first appearance order; within a
+ * group, list order), each group one pn_model_step_begin/target/end (which mean over their b
+ * targets, hence the weight b / B_total per group).  With one group and n == B_total the result
+ * is exactly pn_model_step's (the paper's per-subject batch).  *who names the subject or target
+ * of a failure. */
+static pn_status step_gradient(trainer *T, const int *pairs, int n, int B_total,
+                               pn_model_losses *l, const char **who) {
+    pn_status s = PN_OK;
+    pn_params *P = &T->M.P;
+    if (n > T->grp_n) {
+        pn_free(T->grp);
+        T->grp_n = 0;
+        if (!(T->grp = pn_malloc_array((size_t)n, sizeof *T->grp))) return PN_ERR_NOMEM;
+        T->grp_n = n;
+    }
+    int ng = 0;                       /* group pairs by subject, stable */
+    for (int i = 0; i < n; i++) {
+        const int si = T->Ltr.pair_subject[pairs[i]];
+        int first = 1;
+        for (int j = 0; j < i; j++) if (T->Ltr.pair_subject[pairs[j]] == si) { first = 0; break; }
+        if (!first) continue;
+        for (int j = i; j < n; j++) if (T->Ltr.pair_subject[pairs[j]] == si) T->grp[ng++] = pairs[j];
+    }
+    int one_group = n == B_total;
+    for (int i = 1; one_group && i < n; i++)
+        if (T->Ltr.pair_subject[T->grp[i]] != T->Ltr.pair_subject[T->grp[0]]) one_group = 0;
+    if (one_group) return subject_group(T, T->grp, n, l, who);   /* bit-identical fast path */
+    memcpy(T->acc, P->grad, (size_t)P->total * sizeof *T->acc);
+    for (int a = 0; a < n && s == PN_OK;) {
+        int b = a + 1;
+        while (b < n && T->Ltr.pair_subject[T->grp[b]] == T->Ltr.pair_subject[T->grp[a]]) b++;
+        const double w = (double)(b - a) / B_total;
+        pn_model_losses lg;
+        memset(&lg, 0, sizeof lg);
+        pn_params_zero_grad(P);
+        if ((s = subject_group(T, T->grp + a, b - a, &lg, who)) == PN_OK) {
+            for (long k = 0; k < P->total; k++) T->acc[k] += (pn_real)(w * P->grad[k]);
+            l->total += w * lg.total;
+            l->rec += w * lg.rec;
+            l->normal += w * lg.normal;
+            l->mse_vertex += w * lg.mse_vertex;
+            l->mse_coord += w * lg.mse_coord;
+        }
+        a = b;
+    }
+    memcpy(P->grad, T->acc, (size_t)P->total * sizeof *T->acc);
+    return s;
+}
+
+/* One optimisation step on the plan's batch bi: gradient, clipping, scheduled lr, Adam. */
+static pn_status run_batch(trainer *T, int bi, pn_model_losses *l, const char **who) {
+    pn_status s;
+    const int start = T->plan.start[bi], B = T->plan.len[bi];
+    memset(l, 0, sizeof *l);
+    pn_params_zero_grad(&T->M.P);
+    if ((s = step_gradient(T, T->plan.pairs + start, B, B, l, who)) != PN_OK) return s;
+    T->grad_norm = T->o->clip > 0 ? pn_params_clip_grad_norm(&T->M.P, T->o->clip)
+                                  : pn_params_grad_norm(&T->M.P);   /* before clipping */
+    T->A.lr = pn_train_lr_at(T->o, T->st.step, T->total_steps);
+    pn_adam_step(&T->A, T->M.P.data, T->M.P.grad);
+    return PN_OK;
 }
 
 pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
@@ -443,7 +724,7 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     if ((s = trainer_init(&T, o)) != PN_OK) return s;
     const double t0 = T.t0 = pn_now();
     long steps_run = 0, samples_run = 0;
-    int stop = 0;
+    int stop = 0, since_best = 0;   /* validations without a new best, this run */
     long total_steps = 0;
     if (o->steps > 0) total_steps = o->steps;
     pn_progress prog;
@@ -451,7 +732,10 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     r->first_loss = NAN;
     while (!stop) {
         if (o->epochs > 0 && T.st.epoch >= o->epochs) break;
-        PN_TRY(plan_epoch(&T.plan, &T.Ltr, o->batch, o->seed, T.st.epoch));
+        PN_TRY(plan_epoch(&T.plan, &T.Ltr, o->batch, o->batch_mix, o->seed, T.st.epoch));
+        if (!T.total_steps)   /* the schedule's horizon: --steps, else --epochs x this plan */
+            T.total_steps = o->steps > 0 ? o->steps : o->epochs > 0 ? o->epochs * T.plan.n_batches
+                                                                    : 0;
         double esum = 0;
         long en = 0;
         for (long bi = T.st.batch_pos; bi < T.plan.n_batches; bi++) {
@@ -470,9 +754,10 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
             double el = pn_now() - t0;
             const char *sid = T.d.subjects[T.Ltr.pair_subject[T.plan.pairs[T.plan.start[bi]]]].id;
             fprintf(T.log, "{\"step\": %ld, \"epoch\": %ld, \"subject\": \"%s\", \"loss\": %.17g, "
-                    "\"rec\": %.17g, \"normal\": %.17g, \"mse_vertex\": %.17g, \"seconds\": %.3f}\n",
-                    T.st.step, T.st.epoch, sid, l.total, l.rec, l.normal, l.mse_vertex,
-                    T.st.seconds + el);
+                    "\"rec\": %.17g, \"normal\": %.17g, \"mse_vertex\": %.17g, \"lr\": %.6g, "
+                    "\"grad_norm\": %.6g, \"seconds\": %.3f}\n",
+                    T.st.step, T.st.epoch, sid, l.total, l.rec, l.normal, l.mse_vertex, T.A.lr,
+                    T.grad_norm, T.st.seconds + el);
             fflush(T.log);
             char extra[96];
             snprintf(extra, sizeof extra, "epoch %ld  loss %.4g", T.st.epoch, l.total);
@@ -494,9 +779,17 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
         if (T.have_val && o->val_every > 0 && T.st.epoch % o->val_every == 0) {
             double mse;
             PN_TRY(validate(&T, &mse));
-            fprintf(T.log, "{\"epoch\": %ld, \"step\": %ld, \"val_mse_vertex\": %.17g}\n",
-                    T.st.epoch, T.st.step, mse);
-            if (!(mse >= T.st.best_val)) {   /* also when best_val is NaN */
+            fprintf(T.log, "{\"epoch\": %ld, \"step\": %ld, \"val_mse_vertex\": %.17g, "
+                    "\"seconds\": %.3f}\n", T.st.epoch, T.st.step, mse,
+                    T.st.seconds + (pn_now() - t0));
+            fflush(T.log);
+            if (mse >= T.st.best_val) {
+                if (o->patience > 0 && ++since_best >= o->patience) {
+                    stop = 1;
+                    r->stopped_early = 1;
+                }
+            } else {                         /* a new best (also when best_val is NaN) */
+                since_best = 0;
                 T.st.best_val = mse;
                 pn_ckpt_meta m = {0};
                 s = model_meta(&T, &m, T.last_epoch_loss, mse);

@@ -1,10 +1,17 @@
 /* src/train/train.h — training a PaNDaS model on a dataset (reference-spec §6, DESIGN D5, D7).
  *
- * One step = B targets of ONE subject (its template X encoded once, gradients accumulated over
- * the targets, pn_model_step_*), then one Adam/AdamW update.  Epoch e visits every training pair
- * once: for each training subject its targets are shuffled and cut into batches of B (the last
- * may be smaller), and the batches of all subjects are shuffled; the order depends only on
- * (seed, e).  Dropout draws from one pn_rng seeded by seed and saved in the training state.
+ * The plan of an epoch is a list of steps, each a list of pair indices (the loader's pair
+ * numbering), and depends only on (seed, epoch, batch composition):
+ *   per-subject batches (PN_BATCH_SUBJECT, the paper's): for each training subject its targets
+ *     are shuffled and cut into batches of B (the last may be smaller), and the batches of all
+ *     subjects are shuffled;
+ *   mixed batches (PN_BATCH_MIXED): all training pairs are shuffled and cut into batches of B, so
+ *     one step mixes subjects and poses.
+ * One step (pn_train_step_gradient) accumulates the gradient of (1/B) sum of the losses of its
+ * pairs, grouped by subject (each subject's template encoded once per group), then clips the
+ * gradient norm (--clip) and makes one Adam/AdamW update with the scheduled learning rate.
+ * Dropout, augmentation and pose blending draw from one pn_rng seeded by seed and saved in the
+ * training state.
  *
  * Files written, each atomically (temporary + rename):
  *   OUT                  the last model (safetensors, config and provenance in __metadata__)
@@ -40,6 +47,21 @@ typedef struct pn_train_options {
     int             adamw;             /* 0: Adam (paper), 1: AdamW (reference code) */
     double          weight_decay;      /* 0 (Adam) ; the reference code uses AdamW with 1e-4 */
     double          clip;              /* gradient-norm clipping (0 = off) */
+    /* the recipe (docs/model.md "Training recipe"); the zeros here are the paper's settings */
+    int             lr_schedule;       /* PN_LR_CONSTANT (paper), PN_LR_COSINE or PN_LR_STEP */
+    long            warmup_steps;      /* linear warm-up from lr/warmup_steps to lr (0 = none) */
+    double          lr_min;            /* cosine: final lr as a fraction of lr (0.01) */
+    long            lr_step_every;     /* step decay: multiply lr by lr_gamma every N steps */
+    double          lr_gamma;          /* step decay factor (0.3) */
+    int             batch_mix;         /* PN_BATCH_SUBJECT (paper) or PN_BATCH_MIXED */
+    int             patience;          /* stop after this many validations without a new best
+                                        * validation MSE (0 = never; needs validation) */
+    double          aug_rotate_deg;    /* augmentation: random rotation angle <= this (degrees)
+                                        * about a uniformly random axis (0 = off) */
+    double          aug_scale;         /* augmentation: scale factor in [1-a, 1+a] (0 = off) */
+    double          blend_prob;        /* pose blending: probability that a target becomes
+                                        * (1-t) Y_a + t Y_b with another pose b of its subject,
+                                        * t ~ U(0,1) (0 = off) */
     pn_model_config model;
     const char     *cache_dir;         /* operator cache (NULL = default, "" = none) */
     size_t          budget_bytes;      /* RAM for targets and their operators */
@@ -48,7 +70,23 @@ typedef struct pn_train_options {
     const char     *test_subjects;
 } pn_train_options;
 
+enum { PN_LR_CONSTANT = 0, PN_LR_COSINE = 1, PN_LR_STEP = 2 };
+enum { PN_BATCH_SUBJECT = 0, PN_BATCH_MIXED = 1 };
+
+/* The paper's settings (lr 1e-4 constant, Adam, B = 1 per subject, no clipping, no
+ * augmentation, dropout 0.5, paper model configuration). */
 void pn_train_options_default(pn_train_options *o);
+
+/* Sets the recipe fields of *o (optimisation, batch, schedule, regularisation, augmentation;
+ * the model configuration, data and stopping fields are left alone) to a named recipe:
+ *   "paper"    the paper's exact settings (pn_train_options_default's);
+ *   "default"  the measured best on held-out subjects (docs/model.md "Training recipe").
+ * PN_ERR_INVALID (message names the recipe) for another name. */
+pn_status pn_train_recipe_apply(pn_train_options *o, const char *name);
+
+/* The learning rate of step `step` (0-based) of a run of `total` steps (0 = unknown: the
+ * cosine schedule then stays at lr after warm-up).  Pure; tested. */
+double pn_train_lr_at(const pn_train_options *o, long step, long total);
 
 typedef struct pn_train_result {
     long   steps, epochs;          /* totals, resumed runs included */
@@ -56,6 +94,7 @@ typedef struct pn_train_result {
     double first_loss, last_loss;  /* mean training loss of the first and the last epoch run */
     double best_val_mse;           /* lowest validation per-vertex MSE (NaN if none) */
     double samples_per_second;
+    int    stopped_early;          /* 1 when --patience ended the run */
 } pn_train_result;
 
 /* Trains (or resumes) as described above.  Progress goes to stderr (core/progress.h).  Errors
