@@ -48,7 +48,11 @@ static void print_report(const pn_eval_report *r, const char *model, pn_split sp
     }
     const pn_eval_row *m = &r->mean;
     if (json) {
-        printf("\n], \"families\": {");
+        printf("\n], \"n\": %d, \"mse_vertex\": %.9g, \"mse_coord\": %.9g, "
+               "\"identity_mse_vertex\": %.9g, \"identity_mse_coord\": %.9g, "
+               "\"hausdorff\": %.9g, \"chamfer\": %.9g, \"families\": {", r->n, m->mse_vertex,
+               m->mse_coord, m->identity_mse_vertex, m->identity_mse_coord, m->hausdorff,
+               m->chamfer);
         for (int f = 0, k = 0; f < PN_FAMILY_COUNT; f++) {
             const pn_eval_row *q = &r->family_mean[f];
             if (!r->family_n[f]) continue;
@@ -56,10 +60,7 @@ static void print_report(const pn_eval_report *r, const char *model, pn_split sp
                    k++ ? ", " : "", pn_pose_family_name((pn_pose_family)f), r->family_n[f],
                    q->mse_vertex, q->identity_mse_vertex);
         }
-        printf("}, \"n\": %d, \"mse_vertex\": %.9g, \"mse_coord\": %.9g, "
-               "\"identity_mse_vertex\": %.9g, \"identity_mse_coord\": %.9g, "
-               "\"hausdorff\": %.9g, \"chamfer\": %.9g}\n", r->n, m->mse_vertex, m->mse_coord,
-               m->identity_mse_vertex, m->identity_mse_coord, m->hausdorff, m->chamfer);
+        printf("}}\n");
     } else if (r->n > 0) {
         printf("\n%s split, %d targets: per-vertex MSE %.6g (identity %.6g, ratio %.3f); "
                "per-coordinate MSE %.6g (identity %.6g); Hausdorff %.6g; Chamfer %.6g\n",

@@ -716,6 +716,28 @@ static pn_status run_batch(trainer *T, int bi, pn_model_losses *l, const char **
     return PN_OK;
 }
 
+pn_status pn_train_pairs_gradient(const pn_train_options *o, const int *pairs, int n,
+                                  pn_real *grad, long *n_params, pn_model_losses *l) {
+    trainer T;
+    pn_status s;
+    if ((s = trainer_init(&T, o)) != PN_OK) return s;
+    for (int i = 0; i < n; i++)
+        if (pairs[i] < 0 || pairs[i] >= T.Ltr.n_pairs) {
+            s = PN_FAIL(PN_ERR_INVALID, "pair %d out of range (%d training pairs)", pairs[i],
+                        T.Ltr.n_pairs);
+            goto done;
+        }
+    if (n_params) *n_params = T.M.P.total;
+    memset(l, 0, sizeof *l);
+    pn_params_zero_grad(&T.M.P);
+    const char *who = "";
+    if (n > 0 && (s = step_gradient(&T, pairs, n, n, l, &who)) != PN_OK) goto done;
+    if (grad) memcpy(grad, T.M.P.grad, (size_t)T.M.P.total * sizeof *grad);
+done:
+    trainer_free(&T);
+    return s;
+}
+
 pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     pn_status s;
     trainer T;

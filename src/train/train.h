@@ -101,4 +101,12 @@ typedef struct pn_train_result {
  * name the file, subject or option at fault. */
 pn_status pn_train(const pn_train_options *o, pn_train_result *r);
 
+/* The gradient at the initial parameters (seed o->seed) of (1/n) sum of the losses of the n
+ * listed training pairs (loader pair indices: the training split's targets in dataset order),
+ * computed as one training step computes it (subject groups, o's augmentation and blending)
+ * into grad (the model's parameter count; pass NULL to get it in *n_params) and the losses into
+ * *l.  For tests and tools; builds the whole trainer (no file but OUT's log is written). */
+pn_status pn_train_pairs_gradient(const pn_train_options *o, const int *pairs, int n,
+                                  pn_real *grad, long *n_params, pn_model_losses *l);
+
 #endif
