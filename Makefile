@@ -5,6 +5,7 @@
 #   make asan       the same suite under AddressSanitizer + UndefinedBehaviorSanitizer
 #   make bench      benchmarks, with the PyTorch reference measured in the same run
 #   make demo       the main job on the embedded synthetic data
+#   make models     retrain the shipped models/ from ../shared/data (tools/train-release.sh)
 #   make clean
 #
 # BUILD=dir puts every output under dir (default build/); tests/benches can run from parallel
@@ -42,7 +43,7 @@ BENCH_OBJ := $(BENCH_SRC:%.c=$(BUILD)/obj/%.o)
 
 DEPS_STAMP := $(BUILD)/.deps-ok
 
-.PHONY: all test asan bench demo clean deps fixtures
+.PHONY: all test asan bench demo clean deps fixtures models
 all: $(BUILD)/pandas $(BUILD)/libpandas.a
 
 deps: $(DEPS_STAMP)
@@ -100,6 +101,9 @@ bench: $(BUILD)/pn_bench $(BUILD)/pandas
 
 demo: $(BUILD)/pandas
 	sh tools/demo.sh $(BUILD)
+
+models: $(BUILD)/pandas
+	P=$(BUILD)/pandas OUT=$(BUILD)/release sh tools/train-release.sh all
 
 fixtures:
 	@sh tools/setup-deps.sh fixtures

@@ -17,6 +17,36 @@ TMP=${TMPDIR:-/tmp}/pandas-figures.$$
 mkdir -p "$TMP"
 trap 'rm -rf "$TMP"' EXIT
 
+# 0. the README's first figure: a SHIPPED model (models/, `--model hand|body`) on a HELD-OUT
+#    subject (h27, b15: never trained on): the partial interpolation of one finger / one arm
+#    (alpha = 1/3, 2/3, 1, mask in orange) beside the true pose and the error of the last step.
+#    The true poses exist in the data: index-flex is fist applied to the index joints only,
+#    fly01-larmonly is fly01 applied to the left-arm joints only (shared/data README).
+HX=$D/mh_hand_xl
+BX=$D/mh_body_xl
+if [ -f models/hand.safetensors ] && [ -d "$HX" ]; then
+    $P partial --model hand --source $HX/templates/h27_rest.ply --target $HX/poses/h27_fist.ply \
+        --mask $HX/masks/index.npy --steps 4 --report --out "$TMP/hand" \
+        --render $O/heldout_hand_partial_strip.png --quiet
+    $P render $HX/templates/h27_rest.ply "$TMP/hand/partial_001.ply" "$TMP/hand/partial_002.ply" \
+        "$TMP/hand/partial_003.ply" $HX/poses/h27_index-flex.ply "$TMP/hand/partial_003.ply" \
+        --mask $HX/masks/index.npy --mask-panels 2,3,4 --error-to $HX/poses/h27_index-flex.ply \
+        --field-panels 6 --colorbar-label "error (m)" --up x --azimuth 50 --elevation -10 \
+        --size 200x260 --captions "h27 (held out),1/3,2/3,index: 1,true pose,error" \
+        --out $O/heldout_hand_partial.png
+fi
+if [ -f models/body.safetensors ] && [ -d "$BX" ]; then
+    $P partial --model body --source $BX/templates/b15_rest.ply --target $BX/poses/b15_fly01.ply \
+        --mask $BX/masks/larm.npy --steps 4 --report --out "$TMP/body" \
+        --render $O/heldout_body_partial_strip.png --quiet
+    $P render $BX/templates/b15_rest.ply "$TMP/body/partial_001.ply" "$TMP/body/partial_002.ply" \
+        "$TMP/body/partial_003.ply" $BX/poses/b15_fly01-larmonly.ply "$TMP/body/partial_003.ply" \
+        --mask $BX/masks/larm.npy --mask-panels 2,3,4 --error-to $BX/poses/b15_fly01-larmonly.ply \
+        --field-panels 6 --colorbar-label "error (m)" --elevation 5 --size 200x320 \
+        --captions "b15 (held out),1/3,2/3,left arm: 1,true pose,error" \
+        --out $O/heldout_body_partial.png
+fi
+
 # 1. the four hand templates (palm view, fingers up)
 $P render $H/templates/h01_rest.ply $H/templates/h02_rest.ply $H/templates/h03_rest.ply \
     $H/templates/h04_rest.ply --up x --azimuth 90 --elevation 0 --size 240x320 \

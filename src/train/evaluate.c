@@ -26,8 +26,14 @@ static const char *pose_name(const pn_pair *p) {
     return !strncmp(p->name, p->subject_id, n) && p->name[n] == '_' ? p->name + n + 1 : p->name;
 }
 
-static int pose_selected(const pn_eval_options *o, const pn_pair *p) {
-    return !o->poses || fnmatch(o->poses, pose_name(p), 0) == 0;
+/* Whether pair i of L passes --poses, from the dataset's names (before reading the target). */
+static int pose_selected(const pn_eval_options *o, const pn_loader *L, int i) {
+    if (!o->poses) return 1;
+    const pn_dataset_subject *sj = &L->d->subjects[L->pair_subject[i]];
+    pn_pair p = {0};
+    p.subject_id = sj->id;
+    p.name = sj->targets[L->pair_target[i]].name;
+    return fnmatch(o->poses, pose_name(&p), 0) == 0;
 }
 
 static int ends_with(const char *s, const char *suffix) {
@@ -134,8 +140,8 @@ pn_status pn_evaluate(pn_model *M, const pn_eval_options *o, pn_eval_report *r) 
         if (!(r->subject_ids[i] = pn_strdup(d.subjects[i].id))) { s = PN_ERR_NOMEM; goto fail; }
     for (int i = 0; i < L.n_pairs; i++) {
         pn_pair p;
+        if (!pose_selected(o, &L, i)) continue;   /* before reading: no operators built */
         PN_TRY(pn_loader_get(&L, i, &p));
-        if (!pose_selected(o, &p)) continue;
         if (!mX[p.subject].x) PN_TRY(pn_model_mesh_init(&mX[p.subject], M, p.X, p.ops_X));
         pn_eval_row *row = &r->rows[r->n];
         PN_TRY(eval_pair(M, &ws, &mX[p.subject], &p, row));

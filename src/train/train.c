@@ -354,6 +354,17 @@ static pn_status model_meta(trainer *T, pn_ckpt_meta *m, double loss, double val
     PN_TRY(pn_ckpt_meta_set_double(m, "train.lr", T->o->lr));
     PN_TRY(pn_ckpt_meta_set(m, "train.optimizer", T->o->adamw ? "adamw" : "adam"));
     PN_TRY(pn_ckpt_meta_set_double(m, "train.weight_decay", T->o->weight_decay));
+    {
+        static const char *const sched[3] = {"constant", "cosine", "step"};
+        PN_TRY(pn_ckpt_meta_set(m, "train.schedule", sched[T->o->lr_schedule % 3]));
+    }
+    PN_TRY(pn_ckpt_meta_set_int(m, "train.warmup_steps", T->o->warmup_steps));
+    PN_TRY(pn_ckpt_meta_set(m, "train.batch_mix",
+                            T->o->batch_mix == PN_BATCH_MIXED ? "mixed" : "subject"));
+    PN_TRY(pn_ckpt_meta_set_double(m, "train.clip", T->o->clip));
+    PN_TRY(pn_ckpt_meta_set_double(m, "train.aug_rotate_deg", T->o->aug_rotate_deg));
+    PN_TRY(pn_ckpt_meta_set_double(m, "train.aug_scale", T->o->aug_scale));
+    PN_TRY(pn_ckpt_meta_set_double(m, "train.blend", T->o->blend_prob));
     PN_TRY(pn_ckpt_meta_set_double(m, "train.loss", loss));
     PN_TRY(pn_ckpt_meta_set_double(m, "train.seconds", T->st.seconds));
     if (isfinite(val)) PN_TRY(pn_ckpt_meta_set_double(m, "val.mse_vertex", val));
