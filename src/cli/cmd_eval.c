@@ -19,6 +19,7 @@ static const char help[] =
     "y^ = X measured the same way, and the Hausdorff distance (max of the two directed maxima of\n"
     "nearest-vertex distances, not squared) and Chamfer distance (sum of the two mean squared\n"
     "nearest-vertex distances) between the centred prediction and the centred target.\n"
+    "--model takes a path or a shipped model's name (hand, body: models/README.md).\n"
     "--split defaults to test; --train/--val/--test override the\n"
     "dataset's splits with comma-separated subject ids, as for `pandas train` (an unknown id is an\n"
     "error); --poses keeps the targets whose pose name (after \"<subject>_\") matches a shell\n"
@@ -26,7 +27,8 @@ static const char help[] =
     "sequence (\"<base>-t<digits>\" frames), part (\"*-flex\", \"*only\"), random (\"rnd<digits>\"),\n"
     "public (every other name).\n"
     "\n"
-    "example: pandas eval --model hand.safetensors --data hands --test s05,s06 --poses 'p0*'\n";
+    "examples: pandas eval --model hand.safetensors --data hands --test s05,s06 --poses 'p0*'\n"
+    "          pandas eval --model hand --data ../shared/data/mh_hand_xl --test h27,h28,h29,h30\n";
 
 static void print_report(const pn_eval_report *r, const char *model, pn_split split, int json) {
     if (json) printf("{\"model\": \"%s\", \"split\": \"%s\", \"targets\": [\n", model,

@@ -46,7 +46,8 @@ static const char help_transfer[] =
 static const char help_common[] =
     "\n"
     "Options:\n"
-    "  --model FILE        trained model (.safetensors, `pandas train`)\n"
+    "  --model FILE|NAME   trained model (.safetensors, `pandas train`), or a shipped model's\n"
+    "                      name: hand, body (models/README.md; searched in $PANDAS_MODELS first)\n"
     "  --source FILE       source / neutral mesh X (PLY or OBJ) the model decodes on\n"
     "  --target FILE       the pose to reach (any connectivity)\n"
     "  --out DIR           output folder (created): <command>_NNN.ply per step + summary.json\n"

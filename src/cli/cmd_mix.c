@@ -22,7 +22,7 @@ static const char help[] =
     "DIR/mix.ply (coloured by the union of the masks) and DIR/summary.json.\n"
     "\n"
     "Options:\n"
-    "  --model FILE        trained model (.safetensors)\n"
+    "  --model FILE|NAME   trained model (.safetensors), or a shipped model's name: hand, body\n"
     "  --source FILE       source / neutral mesh X\n"
     "  --pose FILE         a pose (repeatable, up to 64); the next --mask belongs to it\n"
     "  --mask FILE         face mask of the last --pose (.npy / .txt / painted .ply)\n"
