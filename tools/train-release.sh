@@ -12,8 +12,10 @@
 #   STEPS_HAND, STEPS_BODY   step budgets (the shipped ones by default, see models/README.md;
 #                   60 quiet minutes on 2 cores is about 10000 / 4000 steps of batch 8 at
 #                   width 128, see models/README.md "Budget")
-#   THREADS         threads per training (2)
+#   RESUME_BODY     the body run is then resumed to this many steps (300; 0 = no second part)
+#   THREADS         threads per training (1: bit-identical to the shipped runs; 2 is faster)
 #   NICE            nice level (0)
+#   SKIP_TRAIN=1    only copy OUT/NAME.best.safetensors to models/ and evaluate it
 # The template shipped beside each model is a TRAINING subject's neutral mesh (h01, b01; CC0).
 set -eu
 P=${P:-build/pandas}
@@ -21,7 +23,8 @@ D=${PN_SHARED_DATA:-../shared/data}
 OUT=${OUT:-build/release}
 STEPS_HAND=${STEPS_HAND:-500}
 STEPS_BODY=${STEPS_BODY:-150}
-THREADS=${THREADS:-2}
+THREADS=${THREADS:-1}
+RESUME_BODY=${RESUME_BODY:-300}
 NICE=${NICE:-0}
 WHAT=${1:-all}
 mkdir -p "$OUT" models
@@ -33,27 +36,35 @@ ids() {   # ids PREFIX FIRST LAST -> PREFIX01,...  (two digits)
 }
 
 # release NAME SET TRAIN VAL TEST TEMPLATE_SUBJECT STEPS WARMUP WIDTH HELDOUT_SUBJECT HELDOUT_POSES
+#         RESUME_STEPS
 release() {
     name=$1 set=$2 train=$3 val=$4 test=$5 tsub=$6 steps=$7 warmup=$8 width=$9
     shift 9
-    hsub=$1 hposes=$2
+    hsub=$1 hposes=$2 resume=$3
     [ -d "$D/$set" ] || { echo "train-release: $D/$set: no such data folder" >&2; exit 1; }
     m="$OUT/$name.safetensors"
+    if [ "${SKIP_TRAIN:-0}" != 1 ]; then
     rm -f "$m" "$m.state" "$m.log.jsonl" "$OUT/$name.best.safetensors"
     echo "== $name: $steps steps on $set (log $m.log.jsonl)"
-    nice -n "$NICE" "$P" train --data "$D/$set" --out "$m" --recipe default --width "$width" \
-        --lr 3e-4 --schedule cosine --warmup "$warmup" --batch 8 --batch-mix subject --clip 1 \
-        --steps "$steps" --train "$train" --val "$val" --test "$test" --checkpoint-steps 25 \
-        --threads "$THREADS"
+    ck=$((steps / 15)); [ "$ck" -ge 1 ] || ck=1   # checkpoints only: they do not change the run
+    for s in "$steps" "$resume"; do
+        [ "$s" -gt 0 ] || continue
+        more=""; [ "$s" = "$steps" ] || more="--resume"
+        nice -n "$NICE" "$P" train --data "$D/$set" --out "$m" --recipe default --width "$width" \
+            --lr 3e-4 --schedule cosine --warmup "$warmup" --batch 8 --batch-mix subject --clip 1 \
+            --steps "$s" $more --train "$train" --val "$val" --test "$test" \
+            --checkpoint-steps "$ck" --threads "$THREADS"
+    done
+    fi
     # the model kept is the one with the best validation MSE (validation subjects only)
     cp "$OUT/$name.best.safetensors" "models/$name.safetensors"
+    rm -f "models/${name}_template.ply"
     cp "$D/$set/templates/${tsub}_rest.ply" "models/${name}_template.ply"
-    {
+    chmod 644 "models/${name}_template.ply"
+    {   # every pose of the held-out subjects, with the means per pose family
         echo "# $name: held-out subjects $test ($set), model models/$name.safetensors"
-        for poses in 'rnd*' '*'; do
-            nice -n "$NICE" "$P" eval --model "models/$name.safetensors" --data "$D/$set" \
-                --test "$test" --poses "$poses" 2>/dev/null | sed -n '/split,/,$p'
-        done
+        nice -n "$NICE" "$P" eval --model "models/$name.safetensors" --data "$D/$set" \
+            --test "$test" 2>/dev/null | sed -n '/split,/,$p'
     } > "models/$name.heldout.txt"
     cat "models/$name.heldout.txt"
     # the row the test checks (tests/test_models.c): a few poses of one held-out subject
@@ -73,12 +84,12 @@ BTRAIN="b01,b02,b03,b04,$(ids b 7 13)"
 case "$WHAT" in
 hand|all)
     release hand mh_hand_xl "$HTRAIN" h25,h26 "$(ids h 27 30)" h01 "$STEPS_HAND" 50 128 \
-        h27 'rnd00[0-4]' ;;
+        h27 'rnd00[0-4]' 0 ;;
 esac
 case "$WHAT" in
 body|all)
     release body mh_body_xl "$BTRAIN" b14 "$(ids b 15 18)" b01 "$STEPS_BODY" 15 64 \
-        b15 'rnd00[0-2]' ;;
+        b15 'rnd00[0-2]' "$RESUME_BODY" ;;
 esac
 case "$WHAT" in
 hand|body|all) ;;

@@ -26,7 +26,8 @@ HX=$D/mh_hand_xl
 BX=$D/mh_body_xl
 if [ -f models/hand.safetensors ] && [ -d "$HX" ]; then
     $P partial --model hand --source $HX/templates/h27_rest.ply --target $HX/poses/h27_fist.ply \
-        --mask $HX/masks/index.npy --steps 4 --report --out "$TMP/hand" \
+        --mask $HX/masks/index.npy --steps 4 --report --reference $HX/poses/h27_index-flex.ply \
+        --out "$TMP/hand" \
         --render $O/heldout_hand_partial_strip.png --quiet
     $P render $HX/templates/h27_rest.ply "$TMP/hand/partial_001.ply" "$TMP/hand/partial_002.ply" \
         "$TMP/hand/partial_003.ply" $HX/poses/h27_index-flex.ply "$TMP/hand/partial_003.ply" \
@@ -37,7 +38,8 @@ if [ -f models/hand.safetensors ] && [ -d "$HX" ]; then
 fi
 if [ -f models/body.safetensors ] && [ -d "$BX" ]; then
     $P partial --model body --source $BX/templates/b15_rest.ply --target $BX/poses/b15_fly01.ply \
-        --mask $BX/masks/larm.npy --steps 4 --report --out "$TMP/body" \
+        --mask $BX/masks/larm.npy --steps 4 --report --reference $BX/poses/b15_fly01-larmonly.ply \
+        --out "$TMP/body" \
         --render $O/heldout_body_partial_strip.png --quiet
     $P render $BX/templates/b15_rest.ply "$TMP/body/partial_001.ply" "$TMP/body/partial_002.ply" \
         "$TMP/body/partial_003.ply" $BX/poses/b15_fly01-larmonly.ply "$TMP/body/partial_003.ply" \

@@ -825,7 +825,10 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
                 since_best = 0;
                 T.st.best_val = mse;
                 pn_ckpt_meta m = {0};
+                const double before = T.st.seconds;   /* record the time so far, as save_all */
+                T.st.seconds = before + (pn_now() - t0);
                 s = model_meta(&T, &m, T.last_epoch_loss, mse);
+                T.st.seconds = before;
                 if (s == PN_OK) s = pn_model_save(&T.M, T.best_path, &m);
                 pn_ckpt_meta_free(&m);
                 if (s != PN_OK) goto fail;
