@@ -467,7 +467,7 @@ PN_TEST(train, patience_stops_and_keeps_the_best) {
     pn_train_options o;
     pn_train_result r;
     small_options(&o, dir, a, cache);
-    o.train_subjects = "s1";
+    o.train_subjects = NULL;   /* --val alone: the other subjects (s1) train */
     o.val_subjects = "s2";
     o.val_every = 1;
     o.lr = 0.3;              /* far too high: validation stops improving at once */
