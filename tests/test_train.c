@@ -371,7 +371,8 @@ PN_TEST(train, lr_schedule_warmup_cosine_step) {
           o.warmup_steps == 0 && o.aug_scale == 0 && o.blend_prob == 0 && o.model.dropout == 0.5,
           "paper recipe = the defaults");
     CHECK_OK(t, pn_train_recipe_apply(&o, "default"));
-    CHECK(t, o.lr_schedule != PN_LR_CONSTANT && o.batch > 1, "default recipe differs");
+    CHECK(t, o.lr_schedule != PN_LR_CONSTANT && o.warmup_steps > 0 && o.lr > d.lr,
+          "default recipe differs");
     CHECK_FAILS(t, pn_train_recipe_apply(&o, "fast"), PN_ERR_INVALID, "'fast'");
 }
 

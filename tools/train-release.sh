@@ -13,7 +13,8 @@
 #                   60 quiet minutes on 2 cores is about 10000 / 4000 steps of batch 8 at
 #                   width 128, see models/README.md "Budget")
 #   RESUME_BODY     the body run is then resumed to this many steps (300; 0 = no second part)
-#   THREADS         threads per training (1: bit-identical to the shipped runs; 2 is faster)
+#   THREADS         threads per training (1; the shipped hand used 2, the body 1: bit-identical
+#                   losses need the same thread count)
 #   NICE            nice level (0)
 #   SKIP_TRAIN=1    only copy OUT/NAME.best.safetensors to models/ and evaluate it
 # The template shipped beside each model is a TRAINING subject's neutral mesh (h01, b01; CC0).
@@ -21,7 +22,7 @@ set -eu
 P=${P:-build/pandas}
 D=${PN_SHARED_DATA:-../shared/data}
 OUT=${OUT:-build/release}
-STEPS_HAND=${STEPS_HAND:-500}
+STEPS_HAND=${STEPS_HAND:-4000}
 STEPS_BODY=${STEPS_BODY:-150}
 THREADS=${THREADS:-1}
 RESUME_BODY=${RESUME_BODY:-300}
@@ -36,11 +37,11 @@ ids() {   # ids PREFIX FIRST LAST -> PREFIX01,...  (two digits)
 }
 
 # release NAME SET TRAIN VAL TEST TEMPLATE_SUBJECT STEPS WARMUP WIDTH HELDOUT_SUBJECT HELDOUT_POSES
-#         RESUME_STEPS
+#         RESUME_STEPS BATCH
 release() {
     name=$1 set=$2 train=$3 val=$4 test=$5 tsub=$6 steps=$7 warmup=$8 width=$9
     shift 9
-    hsub=$1 hposes=$2 resume=$3
+    hsub=$1 hposes=$2 resume=$3 batch=$4
     [ -d "$D/$set" ] || { echo "train-release: $D/$set: no such data folder" >&2; exit 1; }
     m="$OUT/$name.safetensors"
     if [ "${SKIP_TRAIN:-0}" != 1 ]; then
@@ -51,7 +52,7 @@ release() {
         [ "$s" -gt 0 ] || continue
         more=""; [ "$s" = "$steps" ] || more="--resume"
         nice -n "$NICE" "$P" train --data "$D/$set" --out "$m" --recipe default --width "$width" \
-            --lr 3e-4 --schedule cosine --warmup "$warmup" --batch 8 --batch-mix subject --clip 1 \
+            --lr 3e-4 --schedule cosine --warmup "$warmup" --batch "$batch" --batch-mix subject --clip 1 \
             --steps "$s" $more --train "$train" --val "$val" --test "$test" \
             --checkpoint-steps "$ck" --threads "$THREADS"
     done
@@ -83,13 +84,13 @@ HTRAIN="h01,h02,h03,h04,$(ids h 7 24)"
 BTRAIN="b01,b02,b03,b04,$(ids b 7 13)"
 case "$WHAT" in
 hand|all)
-    release hand mh_hand_xl "$HTRAIN" h25,h26 "$(ids h 27 30)" h01 "$STEPS_HAND" 50 128 \
-        h27 'rnd00[0-4]' 0 ;;
+    release hand mh_hand_xl "$HTRAIN" h25,h26 "$(ids h 27 30)" h01 "$STEPS_HAND" 200 128 \
+        h27 'rnd00[0-4]' 0 1 ;;
 esac
 case "$WHAT" in
 body|all)
     release body mh_body_xl "$BTRAIN" b14 "$(ids b 15 18)" b01 "$STEPS_BODY" 15 64 \
-        b15 'rnd00[0-2]' "$RESUME_BODY" ;;
+        b15 'rnd00[0-2]' "$RESUME_BODY" 8 ;;
 esac
 case "$WHAT" in
 hand|body|all) ;;

@@ -47,8 +47,8 @@ pn_status pn_train_recipe_apply(pn_train_options *o, const char *name) {
         /* the measured best on held-out subjects of mh_hand_xl (docs/model.md) */
         d.lr = 3e-4;
         d.lr_schedule = PN_LR_COSINE;
-        d.warmup_steps = 100;
-        d.batch = 8;
+        d.warmup_steps = 200;
+        d.batch = 1;
         d.batch_mix = PN_BATCH_SUBJECT;
         d.clip = 1.0;
     } else {
