@@ -111,6 +111,10 @@ $(BUILD)/objpic/%.o: %.c | $(DEPS_STAMP)
 
 $(BUILD)/obj/src/train/dist.o $(BUILD)/obj64/src/train/dist.o $(BUILD)/objpic/src/train/dist.o: CPPFLAGS += $(MPI_CFLAGS)
 
+# `--model NAME` finds models/NAME.safetensors of this source tree (src/model/model_io.h)
+$(BUILD)/obj/src/model/model_io.o $(BUILD)/obj64/src/model/model_io.o $(BUILD)/objpic/src/model/model_io.o: \
+    CPPFLAGS += -DPN_SOURCE_DIR='"$(CURDIR)"'
+
 $(BUILD)/libpandas.a: $(LIB_OBJ)
 	@rm -f $@
 	ar rcs $@ $^

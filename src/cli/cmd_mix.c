@@ -34,7 +34,8 @@ static const char outputs[] =
 /* Parses into a; pairs each --mask with the --pose before it.  1 to go on, else 0 (*rc). */
 static int parse_args(mix_args *a, int argc, char **argv, int *rc) {
     const cli_option o[] = {
-        {"--model", CLI_STR, &a->model, "FILE", "trained model (.safetensors)", .flags = CLI_REQ},
+        {"--model", CLI_STR, &a->model, "FILE|NAME", "trained model (.safetensors), or a shipped model's name:\n"
+         "hand, body (models/README.md; $PANDAS_MODELS first)", .flags = CLI_REQ},
         {"--source", CLI_STR, &a->source, "FILE", "source / neutral mesh X", .flags = CLI_REQ},
         {"--pose", CLI_LIST, &a->seq, "FILE", "a pose (repeatable, up to 64); the next --mask belongs to it",
          .flags = CLI_REQ},
