@@ -103,6 +103,9 @@ static pn_status operators_for(pn_operators *op, const pn_mesh *m, const pn_oper
     pid_t pid = fork();
     if (pid < 0) return PN_FAIL(PN_ERR_IO, "fork: %s", strerror(errno));
     if (pid == 0) {
+        /* one thread in the child: a forked OpenMP runtime (and the OpenMP OpenBLAS on it) may
+         * wait forever for pool threads that do not exist in the child */
+        pn_set_threads(1);
         pn_operators o;
         int ok = pn_operators_init(&o, m, oo) == PN_OK && pn_operators_save(&o, path) == PN_OK;
         _exit(ok ? 0 : 1);
