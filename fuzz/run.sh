@@ -71,4 +71,7 @@ for bin in "$@"; do
 done
 echo "== fuzz: $S s per harness =="
 printf '%s' "$summary"
+nok=$(printf '%s' "$summary" | grep -c ' ok' || true)
+nbad=$(printf '%s' "$summary" | grep -c 'FAILED' || true)
+echo "fuzz: $nok passed, $nbad failed"
 exit $status
