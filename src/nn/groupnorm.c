@@ -12,6 +12,21 @@
 #include <math.h>
 #include <string.h>
 
+/* Mean mu and reciprocal standard deviation r = 1 / sqrt(var + eps) of the Cg values x[0..Cg)
+ * (biased variance): the statistics of one group, shared by the plain and the fused forward. */
+static void group_stats(const pn_real *x, int Cg, double eps, double *mu, double *r) {
+    double m = 0, var = 0;
+    for (int c = 0; c < Cg; c++) m += x[c];
+    m /= Cg;
+    for (int c = 0; c < Cg; c++) {
+        double d = x[c] - m;
+        var += d * d;
+    }
+    var /= Cg;
+    *mu = m;
+    *r = 1.0 / sqrt(var + eps);
+}
+
 void pn_groupnorm_forward(pn_real *y, pn_real *xhat, pn_real *rstd, const pn_real *x,
                           const pn_real *gamma, const pn_real *beta, int n, int C, int G,
                           double eps) {
@@ -20,15 +35,8 @@ void pn_groupnorm_forward(pn_real *y, pn_real *xhat, pn_real *rstd, const pn_rea
     for (int i = 0; i < n; i++) {
         for (int g = 0; g < G; g++) {
             const long o = (long)i * C + (long)g * Cg;
-            double mu = 0, var = 0;
-            for (int c = 0; c < Cg; c++) mu += x[o + c];
-            mu /= Cg;
-            for (int c = 0; c < Cg; c++) {
-                double d = x[o + c] - mu;
-                var += d * d;
-            }
-            var /= Cg;
-            const double r = 1.0 / sqrt(var + eps);
+            double mu, r;
+            group_stats(x + o, Cg, eps, &mu, &r);
             rstd[(long)i * G + g] = (pn_real)r;
             for (int c = 0; c < Cg; c++) {
                 const int ch = g * Cg + c;
@@ -84,15 +92,8 @@ void pn_groupnorm_relu_forward(pn_real *y, pn_real *xhat, pn_real *rstd, const p
     for (int i = 0; i < n; i++) {
         for (int g = 0; g < G; g++) {
             const long o = (long)i * C + (long)g * Cg;
-            double mu = 0, var = 0;
-            for (int c = 0; c < Cg; c++) mu += x[o + c];
-            mu /= Cg;
-            for (int c = 0; c < Cg; c++) {
-                double d = x[o + c] - mu;
-                var += d * d;
-            }
-            var /= Cg;
-            const double r = 1.0 / sqrt(var + eps);
+            double mu, r;
+            group_stats(x + o, Cg, eps, &mu, &r);
             rstd[(long)i * G + g] = (pn_real)r;
             for (int c = 0; c < Cg; c++) {
                 const int ch = g * Cg + c;
