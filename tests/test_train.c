@@ -170,8 +170,8 @@ static int read_losses(const char *path, double *loss, int max) {
 static void check_same_losses(pn_test_ctx *t, const char *model_a, const char *model_b, int n,
                               const char *what) {
     char la[1800], lb[1800];
-    double LA[64], LB[64];
-    PN_ASSERT(n <= 64);
+    double LA[256], LB[256];
+    PN_ASSERT(n <= 256);
     snprintf(la, sizeof la, "%s.log.jsonl", model_a);
     snprintf(lb, sizeof lb, "%s.log.jsonl", model_b);
     int na = read_losses(la, LA, n), nb = read_losses(lb, LB, n);
@@ -274,7 +274,7 @@ PN_TEST(train, cli_train_then_eval) {
     snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
     snprintf(m, sizeof m, "%s", pn_test_tmp_path(t, "m.safetensors"));
     if (!write_set(t, dir)) return;
-    snprintf(cmd, sizeof cmd, "%s train --data %s --out %s --cache %s --width 12 --blocks 1 "
+    snprintf(cmd, sizeof cmd, "%s train --recipe paper --data %s --out %s --cache %s --width 12 --blocks 1 "
              "--k-eig 12 --latent 8 --decoder-width 16 --decoder-layers 2 --dropout 0 --lr 3e-3 "
              "--train s1 --val s2 --epochs 15 --threads 1 > /dev/null 2>&1", pandas, dir, m, cache);
     CHECK(t, system(cmd) == 0, "train: %s", cmd);
@@ -360,7 +360,7 @@ static const char *mpirun_prefix(pn_test_ctx *t, int check_leaks) {
 
 #define MPI_COMMON "--width 12 --blocks 1 --k-eig 12 --latent 8 --decoder-width 16 " \
                    "--decoder-layers 2 --dropout 0.2 --lr 3e-4 --train s1,s2 --val-every 0 " \
-                   "--threads 1"
+                   "--threads 1 --schedule constant --warmup 3 --aug-rotate 5 --aug-scale 0.05 --blend 0.3"
 
 /* N ranks x --batch B is one process with --batch N B: same data order, same dropout masks (keyed
  * by step and pair), the same losses to float round-off — 2 ranks x 2 against 1 x 4, dropout on,
@@ -465,4 +465,175 @@ PN_TEST(train, mpi_bad_mesh_on_one_rank_stops_all) {
     CHECK(t, strstr(out, "s2_p3.ply") && strstr(out, "pandas: rank "),
           "the failing rank's message names the file:\n%s", out);
     CHECK(t, access(m, F_OK) != 0, "no model written");
+}
+
+/* ---- the recipe (issue 13) ------------------------------------------------------------------ */
+
+#define CHECK_NEAR(t, got, want, tol)                                                         \
+    CHECK(t, fabs((double)(got) - (double)(want)) <= (tol), "%s = %.17g, want %.17g", #got,    \
+          (double)(got), (double)(want))
+
+PN_TEST(train, lr_schedule_warmup_cosine_step) {
+    pn_train_options o;
+    pn_train_options_default(&o);
+    o.lr = 2e-3;
+    CHECK_NEAR(t, pn_train_lr_at(&o, 0, 100), 2e-3, 0);          /* paper: constant */
+    CHECK_NEAR(t, pn_train_lr_at(&o, 99, 100), 2e-3, 0);
+    o.warmup_steps = 10;
+    CHECK_NEAR(t, pn_train_lr_at(&o, 0, 100), 2e-4, 1e-18);      /* (step+1)/warmup x lr */
+    CHECK_NEAR(t, pn_train_lr_at(&o, 4, 100), 1e-3, 1e-18);
+    CHECK_NEAR(t, pn_train_lr_at(&o, 10, 100), 2e-3, 0);
+    o.lr_schedule = PN_LR_COSINE;
+    o.lr_min = 0.1;
+    CHECK_NEAR(t, pn_train_lr_at(&o, 10, 110), 2e-3, 1e-15);     /* cosine starts at lr */
+    CHECK_NEAR(t, pn_train_lr_at(&o, 60, 110), 2e-3 * (0.1 + 0.9 * 0.5), 1e-15);   /* half way */
+    CHECK_NEAR(t, pn_train_lr_at(&o, 110, 110), 2e-4, 1e-15);    /* ends at lr_min x lr */
+    CHECK_NEAR(t, pn_train_lr_at(&o, 500, 110), 2e-4, 1e-15);    /* and stays there */
+    CHECK_NEAR(t, pn_train_lr_at(&o, 50, 0), 2e-3, 0);           /* no horizon: lr */
+    for (long k = 11; k < 110; k++)                               /* strictly decreasing */
+        if (!CHECK(t, pn_train_lr_at(&o, k, 110) < pn_train_lr_at(&o, k - 1, 110), "step %ld", k))
+            break;
+    o.lr_schedule = PN_LR_STEP;
+    o.lr_step_every = 20;
+    o.lr_gamma = 0.5;
+    CHECK_NEAR(t, pn_train_lr_at(&o, 29, 0), 2e-3, 0);
+    CHECK_NEAR(t, pn_train_lr_at(&o, 30, 0), 1e-3, 1e-18);
+    CHECK_NEAR(t, pn_train_lr_at(&o, 75, 0), 2.5e-4, 1e-18);
+    CHECK_OK(t, pn_train_recipe_apply(&o, "paper"));
+    pn_train_options d;
+    pn_train_options_default(&d);
+    CHECK(t, o.lr == d.lr && o.batch == 1 && o.lr_schedule == PN_LR_CONSTANT && o.clip == 0 &&
+          o.warmup_steps == 0 && o.aug_scale == 0 && o.blend_prob == 0 && o.model.dropout == 0.5,
+          "paper recipe = the defaults");
+    CHECK_OK(t, pn_train_recipe_apply(&o, "default"));
+    CHECK(t, o.lr == 3e-4 && o.lr_schedule == PN_LR_COSINE && o.warmup_steps == 200 &&
+          o.clip == 1 && o.batch == 1, "default recipe");
+    CHECK_FAILS(t, pn_train_recipe_apply(&o, "fast"), PN_ERR_INVALID, "'fast'");
+}
+
+/* A step mixing subjects is the weighted sum of its subject groups: the gradient of the mean over
+ * {s1 p0, s2 p0, s1 p3} is 2/3 of the mean over {s1 p0, s1 p3} plus 1/3 of {s2 p0} — with
+ * dropout, augmentation and blending on, since their draws are keyed by (step, subject / pair)
+ * and not by the order of the step's pairs. */
+PN_TEST(train, mixed_step_gradient_is_the_weighted_sum_of_subject_groups) {
+    const char *dir = pn_test_tmp_path(t, "set");
+    char cache[1700], out[1700];
+    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
+    snprintf(out, sizeof out, "%s", pn_test_tmp_path(t, "g.safetensors"));
+    if (!write_set(t, dir)) return;
+    pn_train_options o;
+    small_options(&o, dir, out, cache);
+    o.seed = 3;
+    o.model.dropout = 0.2;
+    o.aug_rotate_deg = 10;
+    o.aug_scale = 0.1;
+    o.blend_prob = 0.5;
+    long np = 0;
+    pn_model_losses l3, l2, l1;
+    CHECK_OK(t, pn_train_pairs_gradient(&o, NULL, 0, 0, NULL, &np, &l1));
+    if (!CHECK(t, np > 100, "parameters %ld", np)) return;
+    pn_real *g3 = pn_malloc_array((size_t)np, sizeof *g3), *g2 = pn_malloc_array((size_t)np, sizeof *g2);
+    pn_real *g1 = pn_malloc_array((size_t)np, sizeof *g1);
+    const int mixed[3] = {0, 6, 3}, s1[2] = {0, 3}, s2[1] = {6};   /* pairs 0-5: s1, 6-11: s2 */
+    CHECK_OK(t, pn_train_pairs_gradient(&o, mixed, 3, 7, g3, NULL, &l3));
+    CHECK_OK(t, pn_train_pairs_gradient(&o, s1, 2, 7, g2, NULL, &l2));
+    CHECK_OK(t, pn_train_pairs_gradient(&o, s2, 1, 7, g1, NULL, &l1));
+    double gmax = 0, err = 0;
+    for (long k = 0; k < np; k++) {
+        double want = (2.0 * g2[k] + g1[k]) / 3.0;
+        gmax = fmax(gmax, fabs(want));
+        err = fmax(err, fabs(g3[k] - want));
+    }
+    CHECK(t, gmax > 0, "non-zero gradient");
+    pn_test_note_error(t, "mixed vs groups (rel. to max)", err / gmax);
+    CHECK(t, err <= 1e-5 * gmax, "mixed step vs weighted groups: max error %g (max |g| %g)", err,
+          gmax);
+    CHECK_NEAR(t, l3.total, (2 * l2.total + l1.total) / 3, 1e-6 * l3.total);
+    CHECK_NEAR(t, l3.mse_vertex, (2 * l2.mse_vertex + l1.mse_vertex) / 3, 1e-6 * l3.mse_vertex);
+    /* another step draws other augmentations and blends: the gradient changes */
+    CHECK_OK(t, pn_train_pairs_gradient(&o, s1, 2, 8, g3, NULL, &l3));
+    double diff = 0;
+    for (long k = 0; k < np; k++) diff = fmax(diff, fabs(g3[k] - g2[k]));
+    CHECK(t, diff > 1e-6 * gmax, "step 8 vs step 7: the gradient moved by %g", diff);
+    /* without augmentation and blending (dropout 0) the step does not matter */
+    o.aug_rotate_deg = o.aug_scale = o.blend_prob = o.model.dropout = 0;
+    CHECK_OK(t, pn_train_pairs_gradient(&o, s1, 2, 7, g2, NULL, &l2));
+    CHECK_OK(t, pn_train_pairs_gradient(&o, s1, 2, 8, g3, NULL, &l3));
+    diff = 0;
+    for (long k = 0; k < np; k++) diff = fmax(diff, fabs(g3[k] - g2[k]));
+    CHECK(t, diff == 0, "no random draw: steps 7 and 8 give the same gradient (diff %g)", diff);
+    pn_free(g1); pn_free(g2); pn_free(g3);
+    int bad = 99;
+    CHECK_FAILS(t, pn_train_pairs_gradient(&o, &bad, 1, 0, NULL, NULL, &l1), PN_ERR_INVALID,
+                "out of range");
+}
+
+/* Mixed batches, cosine schedule with warm-up, clipping, augmentation and pose blending: an
+ * interrupted run resumes to bit-identical losses; the loss falls. */
+PN_TEST(train, full_recipe_resumes_exactly_and_learns) {
+    const char *dir = pn_test_tmp_path(t, "set");
+    char cache[1700], a[1700], b[1700];
+    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
+    snprintf(a, sizeof a, "%s", pn_test_tmp_path(t, "a.safetensors"));
+    snprintf(b, sizeof b, "%s", pn_test_tmp_path(t, "b.safetensors"));
+    if (!write_set(t, dir)) return;
+    pn_train_options o;
+    pn_train_result r;
+    small_options(&o, dir, a, cache);
+    o.model.dropout = 0.2;
+    o.batch = 3;
+    o.batch_mix = PN_BATCH_MIXED;
+    o.lr_schedule = PN_LR_COSINE;
+    o.warmup_steps = 4;
+    o.clip = 1;
+    o.aug_rotate_deg = 5;
+    o.aug_scale = 0.05;
+    o.blend_prob = 0.3;
+    o.steps = 120;
+    CHECK_OK(t, pn_train(&o, &r));
+    CHECK(t, r.last_loss < 0.5 * r.first_loss, "loss %g -> %g", r.first_loss, r.last_loss);
+    o.out = b;
+    o.time_limit = 1e-9;     /* stops after the first step */
+    CHECK_OK(t, pn_train(&o, &r));
+    CHECK(t, r.steps == 1, "stopped after %ld steps", r.steps);
+    o.time_limit = 0;
+    o.resume = 1;
+    CHECK_OK(t, pn_train(&o, &r));
+    check_same_losses(t, a, b, 120, "after resume (full recipe)");
+    pn_model M;   /* the recipe is recorded in the checkpoint */
+    pn_ckpt_meta meta = {0};
+    pn_status ls = pn_model_load(&M, a, &meta);
+    if (CHECK(t, ls == PN_OK, "load %s: %s", a, pn_last_error())) {
+        const char *sch = pn_ckpt_meta_get(&meta, "train.schedule");
+        const char *mix = pn_ckpt_meta_get(&meta, "train.batch_mix");
+        CHECK(t, sch && !strcmp(sch, "cosine") && mix && !strcmp(mix, "mixed"),
+              "train.schedule %s, train.batch_mix %s", sch ? sch : "(none)", mix ? mix : "(none)");
+        pn_model_free(&M);
+    }
+    pn_ckpt_meta_free(&meta);
+}
+
+/* Early stopping: a learning rate far too high stops the validation MSE improving at once, so
+ * the run stops after --patience validations without a new best, keeping the best model. */
+PN_TEST(train, patience_stops_and_keeps_the_best) {
+    const char *dir = pn_test_tmp_path(t, "set");
+    char cache[1700], a[1700], best[1700];
+    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
+    snprintf(a, sizeof a, "%s", pn_test_tmp_path(t, "a.safetensors"));
+    snprintf(best, sizeof best, "%s", pn_test_tmp_path(t, "a.best.safetensors"));
+    if (!write_set(t, dir)) return;
+    pn_train_options o;
+    pn_train_result r;
+    small_options(&o, dir, a, cache);
+    o.train_subjects = "s1";
+    o.val_subjects = "s2";
+    o.val_every = 1;
+    o.lr = 0.3;
+    o.epochs = 40;
+    o.patience = 2;
+    CHECK_OK(t, pn_train(&o, &r));
+    CHECK(t, r.stopped_early && r.epochs < 40, "stopped early after %ld epochs", r.epochs);
+    CHECK(t, access(best, F_OK) == 0, "best model kept");
+    o.val_every = 0;
+    CHECK_FAILS(t, pn_train(&o, &r), PN_ERR_INVALID, "--patience needs validation");
 }

@@ -56,7 +56,7 @@ if [ -f "$MODEL" ]; then
     echo "(cached: $MODEL)"
 else
     if has prepare; then "$P" prepare "$DATA" --k-eig 32 --cache "$CACHE" 2>&1 | tail -n 2; fi
-    "$P" train --data "$DATA" --out "$MODEL" --width 32 --blocks 2 --k-eig 32 --latent 32 \
+    "$P" train --recipe paper --data "$DATA" --out "$MODEL" --width 32 --blocks 2 --k-eig 32 --latent 32 \
         --decoder-width 64 --lr 1e-3 --dropout 0 --time "$SECS" --val-every 5 \
         --cache "$CACHE" 2>&1 | tee "$OUT/model/train.txt" | grep -v '^train: [0-9]' || true
 fi

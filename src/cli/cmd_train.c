@@ -11,11 +11,13 @@
 
 static const char description[] =
     "Trains the PaNDaS model on the (template, target) pairs of DIR's training subjects: every\n"
-    "step takes --batch targets of one subject, encodes its template once, accumulates the\n"
-    "gradients and makes one Adam update.  DIR is a dataset folder (templates/ + poses/ or\n"
+    "step takes --batch targets (of one subject, or mixed: --batch-mix), encodes each subject's\n"
+    "template once, accumulates the gradients and makes one Adam update.  DIR is a dataset folder (templates/ + poses/ or\n"
     "expressions/, optional dataset.json; see `pandas info dataset`).  Operators of every mesh are\n"
     "built once and cached (--cache), so a restart does not recompute them.  Stopping: the first\n"
-    "of --epochs / --steps / --time reached (--epochs 100 when none is given).\n";
+    "of --epochs / --steps / --time reached (--epochs 100 when none is given).  --recipe sets the\n"
+    "optimisation (default: the measured best for new people in new poses; paper: the paper's\n"
+    "exact settings); the options after it refine it (docs/model.md \"Training recipe\").\n";
 
 static const char outputs[] =
     "  MODEL               safetensors: tensors named as the reference modules, configuration and\n"
@@ -88,13 +90,17 @@ static int run_training(pn_train_options *o, int threads) {
                r.seconds > 0 ? 100 * r.allreduce_seconds / r.seconds : 0.0);
     printf("mean training loss: first epoch %.6g, last epoch %.6g\n", r.first_loss, r.last_loss);
     if (isfinite(r.best_val_mse)) printf("best validation per-vertex MSE: %.6g\n", r.best_val_mse);
+    if (r.stopped_early) printf("stopped early: %d validations without a new best\n", o->patience);
     printf("model: %s\n", o->out);
     return 0;
 }
 
-/* Applies --config (before the table, so that other model options refine it); 1, or 0 after a
- * usage error. */
+/* Applies --recipe then --config (before the table, so that the other options refine them); 1,
+ * or 0 after a usage error. */
 static int apply_config(pn_train_options *o, int argc, char **argv) {
+    const char *rc = cli_peek(argc, argv, "--recipe");
+    if (pn_train_recipe_apply(o, rc ? rc : "default") != PN_OK)
+        return cli_usage_error("train", "--recipe: '%s' is not default or paper", rc), 0;
     const char *c = cli_peek(argc, argv, "--config");
     if (!c || !strcmp(c, "paper")) return 1;
     if (strcmp(c, "reference-code"))
@@ -112,6 +118,7 @@ int pn_cmd_train(int argc, char **argv) {
     pn_model_config *m = &o.model;
     int config = 0, agg = (int)m->aggregation, loss = (int)m->loss;
     int features = (int)m->features, encoder = (int)m->encoder, decoder = (int)m->decoder;
+    int recipe = 0, schedule = o.lr_schedule, mix = o.batch_mix;
     long seed = (long)o.seed, budget = (long)(o.budget_bytes >> 20);
     int threads = 0;   /* 0: leave OpenMP/OpenBLAS as they are */
     if (!cli_peek(argc, argv, "--epochs") && !cli_peek(argc, argv, "--steps") &&
@@ -125,14 +132,40 @@ int pn_cmd_train(int argc, char **argv) {
          .lo = 1, .hi = 100000000, .def = "100 when no --steps/--time"},
         {"--steps", CLI_LONG, &o.steps, "N", "steps in all", .lo = 1, .hi = 1000000000, .def = "no limit"},
         {"--time", CLI_DBL, &o.time_limit, "S", "seconds of this run", .lo = 0.001, .hi = 1e9, .def = "no limit"},
-        CLI_HEADING("Optimisation:"),
-        {"--lr", CLI_DBL, &o.lr, "X", "learning rate", .lo = 1e-12, .hi = 10},
-        {"--batch", CLI_INT, &o.batch, "B", "targets of one subject per step, per rank under MPI", .lo = 1, .hi = 4096},
+        CLI_HEADING("Optimisation (--recipe first; the others refine it):"),
+        {"--recipe", CLI_ENUM, &recipe, NULL, "default: lr 3e-4, 200 warm-up steps, cosine decay to\n"
+         "1 %, --batch 1, --clip 1 (measured best on held-out people, docs/model.md); paper: Adam,\n"
+         "lr 1e-4 constant, --batch 1, no clipping", .choices = "default|paper", .def = "default"},
+        {"--lr", CLI_DBL, &o.lr, "X", "peak learning rate", .lo = 1e-12, .hi = 10},
+        {"--schedule", CLI_ENUM, &schedule, NULL, "learning rate after the warm-up: constant, cosine\n"
+         "decay to --lr-min x --lr over --steps (or --epochs x steps per epoch; with --time alone\n"
+         "there is no horizon and the lr stays at --lr), or x --lr-gamma every --lr-step steps",
+         .choices = "constant|cosine|step"},
+        {"--warmup", CLI_LONG, &o.warmup_steps, "N", "linear warm-up over the first N steps (0 = none)",
+         .lo = 0, .hi = 1000000000},
+        {"--lr-min", CLI_DBL, &o.lr_min, "F", "cosine: the final lr as a fraction of --lr", .lo = 0, .hi = 1},
+        {"--lr-step", CLI_LONG, &o.lr_step_every, "N", "step schedule: decay every N steps", .lo = 1,
+         .hi = 1000000000, .def = "none; needed by --schedule step"},
+        {"--lr-gamma", CLI_DBL, &o.lr_gamma, "G", "step schedule: decay factor", .lo = 1e-6, .hi = 1},
+        {"--batch", CLI_INT, &o.batch, "B", "targets per step, per rank under MPI", .lo = 1, .hi = 4096},
+        {"--batch-mix", CLI_ENUM, &mix, NULL, "subject: a step's targets are of one subject (the\n"
+         "paper); mixed: all pairs shuffled together (one template encoding per subject in a step)",
+         .choices = "subject|mixed"},
         {"--optimizer", CLI_ENUM, &o.adamw, NULL, "adam (the paper) or adamw (the reference code)",
          .choices = "adam|adamw"},
         {"--weight-decay", CLI_DBL, &o.weight_decay, "W", "(the reference code: 1e-4 with adamw)",
          .lo = 0, .hi = 10},
         {"--clip", CLI_DBL, &o.clip, "X", "clip the gradient norm at X (0 = off)", .lo = 0, .hi = 1e12},
+        {"--patience", CLI_INT, &o.patience, "N", "stop after N validations in a row without a new best\n"
+         "(0 = never); the best model is MODEL.best.safetensors", .lo = 0, .hi = 1000000},
+        CLI_HEADING("Augmentation (off by default; docs/model.md \"Training recipe\"):"),
+        {"--aug-rotate", CLI_DBL, &o.aug_rotate_deg, "DEG", "rotate the encoder inputs of a step's\n"
+         "template and targets together by up to DEG degrees about a random axis", .lo = 0, .hi = 180},
+        {"--aug-scale", CLI_DBL, &o.aug_scale, "A", "and scale them by a factor in [1-A, 1+A]",
+         .lo = 0, .hi = 0.49},
+        {"--blend", CLI_DBL, &o.blend_prob, "P", "with probability P a target becomes (1-t) Y_a + t Y_b\n"
+         "with another pose b of its subject, t ~ U(0,1) (one eigensolve per blended target)",
+         .lo = 0, .hi = 1},
         {"--seed", CLI_LONG, &seed, "S", "initialisation, batch order and dropout", .lo = 0, .hi = 2147483647},
         {"--threads", CLI_INT, &threads, "T", "OpenMP/OpenBLAS threads (per rank under MPI)", .lo = 1,
          .hi = 1024, .def = "OMP_NUM_THREADS, else the CPUs over the node's ranks"},
@@ -192,6 +225,13 @@ int pn_cmd_train(int argc, char **argv) {
         "      --latent 32 --epochs 20\n"};
     int rc;
     if (!cli_parse(&c, argc, argv, &rc)) return rc;
+    (void)recipe;   /* applied by apply_config */
+    o.lr_schedule = schedule;
+    o.batch_mix = mix;
+    if (o.lr_schedule == PN_LR_STEP && o.lr_step_every <= 0)
+        return cli_usage_error("train", "--schedule step needs --lr-step N");
+    if (o.patience > 0 && o.val_every == 0)
+        return cli_usage_error("train", "--patience needs validation (--val-every >= 1)");
     m->aggregation = (pn_aggregation)agg;
     m->loss = (pn_loss_kind)loss;
     m->features = (pn_features_kind)features;

@@ -1,9 +1,11 @@
-/* src/train/train.c — the training loop: batches per subject, Adam/AdamW, validation, exact
- * resume from an atomic state file, JSONL log, checkpoints (see train.h). */
+/* src/train/train.c — the training loop: per-subject or mixed batches, the recipe (lr schedule,
+ * clipping, augmentation, pose blending, early stopping), Adam/AdamW, validation, exact resume
+ * from an atomic state file, JSONL log, checkpoints (see train.h). */
 #include "train/train.h"
 #include "core/fileio.h"
 #include "core/progress.h"
 #include "data/loader.h"
+#include "geom/operators.h"
 #include "model/model_io.h"
 #include "nn/adam.h"
 #include "nn/diffusion.h"
@@ -19,6 +21,10 @@
 #define PN_GIT_REV "unknown"
 #endif
 
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+
 #define STATE_MAGIC   "PNTRAIN1"
 #define TRY_RET(expr) do { pn_status s_ = (expr); if (s_ != PN_OK) return s_; } while (0)
 #define STATE_VERSION 2u   /* 2: + global batch and ranks; version 1 files are read too */
@@ -31,6 +37,52 @@ void pn_train_options_default(pn_train_options *o) {
     o->checkpoint_epochs = 1;
     o->model = pn_model_config_default();
     o->budget_bytes = (size_t)2 << 30;
+    o->lr_min = 0.01;
+    o->lr_gamma = 0.3;
+}
+
+pn_status pn_train_recipe_apply(pn_train_options *o, const char *name) {
+    pn_train_options d;
+    pn_train_options_default(&d);
+    if (!strcmp(name, "default")) {   /* measured on held-out subjects (docs/model.md) */
+        d.lr = 3e-4;
+        d.lr_schedule = PN_LR_COSINE;
+        d.warmup_steps = 200;
+        d.clip = 1.0;
+    } else if (strcmp(name, "paper")) {
+        return PN_FAIL(PN_ERR_INVALID, "--recipe: '%s' is not default or paper", name);
+    }
+    o->lr = d.lr;
+    o->batch = d.batch;
+    o->adamw = d.adamw;
+    o->weight_decay = d.weight_decay;
+    o->clip = d.clip;
+    o->lr_schedule = d.lr_schedule;
+    o->warmup_steps = d.warmup_steps;
+    o->lr_min = d.lr_min;
+    o->lr_step_every = d.lr_step_every;
+    o->lr_gamma = d.lr_gamma;
+    o->batch_mix = d.batch_mix;
+    o->patience = d.patience;
+    o->aug_rotate_deg = d.aug_rotate_deg;
+    o->aug_scale = d.aug_scale;
+    o->blend_prob = d.blend_prob;
+    o->model.dropout = d.model.dropout;
+    return PN_OK;
+}
+
+double pn_train_lr_at(const pn_train_options *o, long step, long total) {
+    const double lr = o->lr;
+    const long W = o->warmup_steps > 0 ? o->warmup_steps : 0;
+    if (step < W) return lr * (double)(step + 1) / (double)W;
+    if (o->lr_schedule == PN_LR_COSINE && total > W) {
+        double t = (double)(step - W) / (double)(total - W);
+        if (t > 1) t = 1;
+        return lr * (o->lr_min + (1 - o->lr_min) * 0.5 * (1 + cos(M_PI * t)));
+    }
+    if (o->lr_schedule == PN_LR_STEP && o->lr_step_every > 0)
+        return lr * pow(o->lr_gamma, (double)((step - W) / o->lr_step_every));
+    return lr;
 }
 
 /* ---- the plan of one epoch -------------------------------------------------------------- */
@@ -52,7 +104,8 @@ static uint64_t mix64(uint64_t a, uint64_t b) {
     return x;
 }
 
-static pn_status plan_epoch(epoch_plan *p, const pn_loader *L, int B, uint64_t seed, long epoch) {
+static pn_status plan_epoch(epoch_plan *p, const pn_loader *L, int B, int mix, uint64_t seed,
+                            long epoch) {
     plan_free(p);
     const int n = L->n_pairs, ns = L->d->n_subjects;
     p->pairs = pn_malloc_array((size_t)n, sizeof *p->pairs);
@@ -68,6 +121,17 @@ static pn_status plan_epoch(epoch_plan *p, const pn_loader *L, int B, uint64_t s
     pn_rng r;
     pn_rng_init(&r, mix64(seed, (uint64_t)epoch + 1));
     int pos = 0, nb = 0;
+    if (mix == PN_BATCH_MIXED) {            /* all pairs shuffled, cut into batches */
+        for (int i = 0; i < n; i++) p->pairs[i] = i;
+        pn_rng_shuffle_int(&r, p->pairs, n);
+        for (int a = 0; a < n; a += B, nb++) {
+            p->start[nb] = a;
+            p->len[nb] = n - a < B ? n - a : B;
+        }
+        p->n_batches = nb;
+        pn_free(sub); pn_free(bs); pn_free(bl); pn_free(order);
+        return PN_OK;
+    }
     for (int s = 0; s < ns; s++) {          /* each subject's pairs, shuffled, cut into batches */
         int k = 0;
         for (int i = 0; i < n; i++) if (L->pair_subject[i] == s) sub[k++] = i;
@@ -285,6 +349,12 @@ typedef struct {
     int             Bg;           /* global batch: size x o->batch targets per step */
     pn_real        *gacc;         /* P: gradient accumulator of step_gradient (NULL until used) */
     const char     *who;          /* the subject or target a failing step names */
+    double          grad_norm;    /* of the last step, before clipping (logged) */
+    long            total_steps;  /* the lr schedule's horizon (0 = unknown) */
+    pn_real        *xsave;        /* xsave_n: a template's encoder input during augmentation */
+    long            xsave_n;
+    int           **subj_pairs;   /* n_subjects: each subject's training pairs (blending) */
+    int            *subj_npairs;
 } trainer;
 
 static pn_status model_meta(trainer *T, pn_ckpt_meta *m, double loss, double val) {
@@ -303,6 +373,19 @@ static pn_status model_meta(trainer *T, pn_ckpt_meta *m, double loss, double val
     PN_TRY(pn_ckpt_meta_set_double(m, "train.lr", T->o->lr));
     PN_TRY(pn_ckpt_meta_set(m, "train.optimizer", T->o->adamw ? "adamw" : "adam"));
     PN_TRY(pn_ckpt_meta_set_double(m, "train.weight_decay", T->o->weight_decay));
+    {
+        static const char *const sched[3] = {"constant", "cosine", "step"};
+        const pn_train_options *o = T->o;
+        PN_TRY(pn_ckpt_meta_set(m, "train.schedule", sched[o->lr_schedule % 3]));
+        PN_TRY(pn_ckpt_meta_set_int(m, "train.warmup_steps", o->warmup_steps));
+        PN_TRY(pn_ckpt_meta_set_int(m, "train.horizon_steps", T->total_steps));
+        PN_TRY(pn_ckpt_meta_set(m, "train.batch_mix", o->batch_mix == PN_BATCH_MIXED ? "mixed"
+                                                                                      : "subject"));
+        PN_TRY(pn_ckpt_meta_set_double(m, "train.clip", o->clip));
+        PN_TRY(pn_ckpt_meta_set_double(m, "train.aug_rotate_deg", o->aug_rotate_deg));
+        PN_TRY(pn_ckpt_meta_set_double(m, "train.aug_scale", o->aug_scale));
+        PN_TRY(pn_ckpt_meta_set_double(m, "train.blend", o->blend_prob));
+    }
     PN_TRY(pn_ckpt_meta_set_double(m, "train.loss", loss));
     PN_TRY(pn_ckpt_meta_set_double(m, "train.seconds", T->st.seconds));
     if (isfinite(val)) PN_TRY(pn_ckpt_meta_set_double(m, "val.mse_vertex", val));
@@ -357,6 +440,11 @@ static pn_status validate(trainer *T, double *mse) {
 }
 
 static void trainer_free(trainer *T) {
+    pn_free(T->xsave);
+    if (T->subj_pairs)
+        for (int i = 0; i < T->d.n_subjects; i++) pn_free(T->subj_pairs[i]);
+    pn_free(T->subj_pairs);
+    pn_free(T->subj_npairs);
     if (T->mX)
         for (int i = 0; i < T->d.n_subjects; i++) pn_model_mesh_free(&T->mX[i]);
     pn_free(T->mX);
@@ -408,6 +496,18 @@ static pn_status trainer_init(trainer *T, const pn_train_options *o) {
         return PN_FAIL(PN_ERR_INVALID, "--batch %d x %d ranks is too large", o->batch, T->size);
     T->Bg = o->batch * T->size;
     if (!(o->lr > 0)) return PN_FAIL(PN_ERR_INVALID, "--lr %g must be > 0", o->lr);
+    if (o->patience > 0 && o->val_every <= 0)
+        return PN_FAIL(PN_ERR_INVALID, "--patience needs validation (--val-every >= 1)");
+    if (!(o->aug_scale >= 0 && o->aug_scale < 0.5))
+        return PN_FAIL(PN_ERR_INVALID, "--aug-scale %g must be in [0, 0.5)", o->aug_scale);
+    if (!(o->aug_rotate_deg >= 0 && o->aug_rotate_deg <= 180))
+        return PN_FAIL(PN_ERR_INVALID, "--aug-rotate %g must be in [0, 180]", o->aug_rotate_deg);
+    if (!(o->blend_prob >= 0 && o->blend_prob <= 1))
+        return PN_FAIL(PN_ERR_INVALID, "--blend %g must be in [0, 1]", o->blend_prob);
+    if (o->lr_schedule == PN_LR_STEP && o->lr_step_every <= 0)
+        return PN_FAIL(PN_ERR_INVALID, "--schedule step needs --lr-step N (N >= 1)");
+    if (!(o->lr_min >= 0 && o->lr_min <= 1))
+        return PN_FAIL(PN_ERR_INVALID, "--lr-min %g must be in [0, 1]", o->lr_min);
     PN_TRY(derived_path(T->state_path, sizeof T->state_path, o->out, ".state", 0));
     PN_TRY(derived_path(T->best_path, sizeof T->best_path, o->out, ".best.safetensors", 1));
     PN_TRY(derived_path(T->log_path, sizeof T->log_path, o->out, ".log.jsonl", 0));
@@ -453,7 +553,22 @@ static pn_status trainer_init(trainer *T, const pn_train_options *o) {
     }
     PN_TRY(share_replica(T));
     T->mX = pn_calloc((size_t)T->d.n_subjects, sizeof *T->mX);
-    if (!T->mX) { s = PN_ERR_NOMEM; goto fail; }
+    T->subj_pairs = pn_calloc((size_t)T->d.n_subjects + 1, sizeof *T->subj_pairs);
+    T->subj_npairs = pn_calloc((size_t)T->d.n_subjects + 1, sizeof *T->subj_npairs);
+    if (!T->mX || !T->subj_pairs || !T->subj_npairs) { s = PN_ERR_NOMEM; goto fail; }
+    for (int i = 0; i < T->Ltr.n_pairs; i++) T->subj_npairs[T->Ltr.pair_subject[i]]++;
+    for (int i = 0; i < T->d.n_subjects; i++) {
+        if (T->subj_npairs[i] &&
+            !(T->subj_pairs[i] = pn_malloc_array((size_t)T->subj_npairs[i], sizeof(int)))) {
+            s = PN_ERR_NOMEM;
+            goto fail;
+        }
+        T->subj_npairs[i] = 0;
+    }
+    for (int i = 0; i < T->Ltr.n_pairs; i++) {
+        const int sj = T->Ltr.pair_subject[i];
+        T->subj_pairs[sj][T->subj_npairs[sj]++] = i;
+    }
     for (int i = 0; i < T->d.n_subjects; i++) {
         const pn_loader *L = T->Ltr.X[i].nv ? &T->Ltr : T->have_val && T->Lval.X[i].nv ? &T->Lval
                                                                                         : NULL;
@@ -510,6 +625,154 @@ static void dropout_rng(pn_rng *r, uint64_t seed, long step, uint64_t what) {
     pn_rng_init(r, mix64(mix64(seed ^ 0xd20f0u, (uint64_t)step), what));
 }
 
+/* The augmentation stream of subject `subj` in step `step`, and the blending stream of pair
+ * `pair`: keyed like dropout_rng (other tags), so that every rank holding targets of a subject
+ * in a step draws the same rotation and scale a single process would, and a target's blend does
+ * not depend on which rank runs it. */
+static void recipe_rng(pn_rng *r, uint64_t seed, long step, uint64_t tag, uint64_t what) {
+    pn_rng_init(r, mix64(mix64(mix64(seed ^ 0xa06b1e9du, tag), (uint64_t)step), what));
+}
+
+/* A random rotation R (angle uniform in [-max_deg, max_deg] about a uniformly random axis;
+ * Rodrigues) and scale uniform in [1-a, 1+a]. */
+static void draw_augmentation(const pn_train_options *o, pn_rng *r, double R[9], double *scale) {
+    double ax[3], n2 = 0;
+    for (int k = 0; k < 3; k++) { ax[k] = pn_rng_normal(r); n2 += ax[k] * ax[k]; }
+    const double n = n2 > 0 ? sqrt(n2) : 1;
+    const double th = pn_rng_range(r, -1, 1) * o->aug_rotate_deg * M_PI / 180;
+    for (int k = 0; k < 3; k++) ax[k] /= n;
+    const double c = cos(th), sn = sin(th), t = 1 - c;
+    R[0] = c + t * ax[0] * ax[0];          R[1] = t * ax[0] * ax[1] - sn * ax[2];
+    R[2] = t * ax[0] * ax[2] + sn * ax[1]; R[3] = t * ax[0] * ax[1] + sn * ax[2];
+    R[4] = c + t * ax[1] * ax[1];          R[5] = t * ax[1] * ax[2] - sn * ax[0];
+    R[6] = t * ax[0] * ax[2] - sn * ax[1]; R[7] = t * ax[1] * ax[2] + sn * ax[0];
+    R[8] = c + t * ax[2] * ax[2];
+    *scale = 1 + pn_rng_range(r, -1, 1) * o->aug_scale;
+}
+
+/* x <- c + s R (x - c) on the positions (channels 0..2), R n on the normals (3..5, when the
+ * input has them) of an nv x C_in encoder input. */
+static void augment_input(pn_real *x, int nv, int C_in, const double R[9], double scale,
+                          const double c[3]) {
+    for (int v = 0; v < nv; v++) {
+        pn_real *p = x + (long)v * C_in;
+        const double d[3] = {p[0] - c[0], p[1] - c[1], p[2] - c[2]};
+        for (int i = 0; i < 3; i++)
+            p[i] = (pn_real)(c[i] + scale * (R[3 * i] * d[0] + R[3 * i + 1] * d[1] +
+                                             R[3 * i + 2] * d[2]));
+        if (C_in >= 6) {
+            const double m[3] = {p[3], p[4], p[5]};
+            for (int i = 0; i < 3; i++)
+                p[3 + i] = (pn_real)(R[3 * i] * m[0] + R[3 * i + 1] * m[1] + R[3 * i + 2] * m[2]);
+        }
+    }
+}
+
+/* A blended target (1-t) Y_a + t Y_b with its own operators (no Poisson factor, as the loader's
+ * targets).  Y.V owned; Y.F borrowed from Y_a. */
+typedef struct {
+    pn_mesh      Y;
+    pn_operators op;
+} blended_target;
+
+static void blended_free(blended_target *b) {
+    pn_free(b->Y.V);
+    pn_operators_free(&b->op);
+    memset(b, 0, sizeof *b);
+}
+
+/* With probability o->blend_prob (stream (step, pair)), *bt becomes the blend of pair's target
+ * with another training pose of its subject; otherwise (or when the subject has one pose) bt
+ * stays empty (bt->Y.V NULL). */
+static pn_status blended_target_draw(trainer *T, int pair, const pn_pair *pa, blended_target *bt) {
+    pn_status s;
+    memset(bt, 0, sizeof *bt);
+    const int sj = pa->subject, np = T->subj_npairs[sj];
+    pn_rng r;
+    recipe_rng(&r, T->o->seed, T->st.step, 2, (uint64_t)pair);
+    if (!(pn_rng_uniform(&r) < T->o->blend_prob) || np < 2) return PN_OK;
+    int other = T->subj_pairs[sj][pn_rng_below(&r, (uint64_t)np - 1)];
+    if (other == pair) other = T->subj_pairs[sj][np - 1];
+    const double t = pn_rng_uniform(&r);
+    const int nv = pa->Y->nv;
+    bt->Y = *pa->Y;
+    bt->Y.vcolor = NULL;
+    if (!(bt->Y.V = pn_malloc_array((size_t)nv * 3, sizeof *bt->Y.V))) return PN_ERR_NOMEM;
+    memcpy(bt->Y.V, pa->Y->V, (size_t)nv * 3 * sizeof *bt->Y.V);
+    pn_pair pb;
+    if ((s = pn_loader_get(&T->Ltr, other, &pb)) != PN_OK) goto fail;
+    for (long k = 0; k < 3L * nv; k++) bt->Y.V[k] = (1 - t) * bt->Y.V[k] + t * pb.Y->V[k];
+    pn_operators_opts oo = T->ops_opts;
+    oo.poisson = 0;
+    if ((s = pn_operators_init(&bt->op, &bt->Y, &oo)) != PN_OK) goto fail;
+    return PN_OK;
+fail:
+    pn_free(bt->Y.V);
+    memset(bt, 0, sizeof *bt);
+    return s;
+}
+
+/* Runs the training pairs of subject subj among pairs[i0..n) as one pn_model_step_begin /
+ * target / end group, with the recipe's augmentation and blending: adds the gradient of the MEAN
+ * loss over the group into M.P.grad and the mean losses into *lg (zeroed by the caller). */
+static pn_status subject_group_gradient(trainer *T, int subj, const int *pairs, int i0, int n,
+                                        int n_g, pn_model_losses *lg) {
+    pn_status s;
+    const pn_train_options *o = T->o;
+    pn_model_mesh *mX = &T->mX[subj];
+    const int aug = o->aug_rotate_deg > 0 || o->aug_scale > 0;
+    const long nx = (long)mX->mesh->nv * mX->C_in;
+    double R[9], scale = 1, c[3] = {0, 0, 0};
+    pn_rng r;
+    if (aug) {   /* the template's input is transformed in place and restored at the end */
+        if (T->xsave_n < nx) {
+            pn_free(T->xsave);
+            T->xsave_n = 0;
+            if (!(T->xsave = pn_malloc_array((size_t)nx, sizeof *T->xsave))) return PN_ERR_NOMEM;
+            T->xsave_n = nx;
+        }
+        memcpy(T->xsave, mX->x, (size_t)nx * sizeof *T->xsave);
+        recipe_rng(&r, o->seed, T->st.step, 1, (uint64_t)subj);
+        draw_augmentation(o, &r, R, &scale);
+        for (int v = 0; v < mX->mesh->nv; v++)
+            for (int k = 0; k < 3; k++) c[k] += mX->mesh->V[3 * v + k] / mX->mesh->nv;
+        augment_input(mX->x, mX->mesh->nv, mX->C_in, R, scale, c);
+    }
+    dropout_rng(&r, o->seed, T->st.step, 2 * (uint64_t)subj + 1);
+    if ((s = pn_model_step_begin(&T->M, &T->ws, mX, n_g, &r)) != PN_OK) goto done;
+    for (int k = i0; k < n; k++) {
+        if (T->Ltr.pair_subject[pairs[k]] != subj) continue;
+        pn_pair p;
+        pn_model_mesh mY;
+        blended_target bt;
+        memset(&bt, 0, sizeof bt);
+        if ((s = pn_loader_get(&T->Ltr, pairs[k], &p)) != PN_OK) goto fail;
+        T->who = p.name;
+        if (o->blend_prob > 0) {
+            if ((s = blended_target_draw(T, pairs[k], &p, &bt)) != PN_OK) goto fail;
+            if (bt.Y.V) { p.Y = &bt.Y; p.ops_Y = &bt.op; }
+        }
+        s = pn_model_mesh_init(&mY, &T->M, p.Y, p.ops_Y);
+        if (s == PN_OK) {
+            if (aug) augment_input(mY.x, mY.mesh->nv, mY.C_in, R, scale, c);
+            pn_model_mesh_align_signs(&mY, mX);
+            dropout_rng(&r, o->seed, T->st.step, 2 * (uint64_t)pairs[k] + 2);
+            s = pn_model_step_target(&T->M, &T->ws, &mY, &r, lg);
+            pn_model_mesh_free(&mY);
+        }
+        blended_free(&bt);
+        if (s != PN_OK) goto fail;
+    }
+    T->who = T->d.subjects[subj].id;
+    s = pn_model_step_end(&T->M, &T->ws);
+    goto done;
+fail:
+    T->ws.src = NULL;
+done:
+    if (aug) memcpy(mX->x, T->xsave, (size_t)nx * sizeof *T->xsave);
+    return s;
+}
+
 /* Accumulates into T->M.P.grad the gradient of (1/B_total) sum of the losses of the n pairs
  * pairs[0..n) (training pair indices), and into *l (zeroed here) their losses times 1/B_total:
  * so that the sum over ranks of their shares of one step is the step's mean.  The pairs are
@@ -535,28 +798,10 @@ static pn_status step_gradient(trainer *T, const int *pairs, int n, int B_total,
         for (int k = 0; k < i && !seen; k++) seen = T->Ltr.pair_subject[pairs[k]] == subj;
         if (seen) continue;
         for (int k = i; k < n; k++) n_g += T->Ltr.pair_subject[pairs[k]] == subj;
-        pn_model_mesh *mX = &T->mX[subj];
         pn_model_losses lg = {0};
-        pn_rng r;
         T->who = T->d.subjects[subj].id;
         if (!one_group) memset(g, 0, (size_t)P * sizeof *g);
-        dropout_rng(&r, T->o->seed, T->st.step, 2 * (uint64_t)subj + 1);
-        if ((s = pn_model_step_begin(&T->M, &T->ws, mX, n_g, &r)) != PN_OK) return s;
-        for (int k = i; k < n; k++) {
-            if (T->Ltr.pair_subject[pairs[k]] != subj) continue;
-            pn_pair p;
-            pn_model_mesh mY;
-            if ((s = pn_loader_get(&T->Ltr, pairs[k], &p)) != PN_OK) goto fail;
-            T->who = p.name;
-            if ((s = pn_model_mesh_init(&mY, &T->M, p.Y, p.ops_Y)) != PN_OK) goto fail;
-            pn_model_mesh_align_signs(&mY, mX);
-            dropout_rng(&r, T->o->seed, T->st.step, 2 * (uint64_t)pairs[k] + 2);
-            s = pn_model_step_target(&T->M, &T->ws, &mY, &r, &lg);
-            pn_model_mesh_free(&mY);
-            if (s != PN_OK) goto fail;
-        }
-        T->who = T->d.subjects[subj].id;
-        if ((s = pn_model_step_end(&T->M, &T->ws)) != PN_OK) return s;
+        if ((s = subject_group_gradient(T, subj, pairs, i, n, n_g, &lg)) != PN_OK) return s;
         const double w = (double)n_g / B_total;   /* lg holds means over the group's n_g */
         l->total += w * lg.total;
         l->rec += w * lg.rec;
@@ -570,9 +815,6 @@ static pn_status step_gradient(trainer *T, const int *pairs, int n, int B_total,
     }
     if (!one_group) memcpy(g, T->gacc, (size_t)P * sizeof *g);
     return PN_OK;
-fail:
-    T->ws.src = NULL;
-    return s;
 }
 
 /* One optimisation step: plan batch bi (Bg targets at most) is cut into the ranks' shares —
@@ -600,7 +842,9 @@ static pn_status train_step(trainer *T, int bi, pn_model_losses *l, double *elap
         l->total = v[0]; l->rec = v[1]; l->normal = v[2]; l->mse_vertex = v[3]; l->mse_coord = v[4];
         el = v[5];
     }
-    if (T->o->clip > 0) pn_params_clip_grad_norm(&T->M.P, T->o->clip);
+    T->grad_norm = T->o->clip > 0 ? pn_params_clip_grad_norm(&T->M.P, T->o->clip)
+                                  : pn_params_grad_norm(&T->M.P);   /* before clipping */
+    T->A.lr = pn_train_lr_at(T->o, T->st.step, T->total_steps);
     pn_adam_step(&T->A, T->M.P.data, T->M.P.grad);
     clamp_diffusion_times(&T->M);
     if (T->size == 1) el = pn_now() - T->t0;
@@ -616,7 +860,7 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     if ((s = trainer_init(&T, o)) != PN_OK) return s;
     const double t0 = T.t0 = pn_now();
     long steps_run = 0, samples_run = 0;
-    int stop = 0;
+    int stop = 0, since_best = 0;   /* validations without a new best, this run */
     long total_steps = 0;
     if (o->steps > 0) total_steps = o->steps;
     pn_progress prog;
@@ -625,7 +869,10 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     if (o->steps > 0 && T.st.step >= o->steps) stop = 1;   /* resumed a finished run */
     while (!stop) {
         if (o->epochs > 0 && T.st.epoch >= o->epochs) break;
-        PN_TRY(plan_epoch(&T.plan, &T.Ltr, T.Bg, o->seed, T.st.epoch));
+        PN_TRY(plan_epoch(&T.plan, &T.Ltr, T.Bg, o->batch_mix, o->seed, T.st.epoch));
+        if (!T.total_steps)   /* the schedule's horizon: --steps, else --epochs x this plan */
+            T.total_steps = o->steps > 0 ? o->steps : o->epochs > 0 ? o->epochs * T.plan.n_batches
+                                                                    : 0;
         double esum = 0;
         long en = 0;
         for (long bi = T.st.batch_pos; bi < T.plan.n_batches; bi++) {
@@ -646,8 +893,9 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
             if (T.log) {
                 fprintf(T.log, "{\"step\": %ld, \"epoch\": %ld, \"subject\": \"%s\", \"loss\": "
                         "%.17g, \"rec\": %.17g, \"normal\": %.17g, \"mse_vertex\": %.17g, "
-                        "\"seconds\": %.3f}\n", T.st.step, T.st.epoch, sid, l.total, l.rec, l.normal,
-                        l.mse_vertex, T.st.seconds + el);
+                        "\"lr\": %.6g, \"grad_norm\": %.6g, \"seconds\": %.3f}\n", T.st.step,
+                        T.st.epoch, sid, l.total, l.rec, l.normal, l.mse_vertex, T.A.lr,
+                        T.grad_norm, T.st.seconds + el);
                 fflush(T.log);
             }
             char extra[96];
@@ -670,14 +918,26 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
         if (T.have_val && o->val_every > 0 && T.st.epoch % o->val_every == 0) {
             double mse;
             PN_TRY(validate(&T, &mse));
-            if (T.log)
-                fprintf(T.log, "{\"epoch\": %ld, \"step\": %ld, \"val_mse_vertex\": %.17g}\n",
-                        T.st.epoch, T.st.step, mse);
-            if (!(mse >= T.st.best_val)) {   /* also when best_val is NaN */
+            if (T.log) {
+                fprintf(T.log, "{\"epoch\": %ld, \"step\": %ld, \"val_mse_vertex\": %.17g, "
+                        "\"seconds\": %.3f}\n", T.st.epoch, T.st.step, mse,
+                        T.st.seconds + (pn_now() - t0));
+                fflush(T.log);
+            }
+            if (mse >= T.st.best_val) {
+                if (o->patience > 0 && ++since_best >= o->patience) {
+                    stop = 1;
+                    r->stopped_early = 1;
+                }
+            } else {                         /* a new best (also when best_val is NaN) */
+                since_best = 0;
                 T.st.best_val = mse;
                 if (T.rank == 0) {              /* every rank knows the best; rank 0 keeps it */
                     pn_ckpt_meta m = {0};
+                    const double before = T.st.seconds;   /* the time so far, as save_all */
+                    T.st.seconds = before + (pn_now() - t0);
                     s = model_meta(&T, &m, T.last_epoch_loss, mse);
+                    T.st.seconds = before;
                     if (s == PN_OK) s = pn_model_save(&T.M, T.best_path, &m);
                     pn_ckpt_meta_free(&m);
                     if (s != PN_OK) goto fail;
@@ -704,6 +964,27 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     trainer_free(&T);
     return PN_OK;
 fail:
+    trainer_free(&T);
+    return s;
+}
+
+pn_status pn_train_pairs_gradient(const pn_train_options *o, const int *pairs, int n, long step,
+                                  pn_real *grad, long *n_params, pn_model_losses *l) {
+    trainer T;
+    pn_status s;
+    if ((s = trainer_init(&T, o)) != PN_OK) return s;
+    for (int i = 0; i < n; i++)
+        if (pairs[i] < 0 || pairs[i] >= T.Ltr.n_pairs) {
+            s = PN_FAIL(PN_ERR_INVALID, "pair %d out of range (%d training pairs)", pairs[i],
+                        T.Ltr.n_pairs);
+            goto done;
+        }
+    if (n_params) *n_params = T.M.P.total;
+    T.st.step = step;
+    pn_params_zero_grad(&T.M.P);
+    if ((s = step_gradient(&T, pairs, n, n, l)) != PN_OK) goto done;
+    if (grad) memcpy(grad, T.M.P.grad, (size_t)T.M.P.total * sizeof *grad);
+done:
     trainer_free(&T);
     return s;
 }

@@ -1,0 +1,138 @@
+#!/bin/sh
+# tools/train-release.sh — trains the shipped models (models/README.md) and measures them:
+#   models/hand.safetensors   on ../shared/data/mh_hand_xl: train h01-h04 + h07-h24, validate
+#                             h25,h26, held out (test) h27-h30
+#   models/body.safetensors   on ../shared/data/mh_body_xl: train b01-b04 + b07-b13, validate
+#                             b14, held out b15-b18
+# Each run is `pandas train --recipe default` (docs/model.md "Training recipe") for a fixed
+# number of steps, cut into segments of SEGMENT seconds with exact resumes (the cosine horizon
+# is the full --steps, so the segments change nothing in the result); after each segment the
+# current model is kept as OUT/NAME.stepN.safetensors, and at the end every snapshot is
+# evaluated on the held-out subjects: OUT/NAME.curve.tsv is the curve of held-out error against
+# training time (tools/train-curve.py draws the validation curve from the log).
+#
+# usage: tools/train-release.sh [hand|body|all]      (default all; `make models` runs it)
+# environment:
+#   P               the pandas binary (build/pandas)
+#   PN_SHARED_DATA  the data folder (../shared/data)
+#   OUT             where the runs go (build/release); the best models are copied to models/
+#   STEPS_HAND, STEPS_BODY   step budgets (18000 / 14000: what was shipped, models/README.md)
+#   SEGMENT         seconds per training segment (600)
+#   THREADS         threads per training (1; bit-identical losses need the same thread count)
+#   NICE            nice level (0)
+#   MODELS          where the best models, templates and held-out numbers go (models)
+#   SKIP_TRAIN=1    only evaluate OUT's runs and copy the best models to models/
+set -eu
+MODELS=${MODELS:-models}
+P=${P:-build/pandas}
+D=${PN_SHARED_DATA:-../shared/data}
+OUT=${OUT:-build/release}
+STEPS_HAND=${STEPS_HAND:-18000}
+STEPS_BODY=${STEPS_BODY:-14000}
+SEGMENT=${SEGMENT:-600}
+THREADS=${THREADS:-1}
+NICE=${NICE:-0}
+WHAT=${1:-all}
+case "$WHAT" in hand|body|all) ;; *) echo "usage: tools/train-release.sh [hand|body|all]" >&2; exit 2 ;; esac
+[ -x "$P" ] || { echo "train-release: $P: no pandas binary (make first)" >&2; exit 1; }
+mkdir -p "$OUT" "$MODELS"
+
+ids() {   # ids PREFIX FIRST LAST -> PREFIX01,...  (two digits)
+    i=$2; s=""
+    while [ "$i" -le "$3" ]; do s="$s${s:+,}$(printf '%s%02d' "$1" "$i")"; i=$((i + 1)); done
+    echo "$s"
+}
+
+# family_ratios MODEL SET TEST -> per pose family of the held-out subjects' targets:
+# "random_mse random_identity random_ratio public_mse public_identity public_ratio"
+family_ratios() {
+    nice -n "$NICE" "$P" eval --model "$1" --data "$D/$2" --test "$3" --json 2>/dev/null |
+        python3 -c '
+import json, sys
+f = json.load(sys.stdin)["families"]
+out = []
+for k in ("random", "public"):
+    m, i = f[k]["mse_vertex"], f[k]["identity_mse_vertex"]
+    out += ["%.6g" % m, "%.6g" % i, "%.4f" % (m / i)]
+print(" ".join(out))'
+}
+
+# train_seconds MODEL -> the training wall time recorded in its metadata
+train_seconds() {
+    python3 -c '
+import json, struct, sys
+with open(sys.argv[1], "rb") as f:
+    n = struct.unpack("<Q", f.read(8))[0]
+    print(json.loads(f.read(n)).get("__metadata__", {}).get("train.seconds", "?"))' "$1"
+}
+
+# release NAME SET TRAIN VAL TEST TEMPLATE_SUBJECT STEPS WIDTH HELDOUT_SUBJECT HELDOUT_POSES
+release() {
+    name=$1 set=$2 train=$3 val=$4 test=$5 tsub=$6 steps=$7 width=$8 hsub=$9
+    shift 9
+    hposes=$1
+    [ -d "$D/$set" ] || { echo "train-release: $D/$set: no such data folder" >&2; exit 1; }
+    m="$OUT/$name.safetensors"
+    cmd="$P train --data $D/$set --out $m --recipe default --width $width --steps $steps \
+--train $train --val $val --test $test --threads $THREADS"
+    if [ "${SKIP_TRAIN:-0}" != 1 ]; then
+        rm -f "$m" "$m.state" "$m.log.jsonl" "$OUT/$name.best.safetensors" "$OUT/$name".step*.safetensors
+        echo "== $name: $steps steps on $set, segments of $SEGMENT s (log $m.log.jsonl)"
+        echo "$cmd" > "$OUT/$name.command"
+        git rev-parse HEAD > "$OUT/$name.commit" 2>/dev/null || echo unknown > "$OUT/$name.commit"
+        more=""
+        while :; do
+            # shellcheck disable=SC2086
+            nice -n "$NICE" $cmd --time "$SEGMENT" $more > "$OUT/$name.segment.out" 2>&1 ||
+                { cat "$OUT/$name.segment.out" >&2; exit 1; }
+            more="--resume"
+            done_steps=$(sed -n 's/^trained \([0-9]*\) steps.*/\1/p' "$OUT/$name.segment.out")
+            [ -n "$done_steps" ] || { cat "$OUT/$name.segment.out" >&2; exit 1; }
+            cp "$m" "$OUT/$name.step$done_steps.safetensors"
+            echo "$name: step $done_steps of $steps ($(date -u +%H:%M:%S))"
+            [ "$done_steps" -lt "$steps" ] || break
+        done
+    fi
+    # the curve of held-out error against training time: every snapshot on the test subjects
+    curve="$OUT/$name.curve.tsv"
+    echo "# step seconds random_mse identity ratio public_mse identity ratio (held out: $test)" > "$curve"
+    for f in $(ls "$OUT/$name".step*.safetensors | sed 's/.*\.step\([0-9]*\)\.safetensors/\1/' | sort -n); do
+        snap="$OUT/$name.step$f.safetensors"
+        echo "$f $(train_seconds "$snap") $(family_ratios "$snap" "$set" "$test")" >> "$curve"
+    done
+    cat "$curve"
+    # the model kept is the one with the best validation MSE (validation subjects only)
+    cp "$OUT/$name.best.safetensors" "$MODELS/$name.safetensors"
+    rm -f "$MODELS/${name}_template.ply"
+    cp "$D/$set/templates/${tsub}_rest.ply" "$MODELS/${name}_template.ply"
+    chmod 644 "$MODELS/${name}_template.ply"
+    {   # every pose of the held-out subjects, with the means per pose family
+        echo "# $name: held-out subjects $test ($set), model models/$name.safetensors"
+        echo "# trained by: $(cat "$OUT/$name.command" 2>/dev/null) (commit $(cat "$OUT/$name.commit" 2>/dev/null))"
+        echo "# random (new poses) mse identity ratio, public mse identity ratio: $(family_ratios "$MODELS/$name.safetensors" "$set" "$test")"
+        nice -n "$NICE" "$P" eval --model "$MODELS/$name.safetensors" --data "$D/$set" \
+            --test "$test" 2>/dev/null | sed -n '/split,/,$p'
+    } > "$MODELS/$name.heldout.txt"
+    cat "$MODELS/$name.heldout.txt"
+    # the row the test checks (tests/test_models.c): a few poses of one held-out subject
+    row=$(nice -n "$NICE" "$P" eval --model "$MODELS/$name.safetensors" --data "$D/$set" \
+        --test "$hsub" --poses "$hposes" --cache "" --json 2>/dev/null |
+        sed -n 's/.*\], "n": \([0-9]*\), "mse_vertex": \([^,]*\), .*"identity_mse_vertex": \([^,]*\), "identity_mse_coord".*/\1 \2 \3/p')
+    [ -n "$row" ] || { echo "train-release: eval of $name failed" >&2; exit 1; }
+    tsv=$MODELS/heldout.tsv
+    [ -f "$tsv" ] || echo "# model data subject poses n mse_vertex identity_mse_vertex (tests/test_models.c)" > "$tsv"
+    grep -v "^$name " "$tsv" > "$tsv.tmp" || true
+    echo "$name $set $hsub $hposes $row" >> "$tsv.tmp"
+    mv "$tsv.tmp" "$tsv"
+}
+
+HTRAIN="h01,h02,h03,h04,$(ids h 7 24)"
+BTRAIN="b01,b02,b03,b04,$(ids b 7 13)"
+case "$WHAT" in
+hand|all) release hand mh_hand_xl "$HTRAIN" h25,h26 "$(ids h 27 30)" h01 "$STEPS_HAND" 128 \
+              h27 'rnd00[0-4]' ;;
+esac
+case "$WHAT" in
+body|all) release body mh_body_xl "$BTRAIN" b14 "$(ids b 15 18)" b01 "$STEPS_BODY" 64 \
+              b15 'rnd00[0-2]' ;;
+esac
