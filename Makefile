@@ -86,7 +86,7 @@ BINDIR  ?= $(PREFIX)/bin
 PCDIR   ?= $(LIBDIR)/pkgconfig
 PC_LIBS_PRIVATE := -fopenmp $(LDFLAGS:-fopenmp=) $(LDLIBS)
 
-.PHONY: all test asan bench demo clean deps fixtures install uninstall shared examples web test-web \
+.PHONY: all test asan bench demo models clean deps fixtures install uninstall shared examples web test-web \
         fuzz fuzz-ci fuzz-build fuzz-corpus valgrind
 all: $(BUILD)/pandas $(BUILD)/libpandas.a $(BUILD)/libpandas.so
 shared: $(BUILD)/libpandas.so
@@ -202,6 +202,12 @@ bench: $(BUILD)/pn_bench $(BUILD)/pandas
 
 demo: $(BUILD)/pandas
 	sh tools/demo.sh $(BUILD)
+
+# Retrains the shipped models (models/README.md): hand then body, 1 thread each (about 1.5 h
+# each on 2 cores); `make models WHAT=hand` and `make models WHAT=body` in two shells train both
+# at once.
+models: $(BUILD)/pandas
+	P=$(BUILD)/pandas sh tools/train-release.sh $(or $(WHAT),all)
 
 # The page (web/): npm ci installs the pinned three.js, esbuild and puppeteer-core into
 # web/node_modules (git-ignored), esbuild bundles web/src into BUILD/web/app.js beside

@@ -316,8 +316,10 @@ typedef struct pandas_train_result {
     double best_val_mse;             /* lowest validation per-vertex MSE (NaN if none) */
 } pandas_train_result;
 
-/* Trains (or resumes) a model exactly as `pandas train` does (progress on stderr unless
- * PANDAS_QUIET=1).  r may be NULL.  Errors name the file, subject or option at fault. */
+/* Trains (or resumes) a model as `pandas train --recipe paper` does with these options (the
+ * paper's constant learning rate, no clipping; the CLI's default recipe adds warm-up, cosine
+ * decay and clipping, docs/model.md "Training recipe"), with progress on stderr unless
+ * PANDAS_QUIET=1.  r may be NULL.  Errors name the file, subject or option at fault. */
 pandas_status pandas_train(const pandas_train_options *o, pandas_train_result *r);
 
 typedef enum pandas_split {
