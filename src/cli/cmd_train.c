@@ -133,13 +133,15 @@ int pn_cmd_train(int argc, char **argv) {
         {"--steps", CLI_LONG, &o.steps, "N", "steps in all", .lo = 1, .hi = 1000000000, .def = "no limit"},
         {"--time", CLI_DBL, &o.time_limit, "S", "seconds of this run", .lo = 0.001, .hi = 1e9, .def = "no limit"},
         CLI_HEADING("Optimisation (--recipe first; the others refine it):"),
-        {"--recipe", CLI_ENUM, &recipe, NULL, "default: lr 3e-4, 200 warm-up steps, cosine decay to\n"
-         "1 %, --batch 1, --clip 1 (measured best on held-out people, docs/model.md); paper: Adam,\n"
-         "lr 1e-4 constant, --batch 1, no clipping", .choices = "default|paper", .def = "default"},
+        {"--recipe", CLI_ENUM, &recipe, NULL, "default (the default): lr 3e-4, 200 warm-up\n"
+         "steps, cosine decay to 1 %, --batch 1, --clip 1 (the measured\n"
+         "best on held-out people, docs/model.md); paper: Adam, lr 1e-4\n"
+         "constant, --batch 1, no clipping", .choices = "default|paper", .flags = CLI_NODEF},
         {"--lr", CLI_DBL, &o.lr, "X", "peak learning rate", .lo = 1e-12, .hi = 10},
-        {"--schedule", CLI_ENUM, &schedule, NULL, "learning rate after the warm-up: constant, cosine\n"
-         "decay to --lr-min x --lr over --steps (or --epochs x steps per epoch; with --time alone\n"
-         "there is no horizon and the lr stays at --lr), or x --lr-gamma every --lr-step steps",
+        {"--schedule", CLI_ENUM, &schedule, NULL, "learning rate after the warm-up: constant;\n"
+         "cosine decay to --lr-min x --lr over --steps (or --epochs x\n"
+         "steps per epoch; with --time alone there is no horizon and\n"
+         "the lr stays at --lr); or x --lr-gamma every --lr-step steps",
          .choices = "constant|cosine|step"},
         {"--warmup", CLI_LONG, &o.warmup_steps, "N", "linear warm-up over the first N steps (0 = none)",
          .lo = 0, .hi = 1000000000},
@@ -148,8 +150,9 @@ int pn_cmd_train(int argc, char **argv) {
          .hi = 1000000000, .def = "none; needed by --schedule step"},
         {"--lr-gamma", CLI_DBL, &o.lr_gamma, "G", "step schedule: decay factor", .lo = 1e-6, .hi = 1},
         {"--batch", CLI_INT, &o.batch, "B", "targets per step, per rank under MPI", .lo = 1, .hi = 4096},
-        {"--batch-mix", CLI_ENUM, &mix, NULL, "subject: a step's targets are of one subject (the\n"
-         "paper); mixed: all pairs shuffled together (one template encoding per subject in a step)",
+        {"--batch-mix", CLI_ENUM, &mix, NULL, "subject: a step's targets are of one subject\n"
+         "(the paper); mixed: all pairs shuffled together (one\n"
+         "template encoding per subject in a step)",
          .choices = "subject|mixed"},
         {"--optimizer", CLI_ENUM, &o.adamw, NULL, "adam (the paper) or adamw (the reference code)",
          .choices = "adam|adamw"},
@@ -159,12 +162,14 @@ int pn_cmd_train(int argc, char **argv) {
         {"--patience", CLI_INT, &o.patience, "N", "stop after N validations in a row without a new best\n"
          "(0 = never); the best model is MODEL.best.safetensors", .lo = 0, .hi = 1000000},
         CLI_HEADING("Augmentation (off by default; docs/model.md \"Training recipe\"):"),
-        {"--aug-rotate", CLI_DBL, &o.aug_rotate_deg, "DEG", "rotate the encoder inputs of a step's\n"
-         "template and targets together by up to DEG degrees about a random axis", .lo = 0, .hi = 180},
+        {"--aug-rotate", CLI_DBL, &o.aug_rotate_deg, "DEG", "rotate the encoder inputs of a\n"
+         "step's template and targets together by up to DEG degrees\n"
+         "about a random axis", .lo = 0, .hi = 180},
         {"--aug-scale", CLI_DBL, &o.aug_scale, "A", "and scale them by a factor in [1-A, 1+A]",
          .lo = 0, .hi = 0.49},
-        {"--blend", CLI_DBL, &o.blend_prob, "P", "with probability P a target becomes (1-t) Y_a + t Y_b\n"
-         "with another pose b of its subject, t ~ U(0,1) (one eigensolve per blended target)",
+        {"--blend", CLI_DBL, &o.blend_prob, "P", "with probability P a target becomes\n"
+         "(1-t) Y_a + t Y_b, b another pose of its subject, t ~ U(0,1)\n"
+         "(one eigensolve per blended target)",
          .lo = 0, .hi = 1},
         {"--seed", CLI_LONG, &seed, "S", "initialisation, batch order and dropout", .lo = 0, .hi = 2147483647},
         {"--threads", CLI_INT, &threads, "T", "OpenMP/OpenBLAS threads (per rank under MPI)", .lo = 1,
