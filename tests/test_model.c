@@ -287,6 +287,15 @@ PN_TEST_F64(model, gradient_check_mlp_encoder) {
     c.normal_loss = 0.05;
     gradient_check_config(t, &c);
 }
+/* The decoder DiffusionNet (variants.h): its network backward, the face-to-vertex input's
+ * adjoint (f side summed over the targets in step_end, z side per target), the normal loss on
+ * its Jacobians. */
+PN_TEST_F64(model, gradient_check_diffusionnet_decoder) {
+    pn_model_config c = tiny_config();
+    c.decoder = PN_DECODER_DIFFUSIONNET;
+    c.normal_loss = 0.05;
+    gradient_check_config(t, &c);
+}
 PN_TEST_F64(model, gradient_check_arap_term) {
     pn_model_config c = tiny_config();
     c.arap_loss = 0.05;
@@ -298,10 +307,9 @@ PN_TEST_F64(model, gradient_check_arap_term) {
 /* The step's shared source work (f, z_X, the decoder's first layer on f, whose gradient is
  * summed over the targets and applied once in step_end) must give exactly the mean of the
  * per-target gradients: step(B = 2) == (step(Y0) + step(Y1)) / 2 to round-off, losses too. */
-PN_TEST(model, batched_step_equals_mean_of_single_steps) {
+static void batched_step_check(pn_test_ctx *t, const pn_model_config *cfg) {
     pn_model M;
-    pn_model_config c = tiny_config();
-    c.normal_loss = 0.05;
+    pn_model_config c = *cfg;
     CHECK_OK(t, pn_model_init(&M, &c, 5));
     pn_rng r;
     pn_rng_init(&r, 17);
@@ -347,6 +355,19 @@ PN_TEST(model, batched_step_equals_mean_of_single_steps) {
     pn_model_ws_free(&ws);
     fixture_free(&fx);
     pn_model_free(&M);
+}
+
+PN_TEST(model, batched_step_equals_mean_of_single_steps) {
+    pn_model_config c = tiny_config();
+    c.normal_loss = 0.05;
+    batched_step_check(t, &c);
+}
+/* The DiffusionNet decoder sums df over the targets itself (no P0): the same identity. */
+PN_TEST(model, batched_step_equals_mean_diffusionnet_decoder) {
+    pn_model_config c = tiny_config();
+    c.normal_loss = 0.05;
+    c.decoder = PN_DECODER_DIFFUSIONNET;
+    batched_step_check(t, &c);
 }
 
 #include "model/metrics.h"

@@ -71,8 +71,8 @@ pn_status pn_model_config_check(const pn_model_config *c) {
          "model: unknown features %d", (int)c->features);
     NEED(c->features != PN_FEATURES_GEOMETRY || c->latent >= PN_GEOMETRY_FEATURES,
          "model: geometry features need latent >= %d (got %d)", PN_GEOMETRY_FEATURES, c->latent);
-    NEED(c->decoder == PN_DECODER_JACOBIANS || c->decoder == PN_DECODER_DISPLACEMENTS,
-         "model: unknown decoder %d", (int)c->decoder);
+    NEED(c->decoder == PN_DECODER_JACOBIANS || c->decoder == PN_DECODER_DISPLACEMENTS ||
+         c->decoder == PN_DECODER_DIFFUSIONNET, "model: unknown decoder %d", (int)c->decoder);
     NEED(c->encoder == PN_ENCODER_DIFFUSIONNET || c->encoder == PN_ENCODER_MLP,
          "model: unknown encoder %d", (int)c->encoder);
     NEED(c->arap_loss >= 0 && isfinite(c->arap_loss), "model: ARAP-term weight %g must be >= 0",
@@ -112,6 +112,11 @@ pn_status pn_model_init_at_most(pn_model *M, const pn_model_config *cfg, uint64_
                                                         : PN_OUTPUTS_AT_GLOBAL_MEAN;
     e.spectral_s = cfg->spectral_s;
     PN_TRY(pn_diffnet_init(&M->enc_def, &e, &M->P, "encoder_def."));
+    if (cfg->decoder == PN_DECODER_DIFFUSIONNET) {   /* variants.h; no MLP decoder (n_lin = 0) */
+        pn_diffnet_config d = pn_variant_decoder_diffnet_config(cfg);
+        PN_TRY(pn_diffnet_init(&M->dec_net, &d, &M->P, "decoder."));
+        goto registered;
+    }
     M->n_lin = cfg->dec_layers + 1;
     M->dims[0] = 2 * l;
     for (int i = 1; i < M->n_lin; i++) M->dims[i] = cfg->dec_width;
@@ -130,6 +135,7 @@ pn_status pn_model_init_at_most(pn_model *M, const pn_model_config *cfg, uint64_
         snprintf(name, sizeof name, "decoder.%d.bias", 3 * i + 1);
         PN_TRY(add_tensor(&M->P, name, out, 0, PN_PARAM_INIT_ZEROS, 0, &M->gn_b[i]));
     }
+registered:
     if (M->P.total > max_params) {
         s = PN_FAIL(PN_ERR_FORMAT, "model: the configuration has %ld parameters, more than the %ld "
                     "allowed", M->P.total, max_params);
@@ -137,6 +143,11 @@ pn_status pn_model_init_at_most(pn_model *M, const pn_model_config *cfg, uint64_
     }
     PN_TRY(pn_params_alloc(&M->P));
     pn_params_init_values(&M->P, seed);
+    if (cfg->decoder == PN_DECODER_DIFFUSIONNET) {   /* zero last layer: J = I, untrained = X */
+        const pn_diffnet *d = &M->dec_net;
+        memset(M->P.data + d->last_w, 0, (size_t)d->cfg.C_out * d->cfg.C_width * sizeof *M->P.data);
+        memset(M->P.data + d->last_b, 0, (size_t)d->cfg.C_out * sizeof *M->P.data);
+    }
     return PN_OK;
 fail:
     pn_model_free(M);
@@ -195,6 +206,8 @@ void pn_model_ws_free(pn_model_ws *ws) {
     pn_diffnet_ws_free(&ws->wsF);
     pn_diffnet_ws_free(&ws->wsDX);
     pn_diffnet_ws_free(&ws->wsDY);
+    pn_diffnet_ws_free(&ws->wsDec);
+    pn_free(ws->dec_x); pn_free(ws->dec_dx); pn_free(ws->dec_do); pn_free(ws->dec_vw);
     pn_free(ws->f); pn_free(ws->df); pn_free(ws->zX); pn_free(ws->zY); pn_free(ws->dz);
     pn_free(ws->dzX); pn_free(ws->field); pn_free(ws->P0); pn_free(ws->dP0); pn_free(ws->o9);
     pn_free(ws->zw); pn_free(ws->cs);
@@ -211,19 +224,23 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
     const pn_nn_ops *o = &src->nn;
     ws->wsDX.scratch_from = &ws->wsF;   /* the three networks run one after the other */
     ws->wsDY.scratch_from = &ws->wsF;
+    ws->wsDec.scratch_from = &ws->wsF;
     if (M->cfg.features == PN_FEATURES_LEARNED &&   /* geometry: no F (wsDX reserves the scratch) */
         (s = pn_diffnet_ws_reserve(&ws->wsF, &M->enc, o->nv, o->nf, o->K)) != PN_OK) return s;
     if ((s = pn_diffnet_ws_reserve(&ws->wsDX, &M->enc_def, o->nv, o->nf, o->K)) != PN_OK) return s;
+    if (M->cfg.decoder == PN_DECODER_DIFFUSIONNET &&
+        (s = pn_diffnet_ws_reserve(&ws->wsDec, &M->dec_net, o->nv, o->nf, o->K)) != PN_OK) return s;
     if (ws->f && o->nv <= ws->nv_cap && o->nf <= ws->nf_cap) return PN_OK;
     int nv = o->nv > ws->nv_cap ? o->nv : ws->nv_cap, nf = o->nf > ws->nf_cap ? o->nf : ws->nf_cap;
-    pn_diffnet_ws keepF = ws->wsF, keepX = ws->wsDX, keepY = ws->wsDY;
+    pn_diffnet_ws keepF = ws->wsF, keepX = ws->wsDX, keepY = ws->wsDY, keepD = ws->wsDec;
     memset(&ws->wsF, 0, sizeof ws->wsF);
     memset(&ws->wsDX, 0, sizeof ws->wsDX);
     memset(&ws->wsDY, 0, sizeof ws->wsDY);
+    memset(&ws->wsDec, 0, sizeof ws->wsDec);
     pn_model_ws_free(ws);   /* (also drops the eval cache) */
-    ws->wsF = keepF; ws->wsDX = keepX; ws->wsDY = keepY;
+    ws->wsF = keepF; ws->wsDX = keepX; ws->wsDY = keepY; ws->wsDec = keepD;
     const int l = M->cfg.latent, w = M->cfg.dec_width > 9 ? M->cfg.dec_width : 9;
-    const int G = M->cfg.dec_groups, W1 = M->dims[1];
+    const int G = M->cfg.dec_groups, W1 = M->dims[1] > 0 ? M->dims[1] : 1;  /* 0: DiffusionNet */
     const size_t R = sizeof(pn_real), D = sizeof(double);
     int ok = 1;
 #define GET(ptr, n, sz) ok &= ((ptr) = pn_malloc_array((size_t)(n), (sz))) != NULL
@@ -245,6 +262,8 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
     GET(ws->U, (long)nv * 3, D); GET(ws->dU, (long)nv * 3, D); GET(ws->Yc, (long)nv * 3, D);
     GET(ws->cacc, (long)nv * 6, D);   /* per-component sums: centring (3 ncomp), anchor (8 ncomp) */
     GET(ws->active, nf, sizeof(int));
+    GET(ws->dec_x, (long)nv * 2 * l, R); GET(ws->dec_dx, (long)nv * 2 * l, R);
+    GET(ws->dec_do, (long)nf * 9, R); GET(ws->dec_vw, nv, D);
 #undef GET
     if (!ok) {
         pn_model_ws_free(ws);
@@ -295,6 +314,12 @@ static void decoder_buffers(const pn_model *M, pn_model_ws *ws, pn_real **a, pn_
     *a = ws->wsF.scratch; *b = *a + n; *c = *b + n;
 }
 
+/* J (n x 9, double) = I + o (o: n x 9, the decoder's output; rows of J = output coordinates). */
+static void jacobians_of_output(const pn_real *o, double *J, int n) {
+#pragma omp parallel for schedule(static) if (n > 8192)
+    for (long k = 0; k < 9L * n; k++) J[k] = (double)o[k] + ((k % 9) % 4 == 0 ? 1.0 : 0.0);
+}
+
 /* Given lin0 in xhat[0] (n x W1, pre-GroupNorm): the rest of the decoder, J = I + D(field)
  * (n x 9, double).  Hidden layers: fused GroupNorm + ReLU (xhat normalised in place; the ReLU
  * output, the next layer's input, is transient and rebuilt by the backward). */
@@ -311,10 +336,33 @@ static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n) {
         pn_real *out = i + 1 == M->n_lin - 1 ? ws->o9 : ws->xhat[i + 1];
         pn_linear_forward(out, act, th + M->dec_w[i + 1], th + M->dec_b[i + 1], n, a, b);
     }
-    const pn_real *o = ws->o9;
-    double *J = ws->J;
-#pragma omp parallel for schedule(static) if (n > 8192)
-    for (long k = 0; k < 9L * n; k++) J[k] = (double)o[k] + ((k % 9) % 4 == 0 ? 1.0 : 0.0);
+    jacobians_of_output(ws->o9, ws->J, n);
+}
+
+/* The DiffusionNet decoder (variants.h) on the source, for the field [f, Z] (Z: nf x l per face,
+ * or z_per_face = 0: one code z on every face, or NULL: zero): J (nf x 9) = I + D(field).  Keeps
+ * its activations in ws->wsDec for decoder_diffnet_backward.  rng: dropout stream (its dropout
+ * is 0; NULL = eval). */
+static void decoder_diffnet_forward(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                                    const pn_real *f, const pn_real *Z, int z_per_face,
+                                    pn_rng *rng) {
+    const int l = M->cfg.latent;
+    pn_vertex_area_sums(src->mesh, src->op->face_area, ws->dec_vw);
+    pn_variant_decoder_input(src, ws->dec_vw, f, l, Z, z_per_face, l, ws->dec_x);
+    pn_diffnet_forward(&M->dec_net, M->P.data, &ws->wsDec, ws->dec_x, &src->nn, rng, ws->o9);
+    jacobians_of_output(ws->o9, ws->J, src->nn.nf);
+}
+
+/* From dJ (nf x 9) after decoder_diffnet_forward with one code z: accumulates the network's
+ * gradients, df (nf x l, ws->df) += dL/df, and writes dz (l, ws->dz) = dL/dz. */
+static void decoder_diffnet_backward(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src) {
+    const int nv = src->nn.nv, nf = src->nn.nf, l = M->cfg.latent;
+    for (long k = 0; k < 9L * nf; k++) ws->dec_do[k] = (pn_real)ws->dJ[k];  /* J = I + o */
+    memset(ws->dec_dx, 0, (size_t)nv * 2 * l * sizeof *ws->dec_dx);
+    pn_diffnet_backward(&M->dec_net, M->P.data, M->P.grad, &ws->wsDec, ws->dec_do, &src->nn,
+                        ws->dec_dx);
+    memset(ws->dz, 0, (size_t)l * sizeof *ws->dz);
+    pn_variant_decoder_input_adjoint(src, ws->dec_vw, ws->dec_dx, l, l, ws->df, ws->dz);
 }
 
 /* From dJ (n x 9): accumulates the gradients of decoder layers 1 .. n_lin-1 and of the GroupNorms,
@@ -405,8 +453,12 @@ pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh 
     if (M->cfg.features == PN_FEATURES_GEOMETRY) pn_variant_geometry_features(src, ws->f, l);
     else pn_diffnet_forward(&M->enc, th, &ws->wsF, src->x, &src->nn, rng, ws->f);  /* f = F(X) */
     pn_diffnet_forward(&M->enc_def, th, &ws->wsDX, src->x, &src->nn, rng, ws->zX); /* zX */
-    decoder_first_source(M, ws->f, nf, ws->P0);                  /* P0 = f W0f^T + b0 */
-    memset(ws->dP0, 0, (size_t)nf * M->dims[1] * sizeof *ws->dP0);
+    if (M->cfg.decoder == PN_DECODER_DIFFUSIONNET) {   /* df summed over the targets */
+        memset(ws->df, 0, (size_t)nf * l * sizeof *ws->df);
+    } else {
+        decoder_first_source(M, ws->f, nf, ws->P0);              /* P0 = f W0f^T + b0 */
+        memset(ws->dP0, 0, (size_t)nf * M->dims[1] * sizeof *ws->dP0);
+    }
     memset(ws->dzX, 0, (size_t)l * sizeof *ws->dzX);
     ws->src = src;
     ws->B = B;
@@ -431,14 +483,18 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
     if ((s = pn_diffnet_ws_reserve(&ws->wsDY, &M->enc_def, Y->nn.nv, Y->nn.nf, Y->nn.K)))
         return s;
     pn_diffnet_forward(&M->enc_def, th, &ws->wsDY, Y->x, &Y->nn, rng, ws->zY);      /* zY */
-    const int W1 = M->dims[1];
+    const int W1 = M->dims[1], dnet = M->cfg.decoder == PN_DECODER_DIFFUSIONNET;
     for (int c = 0; c < l; c++) ws->zY[c] -= ws->zX[c];                /* zY now holds z */
-    decoder_first_code(M, ws->zY, ws->zw);                              /* zw = W0z z */
+    if (dnet) {
+        decoder_diffnet_forward(M, ws, src, ws->f, ws->zY, 0, rng);    /* J = I + D(field) */
+    } else {
+        decoder_first_code(M, ws->zY, ws->zw);                          /* zw = W0z z */
 #pragma omp parallel for schedule(static) if ((long)nf * W1 > 65536)
-    for (int t = 0; t < nf; t++)                          /* lin0 = P0 + zw (field = [f_t, z]) */
-        for (int o = 0; o < W1; o++)
-            ws->xhat[0][(long)t * W1 + o] = ws->P0[(long)t * W1 + o] + ws->zw[o];
-    decoder_forward(M, ws, nf);                                         /* J = I + D(field) */
+        for (int t = 0; t < nf; t++)                      /* lin0 = P0 + zw (field = [f_t, z]) */
+            for (int o = 0; o < W1; o++)
+                ws->xhat[0][(long)t * W1 + o] = ws->P0[(long)t * W1 + o] + ws->zw[o];
+        decoder_forward(M, ws, nf);                                     /* J = I + D(field) */
+    }
     if ((s = pn_variant_solve(M, src, ws->J, ws->U)) != PN_OK) {        /* U = Poisson(J) */
         pn_error_prefix("target %d: ", b);
         return s;
@@ -473,28 +529,33 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
         pn_error_prefix("target %d: ", b);
         return s;
     }
-    const pn_real *dlin0 = decoder_backward(M, ws, nf);                 /* d decoder */
-    /* lin0 = P0 + 1 (W0z z)^T: dP0 += dlin0 (f side, summed over targets, see step_end);
-     * cs = column sums; dW0z += cs z^T; dz = W0z^T cs */
-    double *csd = ws->cs;
-    memset(csd, 0, (size_t)W1 * sizeof *csd);
-    for (int t = 0; t < nf; t++) {
-        const pn_real *d = dlin0 + (long)t * W1;
-        pn_real *acc = ws->dP0 + (long)t * W1;
-        for (int o = 0; o < W1; o++) {
-            acc[o] += d[o];
-            csd[o] += d[o];
+    if (dnet) {
+        decoder_diffnet_backward(M, ws, src);                /* d decoder; df += (step_end), dz */
+    } else {
+        const pn_real *dlin0 = decoder_backward(M, ws, nf);                 /* d decoder */
+        /* lin0 = P0 + 1 (W0z z)^T: dP0 += dlin0 (f side, summed over targets, see step_end);
+         * cs = column sums; dW0z += cs z^T; dz = W0z^T cs */
+        double *csd = ws->cs;
+        memset(csd, 0, (size_t)W1 * sizeof *csd);
+        for (int t = 0; t < nf; t++) {
+            const pn_real *d = dlin0 + (long)t * W1;
+            pn_real *acc = ws->dP0 + (long)t * W1;
+            for (int o = 0; o < W1; o++) {
+                acc[o] += d[o];
+                csd[o] += d[o];
+            }
         }
-    }
-    pn_real *gW0 = g + M->dec_w[0];
-    const pn_real *W0 = th + M->dec_w[0];
-    for (int o = 0; o < W1; o++) {
-        for (int c = 0; c < l; c++) gW0[(long)o * 2 * l + l + c] += (pn_real)(csd[o] * ws->zY[c]);
-    }
-    for (int c = 0; c < l; c++) {
-        double acc = 0;
-        for (int o = 0; o < W1; o++) acc += (double)W0[(long)o * 2 * l + l + c] * csd[o];
-        ws->dz[c] = (pn_real)acc;                                       /* z is on every face */
+        pn_real *gW0 = g + M->dec_w[0];
+        const pn_real *W0 = th + M->dec_w[0];
+        for (int o = 0; o < W1; o++) {
+            for (int c = 0; c < l; c++)
+                gW0[(long)o * 2 * l + l + c] += (pn_real)(csd[o] * ws->zY[c]);
+        }
+        for (int c = 0; c < l; c++) {
+            double acc = 0;
+            for (int o = 0; o < W1; o++) acc += (double)W0[(long)o * 2 * l + l + c] * csd[o];
+            ws->dz[c] = (pn_real)acc;                                       /* z is on every face */
+        }
     }
     for (int c = 0; c < l; c++) ws->dzX[c] -= ws->dz[c];               /* z = zY - zX */
     pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDY, ws->dz, &Y->nn, NULL);
@@ -556,10 +617,12 @@ pn_status pn_model_step_end(pn_model *M, pn_model_ws *ws) {
     PN_ASSERT(src && ws->done == ws->B);
     pn_real *th = M->P.data, *g = M->P.grad;
     const int nf = src->nn.nf, l = M->cfg.latent, W1 = M->dims[1];
-    /* P0 = f W0f^T + b0 with dP0 = sum over the targets of d lin0 */
-    pn_nn_gemm(1, 0, W1, l, nf, 1, ws->dP0, W1, ws->f, l, 1, g + M->dec_w[0], 2 * l); /* dW0f */
-    pn_linear_backward(NULL, NULL, g + M->dec_b[0], ws->dP0, NULL, NULL, nf, l, W1);   /* db0 */
-    pn_nn_gemm(0, 0, nf, l, W1, 1, ws->dP0, W1, th + M->dec_w[0], 2 * l, 0, ws->df, l); /* df */
+    if (M->cfg.decoder != PN_DECODER_DIFFUSIONNET) {   /* (DiffusionNet: df summed already) */
+        /* P0 = f W0f^T + b0 with dP0 = sum over the targets of d lin0 */
+        pn_nn_gemm(1, 0, W1, l, nf, 1, ws->dP0, W1, ws->f, l, 1, g + M->dec_w[0], 2 * l); /* dW0f */
+        pn_linear_backward(NULL, NULL, g + M->dec_b[0], ws->dP0, NULL, NULL, nf, l, W1);   /* db0 */
+        pn_nn_gemm(0, 0, nf, l, W1, 1, ws->dP0, W1, th + M->dec_w[0], 2 * l, 0, ws->df, l); /* df */
+    }
     pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDX, ws->dzX, &src->nn, NULL);
     if (M->cfg.features == PN_FEATURES_LEARNED)
         pn_diffnet_backward(&M->enc, th, g, &ws->wsF, ws->df, &src->nn, NULL);
@@ -627,9 +690,13 @@ pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_me
     out->f = pn_malloc_array((size_t)nf * l, sizeof *out->f);
     out->zX = pn_malloc_array((size_t)l, sizeof *out->zX);
     out->J0 = pn_malloc_array((size_t)nf * 9, sizeof *out->J0);
-    out->W = M->dims[1];
-    out->P0 = pn_malloc_array((size_t)nf * out->W, sizeof *out->P0);
-    if (!out->f || !out->zX || !out->J0 || !out->P0) { pn_model_source_free(out); return PN_ERR_NOMEM; }
+    const int dnet = M->cfg.decoder == PN_DECODER_DIFFUSIONNET;
+    out->W = dnet ? 0 : M->dims[1];   /* the DiffusionNet decoder has no per-face first layer */
+    out->P0 = dnet ? NULL : pn_malloc_array((size_t)nf * out->W, sizeof *out->P0);
+    if (!out->f || !out->zX || !out->J0 || (!dnet && !out->P0)) {
+        pn_model_source_free(out);
+        return PN_ERR_NOMEM;
+    }
     if (M->cfg.features == PN_FEATURES_GEOMETRY) pn_variant_geometry_features(src, out->f, l);
     else pn_diffnet_forward(&M->enc, M->P.data, &ws->wsF, src->x, &src->nn, NULL, out->f);
     pn_diffnet_forward(&M->enc_def, M->P.data, &ws->wsDX, src->x, &src->nn, NULL, out->zX);
@@ -637,9 +704,13 @@ pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_me
         pn_model_source_free(out);
         return PN_FAIL(PN_ERR_NUMERIC, "model: non-finite source encoding");
     }
-    decoder_first_source(M, out->f, nf, out->P0);                      /* P0 = f W0f^T + b0 */
-    memcpy(ws->xhat[0], out->P0, (size_t)nf * out->W * sizeof *out->P0);
-    decoder_forward(M, ws, nf);                                         /* J0 = I + D(f, 0) */
+    if (dnet) {
+        decoder_diffnet_forward(M, ws, src, out->f, NULL, 0, NULL);    /* J0 = I + D(f, 0) */
+    } else {
+        decoder_first_source(M, out->f, nf, out->P0);                  /* P0 = f W0f^T + b0 */
+        memcpy(ws->xhat[0], out->P0, (size_t)nf * out->W * sizeof *out->P0);
+        decoder_forward(M, ws, nf);                                     /* J0 = I + D(f, 0) */
+    }
     memcpy(out->J0, ws->J, 9L * nf * sizeof *out->J0);
     return PN_OK;
 }
@@ -655,6 +726,29 @@ pn_status pn_model_encode_code(pn_model *M, pn_model_ws *ws, const pn_model_sour
     return PN_OK;
 }
 
+/* V, J_out = pn_model_decode with the DiffusionNet decoder: not per-face, so it runs on every face
+ * (J0 when the whole code field is zero). */
+static pn_status decode_diffnet(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                                const pn_model_source *s, const pn_real *Z, const double *w,
+                                double *V, double *J_out) {
+    pn_status st;
+    const int nv = src->nn.nv, nf = src->nn.nf;
+    int nz = !s->J0;
+    for (long k = 0; k < (long)nf * s->l && !nz; k++) nz = Z[k] != 0;
+    double *J = ws->Jfield;
+    if (nz) {
+        decoder_diffnet_forward(M, ws, src, s->f, Z, 1, NULL);
+        memcpy(J, ws->J, 9L * nf * sizeof *J);
+    } else {
+        memcpy(J, s->J0, 9L * nf * sizeof *J);
+    }
+    if (J_out) memcpy(J_out, J, 9L * nf * sizeof *J_out);
+    if ((st = pn_variant_solve(M, src, J, ws->U)) != PN_OK) return st;
+    memcpy(V, ws->U, 3L * nv * sizeof *V);
+    pn_poisson_anchor(&src->op->poisson, src->mesh->V, w, V, ws->cacc);
+    return PN_OK;
+}
+
 pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                           const pn_model_source *s, const pn_real *Z, const double *w, double *V,
                           double *J_out) {
@@ -662,6 +756,8 @@ pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src
     if ((st = ws_reserve(ws, M, src)) != PN_OK) return st;
     const int nv = src->nn.nv, nf = src->nn.nf, l = s->l;
     PN_ASSERT(s->nf == nf);
+    if (M->cfg.decoder == PN_DECODER_DIFFUSIONNET)
+        return decode_diffnet(M, ws, src, s, Z, w, V, J_out);
     /* the decoder on the faces with a non-zero code only (gathered in order), J0 elsewhere:
      * lin0 = P0_t + Z_t W0z^T on those faces */
     PN_ASSERT(s->P0 && s->W == M->dims[1]);

@@ -41,9 +41,15 @@ typedef enum pn_loss_kind { PN_LOSS_MSE_VERTEX = 0, PN_LOSS_MSE_COORD = 1 } pn_l
  * the decoder input — F(X) learned by the DiffusionNet encoder (paper) or fixed geometry of X
  * (face centroid, normal, area: the global-code NJF-style baseline, no learned feature field) —
  * and what the decoder outputs — Jacobians solved by Poisson (paper) or the displacements of each
- * face's 3 corners, averaged at the vertices (no Jacobians, no Poisson). */
+ * face's 3 corners, averaged at the vertices (no Jacobians, no Poisson) — or which network maps
+ * the field to Jacobians: the per-face MLP (paper) or a DiffusionNet on X (the "decoder
+ * DiffusionNet" ablation: input [f, Z] averaged at the vertices, outputs at faces). */
 typedef enum pn_features_kind { PN_FEATURES_LEARNED = 0, PN_FEATURES_GEOMETRY = 1 } pn_features_kind;
-typedef enum pn_decoder_kind { PN_DECODER_JACOBIANS = 0, PN_DECODER_DISPLACEMENTS = 1 } pn_decoder_kind;
+typedef enum pn_decoder_kind {
+    PN_DECODER_JACOBIANS = 0,      /* per-face MLP -> Jacobians -> Poisson (paper) */
+    PN_DECODER_DISPLACEMENTS = 1,  /* per-face MLP -> corner displacements, no Poisson */
+    PN_DECODER_DIFFUSIONNET = 2,   /* DiffusionNet on X -> Jacobians -> Poisson (variants.h) */
+} pn_decoder_kind;
 /* The encoders F and Enc_D: DiffusionNet (paper) or the same network without its spatial
  * operators — a per-vertex residual MLP (nn/diffnet.h pointwise; the "encoder MLP" ablation). */
 typedef enum pn_encoder_kind { PN_ENCODER_DIFFUSIONNET = 0, PN_ENCODER_MLP = 1 } pn_encoder_kind;
@@ -64,7 +70,9 @@ typedef struct pn_model_config {
     pn_loss_kind   loss;
     pn_features_kind features;     /* learned (paper) | geometry (global-code baseline; latent >= 7) */
     pn_decoder_kind  decoder;      /* jacobians (paper) | displacements (needs normal_loss = 0 and
-                                    * arap_loss = 0: both act on Jacobians) */
+                                    * arap_loss = 0: both act on Jacobians) | diffusionnet
+                                    * (dec_width, dec_layers = its width and blocks; no GroupNorm,
+                                    * dec_groups unused) */
     double         arap_loss;      /* lambda_a of the ARAP term on the Jacobians (0 = off) */
     pn_encoder_kind  encoder;      /* diffusionnet (paper) | mlp (no spatial operators) */
 } pn_model_config;
@@ -82,6 +90,8 @@ typedef struct pn_model {
     pn_params       P;
     pn_diffnet      enc;        /* F: "encoder.", outputs at faces, C_out = l */
     pn_diffnet      enc_def;    /* Enc_D: "encoder_def.", spectral / global mean, C_out = r */
+    pn_diffnet      dec_net;    /* decoder DiffusionNet "decoder." (cfg.decoder diffusionnet only;
+                                   the MLP fields below are then n_lin = 0 and unused) */
     int             n_lin;      /* decoder linear layers = dec_layers + 1 */
     int             dims[PN_MODEL_MAX_DEC + 1];   /* decoder widths: l+r, w, ..., w, 9 */
     long            dec_w[PN_MODEL_MAX_DEC], dec_b[PN_MODEL_MAX_DEC];   /* offsets */
@@ -91,7 +101,8 @@ typedef struct pn_model {
 /* Registers and initialises every parameter (PyTorch defaults from `seed`, last decoder layer
  * zeroed).  Tensor names: encoder.*, encoder_def.* (diffnet.h), decoder.<3i>.{weight,bias}
  * (Linear), decoder.<3i+1>.{weight,bias} (GroupNorm), decoder.<3n>.{weight,bias} (last Linear),
- * the indices of the reference's nn.Sequential.  Free with pn_model_free. */
+ * the indices of the reference's nn.Sequential; with the DiffusionNet decoder decoder.first_lin.*,
+ * decoder.block_<i>.*, decoder.last_lin.* (last_lin zeroed) instead.  Free with pn_model_free. */
 pn_status pn_model_init(pn_model *M, const pn_model_config *cfg, uint64_t seed);
 /* pn_model_init, but a configuration of more than max_params parameters is refused
  * (PN_ERR_FORMAT "model: the configuration has N parameters, more than the M allowed") before
@@ -127,6 +138,10 @@ int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src);
  * the code part (one vector per target), see model.c. */
 typedef struct pn_model_ws {
     pn_diffnet_ws wsF, wsDX, wsDY;   /* wsDX, wsDY borrow wsF's scratch */
+    pn_diffnet_ws wsDec;             /* decoder DiffusionNet (borrows wsF's scratch) */
+    pn_real *dec_x, *dec_dx;         /* nv x 2l: its per-vertex input [f, z] and the gradient */
+    pn_real *dec_do;                 /* nf x 9: dL/d(its output) */
+    double  *dec_vw;                 /* nv: vertex area sums of the source (its input's weights) */
     int      nv_cap, nf_cap;
     pn_real *f, *df;                 /* nf x l */
     pn_real *zX, *zY, *dz, *dzX;     /* r each (zY holds the code z = zY - zX after the forward) */
@@ -201,7 +216,8 @@ typedef struct pn_model_source {
     pn_real *f;
     pn_real *zX;
     double  *J0;
-    pn_real *P0;    /* nf x W: the decoder's first layer on f, f W0[:, :l]^T + b0 (cached) */
+    pn_real *P0;    /* nf x W: the decoder's first layer on f, f W0[:, :l]^T + b0 (cached);
+                       NULL with W = 0 for the DiffusionNet decoder */
 } pn_model_source;
 pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                                  pn_model_source *out);
@@ -210,7 +226,8 @@ void pn_model_source_free(pn_model_source *s);
 pn_status pn_model_encode_code(pn_model *M, pn_model_ws *ws, const pn_model_source *s,
                                const pn_model_mesh *tgt, pn_real *z);
 /* Decodes the feature field [f_t, Z_t] (Z: nf x r, per-face codes) on the source (the decoder
- * only on faces with a non-zero Z_t; J0 on the others).
+ * only on faces with a non-zero Z_t; J0 on the others; the DiffusionNet decoder, which is not
+ * per-face, runs on every face unless all of Z is zero).
  * V (nv x 3, written) = U + t with the anchor translation t (per connected component) that
  * minimises sum_v w_v |U_v + t - X_v|^2: w = NULL gives the centroid of X (full deformation),
  * a vertex weight (e.g. 1 outside an edited region) keeps that region in place.  J_out (nf x 9,

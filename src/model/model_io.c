@@ -97,6 +97,7 @@ pn_status pn_model_config_from_meta(pn_model_config *c, const pn_ckpt_meta *meta
         case F_DEC:
             if (!strcmp(v, "jacobians")) *(pn_decoder_kind *)p = PN_DECODER_JACOBIANS;
             else if (!strcmp(v, "displacements")) *(pn_decoder_kind *)p = PN_DECODER_DISPLACEMENTS;
+            else if (!strcmp(v, "diffusionnet")) *(pn_decoder_kind *)p = PN_DECODER_DIFFUSIONNET;
             else goto bad;
             break;
         case F_ENC:

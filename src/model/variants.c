@@ -14,7 +14,9 @@ const char *pn_encoder_name(pn_encoder_kind k) {
 }
 
 const char *pn_decoder_name(pn_decoder_kind k) {
-    return k == PN_DECODER_DISPLACEMENTS ? "displacements" : "jacobians";
+    return k == PN_DECODER_DISPLACEMENTS ? "displacements"
+         : k == PN_DECODER_DIFFUSIONNET  ? "diffusionnet"
+                                         : "jacobians";
 }
 
 void pn_variant_geometry_features(const pn_model_mesh *src, pn_real *f, int l) {
@@ -69,6 +71,64 @@ static pn_status centre(const pn_poisson *P, double *U, int nv) {
             U[3 * v + k] -= acc[3 * P->comp[v] + k] / P->comp_size[P->comp[v]];
     pn_free(acc);
     return PN_OK;
+}
+
+pn_diffnet_config pn_variant_decoder_diffnet_config(const pn_model_config *c) {
+    pn_diffnet_config d = pn_diffnet_config_default(2 * c->latent, 9);
+    d.C_width = c->dec_width;
+    d.n_block = c->dec_layers;
+    d.dropout_p = 0;
+    d.outputs_at = PN_OUTPUTS_AT_FACES;
+    return d;
+}
+
+void pn_vertex_area_sums(const pn_mesh *X, const double *area, double *w) {
+    vertex_area_sums(X, area, w);
+}
+
+void pn_variant_decoder_input(const pn_model_mesh *src, const double *w, const pn_real *f, int l,
+                              const pn_real *Z, int z_per_face, int r, pn_real *x) {
+    const pn_mesh *X = src->mesh;
+    const double *area = src->op->face_area;
+    const int c = l + r;
+    memset(x, 0, (size_t)X->nv * c * sizeof *x);
+    for (int t = 0; t < X->nf; t++) {
+        const pn_real *ft = f + (long)t * l;
+        const pn_real *zt = !Z ? NULL : z_per_face ? Z + (long)t * r : Z;
+        for (int k = 0; k < 3; k++) {
+            const int v = X->F[3 * t + k];
+            const double a = area[t] / w[v];
+            pn_real *xv = x + (long)v * c;
+            for (int j = 0; j < l; j++) xv[j] += (pn_real)(a * ft[j]);
+            if (zt)
+                for (int j = 0; j < r; j++) xv[l + j] += (pn_real)(a * zt[j]);
+        }
+    }
+}
+
+void pn_variant_decoder_input_adjoint(const pn_model_mesh *src, const double *w, const pn_real *dx,
+                                      int l, int r, pn_real *df, pn_real *dz) {
+    const pn_mesh *X = src->mesh;
+    const double *area = src->op->face_area;
+    const int c = l + r;
+    for (int t = 0; t < X->nf; t++) {                    /* df_t += sum_k (A_t / W_v) dx_v[:l] */
+        pn_real *dft = df + (long)t * l;
+        for (int k = 0; k < 3; k++) {
+            const int v = X->F[3 * t + k];
+            const double a = area[t] / w[v];
+            const pn_real *dxv = dx + (long)v * c;
+            for (int j = 0; j < l; j++) dft[j] += (pn_real)(a * dxv[j]);
+        }
+    }
+    for (int j = 0; j < r; j++) {                   /* dz += sum_t sum_k (A_t / W_v) dx_v[l:] */
+        double acc = 0;
+        for (int t = 0; t < X->nf; t++)
+            for (int k = 0; k < 3; k++) {
+                const int v = X->F[3 * t + k];
+                acc += area[t] / w[v] * dx[(long)v * c + l + j];
+            }
+        dz[j] += (pn_real)acc;
+    }
 }
 
 pn_status pn_variant_solve(const pn_model *M, const pn_model_mesh *src, const double *J,

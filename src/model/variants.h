@@ -22,6 +22,7 @@ void pn_variant_geometry_features(const pn_model_mesh *src, pn_real *f, int l);
 
 /* Vertex positions from the decoder output, by the configured decoder (D = J - I):
  *   jacobians      U = Poisson(J)                         (geom/poisson.h, centred)
+ *   (diffusionnet: Jacobians, solved like jacobians)
  *   displacements  U = centre(X + delta), delta_v = sum_{t ni v} A_t D_t[corner of v] /
  *                  sum_{t ni v} A_t, where D_t's row k (3 numbers) is the displacement of the
  *                  face's corner k; centred per connected component like the Poisson output.
@@ -31,6 +32,29 @@ pn_status pn_variant_solve(const pn_model *M, const pn_model_mesh *src, const do
 pn_status pn_variant_solve_adjoint(const pn_model *M, const pn_model_mesh *src, const double *dU,
                                    double *dJ);
 
+/* DiffusionNet decoder (`--decoder diffusionnet`): the network that replaces the per-face MLP.
+ * A DiffusionNet on X (nn/diffnet.h), C_in = l + r, C_width = dec_width, n_block = dec_layers,
+ * C_out = 9, gradient rotations on, dropout 0 (the MLP decoder has none), outputs at faces (the
+ * mean of each face's 3 corners), never pointwise (the --encoder choice is about the encoders).
+ * Its tensors are decoder.first_lin.*, decoder.block_<i>.*, decoder.last_lin.* (last_lin zeroed
+ * at init, so an untrained model returns X like the MLP decoder). */
+pn_diffnet_config pn_variant_decoder_diffnet_config(const pn_model_config *c);
+
+/* w (nv, written) = W_v = sum of the areas of each vertex's faces (1 for a vertex without area). */
+void pn_vertex_area_sums(const pn_mesh *X, const double *area, double *w);
+
+/* The DiffusionNet decoder's per-vertex input: the area-weighted mean, over the faces around each
+ * vertex, of the per-face field [f_t, Z_t],
+ *   x_v = (1 / W_v) sum_{t ni v} A_t [f_t, Z_t]     (w: W_v from pn_vertex_area_sums, nv),
+ * written into x (nv x (l + r)).  f: nf x l.  Z: nf x r per-face codes, or (z_per_face = 0) one
+ * r-vector z on every face (training), or NULL for the zero code. */
+void pn_variant_decoder_input(const pn_model_mesh *src, const double *w, const pn_real *f, int l,
+                              const pn_real *Z, int z_per_face, int r, pn_real *x);
+/* Adjoint of pn_variant_decoder_input for a code z shared by all faces: from dx (nv x (l + r))
+ * accumulates df (nf x l) += dL/df and dz (r) += dL/dz. */
+void pn_variant_decoder_input_adjoint(const pn_model_mesh *src, const double *w, const pn_real *dx,
+                                      int l, int r, pn_real *df, pn_real *dz);
+
 /* ARAP term (1/nf) sum_t |A_t - Q_t|_F^2 with A_t = J_t [b1_t b2_t] (3 x 2, the face basis of X)
  * and Q_t = A_t (A_t^T A_t)^{-1/2} the closest matrix with orthonormal columns, which equals
  * (1/nf) sum_t sum_i (sigma_i - 1)^2 over the two singular values.  Adds weight * its gradient
@@ -38,7 +62,8 @@ pn_status pn_variant_solve_adjoint(const pn_model *M, const pn_model_mesh *src, 
 double pn_variant_arap_term(const pn_operators *op, const double *J, double *dJ, double weight,
                             int nf);
 
-/* "learned"/"geometry", "jacobians"/"displacements" (metadata values and option names). */
+/* "learned"/"geometry", "jacobians"/"displacements"/"diffusionnet" (metadata values and option
+ * names). */
 const char *pn_features_name(pn_features_kind k);
 const char *pn_decoder_name(pn_decoder_kind k);
 const char *pn_encoder_name(pn_encoder_kind k);   /* "diffusionnet" / "mlp" */
