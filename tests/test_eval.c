@@ -10,6 +10,7 @@
 #include "geom/primitives.h"
 #include "model/metrics.h"
 #include "model/model.h"
+#include "model/model_io.h"
 #include "train/baselines.h"
 
 #include <math.h>
@@ -179,12 +180,16 @@ PN_TEST(eval, variants_untrained_return_x) {
     pn_operators_opts_default(&oo);
     oo.K = 8;
     CHECK_OK(t, pn_operators_init(&op, &X, &oo));
-    for (int variant = 0; variant < 2; variant++) {
+    static const char *const what[3] = {"geometry: untrained decode",
+                                        "displacements: untrained decode",
+                                        "decoder DiffusionNet: untrained decode"};
+    for (int variant = 0; variant < 3; variant++) {
         pn_model_config c = pn_model_config_default();
         c.width = 8; c.n_block = 1; c.k_eig = 8; c.latent = 8; c.spectral_s = 2;
         c.dec_width = 8; c.dec_layers = 2; c.dec_groups = 2; c.dropout = 0;
         if (variant == 0) c.features = PN_FEATURES_GEOMETRY;
-        else { c.decoder = PN_DECODER_DISPLACEMENTS; c.normal_loss = 0; }
+        else if (variant == 1) { c.decoder = PN_DECODER_DISPLACEMENTS; c.normal_loss = 0; }
+        else c.decoder = PN_DECODER_DIFFUSIONNET;
         pn_model M;
         CHECK_OK(t, pn_model_init(&M, &c, 2));
         pn_model_mesh mm;
@@ -196,8 +201,7 @@ PN_TEST(eval, variants_untrained_return_x) {
         double *V = pn_malloc_array((size_t)X.nv * 3, sizeof *V);
         for (long k = 0; k < 8L * X.nf; k++) Z[k] = (pn_real)(0.1 * sin((double)k));
         CHECK_OK(t, pn_model_decode(&M, &ws, &mm, &src, Z, NULL, V, NULL));
-        check_close(t, variant ? "displacements: untrained decode" : "geometry: untrained decode",
-                    V, X.V, 3L * X.nv, 0, 1e-9);
+        check_close(t, what[variant], V, X.V, 3L * X.nv, 0, 1e-9);
         pn_free(Z); pn_free(V);
         pn_model_source_free(&src);
         pn_model_ws_free(&ws);
@@ -211,6 +215,71 @@ PN_TEST(eval, variants_untrained_return_x) {
     bad.features = PN_FEATURES_GEOMETRY;
     bad.latent = 4;
     CHECK_FAILS(t, pn_model_config_check(&bad), PN_ERR_INVALID, "latent >= 7");
+    pn_operators_free(&op);
+    pn_mesh_free(&X);
+}
+
+/* The decoder DiffusionNet survives a save / load: config.decoder = "diffusionnet" in the
+ * metadata, the same tensors, and the loaded model decodes a code field (per-face codes, some
+ * faces zero) to the same vertices and Jacobians as the saved one. */
+PN_TEST(eval, diffusionnet_decoder_save_load_round_trip) {
+    pn_mesh X;
+    CHECK_OK(t, test_mesh(&X));
+    pn_operators op;
+    pn_operators_opts oo;
+    pn_operators_opts_default(&oo);
+    oo.K = 8;
+    CHECK_OK(t, pn_operators_init(&op, &X, &oo));
+    pn_model_config c = pn_model_config_default();
+    c.width = 8; c.n_block = 1; c.k_eig = 8; c.latent = 8; c.spectral_s = 2;
+    c.dec_width = 8; c.dec_layers = 2; c.dec_groups = 2; c.dropout = 0;
+    c.decoder = PN_DECODER_DIFFUSIONNET;
+    pn_model M, L;
+    CHECK_OK(t, pn_model_init(&M, &c, 4));
+    for (int i = 0; i < M.P.n; i++)   /* a non-trivial decoder (its last layer starts at zero) */
+        if (strstr(M.P.t[i].name, "decoder.last_lin"))
+            for (long k = 0; k < M.P.t[i].numel; k++)
+                M.P.data[M.P.t[i].offset + k] = (pn_real)(0.05 * sin(1.3 * (double)k + i));
+    const char *path = pn_test_tmp_path(t, "dec.safetensors");
+    pn_ckpt_meta meta = {0};
+    CHECK_OK(t, pn_model_config_to_meta(&c, &meta));
+    CHECK_OK(t, pn_model_save(&M, path, &meta));
+    pn_ckpt_meta_free(&meta);
+    CHECK_OK(t, pn_model_load(&L, path, &meta));
+    const char *v = pn_ckpt_meta_get(&meta, "config.decoder");
+    CHECK(t, v && !strcmp(v, "diffusionnet"), "config.decoder = %s", v ? v : "(missing)");
+    CHECK(t, L.cfg.decoder == PN_DECODER_DIFFUSIONNET && L.n_lin == 0, "loaded decoder %d, %d MLP "
+          "layers", (int)L.cfg.decoder, L.n_lin);
+    CHECK(t, L.P.total == M.P.total && !memcmp(L.P.data, M.P.data, (size_t)M.P.total *
+                                                sizeof *M.P.data), "tensors differ after load");
+    pn_ckpt_meta_free(&meta);
+    double *V[2], *J[2];
+    pn_real *Z = pn_calloc((size_t)X.nf * 8, sizeof *Z);
+    for (long k = 0; k < 8L * X.nf; k++)
+        if ((k / 8) % 3) Z[k] = (pn_real)(0.2 * sin((double)k));   /* every third face zero */
+    for (int m = 0; m < 2; m++) {
+        pn_model *P = m ? &L : &M;
+        pn_model_mesh mm;
+        CHECK_OK(t, pn_model_mesh_init(&mm, P, &X, &op));
+        pn_model_ws ws = {0};
+        pn_model_source src;
+        CHECK_OK(t, pn_model_encode_source(P, &ws, &mm, &src));
+        V[m] = pn_malloc_array((size_t)X.nv * 3, sizeof *V[m]);
+        J[m] = pn_malloc_array((size_t)X.nf * 9, sizeof *J[m]);
+        CHECK_OK(t, pn_model_decode(P, &ws, &mm, &src, Z, NULL, V[m], J[m]));
+        pn_model_source_free(&src);
+        pn_model_ws_free(&ws);
+        pn_model_mesh_free(&mm);
+    }
+    double moved = 0;
+    for (long k = 0; k < 3L * X.nv; k++) moved = fmax(moved, fabs(V[0][k] - X.V[k]));
+    CHECK(t, moved > 1e-4, "the decoder moves X (max %.3e): the check is not vacuous", moved);
+    check_close(t, "loaded model: same vertices", V[1], V[0], 3L * X.nv, 0, 0);
+    check_close(t, "loaded model: same Jacobians", J[1], J[0], 9L * X.nf, 0, 0);
+    for (int m = 0; m < 2; m++) { pn_free(V[m]); pn_free(J[m]); }
+    pn_free(Z);
+    pn_model_free(&M);
+    pn_model_free(&L);
     pn_operators_free(&op);
     pn_mesh_free(&X);
 }
@@ -233,7 +302,8 @@ PN_TEST(eval, experiment_end_to_end) {
              "--sequences 1 --frames 4 --vertices 300 --remeshed 0 --quiet", dir, getenv("PN_PANDAS"));
     CHECK(t, pn_test_run(t, line, out, sizeof out) == 0, "synth: %s", out);
     snprintf(line, sizeof line, "cd '%s' && '%s' experiment --data data --out rep --steps 2 "
-             "--configs ours,global-code,displacements --cache cache --threads 1", dir,
+             "--configs ours,global-code,displacements,decoder-diffusionnet --cache cache "
+             "--threads 1", dir,
              getenv("PN_PANDAS"));
     CHECK(t, pn_test_run(t, line, out, sizeof out) == 0, "experiment: %s", out);
     snprintf(p, sizeof p, "%s/rep/report.md", dir);
@@ -243,7 +313,8 @@ PN_TEST(eval, experiment_end_to_end) {
     if (md) {
         const char *want[] = {"## Table 1", "## Tables 2–3", "## Partial deformation", "## Ablation",
                               "| identity | ", "| linear | ", "| arap | ", "| ours | ",
-                              "| global-code | ", "| displacements | ", "2 steps"};
+                              "| global-code | ", "| displacements | ",
+                              "| decoder-diffusionnet | ", "2 steps"};
         for (size_t i = 0; i < sizeof want / sizeof want[0]; i++)
             CHECK(t, strstr((const char *)md, want[i]) != NULL, "report.md has '%s'", want[i]);
         /* the identity row of Table 1 is the reference: ratio exactly 1 */
@@ -282,7 +353,8 @@ PN_TEST(eval, experiment_end_to_end) {
     snprintf(model, sizeof model, "%.*s", (int)strcspn(out, "\n"), out);
     long before = file_mtime_ns(model);
     snprintf(line, sizeof line, "cd '%s' && '%s' experiment --data data --out rep --steps 2 "
-             "--configs ours,global-code,displacements --cache cache --threads 1 --no-figures", dir,
+             "--configs ours,global-code,displacements,decoder-diffusionnet --cache cache "
+             "--threads 1 --no-figures", dir,
              getenv("PN_PANDAS"));
     CHECK(t, pn_test_run(t, line, out, sizeof out) == 0, "second experiment: %s", out);
     CHECK(t, before > 0 && file_mtime_ns(model) == before, "the second run reused %s", model);

@@ -17,6 +17,8 @@ static const char description[] =
     "  mlp-encoder    encoder MLP instead of DiffusionNet               --encoder mlp\n"
     "  mean-agg       mean instead of spectral aggregation              --aggregation mean\n"
     "  displacements  decoder outputs vertex displacements              --decoder displacements\n"
+    "  decoder-diffusionnet  decoder DiffusionNet on X (Jacobians + Poisson)\n"
+    "                 instead of the per-face MLP                       --decoder diffusionnet\n"
     "  lrec-only      loss L_rec only                                   --normal-loss 0\n"
     "  arap-term      L_rec + normal + ARAP term on the Jacobians       --arap-loss 1e-4\n";
 

@@ -164,8 +164,10 @@ int pn_cmd_train(int argc, char **argv) {
          "network without diffusion and gradient features (per-vertex MLP)",
          .choices = "diffusionnet|mlp"},
         {"--decoder", CLI_ENUM, &decoder, NULL, "Jacobians + Poisson solve (paper), or each face's corner\n"
-         "displacements averaged at the vertices (sets --normal-loss 0 unless given)",
-         .choices = "jacobians|displacements"},
+         "displacements averaged at the vertices (sets --normal-loss 0 unless given),\n"
+         "or Jacobians from a DiffusionNet on X + Poisson (its width and blocks:\n"
+         "--decoder-width, --decoder-layers)",
+         .choices = "jacobians|displacements|diffusionnet"},
         {"--arap-loss", CLI_DBL, &m->arap_loss, "W", "weight of the ARAP term on the Jacobians (0 = off)",
          .lo = 0, .hi = 1e6},
         CLI_HEADING("Data and files:"),

@@ -36,13 +36,16 @@ static const config_def configs[] = {
     {"mean-agg", "mean instead of spectral aggregation", "--aggregation mean"},
     {"displacements", "decoder outputs vertex displacements (no Poisson)",
      "--decoder displacements --normal-loss 0"},
+    {"decoder-diffusionnet", "decoder DiffusionNet on X instead of the per-face MLP",
+     "--decoder diffusionnet"},
     {"lrec-only", "loss L_rec only", "--normal-loss 0"},
     {"arap-term", "L_rec + normal + ARAP term", "--arap-loss 1e-4"},
 };
 #define N_CONFIGS ((int)(sizeof configs / sizeof configs[0]))
 
 const char *pn_experiment_config_names(void) {
-    return "ours,global-code,mlp-encoder,mean-agg,displacements,lrec-only,arap-term";
+    return "ours,global-code,mlp-encoder,mean-agg,displacements,decoder-diffusionnet,lrec-only,"
+           "arap-term";
 }
 
 static pn_model_config base_config(const pn_experiment_options *o) {
@@ -65,6 +68,7 @@ static pn_model_config config_of(const pn_experiment_options *o, int k) {
     else if (!strcmp(n, "mlp-encoder")) c.encoder = PN_ENCODER_MLP;
     else if (!strcmp(n, "mean-agg")) c.aggregation = PN_AGG_MEAN;
     else if (!strcmp(n, "displacements")) { c.decoder = PN_DECODER_DISPLACEMENTS; c.normal_loss = 0; }
+    else if (!strcmp(n, "decoder-diffusionnet")) c.decoder = PN_DECODER_DIFFUSIONNET;
     else if (!strcmp(n, "lrec-only")) c.normal_loss = 0;
     else if (!strcmp(n, "arap-term")) c.arap_loss = 1e-4;
     return c;

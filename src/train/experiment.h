@@ -10,6 +10,8 @@
  *   mlp-encoder    encoders without spatial operators (per-vertex MLP)    --encoder mlp
  *   mean-agg       mean instead of spectral aggregation                    --aggregation mean
  *   displacements  decoder outputs vertex displacements (no Jacobians, no Poisson; L_rec only)
+ *   decoder-diffusionnet  the decoder is a DiffusionNet on X (input [f, z] averaged at the
+ *                  vertices, Jacobians at faces, Poisson)                  --decoder diffusionnet
  *   lrec-only      loss L_rec only                                         --normal-loss 0
  *   arap-term      L_rec + normal + ARAP term on the Jacobians             --arap-loss 1e-4
  * Baselines (no training): identity y = X; linear vertex interpolation (1 - t) X + t Y
