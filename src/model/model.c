@@ -89,6 +89,34 @@ static pn_status add_tensor(pn_params *P, const char *name, int d0, int d1, pn_p
     return pn_params_add(P, name, d1 > 0 ? 2 : 1, shape, init, fan_in, off);
 }
 
+/* Registers the per-face MLP decoder's tensors (decoder.<3i>.*, decoder.<3i+1>.*) and fills
+ * M->n_lin, dims, dec_w/dec_b, gn_w/gn_b from M->cfg. */
+static pn_status mlp_decoder_register(pn_model *M) {
+    pn_status s;
+    const int l = M->cfg.latent;
+    M->n_lin = M->cfg.dec_layers + 1;
+    M->dims[0] = 2 * l;
+    for (int i = 1; i < M->n_lin; i++) M->dims[i] = M->cfg.dec_width;
+    M->dims[M->n_lin] = 9;
+    char name[64];
+#define ADD(...) do { if ((s = add_tensor(__VA_ARGS__)) != PN_OK) return s; } while (0)
+    for (int i = 0; i < M->n_lin; i++) {
+        int last = i == M->n_lin - 1, in = M->dims[i], out = M->dims[i + 1];
+        pn_param_init init = last ? PN_PARAM_INIT_ZEROS : PN_PARAM_INIT_UNIFORM;
+        snprintf(name, sizeof name, "decoder.%d.weight", 3 * i);
+        ADD(&M->P, name, out, in, init, in, &M->dec_w[i]);
+        snprintf(name, sizeof name, "decoder.%d.bias", 3 * i);
+        ADD(&M->P, name, out, 0, init, in, &M->dec_b[i]);
+        if (last) break;
+        snprintf(name, sizeof name, "decoder.%d.weight", 3 * i + 1);
+        ADD(&M->P, name, out, 0, PN_PARAM_INIT_ONES, 0, &M->gn_w[i]);
+        snprintf(name, sizeof name, "decoder.%d.bias", 3 * i + 1);
+        ADD(&M->P, name, out, 0, PN_PARAM_INIT_ZEROS, 0, &M->gn_b[i]);
+    }
+#undef ADD
+    return PN_OK;
+}
+
 pn_status pn_model_init(pn_model *M, const pn_model_config *cfg, uint64_t seed) {
     return pn_model_init_at_most(M, cfg, seed, LONG_MAX);
 }
@@ -115,27 +143,9 @@ pn_status pn_model_init_at_most(pn_model *M, const pn_model_config *cfg, uint64_
     if (cfg->decoder == PN_DECODER_DIFFUSIONNET) {   /* variants.h; no MLP decoder (n_lin = 0) */
         pn_diffnet_config d = pn_variant_decoder_diffnet_config(cfg);
         PN_TRY(pn_diffnet_init(&M->dec_net, &d, &M->P, "decoder."));
-        goto registered;
+    } else {
+        PN_TRY(mlp_decoder_register(M));
     }
-    M->n_lin = cfg->dec_layers + 1;
-    M->dims[0] = 2 * l;
-    for (int i = 1; i < M->n_lin; i++) M->dims[i] = cfg->dec_width;
-    M->dims[M->n_lin] = 9;
-    char name[64];
-    for (int i = 0; i < M->n_lin; i++) {
-        int last = i == M->n_lin - 1, in = M->dims[i], out = M->dims[i + 1];
-        pn_param_init init = last ? PN_PARAM_INIT_ZEROS : PN_PARAM_INIT_UNIFORM;
-        snprintf(name, sizeof name, "decoder.%d.weight", 3 * i);
-        PN_TRY(add_tensor(&M->P, name, out, in, init, in, &M->dec_w[i]));
-        snprintf(name, sizeof name, "decoder.%d.bias", 3 * i);
-        PN_TRY(add_tensor(&M->P, name, out, 0, init, in, &M->dec_b[i]));
-        if (last) break;
-        snprintf(name, sizeof name, "decoder.%d.weight", 3 * i + 1);
-        PN_TRY(add_tensor(&M->P, name, out, 0, PN_PARAM_INIT_ONES, 0, &M->gn_w[i]));
-        snprintf(name, sizeof name, "decoder.%d.bias", 3 * i + 1);
-        PN_TRY(add_tensor(&M->P, name, out, 0, PN_PARAM_INIT_ZEROS, 0, &M->gn_b[i]));
-    }
-registered:
     if (M->P.total > max_params) {
         s = PN_FAIL(PN_ERR_FORMAT, "model: the configuration has %ld parameters, more than the %ld "
                     "allowed", M->P.total, max_params);

@@ -8,6 +8,8 @@
  *   z  = zY - zX;  field_t = [f_t, Z_t] with Z_t = z (or any per-face code, inference)   nf x (l+r)
  *   o  = D(field)             per-face MLP: n_dec x [Linear -> GroupNorm(G) -> ReLU], Linear -> 9
  *                             (last layer zero-initialised)                     nf x 9
+ *                             (--decoder diffusionnet: a DiffusionNet on X from field averaged at
+ *                             the vertices, outputs at faces; model/variants.h)
  *   J  = I + o                (J[f][3i+j], rows = output coordinates; DESIGN D3 "map")
  *   U  = Poisson(J)           translation-free (centred per component, geom/poisson.h)  nv x 3
  *   Y^ = U + anchor           D4: + centroid of X for full deformations, or the translation that
