@@ -768,8 +768,9 @@ static pn_status write_report_md(const pn_experiment_options *o, const items *it
         fprintf(f, "| %s | %s | `%s` | %s | %s | %s |\n", ms[i].name, ms[i].what,
                 *ms[i].option ? ms[i].option : "(defaults)", c1, c2, c3);
     }
-    fprintf(f, "\nNot implemented here (a missing row of the paper's ablation): decoder "
-               "DiffusionNet.\n");
+    fprintf(f, "\nSteps cost differently per configuration (the DiffusionNet decoder about 1.7x "
+               "ours): with --steps every row has the same number of updates, with --budget the "
+               "same seconds.\n");
     if (o->figures)
         fprintf(f, "\nFigures: `figures/interp_error.png` (MSE per frame), "
                    "`figures/interp_heatmap.png` (a middle frame, per-vertex error), "
