@@ -550,6 +550,14 @@ PN_TEST(train, mixed_step_gradient_is_the_weighted_sum_of_subject_groups) {
           gmax);
     CHECK_NEAR(t, l3.total, (2 * l2.total + l1.total) / 3, 1e-6 * l3.total);
     CHECK_NEAR(t, l3.mse_vertex, (2 * l2.mse_vertex + l1.mse_vertex) / 3, 1e-6 * l3.mse_vertex);
+    /* the same with every target re-read on each visit (RAM budget 0): blending reads a second
+     * target through the loader's one re-read buffer, which must not change the result */
+    o.budget_bytes = 0;
+    CHECK_OK(t, pn_train_pairs_gradient(&o, s1, 2, 7, g3, NULL, &l3));
+    o.budget_bytes = (size_t)1 << 30;
+    double dre = 0;
+    for (long k = 0; k < np; k++) dre = fmax(dre, fabs(g3[k] - g2[k]));
+    CHECK(t, dre == 0, "budget 0 vs cached: the gradient differs by %g", dre);
     /* another step draws other augmentations and blends: the gradient changes */
     CHECK_OK(t, pn_train_pairs_gradient(&o, s1, 2, 8, g3, NULL, &l3));
     double diff = 0;
@@ -636,4 +644,32 @@ PN_TEST(train, patience_stops_and_keeps_the_best) {
     CHECK(t, access(best, F_OK) == 0, "best model kept");
     o.val_every = 0;
     CHECK_FAILS(t, pn_train(&o, &r), PN_ERR_INVALID, "--patience needs validation");
+}
+
+/* The training loader's RAM budget is respected and reported: budget 0 keeps no target and
+ * re-reads every visit; the default keeps all of this small set and re-reads none. */
+PN_TEST(train, ram_budget_respected_and_reported) {
+    const char *dir = pn_test_tmp_path(t, "set");
+    char cache[1700], a[1700];
+    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
+    snprintf(a, sizeof a, "%s", pn_test_tmp_path(t, "a.safetensors"));
+    if (!write_set(t, dir)) return;
+    pn_train_options o;
+    pn_train_result r;
+    small_options(&o, dir, a, cache);
+    o.steps = 24;   /* two epochs of the 12 pairs */
+    o.budget_bytes = 0;
+    CHECK_OK(t, pn_train(&o, &r));
+    CHECK(t, r.n_pairs == 12 && r.pairs_in_ram == 0 && r.bytes_in_ram == 0,
+          "budget 0: %d of %d in RAM (%zu bytes)", r.pairs_in_ram, r.n_pairs, r.bytes_in_ram);
+    CHECK(t, r.target_reads == 24, "budget 0: %ld re-reads in 24 steps", r.target_reads);
+    pn_train_options_default(&o);
+    const size_t def = o.budget_bytes;
+    small_options(&o, dir, a, cache);
+    o.steps = 24;
+    CHECK(t, o.budget_bytes == def, "small_options keeps the default budget");
+    CHECK_OK(t, pn_train(&o, &r));
+    CHECK(t, r.pairs_in_ram == 12 && r.bytes_in_ram > 0 && r.bytes_in_ram <= def &&
+          r.target_reads == 0, "default budget: %d of %d in RAM (%zu bytes), %ld re-reads",
+          r.pairs_in_ram, r.n_pairs, r.bytes_in_ram, r.target_reads);
 }

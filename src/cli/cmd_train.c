@@ -88,6 +88,9 @@ static int run_training(pn_train_options *o, int threads) {
         printf("%d ranks; gradient all-reduce %.3f s in all (%.1f%% of the run, waits included)\n",
                r.ranks, r.allreduce_seconds,
                r.seconds > 0 ? 100 * r.allreduce_seconds / r.seconds : 0.0);
+    printf("training targets in RAM: %d of %d (%.1f MiB, --budget %.0f MiB); %ld re-read from disk "
+           "while training\n", r.pairs_in_ram, r.n_pairs, r.bytes_in_ram / 1048576.0,
+           o->budget_bytes / 1048576.0, r.target_reads);
     printf("mean training loss: first epoch %.6g, last epoch %.6g\n", r.first_loss, r.last_loss);
     if (isfinite(r.best_val_mse)) printf("best validation per-vertex MSE: %.6g\n", r.best_val_mse);
     if (r.stopped_early) printf("stopped early: %d validations without a new best\n", o->patience);

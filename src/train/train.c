@@ -351,6 +351,7 @@ typedef struct {
     const char     *who;          /* the subject or target a failing step names */
     double          grad_norm;    /* of the last step, before clipping (logged) */
     long            total_steps;  /* the lr schedule's horizon (0 = unknown) */
+    long            reads_before; /* Ltr.stats.reads when training started */
     pn_real        *xsave;        /* xsave_n: a template's encoder input during augmentation */
     long            xsave_n;
     int           **subj_pairs;   /* n_subjects: each subject's training pairs (blending) */
@@ -669,7 +670,8 @@ static void augment_input(pn_real *x, int nv, int C_in, const double R[9], doubl
 }
 
 /* A blended target (1-t) Y_a + t Y_b with its own operators (no Poisson factor, as the loader's
- * targets).  Y.V owned; Y.F borrowed from Y_a. */
+ * targets).  Y.V owned; Y.F borrowed from the subject's template (registered: the same faces),
+ * which stays in RAM, whereas Y_a's may be the loader's re-read buffer that reading Y_b reuses. */
 typedef struct {
     pn_mesh      Y;
     pn_operators op;
@@ -696,6 +698,7 @@ static pn_status blended_target_draw(trainer *T, int pair, const pn_pair *pa, bl
     const double t = pn_rng_uniform(&r);
     const int nv = pa->Y->nv;
     bt->Y = *pa->Y;
+    bt->Y.F = pa->X->F;
     bt->Y.vcolor = NULL;
     if (!(bt->Y.V = pn_malloc_array((size_t)nv * 3, sizeof *bt->Y.V))) return PN_ERR_NOMEM;
     memcpy(bt->Y.V, pa->Y->V, (size_t)nv * 3 * sizeof *bt->Y.V);
@@ -859,6 +862,7 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     r->best_val_mse = NAN;
     if ((s = trainer_init(&T, o)) != PN_OK) return s;
     const double t0 = T.t0 = pn_now();
+    T.reads_before = T.Ltr.stats.reads;
     long steps_run = 0, samples_run = 0;
     int stop = 0, since_best = 0;   /* validations without a new best, this run */
     long total_steps = 0;
@@ -961,6 +965,10 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     r->samples_per_second = run_s > 0 ? samples_run / run_s : 0;
     r->ranks = T.size;
     r->allreduce_seconds = pn_dist_allreduce_seconds();
+    r->n_pairs = T.Ltr.n_pairs;
+    for (int i = 0; i < T.Ltr.n_pairs; i++) r->pairs_in_ram += T.Ltr.Yc[i].nv > 0;
+    r->bytes_in_ram = T.Ltr.stats.bytes_cached;
+    r->target_reads = T.Ltr.stats.reads - T.reads_before;
     trainer_free(&T);
     return PN_OK;
 fail:

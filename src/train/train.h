@@ -113,6 +113,9 @@ typedef struct pn_train_result {
     int    ranks;                  /* data-parallel ranks (1 without MPI) */
     double allreduce_seconds;      /* time in the gradient all-reduce (waits included) */
     int    stopped_early;          /* 1 when --patience ended the run */
+    int    pairs_in_ram, n_pairs;  /* training targets kept in RAM, of all (the rest re-read) */
+    size_t bytes_in_ram;           /* their bytes (meshes + operators), within budget_bytes */
+    long   target_reads;           /* targets read from disk while training (re-reads) */
 } pn_train_result;
 
 /* Trains (or resumes) as described above.  Progress goes to stderr (core/progress.h).  Errors
