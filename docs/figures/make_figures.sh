@@ -2,6 +2,7 @@
 # docs/figures/make_figures.sh — regenerates the README/docs figures with `pandas render`.
 #
 #   sh docs/figures/make_figures.sh [BUILD_DIR]      (default build; run from the repository root)
+#   ONLY=heldout sh docs/figures/make_figures.sh     only figure 0 (the shipped models)
 #
 # Needs ../shared/data (the open MakeHuman / ICT-FaceKit sets).  The one input not made by the
 # product is the index-finger face mask, computed here with NumPy from the data (faces whose
@@ -48,6 +49,7 @@ if [ -f models/body.safetensors ] && [ -d "$BX" ]; then
         --captions "b15 (held out),1/3,2/3,left arm: 1,true pose,error" \
         --out $O/heldout_body_partial.png
 fi
+[ "${ONLY:-}" != heldout ] || exit 0   # ONLY=heldout: just the shipped models' figures
 
 # 1. the four hand templates (palm view, fingers up)
 $P render $H/templates/h01_rest.ply $H/templates/h02_rest.ply $H/templates/h03_rest.ply \
