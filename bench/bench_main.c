@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/resource.h>
+#include <time.h>
 #include <unistd.h>
 
 typedef struct { const char *name; pn_bench_fn fn; } entry;
@@ -28,21 +29,38 @@ static int cmp_double(const void *a, const void *b) {
     return (x > y) - (x < y);
 }
 
+/* CPU time of the whole process (all threads), seconds. */
+static double cpu_now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+static double median(double *t, int n) {
+    qsort(t, (size_t)n, sizeof *t, cmp_double);
+    return n % 2 ? t[n / 2] : 0.5 * (t[n / 2 - 1] + t[n / 2]);
+}
+
+static double last_cpu_ms = 0;
+
 double pn_bench_median_ms(void (*fn)(void *), void *arg, int reps) {
     if (reps < 1) reps = 1;
-    double *t = malloc((size_t)reps * sizeof *t);
+    double *t = malloc(2 * (size_t)reps * sizeof *t), *u = t + reps;
     if (!t) return -1;
     fn(arg);
     for (int i = 0; i < reps; i++) {
-        double t0 = pn_now();
+        double t0 = pn_now(), c0 = cpu_now();
         fn(arg);
+        u[i] = 1e3 * (cpu_now() - c0);
         t[i] = 1e3 * (pn_now() - t0);
     }
-    qsort(t, (size_t)reps, sizeof *t, cmp_double);
-    double med = reps % 2 ? t[reps / 2] : 0.5 * (t[reps / 2 - 1] + t[reps / 2]);
+    double med = median(t, reps);
+    last_cpu_ms = median(u, reps);
     free(t);
     return med;
 }
+
+double pn_bench_last_cpu_ms(void) { return last_cpu_ms; }
 
 double pn_bench_peak_rss_mib(void) {
     struct rusage ru;
@@ -53,6 +71,8 @@ double pn_bench_peak_rss_mib(void) {
 void pn_bench_report(pn_bench_ctx *b, const char *key, double median_ms, double gflop,
                      double peak_mib) {
     printf("  %-40s %10.3f ms", key, median_ms);
+    if (last_cpu_ms > 0) printf("  (cpu %.3f ms)", last_cpu_ms);
+    last_cpu_ms = 0;
     if (gflop > 0) printf("  %8.2f GFLOP/s", gflop / (median_ms * 1e-3));
     if (peak_mib > 0) printf("  peak %7.1f MiB", peak_mib);
     printf("\nRESULT %s %.6f %.6f %.3f\n", key, median_ms, gflop, peak_mib);

@@ -25,8 +25,12 @@ void pn_bench_register(const char *name, pn_bench_fn fn);
     }                                                                                         \
     static void bench_##name(pn_bench_ctx *b)
 
-/* Calls fn(arg) `reps` times (after one warm-up call) and returns the median time in ms. */
+/* Calls fn(arg) `reps` times (after one warm-up call) and returns the median wall time in ms.
+ * The median CPU time of the same calls (all threads of the process, ms; less sensitive to other
+ * processes on the machine than the wall time) is kept for pn_bench_last_cpu_ms and printed by
+ * the next pn_bench_report on its human line ("(cpu X ms)"; the RESULT line is unchanged). */
 double pn_bench_median_ms(void (*fn)(void *), void *arg, int reps);
+double pn_bench_last_cpu_ms(void);
 /* Prints the result lines.  gflop: floating-point work of one call in GFLOP (0 if not counted). */
 void pn_bench_report(pn_bench_ctx *b, const char *key, double median_ms, double gflop,
                      double peak_mib);
