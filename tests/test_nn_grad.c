@@ -310,10 +310,14 @@ static uint64_t net_pattern(void *p) {
     return h;
 }
 
-static void check_net(pn_test_ctx *t, pn_outputs_at at, int rot, int C_in, int train) {
+/* keep_max: the workspace's keep_max_bytes (0: default, the tiny mesh keeps x_d, u, v, g;
+ * -1: the backward rebuilds them). */
+static void check_net_keep(pn_test_ctx *t, pn_outputs_at at, int rot, int C_in, int train,
+                           long keep_max) {
     net_ctx c;
     memset(&c, 0, sizeof c);
     c.train = train;
+    c.ws.keep_max_bytes = keep_max;
     pn_diffnet_config cf = pn_diffnet_config_default(C_in, 3);
     cf.C_width = 4;
     cf.n_block = 2;
@@ -329,6 +333,8 @@ static void check_net(pn_test_ctx *t, pn_outputs_at at, int rot, int C_in, int t
     for (int b = 0; b < cf.n_block; b++) /* times away from the clamp */
         fill(c.P.data + c.net.blk[b].t, cf.C_width, &r, 0.05, 1.0);
     CHECK_OK(t, pn_diffnet_ws_reserve(&c.ws, &c.net, c.ops.nv, c.ops.nf, c.ops.K));
+    CHECK(t, c.ws.keeps == (keep_max >= 0), "workspace keeps = %d with keep_max_bytes %ld",
+          c.ws.keeps, keep_max);
     c.nout = pn_diffnet_out_size(&c.net, c.ops.nv, c.ops.nf);
     const long nx = (long)c.ops.nv * C_in;
     c.x = pn_malloc_array((size_t)nx, sizeof *c.x);
@@ -355,7 +361,17 @@ static void check_net(pn_test_ctx *t, pn_outputs_at at, int rot, int C_in, int t
     pn_nn_ops_free(&c.ops);
 }
 
+static void check_net(pn_test_ctx *t, pn_outputs_at at, int rot, int C_in, int train) {
+    check_net_keep(t, at, rot, C_in, train, 0);
+}
+
 PN_TEST_F64(grad, diffnet_vertices_train) { check_net(t, PN_OUTPUTS_AT_VERTICES, 1, 6, 1); }
+PN_TEST_F64(grad, diffnet_vertices_train_rebuilt) {
+    check_net_keep(t, PN_OUTPUTS_AT_VERTICES, 1, 6, 1, -1);
+}
+PN_TEST_F64(grad, diffnet_spectral_rebuilt) {
+    check_net_keep(t, PN_OUTPUTS_AT_SPECTRAL, 0, 3, 1, -1);
+}
 PN_TEST_F64(grad, diffnet_faces) { check_net(t, PN_OUTPUTS_AT_FACES, 1, 6, 0); }
 PN_TEST_F64(grad, diffnet_global_mean) { check_net(t, PN_OUTPUTS_AT_GLOBAL_MEAN, 1, 3, 1); }
 PN_TEST_F64(grad, diffnet_spectral) { check_net(t, PN_OUTPUTS_AT_SPECTRAL, 1, 6, 1); }

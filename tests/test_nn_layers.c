@@ -411,6 +411,61 @@ PN_TEST(nn, outputs_consistent_and_ws_reuse) {
     pn_nn_ops_free(&big);
 }
 
+/* A block that keeps x_d, u, v, g and one that rebuilds them in the backward give the same
+ * outputs and gradients bit for bit (training, with dropout; spatial and pointwise blocks), and
+ * the workspace keeps them exactly up to its byte bound. */
+PN_TEST(nn, kept_activations_equal_rebuilt) {
+    pn_nn_ops ops;
+    CHECK_OK(t, pn_test_random_ops(&ops, 12, 16, 4, 3, 61));
+    for (int pw = 0; pw < 2; pw++) {
+        pn_params P = {0};
+        pn_diffnet net;
+        pn_diffnet_config c = pn_diffnet_config_default(3, 4);
+        c.C_width = 8;
+        c.n_block = 2;
+        c.pointwise = pw;
+        CHECK_OK(t, pn_diffnet_init(&net, &c, &P, ""));
+        CHECK_OK(t, pn_params_alloc(&P));
+        pn_params_init_values(&P, 12);
+        pn_rng r;
+        pn_rng_init(&r, 13);
+        pn_real *x = rnd(ops.nv * 3L, &r), *dout = rnd(ops.nv * 4L, &r), out[2][48];
+        pn_real *grad[2], *dx[2];
+        const long bytes = 4L * ops.nv * c.C_width * (long)sizeof(pn_real); /* one block's */
+        const long lim[2] = {bytes, bytes - 1}; /* keeps, rebuilds */
+        for (int k = 0; k < 2; k++) {
+            pn_diffnet_ws ws = {0};
+            ws.keep_max_bytes = lim[k];
+            CHECK_OK(t, pn_diffnet_ws_reserve(&ws, &net, ops.nv, ops.nf, ops.K));
+            CHECK(t, ws.keeps == !k && (ws.blk[0].xd != NULL) == !k,
+                  "keep_max_bytes %ld: keeps %d", lim[k], ws.keeps);
+            pn_rng d;
+            pn_rng_init(&d, 14);
+            pn_diffnet_forward(&net, P.data, &ws, x, &ops, &d, out[k]);
+            pn_params_zero_grad(&P);
+            dx[k] = pn_calloc(ops.nv * 3L, sizeof *dx[k]);
+            pn_diffnet_backward(&net, P.data, P.grad, &ws, dout, &ops, dx[k]);
+            grad[k] = pn_malloc_array((size_t)P.total, sizeof *grad[k]);
+            memcpy(grad[k], P.grad, (size_t)P.total * sizeof *P.grad);
+            pn_diffnet_ws_free(&ws);
+        }
+        CHECK(t, memcmp(out[0], out[1], (size_t)ops.nv * 4 * sizeof **out) == 0,
+              "pointwise %d: outputs differ", pw);
+        CHECK(t, memcmp(grad[0], grad[1], (size_t)P.total * sizeof *grad[0]) == 0,
+              "pointwise %d: parameter gradients differ", pw);
+        CHECK(t, memcmp(dx[0], dx[1], ops.nv * 3L * sizeof *dx[0]) == 0,
+              "pointwise %d: input gradients differ", pw);
+        for (int k = 0; k < 2; k++) {
+            pn_free(grad[k]);
+            pn_free(dx[k]);
+        }
+        pn_free(x);
+        pn_free(dout);
+        pn_params_free(&P);
+    }
+    pn_nn_ops_free(&ops);
+}
+
 /* First Adam step by hand: m = (1-b1) g, v = (1-b2) g^2, bias-corrected m^ = g, v^ = g^2, so
  * x1 = x0 - lr g / (|g| + eps); AdamW first scales x0 by (1 - lr wd); Adam adds wd x0 to g. */
 PN_TEST(nn, adam_first_step_by_hand) {

@@ -125,9 +125,16 @@ static uint8_t *scratch_keep(pn_real *scratch, long vc, int K, int C) {
     return (uint8_t *)(scratch + 13 * vc + (long)K * C);
 }
 
+/* Whether a block on nv vertices keeps x_d, u, v, g under the workspace's bound. */
+static int keeps_activations(const pn_diffnet_ws *ws, int C, int nv) {
+    const long lim = ws->keep_max_bytes ? ws->keep_max_bytes : PN_DIFFNET_KEEP_MAX_BYTES;
+    return lim > 0 && 4.0 * nv * C * sizeof(pn_real) <= (double)lim;
+}
+
 /* Assigns the workspace pointers from base (or only counts when base == NULL); returns the number
- * of pn_real used.  keep arrays are counted in *nkeep bytes. */
-static long ws_layout(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, int K,
+ * of pn_real used.  keep arrays are counted in *nkeep bytes.  keeps: x_d, u, v, g kept per block
+ * (else their pointers are NULL). */
+static long ws_layout(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, int K, int keeps,
                       pn_real *base, uint8_t *kbase, long *nkeep) {
     const int C = net->cfg.C_width, Co = net->cfg.C_out, N = net->cfg.n_block;
     const int s = net->cfg.outputs_at == PN_OUTPUTS_AT_SPECTRAL ? net->cfg.spectral_s : 0;
@@ -150,6 +157,13 @@ static long ws_layout(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, 
         TAKE(c->bre, vc);
         TAKE(c->bim, vc);
         for (int j = 0; j < 2; j++) TAKE(c->mlp.drop[j], vc); /* masks: re-drawn (mask_rng) */
+        c->xd = c->u = c->v = c->g = NULL;
+        if (keeps) {
+            TAKE(c->xd, vc);
+            TAKE(c->u, vc);
+            TAKE(c->v, vc);
+            TAKE(c->g, vc);
+        }
     }
     TAKE(ws->yv, (long)nv * Co);
     const long nfs = s ? (long)nf * Co : 0; /* face outputs: written to out, read from dout */
@@ -200,7 +214,8 @@ pn_status pn_diffnet_ws_reserve(pn_diffnet_ws *ws, const pn_diffnet *net, int nv
     ws->arena = NULL;
     ws->keep_arena = NULL;
     ws->nv_cap = ws->nf_cap = ws->K_cap = 0;
-    long nk, n = ws_layout(ws, net, nvc, nfc, Kc, NULL, NULL, &nk);
+    const int keeps = keeps_activations(ws, net->cfg.C_width, nvc);
+    long nk, n = ws_layout(ws, net, nvc, nfc, Kc, keeps, NULL, NULL, &nk);
     ws->arena = pn_malloc_array((size_t)n + 1, sizeof *ws->arena);
     ws->keep_arena = pn_malloc_array((size_t)nk + 1, 1);
     if (!ws->arena || !ws->keep_arena) {
@@ -211,16 +226,19 @@ pn_status pn_diffnet_ws_reserve(pn_diffnet_ws *ws, const pn_diffnet *net, int nv
     ws->nf_cap = nfc;
     ws->K_cap = Kc;
     ws->cfg = net->cfg;
-    ws_layout(ws, net, nvc, nfc, Kc, ws->arena, ws->keep_arena, &nk);
+    ws->keeps = keeps;
+    ws_layout(ws, net, nvc, nfc, Kc, keeps, ws->arena, ws->keep_arena, &nk);
     return PN_OK;
 }
 
 void pn_diffnet_ws_free(pn_diffnet_ws *ws) {
     if (!ws) return;
+    const long keep_max = ws->keep_max_bytes; /* a setting, not an allocation: survives */
     pn_free(ws->arena);
     pn_free(ws->keep_arena);
     pn_free(ws->scratch);
     memset(ws, 0, sizeof *ws);
+    ws->keep_max_bytes = keep_max;
 }
 
 /* ---- block ---------------------------------------------------------------------------------- */
@@ -280,7 +298,10 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
     const int nv = ops->nv;
     const long vc = (long)nv * C;
     PN_ASSERT(out != x_in);
-    pn_real *xd = scratch, *u = xd + vc, *v = u + vc, *g = v + vc;
+    /* x_d, u, v, g: in the cache where it keeps them, else transient (scratch; the backward
+     * rebuilds them) */
+    pn_real *xd = c->xd ? c->xd : scratch, *u = c->xd ? c->u : scratch + vc,
+            *v = c->xd ? c->v : scratch + 2 * vc, *g = c->xd ? c->g : scratch + 3 * vc;
     if (L->pointwise) {                                            /* x_d = x_in, g = 0 */
         memcpy(xd, x_in, (size_t)vc * sizeof *xd);
         memset(g, 0, (size_t)vc * sizeof *g);
@@ -293,7 +314,7 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
     }
     /* MiniMLP([3C, C, C, C]) on h = [x|x_d|g], h transient (scratch; rebuilt by the backward) */
     c->mlp.p_used = rng ? p : 0;
-    pn_real *h = g + vc, *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
+    pn_real *h = scratch + 4 * vc, *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
     concat3(h, x_in, xd, g, nv, C);
     pn_linear_forward(a0, h, theta + L->W[0], theta + L->b[0], nv, 3 * C, C);
     uint8_t *keep = scratch_keep(scratch, vc, ops->K, C);
@@ -311,15 +332,28 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
                                const pn_nn_ops *ops, int C, pn_real *scratch) {
     const int nv = ops->nv;
     const long vc = (long)nv * C;
-    /* scratch: xd u v g | h (3 vc; then dh, then du dv) | d1 (then dxd) | d0 (then dg) | tmp */
-    pn_real *xd = scratch, *u = xd + vc, *v = u + vc, *g = v + vc, *h = g + vc, *d1 = h + 3 * vc,
-            *d0 = d1 + vc, *tmp = d0 + vc; /* tmp: 2 vc + K C */
+    /* scratch: xd u v g (unless kept) | h (3 vc; then dh, then du dv) | d1 (then dxd) |
+     * d0 (then dg) | tmp */
+    pn_real *h = scratch + 4 * vc, *d1 = h + 3 * vc, *d0 = d1 + vc, *tmp = d0 + vc; /* tmp: 2 vc + K C */
     pn_real *dh = h, *du = h, *dv = h + vc, *dxd = d1, *dg = d0;
-    if (L->pointwise) {                                 /* x_d = x_in, g = 0 */
-        memcpy(xd, x_in, (size_t)vc * sizeof *xd);
-        memset(g, 0, (size_t)vc * sizeof *g);
+    const pn_real *xd, *u, *v, *g;
+    if (c->xd) { /* kept by the forward */
+        xd = c->xd;
+        u = c->u;
+        v = c->v;
+        g = c->g;
     } else {
-        block_rebuild(xd, u, v, g, c, ops, C);
+        pn_real *rxd = scratch, *ru = rxd + vc, *rv = ru + vc, *rg = rv + vc;
+        if (L->pointwise) { /* x_d = x_in, g = 0 */
+            memcpy(rxd, x_in, (size_t)vc * sizeof *rxd);
+            memset(rg, 0, (size_t)vc * sizeof *rg);
+        } else {
+            block_rebuild(rxd, ru, rv, rg, c, ops, C);
+        }
+        xd = rxd;
+        u = ru;
+        v = rv;
+        g = rg;
     }
     const pn_real *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
     const double p = c->mlp.p_used;

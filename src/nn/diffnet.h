@@ -78,18 +78,27 @@ pn_status pn_diffnet_init(pn_diffnet *net, const pn_diffnet_config *cfg, pn_para
 /* Number of scalars the network's outputs hold for a mesh (nv x C_out, nf x C_out or C_out). */
 long pn_diffnet_out_size(const pn_diffnet *net, int nv, int nf);
 
-/* Saved activations of one block application (pointers into a workspace).  Only what the
- * backward cannot rebuild cheaply is kept: the spectral coefficients (x_d = Phi spec' is one
- * nv x K x C product, u and v two sparse products, g an element-wise tanh, all recomputed by the
- * backward), the rotated gradients b_re / b_im (four C x C products to rebuild), and the MiniMLP's
- * dropout outputs (not the masks: a unit passed ReLU and dropout exactly where drop > 0).  The block input x_in
- * is the network's X[b]; h = [x_in | x_d | g] lives only in the scratch (the backward rebuilds
- * it from x_in, x_d, g). */
+/* Saved activations of one block application (pointers into a workspace).  Always kept: the
+ * spectral coefficients, the rotated gradients b_re / b_im (four C x C products to rebuild), and
+ * the MiniMLP's dropout outputs (not the masks: a unit passed ReLU and dropout exactly where
+ * drop > 0).  x_d, u, v, g are kept too when the workspace keeps them (xd != NULL: small meshes,
+ * see pn_diffnet_ws.keep_max_bytes); otherwise the backward rebuilds them in its scratch from the
+ * spectral coefficients (x_d = Phi S' is one nv x K x C product, u and v two sparse products, g
+ * an element-wise tanh) — the same values, bit for bit.  The block input x_in is the network's
+ * X[b]; h = [x_in | x_d | g] lives only in the scratch (the backward forms it again). */
 typedef struct pn_diffnet_block_cache {
-    pn_real *spec;       /* 2 x K x C: S = (m Phi)^T x, S' = exp(-lambda t) S */
-    pn_real *bre, *bim;  /* nv x C each */
-    pn_mlp_cache mlp;    /* drop[0..1] nv x C (keep unused), p_used */
+    pn_real *spec;          /* 2 x K x C: S = (m Phi)^T x, S' = exp(-lambda t) S */
+    pn_real *bre, *bim;     /* nv x C each */
+    pn_real *xd, *u, *v, *g; /* nv x C each when kept, else NULL (rebuilt by the backward) */
+    pn_mlp_cache mlp;       /* drop[0..1] nv x C (keep unused), p_used */
 } pn_diffnet_block_cache;
+
+/* Default bound on the bytes of x_d, u, v, g one block keeps (4 nv C values): 8 MiB, i.e. up to
+ * 4096 vertices at C = 128 (mh_hand 800 v: 1.6 MiB a block, mh_body 2000 v: 3.9 MiB; the
+ * 7994-vertex body, 15.6 MiB a block, rebuilds them).  Keeping them saves one nv x K x C GEMM,
+ * two SpMMs and a tanh per block backward; on the big meshes the memory matters more (the three
+ * networks of a step would keep 12 x 15.6 MiB more at 7994 vertices). */
+#define PN_DIFFNET_KEEP_MAX_BYTES (8L << 20)
 
 /* Activations and scratch for one forward/backward of one network on one mesh.  Reserve before
  * use; reserving only ever grows it (nothing is allocated per step).
@@ -99,6 +108,10 @@ typedef struct pn_diffnet_block_cache {
  * must not run at the same time.  A zeroed workspace owns its scratch. */
 typedef struct pn_diffnet_ws {
     pn_diffnet_config cfg; /* configuration it was laid out for (widths, blocks, outputs) */
+    long keep_max_bytes;   /* set before reserving: the blocks keep x_d, u, v, g when those take
+                              at most this many bytes a block at nv_cap vertices; 0 (a zeroed
+                              workspace) = PN_DIFFNET_KEEP_MAX_BYTES, < 0 = never (always rebuilt) */
+    int keeps;             /* whether the current layout keeps them (set by reserve) */
     int nv_cap, nf_cap, K_cap;
     int nv, nf, K;       /* sizes of the last forward */
     const pn_real *x_in; /* input of the last forward (borrowed; must outlive the
@@ -131,8 +144,9 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
                               const pn_real *theta, const pn_diffnet_block_layout *L,
                               const pn_nn_ops *ops, int C, double p, pn_rng *rng,
                               pn_real *scratch);
-/* Accumulates dx_in (nv x C) and the block's gradients in dtheta; recomputes x_d, u, v, g from
- * the cache.  scratch: 10 nv C + K C. */
+/* Accumulates dx_in (nv x C) and the block's gradients in dtheta; takes x_d, u, v, g from the
+ * cache, or recomputes them in the scratch where the cache does not keep them.
+ * scratch: 10 nv C + K C. */
 void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *dout,
                                const pn_diffnet_block_cache *c, const pn_real *x_in,
                                const pn_real *theta, const pn_diffnet_block_layout *L,
