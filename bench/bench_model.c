@@ -125,6 +125,7 @@ static pn_status operators_for(pn_operators *op, const pn_mesh *m, const pn_oper
 }
 
 static int profile_reps;   /* > 0: batch-1 steps only, this many (solo_profile_step_*) */
+static int profile_decode; /* > 0: no training steps, this many decodes (solo_profile_decode_*) */
 
 static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const char *const *poses,
                     const char *key, int subdiv) {
@@ -152,7 +153,7 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
         return;
     }
     oo.poisson = 0;
-    const int npose = subdiv || profile_reps ? 1 : 8;
+    const int npose = subdiv || profile_reps || profile_decode ? 1 : 8;
     for (int i = 0; i < npose; i++) {
         const char *p = pn_bench_shared_data(poses[i]);
         if (!p || read_mesh(&b.Y[i], p, subdiv) != PN_OK ||
@@ -175,7 +176,7 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
     double enc = pn_diffnet_flops(&b.M.enc, nv, nf, K, nnzX, 0) + pn_diffnet_flops(&b.M.enc, nv, nf, K, nnzX, 1);
     double encd = pn_diffnet_flops(&b.M.enc_def, nv, nf, K, nnzY, 0) + pn_diffnet_flops(&b.M.enc_def, nv, nf, K, nnzY, 1);
     char k[96];
-    for (int B = 1; B <= npose; B *= 8) {
+    for (int B = 1; B <= npose && !profile_decode; B *= 8) {
         b.B = B;
         double ms = pn_bench_median_ms(step, &b, profile_reps ? profile_reps : B == 1 ? 7 : 5);
         if (b.s != PN_OK) { pn_bench_fail(c, "step"); break; }
@@ -188,6 +189,14 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
     if (pn_model_encode_source(&b.M, &b.ws, &b.mX, &b.src) != PN_OK) { pn_bench_fail(c, "encode"); bm_free(&b); return; }
     b.Z = pn_malloc_array((size_t)nf * b.src.r, sizeof *b.Z);
     b.V = pn_malloc_array((size_t)nv * 3, sizeof *b.V);
+    if (profile_decode) {
+        infer(&b); /* the codes Z of a new pose */
+        double ms = pn_bench_median_ms(decode_only, &b, profile_decode);
+        snprintf(k, sizeof k, "model/decode/%s", key);
+        pn_bench_report(c, k, ms, dec * 1e-9, 0);
+        bm_free(&b);
+        return;
+    }
     double ms = pn_bench_median_ms(infer, &b, 11);
     if (b.s != PN_OK) pn_bench_fail(c, "inference");
     snprintf(k, sizeof k, "model/infer_cached_source/%s", key);
@@ -216,6 +225,14 @@ PN_BENCH(model_body) {
 PN_BENCH(solo_model_body8k) {   /* mh_body subdivided once: 7994 vertices, batch 1 + peak RSS */
     static const char *poses[1] = {"mh_body/poses/b01_benchmark.ply"};
     run_set(b, "body8k", "mh_body/templates/b01_rest.ply", poses, "body7994", 1);
+}
+
+/* For profiles (perf record build/pn_bench solo_profile_decode_hand): 400 decodes, hand. */
+PN_BENCH(solo_profile_decode_hand) {
+    static const char *poses[1] = {"mh_hand/poses/h01_fist.ply"};
+    profile_decode = 400;
+    run_set(b, "hand", "mh_hand/templates/h01_rest.ply", poses, "hand800_profile", 0);
+    profile_decode = 0;
 }
 
 /* For profiles (perf record build/pn_bench solo_profile_step_hand): 40 batch-1 steps, hand. */

@@ -13,11 +13,15 @@
 #include <string.h>
 
 /* Mean mu and reciprocal standard deviation r = 1 / sqrt(var + eps) of the Cg values x[0..Cg)
- * (biased variance): the statistics of one group, shared by the plain and the fused forward. */
-static void group_stats(const pn_real *x, int Cg, double eps, double *mu, double *r) {
+ * (biased variance): the statistics of one group, shared by the plain and the fused forward.
+ * The double sums are SIMD reductions (several partial sums added at the end: a serial sum is
+ * one chain of dependent additions, and was half of a decode's time). */
+static inline void group_stats(const pn_real *x, int Cg, double eps, double *mu, double *r) {
     double m = 0, var = 0;
+#pragma omp simd reduction(+ : m)
     for (int c = 0; c < Cg; c++) m += x[c];
     m /= Cg;
+#pragma omp simd reduction(+ : var)
     for (int c = 0; c < Cg; c++) {
         double d = x[c] - m;
         var += d * d;
@@ -95,12 +99,24 @@ void pn_groupnorm_relu_forward(pn_real *y, pn_real *xhat, pn_real *rstd, const p
             double mu, r;
             group_stats(x + o, Cg, eps, &mu, &r);
             rstd[(long)i * G + g] = (pn_real)r;
-            for (int c = 0; c < Cg; c++) {
-                const int ch = g * Cg + c;
-                const pn_real xh = (pn_real)((x[o + c] - mu) * r);
-                const pn_real a = gamma[ch] * xh + beta[ch];
-                xhat[o + c] = xh;
-                y[o + c] = a > 0 && (!drop || keep[o + c]) ? a * scale : 0;
+            const pn_real *ga = gamma + (long)g * Cg, *be = beta + (long)g * Cg;
+            if (drop) {
+                const uint8_t *kp = keep + o;
+#pragma omp simd
+                for (int c = 0; c < Cg; c++) {
+                    const pn_real xh = (pn_real)((x[o + c] - mu) * r);
+                    const pn_real a = ga[c] * xh + be[c];
+                    xhat[o + c] = xh; /* may be x[o + c] itself: read above */
+                    y[o + c] = a > 0 && kp[c] ? a * scale : 0;
+                }
+            } else {
+#pragma omp simd
+                for (int c = 0; c < Cg; c++) {
+                    const pn_real xh = (pn_real)((x[o + c] - mu) * r);
+                    const pn_real a = ga[c] * xh + be[c];
+                    xhat[o + c] = xh;
+                    y[o + c] = a > 0 ? a : 0;
+                }
             }
         }
     }
@@ -112,10 +128,21 @@ void pn_groupnorm_relu_output(pn_real *y, const pn_real *xhat, const pn_real *ga
 #pragma omp parallel for schedule(static) if ((long)n * C > 65536)
     for (int i = 0; i < n; i++) {
         const long o = (long)i * C;
+        const pn_real *xr = xhat + o;
+        pn_real *yr = y + o;
+        if (keep) {
+            const uint8_t *kr = keep + o;
 #pragma omp simd
-        for (int c = 0; c < C; c++) {
-            const pn_real a = gamma[c] * xhat[o + c] + beta[c];
-            y[o + c] = a > 0 && (!keep || keep[o + c]) ? a * scale : 0;
+            for (int c = 0; c < C; c++) {
+                const pn_real a = gamma[c] * xr[c] + beta[c];
+                yr[c] = a > 0 && kr[c] ? a * scale : 0;
+            }
+        } else {
+#pragma omp simd
+            for (int c = 0; c < C; c++) {
+                const pn_real a = gamma[c] * xr[c] + beta[c];
+                yr[c] = a > 0 ? a : 0;
+            }
         }
     }
 }
@@ -148,6 +175,46 @@ void pn_groupnorm_relu_backward(pn_real *dx, pn_real *dgamma, pn_real *dbeta, co
             const long o = (long)i * C;
             pn_real gl[256]; /* dy through dropout and ReLU (C <= 256 on this path) */
             pn_real *gh = use_part ? gl : NULL;
+            if (gh) { /* C <= 256: every loop below is a SIMD loop over the channels */
+                const pn_real *xr = xhat + o, *dyr = dy + o;
+                const uint8_t *kr = keep ? keep + o : NULL;
+                if (kr) {
+#pragma omp simd
+                    for (int c = 0; c < C; c++) {
+                        const pn_real a = gamma[c] * xr[c] + beta[c];
+                        gh[c] = a > 0 && kr[c] ? dyr[c] * scale : 0; /* d gn */
+                    }
+                } else {
+#pragma omp simd
+                    for (int c = 0; c < C; c++) {
+                        const pn_real a = gamma[c] * xr[c] + beta[c];
+                        gh[c] = a > 0 ? dyr[c] * scale : 0;
+                    }
+                }
+#pragma omp simd
+                for (int c = 0; c < C; c++) {
+                    pg[c] += (double)gh[c] * xr[c];
+                    pb[c] += gh[c];
+                }
+                for (int g = 0; g < G; g++) {
+                    const int c0 = g * Cg;
+                    double m1 = 0, m2 = 0; /* mean(gh gamma), mean(gh gamma xhat) */
+#pragma omp simd reduction(+ : m1, m2)
+                    for (int c = c0; c < c0 + Cg; c++) {
+                        const double q = (double)gh[c] * gamma[c];
+                        m1 += q;
+                        m2 += q * xr[c];
+                    }
+                    m1 /= Cg;
+                    m2 /= Cg;
+                    const double r = rstd[(long)i * G + g];
+                    pn_real *dxr = dx + o; /* may be dy: dy of this row is spent (in gh) */
+#pragma omp simd
+                    for (int c = c0; c < c0 + Cg; c++)
+                        dxr[c] = (pn_real)(r * ((double)gh[c] * gamma[c] - m1 - xr[c] * m2));
+                }
+                continue;
+            }
             for (int g = 0; g < G; g++) {
                 const int c0 = g * Cg;
                 double m1 = 0, m2 = 0; /* mean(gh gamma), mean(gh gamma xhat) */
