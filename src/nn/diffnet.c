@@ -446,13 +446,21 @@ void pn_diffnet_forward(const pn_diffnet *net, pn_real *theta, pn_diffnet_ws *ws
                        ops->evecs[(long)ops->F[3 * f + 2] * K + k];
             ws->ef[(long)f * s + k] = (pn_real)(scale * e / 3); /* e^k_t */
         }
-    for (int k = 0; k < s; k++) /* p_k = sum A g e^k / Area */
-        for (int c = 0; c < Co; c++) {
-            double acc = 0;
-            for (int f = 0; f < nf; f++)
-                acc += (double)ops->farea[f] * ws->yf[(long)f * Co + c] * ws->ef[(long)f * s + k];
-            ws->P[(long)k * Co + c] = (pn_real)(acc / ops->area_sum);
+    /* p_k = sum A g e^k / Area: one pass over the face rows, s Co double sums (each still
+     * summed over f in order) in the scratch, which is idle after the blocks */
+    double *acc = (double *)ws_scratch(ws, pn_diffnet_scratch_size(C, nv, ops->K));
+    PN_ASSERT(2L * s * Co <= pn_diffnet_scratch_size(C, nv, ops->K));
+    memset(acc, 0, sizeof(double) * (size_t)s * Co);
+    for (int f = 0; f < nf; f++) {
+        const pn_real *yr = ws->yf + (long)f * Co;
+        for (int k = 0; k < s; k++) {
+            double *ak = acc + (long)k * Co;
+            const double w = ops->farea[f];
+            const pn_real e = ws->ef[(long)f * s + k];
+            for (int c = 0; c < Co; c++) ak[c] += w * yr[c] * e;
         }
+    }
+    for (long i = 0; i < (long)s * Co; i++) ws->P[i] = (pn_real)(acc[i] / ops->area_sum);
     pn_linear_forward(out, ws->P, theta + net->agg_w, theta + net->agg_b, 1, s * Co, Co);
 }
 

@@ -22,9 +22,10 @@ void pn_linear_backward(pn_real *dx, pn_real *dW, pn_real *db, const pn_real *dy
                         const pn_real *W, int n, int in, int out) {
     if (dx) pn_nn_gemm(0, 0, n, in, out, 1, dy, out, W, in, 1, dx, in); /* dx += dy W */
     if (dW) pn_nn_gemm(1, 0, out, in, n, 1, dy, out, x, in, 1, dW, in); /* dW += dy^T x */
-    if (db) {
+    if (db) { /* column sums, row by row (the same order of additions per column) */
         for (int i = 0; i < n; i++) {
             const pn_real *r = dy + (long)i * out;
+#pragma omp simd
             for (int j = 0; j < out; j++) db[j] += r[j];
         }
     }
