@@ -30,6 +30,9 @@ static const char outputs[] =
     "  reused.\n";
 
 static const char notes[] =
+    "Threads: on a machine busy with other jobs, OpenMP's default wait (spin, then sleep) makes\n"
+    "  --threads 2 many times slower than one thread; run --threads 1, or set\n"
+    "  OMP_WAIT_POLICY=passive in the environment (docs/model.md, \"Measured after issue 14\").\n"
     "Several processes (data-parallel, MPI; docs/train.md has a Slurm example):\n"
     "  mpirun -np N pandas train ... (or srun) runs N ranks of synchronous data-parallel\n"
     "  training: a step is N x --batch targets (--batch is per rank), each rank computes the\n"
