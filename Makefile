@@ -31,7 +31,7 @@ ifeq ($(WERROR),1)
 WARN   += -Werror
 endif
 CPPFLAGS = -Iinclude -Isrc -Itests -I/usr/include/suitesparse -I/usr/include/hdf5/serial \
-           -D_XOPEN_SOURCE=700 -MMD -MP
+           -D_XOPEN_SOURCE=700 -MMD -MP -I$(BUILD)/gen
 CFLAGS  = -std=c11 $(OPT) -g $(MARCH) -fopenmp $(WARN) $(SAN)
 # OpenBLAS: the OpenMP build (Debian libopenblas0-openmp), whatever the system's alternatives
 # point to.  Its threads are the same libgomp pool as the library's own OpenMP loops (the
@@ -86,7 +86,7 @@ BINDIR  ?= $(PREFIX)/bin
 PCDIR   ?= $(LIBDIR)/pkgconfig
 PC_LIBS_PRIVATE := -fopenmp $(LDFLAGS:-fopenmp=) $(LDLIBS)
 
-.PHONY: all test asan bench demo models clean deps fixtures install uninstall shared examples web test-web \
+.PHONY: all test asan bench demo models clean FORCE deps fixtures install uninstall shared examples web test-web \
         fuzz fuzz-ci fuzz-build fuzz-corpus valgrind
 all: $(BUILD)/pandas $(BUILD)/libpandas.a $(BUILD)/libpandas.so
 shared: $(BUILD)/libpandas.so
@@ -114,6 +114,16 @@ $(BUILD)/obj/src/train/dist.o $(BUILD)/obj64/src/train/dist.o $(BUILD)/objpic/sr
 # `--model NAME` finds models/NAME.safetensors of this source tree (src/model/model_io.h)
 $(BUILD)/obj/src/model/model_io.o $(BUILD)/obj64/src/model/model_io.o $(BUILD)/objpic/src/model/model_io.o: \
     CPPFLAGS += -DPN_SOURCE_DIR='"$(CURDIR)"'
+
+# The source revision (src/core/revision.c): rewritten only when `git describe` changes.
+$(BUILD)/gen/git_rev.h: FORCE
+	@mkdir -p $(dir $@)
+	@r=$$(git -C "$(CURDIR)" describe --always --dirty 2>/dev/null || echo unknown); \
+	printf '#define PN_GIT_REV "%s"\n' "$$r" > $@.tmp; \
+	if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv $@.tmp $@; fi
+FORCE:
+$(BUILD)/obj/src/core/revision.o $(BUILD)/obj64/src/core/revision.o $(BUILD)/objpic/src/core/revision.o \
+    $(BUILD)/obj-hooks/src/core/revision.o: $(BUILD)/gen/git_rev.h
 
 $(BUILD)/libpandas.a: $(LIB_OBJ)
 	@rm -f $@

@@ -616,6 +616,9 @@ PN_TEST(train, full_recipe_resumes_exactly_and_learns) {
         const char *mix = pn_ckpt_meta_get(&meta, "train.batch_mix");
         CHECK(t, sch && !strcmp(sch, "cosine") && mix && !strcmp(mix, "mixed"),
               "train.schedule %s, train.batch_mix %s", sch ? sch : "(none)", mix ? mix : "(none)");
+        const char *rev = pn_ckpt_meta_get(&meta, "pandas.git_revision");
+        CHECK(t, rev && *rev && !strcmp(rev, pn_git_revision()), "pandas.git_revision %s (build %s)",
+              rev ? rev : "(none)", pn_git_revision());
         pn_model_free(&M);
     }
     pn_ckpt_meta_free(&meta);

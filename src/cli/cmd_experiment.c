@@ -80,12 +80,7 @@ int pn_cmd_experiment(int argc, char **argv) {
     if (no_figures) o.figures = 0;
     if (!o.steps && !(o.budget > 0))
         return cli_usage_error("experiment", "a budget is required: --steps N or --budget SECONDS");
-    FILE *g = popen("git rev-parse --short HEAD 2>/dev/null", "r");   /* provenance only */
-    if (g) {
-        if (fgets(commit, sizeof commit, g)) commit[strcspn(commit, "\n")] = 0;
-        else snprintf(commit, sizeof commit, "unknown");
-        pclose(g);
-    }
+    snprintf(commit, sizeof commit, "%s", pn_git_revision());   /* the binary's, not the cwd's */
     o.commit = commit;
     pn_set_threads(threads);
     if (pn_experiment_run(&o) != PN_OK) return cli_fail();

@@ -25,6 +25,10 @@
 
 #define PN_VERSION_STRING "0.1.0"
 
+/* The source revision of this build (`git describe --always --dirty` when built from a git
+ * checkout with the Makefile, else "unknown"); recorded in checkpoints and experiment reports. */
+const char *pn_git_revision(void);
+
 /* ---- status and errors ----------------------------------------------------------------------- */
 
 /* Every fallible library function returns a pn_status; on failure the thread-local message of

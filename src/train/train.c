@@ -17,9 +17,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#ifndef PN_GIT_REV
-#define PN_GIT_REV "unknown"
-#endif
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
@@ -364,7 +361,7 @@ static pn_status model_meta(trainer *T, pn_ckpt_meta *m, double loss, double val
     if ((s = pn_model_config_to_meta(&T->M.cfg, m)) != PN_OK) return s;
     snprintf(buf, sizeof buf, "%016llx", (unsigned long long)T->data_hash);
     PN_TRY(pn_ckpt_meta_set(m, "pandas.version", PN_VERSION_STRING));
-    PN_TRY(pn_ckpt_meta_set(m, "pandas.git_revision", PN_GIT_REV));
+    PN_TRY(pn_ckpt_meta_set(m, "pandas.git_revision", pn_git_revision()));
     PN_TRY(pn_ckpt_meta_set(m, "data.dir", T->o->data_dir));
     PN_TRY(pn_ckpt_meta_set(m, "data.manifest_hash", buf));
     PN_TRY(pn_ckpt_meta_set_int(m, "train.steps", T->st.step));
