@@ -16,7 +16,9 @@
 #   P               the pandas binary (build/pandas)
 #   PN_SHARED_DATA  the data folder (../shared/data)
 #   OUT             where the runs go (build/release); the best models are copied to models/
-#   STEPS_HAND, STEPS_BODY   step budgets (18000 / 14000: what was shipped, models/README.md)
+#   STEPS_HAND, STEPS_BODY   step budgets (16000 / 12000: what was shipped, models/README.md)
+#   STEPS2_HAND     the hand run is then resumed to this many steps (24000; 0 = no second
+#                   phase) on THREADS2 threads (2): a warm restart of the cosine schedule
 #   SEGMENT         seconds per training segment (600)
 #   THREADS         threads per training (1; bit-identical losses need the same thread count)
 #   NICE            nice level (0)
@@ -28,7 +30,9 @@ P=${P:-build/pandas}
 D=${PN_SHARED_DATA:-../shared/data}
 OUT=${OUT:-build/release}
 STEPS_HAND=${STEPS_HAND:-18000}
-STEPS_BODY=${STEPS_BODY:-14000}
+STEPS_BODY=${STEPS_BODY:-12000}
+STEPS2_HAND=${STEPS2_HAND:-24000}
+THREADS2=${THREADS2:-2}
 SEGMENT=${SEGMENT:-600}
 THREADS=${THREADS:-1}
 NICE=${NICE:-0}
@@ -66,40 +70,56 @@ with open(sys.argv[1], "rb") as f:
     print(json.loads(f.read(n)).get("__metadata__", {}).get("train.seconds", "?"))' "$1"
 }
 
-# release NAME SET TRAIN VAL TEST TEMPLATE_SUBJECT STEPS WIDTH HELDOUT_SUBJECT HELDOUT_POSES
+# train_segments CMD STEPS MORE: runs CMD --time SEGMENT [MORE], then --resume, until STEPS are
+# done; keeps OUT/NAME.stepN.safetensors after each segment (uses $name, $m)
+train_segments() {
+    more=$3
+    while :; do
+        # shellcheck disable=SC2086
+        nice -n "$NICE" $1 --time "$SEGMENT" $more > "$OUT/$name.segment.out" 2>&1 ||
+            { cat "$OUT/$name.segment.out" >&2; exit 1; }
+        more="--resume"
+        done_steps=$(sed -n 's/^trained \([0-9]*\) steps.*/\1/p' "$OUT/$name.segment.out")
+        [ -n "$done_steps" ] || { cat "$OUT/$name.segment.out" >&2; exit 1; }
+        cp "$m" "$OUT/$name.step$done_steps.safetensors"
+        echo "$name: step $done_steps of $2 ($(date -u +%H:%M:%S))"
+        [ "$done_steps" -lt "$2" ] || break
+    done
+}
+
+# release NAME SET TRAIN VAL TEST TEMPLATE_SUBJECT STEPS STEPS2 WIDTH HELDOUT_SUBJECT HELDOUT_POSES
 release() {
-    name=$1 set=$2 train=$3 val=$4 test=$5 tsub=$6 steps=$7 width=$8 hsub=$9
+    name=$1 set=$2 train=$3 val=$4 test=$5 tsub=$6 steps=$7 steps2=$8 width=$9
     shift 9
-    hposes=$1
+    hsub=$1 hposes=$2
     [ -d "$D/$set" ] || { echo "train-release: $D/$set: no such data folder" >&2; exit 1; }
     m="$OUT/$name.safetensors"
-    cmd="$P train --data $D/$set --out $m --recipe default --width $width --steps $steps \
---train $train --val $val --test $test --threads $THREADS"
+    base="$P train --data $D/$set --out $m --recipe default --width $width \
+--train $train --val $val --test $test"
     if [ "${SKIP_TRAIN:-0}" != 1 ]; then
-        rm -f "$m" "$m.state" "$m.log.jsonl" "$OUT/$name.best.safetensors" "$OUT/$name".step*.safetensors
+        rm -f "$m" "$m.state" "$m.log.jsonl" "$OUT/$name.best.safetensors" "$OUT/$name".step*.safetensors "$OUT/$name.curve.tsv"
         echo "== $name: $steps steps on $set, segments of $SEGMENT s (log $m.log.jsonl)"
-        echo "$cmd" > "$OUT/$name.command"
+        echo "$base --steps $steps --threads $THREADS" > "$OUT/$name.command"
         git rev-parse HEAD > "$OUT/$name.commit" 2>/dev/null || echo unknown > "$OUT/$name.commit"
-        more=""
-        while :; do
-            # shellcheck disable=SC2086
-            nice -n "$NICE" $cmd --time "$SEGMENT" $more > "$OUT/$name.segment.out" 2>&1 ||
-                { cat "$OUT/$name.segment.out" >&2; exit 1; }
-            more="--resume"
-            done_steps=$(sed -n 's/^trained \([0-9]*\) steps.*/\1/p' "$OUT/$name.segment.out")
-            [ -n "$done_steps" ] || { cat "$OUT/$name.segment.out" >&2; exit 1; }
-            cp "$m" "$OUT/$name.step$done_steps.safetensors"
-            echo "$name: step $done_steps of $steps ($(date -u +%H:%M:%S))"
-            [ "$done_steps" -lt "$steps" ] || break
-        done
+        train_segments "$base --steps $steps --threads $THREADS" "$steps" ""
+        if [ "$steps2" -gt "$steps" ]; then
+            # phase 2: the same run resumed with a later cosine horizon (a warm restart at the
+            # schedule's value for step `steps` of `steps2`), on THREADS2 threads
+            echo "then: $base --steps $steps2 --threads $THREADS2 --resume" >> "$OUT/$name.command"
+            train_segments "$base --steps $steps2 --threads $THREADS2" "$steps2" --resume
+        fi
     fi
     # the curve of held-out error against training time: every snapshot on the test subjects
+    # (a snapshot already in the curve file of an earlier call is not evaluated again)
     curve="$OUT/$name.curve.tsv"
-    echo "# step seconds random_mse identity ratio public_mse identity ratio (held out: $test)" > "$curve"
+    touch "$curve"
+    echo "# step seconds random_mse identity ratio public_mse identity ratio (held out: $test)" > "$curve.tmp"
     for f in $(ls "$OUT/$name".step*.safetensors | sed 's/.*\.step\([0-9]*\)\.safetensors/\1/' | sort -n); do
         snap="$OUT/$name.step$f.safetensors"
-        echo "$f $(train_seconds "$snap") $(family_ratios "$snap" "$set" "$test")" >> "$curve"
+        if grep -q "^$f " "$curve"; then grep "^$f " "$curve" >> "$curve.tmp"; continue; fi
+        echo "$f $(train_seconds "$snap") $(family_ratios "$snap" "$set" "$test")" >> "$curve.tmp"
     done
+    mv "$curve.tmp" "$curve"
     cat "$curve"
     # the model kept is the one with the best validation MSE (validation subjects only)
     cp "$OUT/$name.best.safetensors" "$MODELS/$name.safetensors"
@@ -129,10 +149,10 @@ release() {
 HTRAIN="h01,h02,h03,h04,$(ids h 7 24)"
 BTRAIN="b01,b02,b03,b04,$(ids b 7 13)"
 case "$WHAT" in
-hand|all) release hand mh_hand_xl "$HTRAIN" h25,h26 "$(ids h 27 30)" h01 "$STEPS_HAND" 128 \
-              h27 'rnd00[0-4]' ;;
+hand|all) release hand mh_hand_xl "$HTRAIN" h25,h26 "$(ids h 27 30)" h01 "$STEPS_HAND" \
+              "$STEPS2_HAND" 128 h27 'rnd00[0-4]' ;;
 esac
 case "$WHAT" in
-body|all) release body mh_body_xl "$BTRAIN" b14 "$(ids b 15 18)" b01 "$STEPS_BODY" 64 \
+body|all) release body mh_body_xl "$BTRAIN" b14 "$(ids b 15 18)" b01 "$STEPS_BODY" 0 64 \
               b15 'rnd00[0-2]' ;;
 esac
