@@ -863,7 +863,8 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     long steps_run = 0, samples_run = 0;
     int stop = 0, since_best = 0;   /* validations without a new best, this run */
     long total_steps = 0;
-    if (o->steps > 0) total_steps = o->steps;
+    if (o->steps > 0)   /* this run's steps: a resumed run counts from where it starts */
+        total_steps = o->steps > T.st.step ? o->steps - T.st.step : 1;
     pn_progress prog;
     pn_progress_init(&prog, "train", total_steps);
     r->first_loss = NAN;
