@@ -482,18 +482,8 @@ static pn_status share_replica(trainer *T) {
     return PN_OK;
 }
 
-static pn_status trainer_init(trainer *T, const pn_train_options *o) {
-    pn_status s;
-    memset(T, 0, sizeof *T);
-    T->o = o;
-    T->st.best_val = NAN;
-    T->rank = pn_dist_rank();
-    T->size = pn_dist_size();
-    if (o->batch < 1) return PN_FAIL(PN_ERR_INVALID, "--batch %d must be >= 1", o->batch);
-    if ((long)o->batch * T->size > 1L << 30)
-        return PN_FAIL(PN_ERR_INVALID, "--batch %d x %d ranks is too large", o->batch, T->size);
-    T->Bg = o->batch * T->size;
-    if (!(o->lr > 0)) return PN_FAIL(PN_ERR_INVALID, "--lr %g must be > 0", o->lr);
+/* The recipe options' ranges (the CLI checks them too; the library's callers may not). */
+static pn_status recipe_options_check(const pn_train_options *o) {
     if (o->patience > 0 && o->val_every <= 0)
         return PN_FAIL(PN_ERR_INVALID, "--patience needs validation (--val-every >= 1)");
     if (!(o->aug_scale >= 0 && o->aug_scale < 0.5))
@@ -506,6 +496,42 @@ static pn_status trainer_init(trainer *T, const pn_train_options *o) {
         return PN_FAIL(PN_ERR_INVALID, "--schedule step needs --lr-step N (N >= 1)");
     if (!(o->lr_min >= 0 && o->lr_min <= 1))
         return PN_FAIL(PN_ERR_INVALID, "--lr-min %g must be in [0, 1]", o->lr_min);
+    return PN_OK;
+}
+
+/* T->subj_pairs[s][0..subj_npairs[s]): the training pairs of subject s (pose blending draws the
+ * second pose among them).  Freed by trainer_free. */
+static pn_status subject_pairs_index(trainer *T) {
+    T->subj_pairs = pn_calloc((size_t)T->d.n_subjects + 1, sizeof *T->subj_pairs);
+    T->subj_npairs = pn_calloc((size_t)T->d.n_subjects + 1, sizeof *T->subj_npairs);
+    if (!T->subj_pairs || !T->subj_npairs) return PN_ERR_NOMEM;
+    for (int i = 0; i < T->Ltr.n_pairs; i++) T->subj_npairs[T->Ltr.pair_subject[i]]++;
+    for (int i = 0; i < T->d.n_subjects; i++) {
+        if (T->subj_npairs[i] &&
+            !(T->subj_pairs[i] = pn_malloc_array((size_t)T->subj_npairs[i], sizeof(int))))
+            return PN_ERR_NOMEM;
+        T->subj_npairs[i] = 0;
+    }
+    for (int i = 0; i < T->Ltr.n_pairs; i++) {
+        const int sj = T->Ltr.pair_subject[i];
+        T->subj_pairs[sj][T->subj_npairs[sj]++] = i;
+    }
+    return PN_OK;
+}
+
+static pn_status trainer_init(trainer *T, const pn_train_options *o) {
+    pn_status s;
+    memset(T, 0, sizeof *T);
+    T->o = o;
+    T->st.best_val = NAN;
+    T->rank = pn_dist_rank();
+    T->size = pn_dist_size();
+    if (o->batch < 1) return PN_FAIL(PN_ERR_INVALID, "--batch %d must be >= 1", o->batch);
+    if ((long)o->batch * T->size > 1L << 30)
+        return PN_FAIL(PN_ERR_INVALID, "--batch %d x %d ranks is too large", o->batch, T->size);
+    T->Bg = o->batch * T->size;
+    if (!(o->lr > 0)) return PN_FAIL(PN_ERR_INVALID, "--lr %g must be > 0", o->lr);
+    TRY_RET(recipe_options_check(o));
     PN_TRY(derived_path(T->state_path, sizeof T->state_path, o->out, ".state", 0));
     PN_TRY(derived_path(T->best_path, sizeof T->best_path, o->out, ".best.safetensors", 1));
     PN_TRY(derived_path(T->log_path, sizeof T->log_path, o->out, ".log.jsonl", 0));
@@ -551,22 +577,8 @@ static pn_status trainer_init(trainer *T, const pn_train_options *o) {
     }
     PN_TRY(share_replica(T));
     T->mX = pn_calloc((size_t)T->d.n_subjects, sizeof *T->mX);
-    T->subj_pairs = pn_calloc((size_t)T->d.n_subjects + 1, sizeof *T->subj_pairs);
-    T->subj_npairs = pn_calloc((size_t)T->d.n_subjects + 1, sizeof *T->subj_npairs);
-    if (!T->mX || !T->subj_pairs || !T->subj_npairs) { s = PN_ERR_NOMEM; goto fail; }
-    for (int i = 0; i < T->Ltr.n_pairs; i++) T->subj_npairs[T->Ltr.pair_subject[i]]++;
-    for (int i = 0; i < T->d.n_subjects; i++) {
-        if (T->subj_npairs[i] &&
-            !(T->subj_pairs[i] = pn_malloc_array((size_t)T->subj_npairs[i], sizeof(int)))) {
-            s = PN_ERR_NOMEM;
-            goto fail;
-        }
-        T->subj_npairs[i] = 0;
-    }
-    for (int i = 0; i < T->Ltr.n_pairs; i++) {
-        const int sj = T->Ltr.pair_subject[i];
-        T->subj_pairs[sj][T->subj_npairs[sj]++] = i;
-    }
+    if (!T->mX) { s = PN_ERR_NOMEM; goto fail; }
+    if ((s = subject_pairs_index(T)) != PN_OK) goto fail;
     for (int i = 0; i < T->d.n_subjects; i++) {
         const pn_loader *L = T->Ltr.X[i].nv ? &T->Ltr : T->have_val && T->Lval.X[i].nv ? &T->Lval
                                                                                         : NULL;
@@ -852,6 +864,32 @@ static pn_status train_step(trainer *T, int bi, pn_model_losses *l, double *elap
     return PN_OK;
 }
 
+/* Validates, logs the validation and, on a new best (also when best_val is NaN), records it
+ * and writes the best model (rank 0); *worse = 1 when it is no new best. */
+static pn_status validate_and_keep_best(trainer *T, int *worse) {
+    double mse;
+    pn_status s;
+    TRY_RET(validate(T, &mse));
+    const double seconds = T->st.seconds + (pn_now() - T->t0);   /* the time so far */
+    if (T->log) {
+        fprintf(T->log, "{\"epoch\": %ld, \"step\": %ld, \"val_mse_vertex\": %.17g, "
+                "\"seconds\": %.3f}\n", T->st.epoch, T->st.step, mse, seconds);
+        fflush(T->log);
+    }
+    *worse = mse >= T->st.best_val;
+    if (*worse) return PN_OK;
+    T->st.best_val = mse;
+    if (T->rank != 0) return PN_OK;   /* every rank knows the best; rank 0 keeps it */
+    pn_ckpt_meta m = {0};
+    const double before = T->st.seconds;
+    T->st.seconds = seconds;          /* recorded as save_all does */
+    s = model_meta(T, &m, T->last_epoch_loss, mse);
+    T->st.seconds = before;
+    if (s == PN_OK) s = pn_model_save(&T->M, T->best_path, &m);
+    pn_ckpt_meta_free(&m);
+    return s;
+}
+
 pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
     pn_status s;
     trainer T;
@@ -918,32 +956,12 @@ pn_status pn_train(const pn_train_options *o, pn_train_result *r) {
         T.st.epoch++;
         T.st.batch_pos = 0;
         if (T.have_val && o->val_every > 0 && T.st.epoch % o->val_every == 0) {
-            double mse;
-            PN_TRY(validate(&T, &mse));
-            if (T.log) {
-                fprintf(T.log, "{\"epoch\": %ld, \"step\": %ld, \"val_mse_vertex\": %.17g, "
-                        "\"seconds\": %.3f}\n", T.st.epoch, T.st.step, mse,
-                        T.st.seconds + (pn_now() - t0));
-                fflush(T.log);
-            }
-            if (mse >= T.st.best_val) {
-                if (o->patience > 0 && ++since_best >= o->patience) {
-                    stop = 1;
-                    r->stopped_early = 1;
-                }
-            } else {                         /* a new best (also when best_val is NaN) */
-                since_best = 0;
-                T.st.best_val = mse;
-                if (T.rank == 0) {              /* every rank knows the best; rank 0 keeps it */
-                    pn_ckpt_meta m = {0};
-                    const double before = T.st.seconds;   /* the time so far, as save_all */
-                    T.st.seconds = before + (pn_now() - t0);
-                    s = model_meta(&T, &m, T.last_epoch_loss, mse);
-                    T.st.seconds = before;
-                    if (s == PN_OK) s = pn_model_save(&T.M, T.best_path, &m);
-                    pn_ckpt_meta_free(&m);
-                    if (s != PN_OK) goto fail;
-                }
+            int worse = 0;
+            PN_TRY(validate_and_keep_best(&T, &worse));
+            since_best = worse ? since_best + 1 : 0;
+            if (worse && o->patience > 0 && since_best >= o->patience) {
+                stop = 1;
+                r->stopped_early = 1;
             }
         }
         if (o->checkpoint_epochs > 0 && T.st.epoch % o->checkpoint_epochs == 0)
