@@ -49,6 +49,26 @@ if [ -f models/body.safetensors ] && [ -d "$BX" ]; then
         --captions "b15 (held out),1/3,2/3,left arm: 1,true pose,error" \
         --out $O/heldout_body_partial.png
 fi
+# 0b. the shipped models' latent interpolation on the held-out subjects beside the ground-truth
+#     frames of the data set (every joint slerped from rest at t = 0.25, 0.5, 0.75)
+if [ -f models/hand.safetensors ] && [ -d "$HX" ]; then
+    $P interp --model hand --source $HX/templates/h27_rest.ply --target $HX/poses/h27_fist.ply \
+        --steps 5 --out "$TMP/ih" > /dev/null
+    $P render "$TMP/ih/interp_001.ply" $HX/poses/h27_fist-t025.ply "$TMP/ih/interp_002.ply" \
+        $HX/poses/h27_fist-t050.ply "$TMP/ih/interp_003.ply" $HX/poses/h27_fist-t075.ply \
+        --up x --azimuth 50 --elevation -10 --size 200x260 \
+        --captions "ours t=0.25,true t=0.25,ours t=0.5,true t=0.5,ours t=0.75,true t=0.75" \
+        --out $O/heldout_hand_interp.png
+fi
+if [ -f models/body.safetensors ] && [ -d "$BX" ]; then
+    $P interp --model body --source $BX/templates/b15_rest.ply --target $BX/poses/b15_fight01.ply \
+        --steps 5 --out "$TMP/ib" > /dev/null
+    $P render "$TMP/ib/interp_001.ply" $BX/poses/b15_fight01-t025.ply "$TMP/ib/interp_002.ply" \
+        $BX/poses/b15_fight01-t050.ply "$TMP/ib/interp_003.ply" $BX/poses/b15_fight01-t075.ply \
+        --elevation 5 --size 200x320 \
+        --captions "ours t=0.25,true t=0.25,ours t=0.5,true t=0.5,ours t=0.75,true t=0.75" \
+        --out $O/heldout_body_interp.png
+fi
 [ "${ONLY:-}" != heldout ] || exit 0   # ONLY=heldout: just the shipped models' figures
 
 # 1. the four hand templates (palm view, fingers up)
