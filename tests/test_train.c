@@ -51,6 +51,13 @@ static bool write_set(pn_test_ctx *t, const char *dir) {
     return true;
 }
 
+/* The test's operator cache and two model paths (a.safetensors, b.safetensors) in its folder. */
+static void cache_and_model_paths(pn_test_ctx *t, char cache[1700], char a[1700], char b[1700]) {
+    snprintf(cache, 1700, "%s", pn_test_tmp_path(t, "cache"));
+    snprintf(a, 1700, "%s", pn_test_tmp_path(t, "a.safetensors"));
+    snprintf(b, 1700, "%s", pn_test_tmp_path(t, "b.safetensors"));
+}
+
 static void small_options(pn_train_options *o, const char *dir, const char *out, const char *cache) {
     pn_train_options_default(o);
     o->data_dir = dir;
@@ -184,9 +191,7 @@ static void check_same_losses(pn_test_ctx *t, const char *model_a, const char *m
 PN_TEST(train, resume_is_exact) {
     const char *dir = pn_test_tmp_path(t, "set");
     char cache[1700], a[1700], b[1700];
-    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
-    snprintf(a, sizeof a, "%s", pn_test_tmp_path(t, "a.safetensors"));
-    snprintf(b, sizeof b, "%s", pn_test_tmp_path(t, "b.safetensors"));
+    cache_and_model_paths(t, cache, a, b);
     if (!write_set(t, dir)) return;
     pn_train_options o;
     pn_train_result r;
@@ -212,9 +217,7 @@ PN_TEST(train, kill_during_checkpoint_then_resume_is_exact) {
     if (!pandas) { pn_test_skip(t, "PN_PANDAS_HOOKS not set (make test sets it)"); return; }
     const char *dir = pn_test_tmp_path(t, "set");
     char cache[1700], a[1700], b[1700];
-    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
-    snprintf(a, sizeof a, "%s", pn_test_tmp_path(t, "a.safetensors"));
-    snprintf(b, sizeof b, "%s", pn_test_tmp_path(t, "b.safetensors"));
+    cache_and_model_paths(t, cache, a, b);
     if (!write_set(t, dir)) return;
     const char *common = "--width 12 --blocks 1 --k-eig 12 --latent 8 --decoder-width 16 "
                          "--decoder-layers 2 --dropout 0.2 --lr 3e-3 --train s1,s2 --val-every 0 "
@@ -581,9 +584,7 @@ PN_TEST(train, mixed_step_gradient_is_the_weighted_sum_of_subject_groups) {
 PN_TEST(train, full_recipe_resumes_exactly_and_learns) {
     const char *dir = pn_test_tmp_path(t, "set");
     char cache[1700], a[1700], b[1700];
-    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
-    snprintf(a, sizeof a, "%s", pn_test_tmp_path(t, "a.safetensors"));
-    snprintf(b, sizeof b, "%s", pn_test_tmp_path(t, "b.safetensors"));
+    cache_and_model_paths(t, cache, a, b);
     if (!write_set(t, dir)) return;
     pn_train_options o;
     pn_train_result r;
