@@ -736,38 +736,31 @@ pn_status pn_model_encode_code(pn_model *M, pn_model_ws *ws, const pn_model_sour
     return PN_OK;
 }
 
-/* V, J_out = pn_model_decode with the DiffusionNet decoder: not per-face, so it runs on every face
- * (J0 when the whole code field is zero). */
-static pn_status decode_diffnet(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
-                                const pn_model_source *s, const pn_real *Z, const double *w,
-                                double *V, double *J_out) {
-    pn_status st;
-    const int nv = src->nn.nv, nf = src->nn.nf;
+/* J (nf x 9) = the DiffusionNet decoder's Jacobians: not per-face, so it runs on every face (J0
+ * when the whole code field is zero). */
+static void jacobians_diffnet(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                              const pn_model_source *s, const pn_real *Z, double *J) {
+    const int nf = src->nn.nf;
     int nz = !s->J0;
     for (long k = 0; k < (long)nf * s->l && !nz; k++) nz = Z[k] != 0;
-    double *J = ws->Jfield;
     if (nz) {
         decoder_diffnet_forward(M, ws, src, s->f, Z, 1, NULL);
         memcpy(J, ws->J, 9L * nf * sizeof *J);
     } else {
         memcpy(J, s->J0, 9L * nf * sizeof *J);
     }
-    if (J_out) memcpy(J_out, J, 9L * nf * sizeof *J_out);
-    if ((st = pn_variant_solve(M, src, J, ws->U)) != PN_OK) return st;
-    memcpy(V, ws->U, 3L * nv * sizeof *V);
-    pn_poisson_anchor(&src->op->poisson, src->mesh->V, w, V, ws->cacc);
-    return PN_OK;
 }
 
-pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
-                          const pn_model_source *s, const pn_real *Z, const double *w, double *V,
-                          double *J_out) {
+pn_status pn_model_field_jacobians(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                                   const pn_model_source *s, const pn_real *Z, double *J) {
     pn_status st;
     if ((st = ws_reserve(ws, M, src)) != PN_OK) return st;
-    const int nv = src->nn.nv, nf = src->nn.nf, l = s->l;
+    const int nf = src->nn.nf, l = s->l;
     PN_ASSERT(s->nf == nf);
-    if (M->cfg.decoder == PN_DECODER_DIFFUSIONNET)
-        return decode_diffnet(M, ws, src, s, Z, w, V, J_out);
+    if (M->cfg.decoder == PN_DECODER_DIFFUSIONNET) {
+        jacobians_diffnet(M, ws, src, s, Z, J);
+        return PN_OK;
+    }
     /* the decoder on the faces with a non-zero code only (gathered in order), J0 elsewhere:
      * lin0 = P0_t + Z_t W0z^T on those faces */
     PN_ASSERT(s->P0 && s->W == M->dims[1]);
@@ -782,7 +775,6 @@ pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src
         memcpy(ws->xhat[0] + (long)na * W1, s->P0 + (long)t * W1, (size_t)W1 * sizeof(pn_real));
         act[na++] = t;
     }
-    double *J = ws->Jfield;   /* the full field of Jacobians */
     if (s->J0) memcpy(J, s->J0, 9L * nf * sizeof *J);
     if (na > 0) {
         pn_nn_gemm(0, 1, na, W1, l, 1, ws->field, l, M->P.data + M->dec_w[0] + l, 2 * l, 1,
@@ -790,10 +782,28 @@ pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src
         decoder_forward(M, ws, na);
         for (int q = 0; q < na; q++) memcpy(J + 9L * act[q], ws->J + 9L * q, 9 * sizeof *J);
     }
-    if (J_out) memcpy(J_out, J, 9L * nf * sizeof *J_out);
-    const pn_poisson *P = &src->op->poisson;
+    return PN_OK;
+}
+
+pn_status pn_model_vertices_from_jacobians(pn_model *M, pn_model_ws *ws,
+                                           const pn_model_mesh *src, const double *J,
+                                           const double *w, double *V) {
+    pn_status st;
+    if ((st = ws_reserve(ws, M, src)) != PN_OK) return st;
+    const int nv = src->nn.nv;
     if ((st = pn_variant_solve(M, src, J, ws->U)) != PN_OK) return st;
     memcpy(V, ws->U, 3L * nv * sizeof *V);
-    pn_poisson_anchor(P, src->mesh->V, w, V, ws->cacc);   /* 8 ncomp <= 6 nv doubles */
+    pn_poisson_anchor(&src->op->poisson, src->mesh->V, w, V, ws->cacc);   /* 8 ncomp <= 6 nv */
     return PN_OK;
+}
+
+pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                          const pn_model_source *s, const pn_real *Z, const double *w, double *V,
+                          double *J_out) {
+    pn_status st;
+    if ((st = ws_reserve(ws, M, src)) != PN_OK) return st;
+    double *J = ws->Jfield;   /* the full field of Jacobians */
+    if ((st = pn_model_field_jacobians(M, ws, src, s, Z, J)) != PN_OK) return st;
+    if (J_out) memcpy(J_out, J, 9L * src->nn.nf * sizeof *J_out);
+    return pn_model_vertices_from_jacobians(M, ws, src, J, w, V);
 }

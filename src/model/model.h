@@ -237,5 +237,14 @@ pn_status pn_model_encode_code(pn_model *M, pn_model_ws *ws, const pn_model_sour
 pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                           const pn_model_source *s, const pn_real *Z, const double *w, double *V,
                           double *J_out);
+/* The two halves of pn_model_decode, for callers that edit the Jacobians before the solve
+ * (edit/frame.h):
+ * J (nf x 9, written, the caller's; not ws->Jfield) = the decoder's Jacobians of the field Z. */
+pn_status pn_model_field_jacobians(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                                   const pn_model_source *s, const pn_real *Z, double *J);
+/* V (nv x 3, written) = Poisson(J) + the anchor translation of w (as pn_model_decode). */
+pn_status pn_model_vertices_from_jacobians(pn_model *M, pn_model_ws *ws,
+                                           const pn_model_mesh *src, const double *J,
+                                           const double *w, double *V);
 
 #endif
