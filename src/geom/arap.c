@@ -1,9 +1,9 @@
 /* src/geom/arap.c — as-rigid-as-possible deformation (see arap.h). */
 #include "geom/arap.h"
+#include "linalg/rot3.h"
 #include "geom/cotan.h"
 #include "linalg/chol.h"
 
-#include <lapacke.h>
 #include <math.h>
 #include <string.h>
 
@@ -51,25 +51,10 @@ static pn_status graph_from_laplacian(graph *g, const pn_csr *L) {
     return PN_OK;
 }
 
-/* R (9, row-major) = the rotation closest to S^T's polar factor: S = U s W^T, R = W U^T. */
-static pn_status best_rotation(const double S_in[9], double R[9]) {
-    double S[9], s[3], U[9], Wt[9], superb[2];
-    memcpy(S, S_in, sizeof S);
-    lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'A', 'A', 3, 3, S, 3, s, U, 3, Wt, 3, superb);
-    if (info != 0) return PN_FAIL(PN_ERR_NUMERIC, "arap: 3x3 SVD failed (info %d)", (int)info);
-    for (int pass = 0; pass < 2; pass++) {
-        for (int i = 0; i < 3; i++)
-            for (int j = 0; j < 3; j++) {
-                double a = 0;
-                for (int k = 0; k < 3; k++) a += Wt[3 * k + i] * U[3 * j + k];   /* W U^T */
-                R[3 * i + j] = a;
-            }
-        double det = R[0] * (R[4] * R[8] - R[5] * R[7]) - R[1] * (R[3] * R[8] - R[5] * R[6]) +
-                     R[2] * (R[3] * R[7] - R[4] * R[6]);
-        if (det >= 0) break;
-        for (int k = 0; k < 3; k++) U[3 * k + 2] = -U[3 * k + 2];   /* smallest singular value */
-    }
-    return PN_OK;
+/* R (9, row-major) = the rotation closest to S^T: S = U s W^T, R = W U^T (linalg/rot3.h). */
+static pn_status best_rotation(const double S[9], double R[9]) {
+    const double St[9] = {S[0], S[3], S[6], S[1], S[4], S[7], S[2], S[5], S[8]};
+    return pn_rot3_polar(St, R);
 }
 
 static double energy(const graph *g, const double *X, const double *V, const double *R) {
