@@ -171,7 +171,8 @@ typedef struct pandas_field pandas_field;
 /* A field on S (nf x r floats, all zero: decodes to X in residual mode) with the centroid anchor.
  * The field borrows S.  Every pandas_field_* builder below overwrites the whole field and sets
  * the anchor that keeps the unedited region in place (w_v = 1 - the largest mask value of v's
- * faces, or the centroid of X when nothing is masked). */
+ * faces, or the centroid of X when nothing is masked).  The masked builders (partial, mix,
+ * transfer) also record their masks and codes for the frame of pandas_field_set_frame. */
 pandas_status pandas_field_new(const pandas_source *S, pandas_field **out);
 void pandas_field_free(pandas_field *F);
 
@@ -189,7 +190,16 @@ void pandas_field_mix(pandas_field *F, int n, const float *const *codes,
  * model) applied to F's source, alpha m_t z_B.  Errors: as pandas_code; F is unchanged then. */
 pandas_status pandas_field_transfer(pandas_field *F, pandas_source *B, const pandas_mesh *Y,
                                     double alpha, const double *mask);
-/* The field's codes (nf x r floats, row-major), to read or to build any field by hand. */
+/* How pandas_decode treats the masked parts of the last masked builder (docs/model.md "The parent
+ * frame").  PARENT (default): each connected part of a mask is turned with its surroundings, so
+ * that a part posed from a full pose does not inherit the rotation of the body above it (a raised
+ * arm stays on its shoulder); WORLD: the paper's, every face keeps the Jacobian its code decodes
+ * to.  pandas_field_deform and an unmasked partial record no parts (both frames decode the same). */
+typedef enum pandas_frame { PANDAS_FRAME_PARENT = 0, PANDAS_FRAME_WORLD = 1 } pandas_frame;
+void pandas_field_set_frame(pandas_field *F, pandas_frame frame);
+/* The field's codes (nf x r floats, row-major), to read or to build any field by hand.  A field
+ * edited by hand keeps the masks and codes of its last builder for the parent frame: set
+ * PANDAS_FRAME_WORLD (or rebuild with pandas_field_deform) when they no longer describe it. */
 float *pandas_field_data(pandas_field *F);
 /* Anchor weights w (nv doubles >= 0, copied; NULL = the centroid of X): the decoded mesh is
  * translated (per connected component) to minimise sum_v w_v |V_v - X_v|^2. */

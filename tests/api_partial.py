@@ -21,6 +21,17 @@ for k, alpha in ((1, 0.5), (2, 1.0)):
     V = src.partial(z, alpha=alpha, mask=m)
     assert V.shape == (X.nv, 3) and V.dtype == np.float64
     src.write(V, os.path.join(d, "py_%d.ply" % k), mask=m)
+# the frame of the masked part: the world frame (the paper's) through the helper and through a
+# field set by hand agree bit for bit; the parent frame (default) is the other decode
+W = src.partial(z, alpha=1.0, mask=m, frame=pm.FRAME_WORLD)
+F = pm.Field(src).partial(z, 1.0, m).set_frame(pm.FRAME_WORLD)
+assert np.array_equal(src.decode(F), W), "world frame: helper and field differ"
+assert np.array_equal(src.decode(F.set_frame(pm.FRAME_PARENT)), V), "parent frame is the default"
+try:
+    F.set_frame(7)
+    raise AssertionError("frame 7 accepted")
+except ValueError:
+    pass
 # the mask built in numpy from the file's per-face flags equals the file read with the rules
 flags = np.load(os.path.join(d, "top.npy"))
 hard = src.mesh.mask_faces(np.nonzero(flags)[0])

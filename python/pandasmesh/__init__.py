@@ -25,9 +25,13 @@ import numpy as _np
 from . import _lib
 
 __all__ = ["PandasError", "Mesh", "Model", "Source", "Field", "Stats", "RESIDUAL", "PLAIN",
+           "FRAME_PARENT", "FRAME_WORLD",
            "RULE_ANY", "RULE_ALL", "RULE_MAJORITY", "train", "version", "set_threads"]
 
 RESIDUAL, PLAIN = 0, 1
+# masked parts turned with their surroundings (default), or the paper's per-face Jacobians
+# (include/pandas.h pandas_field_set_frame; docs/model.md "The parent frame")
+FRAME_PARENT, FRAME_WORLD = 0, 1
 RULE_ANY, RULE_ALL, RULE_MAJORITY = 0, 1, 2
 _SPLITS = {"test": 0, "train": 1, "val": 2, "all": 3}
 
@@ -263,6 +267,13 @@ class Field:
         p = _L.pandas_field_data(self._h)
         return _np.ctypeslib.as_array(p, shape=(self._source.nf, self._source.r))
 
+    def set_frame(self, frame=FRAME_PARENT):
+        """FRAME_PARENT (default) or FRAME_WORLD for the masked parts of the last builder."""
+        if frame not in (FRAME_PARENT, FRAME_WORLD):
+            raise ValueError("frame must be FRAME_PARENT or FRAME_WORLD")
+        _L.pandas_field_set_frame(self._h, int(frame))
+        return self
+
     def set_anchor(self, w=None):
         w = None if w is None else _f64(w, (self._source.nv,))
         _L.pandas_field_set_anchor(self._h, _p(w, _c.c_double))
@@ -308,17 +319,19 @@ class Source:
     def deform(self, z, mode=PLAIN):
         return self.decode(self._scratch().deform(z), mode)
 
-    def partial(self, zB, alpha=1.0, mask=None, zA=None, mode=RESIDUAL):
-        return self.decode(self._scratch().partial(zB, alpha, mask, zA), mode)
+    def partial(self, zB, alpha=1.0, mask=None, zA=None, mode=RESIDUAL, frame=FRAME_PARENT):
+        return self.decode(self._scratch().partial(zB, alpha, mask, zA).set_frame(frame), mode)
 
     def interp(self, zB, alpha, zA=None, mode=RESIDUAL):
         return self.partial(zB, alpha, None, zA, mode)
 
-    def mix(self, codes, masks, mode=RESIDUAL):
-        return self.decode(self._scratch().mix(codes, masks), mode)
+    def mix(self, codes, masks, mode=RESIDUAL, frame=FRAME_PARENT):
+        return self.decode(self._scratch().mix(codes, masks).set_frame(frame), mode)
 
-    def transfer(self, other_source, pose, alpha=1.0, mask=None, mode=RESIDUAL):
-        return self.decode(self._scratch().transfer(other_source, pose, alpha, mask), mode)
+    def transfer(self, other_source, pose, alpha=1.0, mask=None, mode=RESIDUAL,
+                 frame=FRAME_PARENT):
+        return self.decode(self._scratch().transfer(other_source, pose, alpha, mask)
+                           .set_frame(frame), mode)
 
     def mask_read(self, path, vertex=False, rule=RULE_MAJORITY, soft=0.0):
         return self.mesh.mask_read(path, vertex, rule, soft)

@@ -71,6 +71,7 @@ _SIGS = {
     "pandas_field_transfer": (_I, [_P, _P, _P, _D, _PD]),
     "pandas_field_data": (_PF, [_P]),
     "pandas_field_set_anchor": (None, [_P, _PD]),
+    "pandas_field_set_frame": (None, [_P, _c.c_int]),
     "pandas_decode": (_I, [_P, _P, _I, _PD]),
     "pandas_source_write": (_I, [_P, _PD, _PD, _S]),
     "pandas_stats_new": (_I, [_I, _I, _PF, _PP]),

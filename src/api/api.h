@@ -45,6 +45,14 @@ struct pandas_field {
     float  *Z;                       /* nf x r */
     double *w;                       /* nv anchor weights */
     int     anchored;                /* 0: centroid anchor (w unused) */
+    int     frame;                   /* pandas_frame */
+    int     n_parts;                 /* regions of the last masked builder (0: none) */
+    int     cap_parts;
+    double *part_mask;               /* n_parts x nf (rows of unmasked regions unused) */
+    float  *part_code;               /* n_parts x r: each region's code */
+    int    *part_has_mask;           /* n_parts: 0 = the region is the whole mesh */
+    double *taken;                   /* nf: the sum of a mix's masks */
+    int     is_mix;
 };
 
 struct pandas_stats {

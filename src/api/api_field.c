@@ -30,6 +30,10 @@ void pandas_field_free(pandas_field *F) {
     if (!F) return;
     pn_free(F->Z);
     pn_free(F->w);
+    pn_free(F->part_mask);
+    pn_free(F->part_code);
+    pn_free(F->part_has_mask);
+    pn_free(F->taken);
     pn_free(F);
 }
 
@@ -41,6 +45,35 @@ void pandas_field_set_anchor(pandas_field *F, const double *w) {
     if (w) memcpy(F->w, w, sizeof *F->w * (size_t)F->nv);
 }
 
+void pandas_field_set_frame(pandas_field *F, pandas_frame frame) {
+    if (F) F->frame = frame == PANDAS_FRAME_WORLD ? PANDAS_FRAME_WORLD : PANDAS_FRAME_PARENT;
+}
+
+/* Room for n regions; 0 (and no regions recorded) when out of memory: the field then decodes in
+ * the world frame, which pandas_decode reports. */
+static int reserve_parts(pandas_field *F, int n) {
+    F->n_parts = 0;
+    if (n <= F->cap_parts) return 1;
+    pn_free(F->part_mask);
+    pn_free(F->part_code);
+    pn_free(F->part_has_mask);
+    F->cap_parts = 0;
+    F->part_mask = pn_malloc_array((size_t)n * (size_t)F->nf, sizeof *F->part_mask);
+    F->part_code = pn_malloc_array((size_t)n * (size_t)F->r, sizeof *F->part_code);
+    F->part_has_mask = pn_malloc_array((size_t)n, sizeof *F->part_has_mask);
+    if (!F->taken) F->taken = pn_malloc_array((size_t)F->nf, sizeof *F->taken);
+    if (!F->part_mask || !F->part_code || !F->part_has_mask || !F->taken) return 0;
+    F->cap_parts = n;
+    return 1;
+}
+
+/* Records region j: mask m (NULL = everywhere) with code z. */
+static void record_part(pandas_field *F, int j, const double *m, const float *z) {
+    F->part_has_mask[j] = m != NULL;
+    if (m) memcpy(F->part_mask + (long)j * F->nf, m, sizeof *m * (size_t)F->nf);
+    memcpy(F->part_code + (long)j * F->r, z, sizeof *z * (size_t)F->r);
+}
+
 /* The anchor of a set of masks: the region none of them covers (edit/edit.h). */
 static void anchor_masks(pandas_field *F, const double *const *masks, int n) {
     F->anchored = pn_edit_anchor_weights(&F->S->X, masks, n, F->w);
@@ -50,14 +83,24 @@ void pandas_field_deform(pandas_field *F, const float *z) {
     if (!F || !z) return;
     pn_edit_field_lerp(F->Z, F->nf, F->r, NULL, z, 1.0, NULL);
     F->anchored = 0;
+    F->n_parts = 0;
 }
 
 void pandas_field_partial(pandas_field *F, const float *zA, const float *zB, double alpha,
                           const double *mask) {
     if (!F || !zB) return;
     pn_edit_field_lerp(F->Z, F->nf, F->r, zA, zB, alpha, mask);
-    if (mask) anchor_masks(F, &mask, 1);
-    else F->anchored = 0;
+    F->n_parts = 0;
+    F->is_mix = 0;
+    if (!mask) {
+        F->anchored = 0;
+        return;
+    }
+    anchor_masks(F, &mask, 1);
+    if (!reserve_parts(F, 1)) return;
+    record_part(F, 0, mask, zB);
+    pn_edit_field_lerp(F->part_code, 1, F->r, zA, zB, alpha, NULL);   /* zA + alpha (zB - zA) */
+    F->n_parts = 1;
 }
 
 void pandas_field_mix(pandas_field *F, int n, const float *const *codes,
@@ -66,6 +109,15 @@ void pandas_field_mix(pandas_field *F, int n, const float *const *codes,
     memset(F->Z, 0, sizeof *F->Z * (size_t)F->nf * (size_t)F->r);
     for (int j = 0; j < n; j++) pn_edit_field_add(F->Z, F->nf, F->r, codes[j], 1.0, masks[j]);
     anchor_masks(F, masks, n);
+    F->is_mix = 1;
+    if (n == 0 || !reserve_parts(F, n)) return;
+    for (int j = 0; j < n; j++) record_part(F, j, masks[j], codes[j]);
+    for (int t = 0; t < F->nf; t++) {
+        double sum = 0;
+        for (int j = 0; j < n; j++) sum += masks[j] ? masks[j][t] : 1.0;
+        F->taken[t] = sum;
+    }
+    F->n_parts = n;
 }
 
 pandas_status pandas_field_transfer(pandas_field *F, pandas_source *B, const pandas_mesh *Y,
@@ -100,7 +152,27 @@ pandas_status pandas_decode(pandas_source *S, const pandas_field *F, pandas_deco
             return api_status(PN_FAIL(PN_ERR_NUMERIC, "pandas_decode: face %ld has a non-finite "
                                       "code value", i / F->r));
     pn_edit_mode m = mode == PANDAS_PLAIN ? PN_EDIT_PLAIN : PN_EDIT_RESIDUAL;
-    return api_status(pn_edit_decode(&S->e, F->Z, F->anchored ? F->w : NULL, m, V));
+    const double *w = F->anchored ? F->w : NULL;
+    if (F->frame == PANDAS_FRAME_WORLD || F->n_parts == 0)
+        return api_status(pn_edit_decode(&S->e, F->Z, w, m, V));
+    enum { ON_STACK = 16 };
+    const double *ms_stack[ON_STACK];
+    const pn_real *zs_stack[ON_STACK];
+    const double **ms = F->n_parts <= ON_STACK ? ms_stack : pn_malloc_array((size_t)F->n_parts, sizeof *ms);
+    const pn_real **zs = F->n_parts <= ON_STACK ? zs_stack : pn_malloc_array((size_t)F->n_parts, sizeof *zs);
+    pn_status st = PN_ERR_NOMEM;
+    if (ms && zs) {
+        for (int j = 0; j < F->n_parts; j++) {
+            ms[j] = F->part_has_mask[j] ? F->part_mask + (long)j * F->nf : NULL;
+            zs[j] = F->part_code + (long)j * F->r;
+        }
+        S->e.frame = PN_EDIT_FRAME_PARENT;
+        st = pn_edit_decode_parts(&S->e, F->Z, F->n_parts, ms, zs, F->is_mix ? F->taken : NULL,
+                                  w, m, V);
+    }
+    if (ms != ms_stack) pn_free(ms);
+    if (zs != zs_stack) pn_free(zs);
+    return api_status(st);
 }
 
 /* ---- statistics --------------------------------------------------------------------------- */

@@ -30,6 +30,12 @@ bool cli_is_help(const char *arg);
 
 /* The mask options of the editing commands (--vertex-mask, --rule, --soft W), one table block:
  * CLI_MASK_OPTIONS(&mo) inside a cli_option table; defaults: face mask, majority, no softening. */
+/* --frame of the masked edits (edit/frame.h): stores a pn_edit_frame.  CLI_FRAME_OPTION(&f). */
+#define CLI_FRAME_OPTION(f)                                                                      \
+    {"--frame", CLI_ENUM, (f), NULL,                                                             \
+     "masked parts: parent = turned with their surroundings (a raised arm\n"                     \
+     "stays on its shoulder; docs/model.md \"The parent frame\"), world =\n"                     \
+     "the paper's per-face Jacobians as decoded", .choices = "parent|world"}
 typedef struct cli_mask_opts { int vertex, rule; double soft; } cli_mask_opts;
 #define CLI_MASK_OPTS_DEFAULT {0, PN_MASK_MAJORITY, 0}
 #define CLI_MASK_OPTIONS(mo)                                                                     \

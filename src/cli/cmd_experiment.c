@@ -62,6 +62,8 @@ int pn_cmd_experiment(int argc, char **argv) {
         {"--residual", CLI_FLAG, &o.residual, NULL, "decode interpolations and partial edits residually\n"
          "(X + D(f,Z) - D(f,0), the editing commands' default) instead of plainly (D(f,Z), the\n"
          "paper's)", .set = 1},
+        {"--parent-frame", CLI_FLAG, &o.parent_frame, NULL, "partial edits in the parent frame (the editing\n"
+         "commands' default, docs/model.md) instead of the paper's world frame", .set = 1},
         {"--no-figures", CLI_FLAG, &no_figures, NULL, "skip figures/", .set = 1},
         {"--cache", CLI_STR, &o.cache_dir, "DIR", "operator cache (\"\" = none)",
          .def = "as `pandas train`"},

@@ -21,7 +21,7 @@ typedef struct interp_args {
     kind k;
     const char *cmd, *model, *source, *target, *from, *out, *mask, *cache, *pose_source;
     const char *reference, *render;
-    int steps, colors, report, quiet, mode;
+    int steps, colors, report, quiet, mode, frame;
     cli_mask_opts mo;
 } interp_args;
 
@@ -109,6 +109,7 @@ static int parse_args(interp_args *a, int argc, char **argv, int *rc) {
         .flags = k == K_PARTIAL ? CLI_REQ : 0};
     cli_option mopts[] = {CLI_MASK_OPTIONS(&a->mo)};
     for (int i = 0; i < 3; i++) o[n++] = mopts[i];
+    if (k != K_DEFORM) o[n++] = (cli_option)CLI_FRAME_OPTION(&a->frame);
     o[n++] = (cli_option){"--plain", CLI_FLAG, &a->mode, NULL,
         k == K_DEFORM ? "decode the field directly: D(f, z) (default for deform)"
                       : "decode the field directly: D(f, z)", .set = PN_EDIT_PLAIN};
@@ -217,6 +218,7 @@ static void run_free(interp_run *r) {
 static pn_status run_prepare(interp_run *r, const interp_args *a) {
     pn_edit_session *S = &r->S;
     TRY(pn_edit_session_open(S, a->model, a->source, a->cache));
+    S->e.frame = (pn_edit_frame)a->frame;
     const int rr = S->e.r, nf = S->X.nf;
     const long n3 = 3L * S->X.nv;
     r->zA = pn_calloc((size_t)rr, sizeof *r->zA);
@@ -261,6 +263,7 @@ static void summary_header(interp_run *r, const interp_args *a) {
         cJSON_AddStringToObject(root, "mask", a->mask);
         cJSON_AddNumberToObject(root, "mask_faces", pn_mask_count(r->region, nf));
         cJSON_AddNumberToObject(root, "soft_width", a->mo.soft);
+        cJSON_AddStringToObject(root, "frame", a->frame == PN_EDIT_FRAME_WORLD ? "world" : "parent");
     }
     cJSON_AddNumberToObject(root, "faces", nf);
     cJSON_AddNumberToObject(root, "vertices", r->S.X.nv);

@@ -14,7 +14,7 @@
 typedef struct mix_args {
     const char *model, *source, *out, *cache, *render;
     const char *poses[MAX_POSES], *masks[MAX_POSES];
-    int n, colors, quiet, mode;
+    int n, colors, quiet, mode, frame;
     cli_mask_opts mo;
     cli_list seq;   /* --pose and --mask in command-line order */
 } mix_args;
@@ -42,6 +42,7 @@ static int parse_args(mix_args *a, int argc, char **argv, int *rc) {
         {"--mask", CLI_LIST, &a->seq, "FILE", "face mask of the last --pose (.npy / text / painted PLY)",
          .flags = 0},
         CLI_MASK_OPTIONS(&a->mo),
+        CLI_FRAME_OPTION(&a->frame),
         {"--plain", CLI_FLAG, &a->mode, NULL, "decode the field directly: D(f, Z)", .set = PN_EDIT_PLAIN},
         {"--residual", CLI_FLAG, &a->mode, NULL, "X + D(f, Z) - D(f, 0) (default)", .set = PN_EDIT_RESIDUAL},
         {"--no-colors", CLI_FLAG, &a->colors, NULL, "plain grey output", .set = 0},
@@ -120,6 +121,7 @@ int pn_cmd_mix(int argc, char **argv) {
     const int to_file = cli_is_mesh_name(A.out), n = A.n;
     pn_edit_session S;
     if (pn_edit_session_open(&S, A.model, A.source, A.cache) != PN_OK) return cli_fail();
+    S.e.frame = (pn_edit_frame)A.frame;
     const int nf = S.X.nf, r = S.e.r;
     rc = 0;
     pn_real *codes = pn_calloc((size_t)n * (size_t)r, sizeof *codes);
@@ -133,6 +135,7 @@ int pn_cmd_mix(int argc, char **argv) {
     cJSON_AddStringToObject(root, "model", A.model);
     cJSON_AddStringToObject(root, "source", A.source);
     cJSON_AddStringToObject(root, "mode", A.mode == PN_EDIT_PLAIN ? "plain" : "residual");
+    cJSON_AddStringToObject(root, "frame", A.frame == PN_EDIT_FRAME_WORLD ? "world" : "parent");
     cJSON_AddNumberToObject(root, "soft_width", A.mo.soft);
     int overlap = read_poses(&S, &A, codes, m, uni, cJSON_AddArrayToObject(root, "poses"));
     if (overlap < 0) { rc = cli_fail(); goto done; }

@@ -11,7 +11,7 @@
 
 typedef struct stats_args {
     const char *model, *source, *out, *cache, *mask, *render;
-    int modes, samples, mode, quiet;
+    int modes, samples, mode, quiet, frame;
     double sigmas;
     cli_mask_opts mo;
     cli_list poses;
@@ -43,6 +43,7 @@ static int parse_args(stats_args *a, int argc, char **argv, int *rc) {
         {"--mask", CLI_STR, &a->mask, "FILE", "restrict the mean and the modes to a face mask (partial\n"
          "statistics)", .flags = 0},
         CLI_MASK_OPTIONS(&a->mo),
+        CLI_FRAME_OPTION(&a->frame),
         {"--plain", CLI_FLAG, &a->mode, NULL, "decode the field directly", .set = PN_EDIT_PLAIN},
         {"--residual", CLI_FLAG, &a->mode, NULL, "X + D(f, Z) - D(f, 0) (default)", .set = PN_EDIT_RESIDUAL},
         {"--cache", CLI_STR, &a->cache, "DIR", "operator cache (\"\" = none)",
@@ -154,6 +155,7 @@ int pn_cmd_stats(int argc, char **argv) {
     rc = 0;
     const int n = A.poses.n;
     if (pn_edit_session_open(&R.S, A.model, A.source, A.cache) != PN_OK) { rc = cli_fail(); goto done; }
+    R.S.e.frame = (pn_edit_frame)A.frame;
     const int nf = R.S.X.nf, r = R.S.e.r;
     R.codes = pn_calloc((size_t)n * (size_t)r, sizeof *R.codes);
     R.z = pn_calloc((size_t)r, sizeof *R.z);

@@ -19,6 +19,12 @@ void pn_edit_free(pn_edit *e) {
     pn_free(e->w);
     pn_free(e->D);
     pn_free(e->acc);
+    pn_free(e->area);
+    pn_free(e->J);
+    pn_free(e->Jfull);
+    pn_free(e->taken);
+    pn_free(e->Zb);
+    pn_free(e->zpart);
     memset(e, 0, sizeof *e);
 }
 
@@ -34,6 +40,18 @@ static pn_status check_ops(const pn_model *M, const pn_mesh *m, const pn_operato
     if (need_poisson && !op->poisson.comp)
         return PN_FAIL(PN_ERR_INVALID, "%s: the operators have no Poisson system", what);
     return PN_OK;
+}
+
+static void face_areas(const pn_mesh *X, double *area) {
+    for (int t = 0; t < X->nf; t++) {
+        const double *a = X->V + 3L * X->F[3L * t], *b = X->V + 3L * X->F[3L * t + 1],
+                     *c = X->V + 3L * X->F[3L * t + 2];
+        double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+        double v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+        double n[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
+                       u[0] * v[1] - u[1] * v[0]};
+        area[t] = 0.5 * sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    }
 }
 
 pn_status pn_edit_init(pn_edit *e, pn_model *M, const pn_mesh *X, const pn_operators *op) {
@@ -55,7 +73,19 @@ pn_status pn_edit_init(pn_edit *e, pn_model *M, const pn_mesh *X, const pn_opera
     e->w = pn_malloc_array((size_t)e->nv, sizeof *e->w);
     e->Z = pn_calloc((size_t)e->nf * (size_t)e->r, sizeof *e->Z);
     e->acc = pn_malloc_array(8 * (size_t)op->poisson.ncomp, sizeof *e->acc);
-    if (!e->V0 || !e->D || !e->w || !e->Z || !e->acc) { s = PN_ERR_NOMEM; goto fail; }
+    e->frame = PN_EDIT_FRAME_PARENT;
+    e->area = pn_malloc_array((size_t)e->nf, sizeof *e->area);
+    e->J = pn_malloc_array((size_t)e->nf * 9, sizeof *e->J);
+    e->Jfull = pn_malloc_array((size_t)e->nf * 9, sizeof *e->Jfull);
+    e->taken = pn_malloc_array((size_t)e->nf, sizeof *e->taken);
+    e->Zb = pn_calloc((size_t)e->nf * (size_t)e->r, sizeof *e->Zb);
+    e->zpart = pn_calloc((size_t)e->r, sizeof *e->zpart);
+    if (!e->V0 || !e->D || !e->w || !e->Z || !e->acc || !e->area || !e->J || !e->Jfull ||
+        !e->taken || !e->Zb || !e->zpart) {
+        s = PN_ERR_NOMEM;
+        goto fail;
+    }
+    face_areas(X, e->area);
     PN_TRY(pn_model_decode(M, &e->ws, &e->mm, &e->src, e->Z, NULL, e->V0, NULL));
     return PN_OK;
 fail:
@@ -82,6 +112,18 @@ pn_status pn_edit_code(pn_edit *e, const pn_mesh *Y, const pn_operators *opY, pn
     return pn_edit_code_with(e, e->M, &e->ws, Y, opY, z);
 }
 
+/* V = X + (e->D - V0), then the anchor of w (a zero difference keeps X bit for bit). */
+static void residual_vertices(pn_edit *e, const double *w, double *V) {
+    const double *X = e->X->V;
+    for (long i = 0; i < 3L * e->nv; i++) {
+        double d = e->D[i] - e->V0[i];
+        V[i] = d == 0 ? X[i] : X[i] + d;
+    }
+    int moved = 0;
+    for (long i = 0; i < 3L * e->nv && !moved; i++) moved = V[i] != X[i];
+    if (moved) pn_poisson_anchor(&e->op->poisson, X, w, V, e->acc);
+}
+
 pn_status pn_edit_decode(pn_edit *e, const pn_real *Z, const double *w, pn_edit_mode mode,
                          double *V) {
     pn_status s;
@@ -93,17 +135,55 @@ pn_status pn_edit_decode(pn_edit *e, const pn_real *Z, const double *w, pn_edit_
     }
     if ((s = pn_model_decode(e->M, &e->ws, &e->mm, &e->src, Z, NULL, e->D, NULL)) != PN_OK)
         return s;
-    const double *X = e->X->V;
-    for (long i = 0; i < 3L * e->nv; i++) {
-        double d = e->D[i] - e->V0[i];
-        V[i] = d == 0 ? X[i] : X[i] + d;
-    }
-    /* a zero difference keeps X bit for bit: skip the anchor then */
-    int moved = 0;
-    for (long i = 0; i < 3L * e->nv && !moved; i++) moved = V[i] != X[i];
-    if (moved) pn_poisson_anchor(&e->op->poisson, X, w, V, e->acc);
+    residual_vertices(e, w, V);
     e->t_decode = pn_now() - t0;
     return PN_OK;
+}
+
+/* e->J: the parts of mask m turned into their parent frame, code z (edit/frame.h). */
+static pn_status parent_frame_of_mask(pn_edit *e, const double *m, const pn_real *z,
+                                      const double *taken) {
+    pn_frame_parts p;
+    pn_status s = pn_frame_parts_build(e->X, m, taken, &p);
+    if (s != PN_OK || p.n == 0) goto done;
+    /* the MLP decoder is per-face: the code on the band faces is enough; the DiffusionNet
+     * decoder mixes faces, so it gets the full deformation */
+    const int everywhere = e->M->cfg.decoder == PN_DECODER_DIFFUSIONNET;
+    const size_t row = (size_t)e->r * sizeof *e->Zb;
+    memset(e->Zb, 0, row * (size_t)e->nf);
+    if (everywhere)
+        for (int t = 0; t < e->nf; t++) memcpy(e->Zb + (long)t * e->r, z, row);
+    else
+        for (int q = 0; q < p.band_at[p.n]; q++) memcpy(e->Zb + (long)p.band[q] * e->r, z, row);
+    if ((s = pn_model_field_jacobians(e->M, &e->ws, &e->mm, &e->src, e->Zb, e->Jfull)) != PN_OK)
+        goto done;
+    s = pn_frame_apply_parent(&p, m, e->Jfull, e->area, e->J);
+done:
+    pn_frame_parts_free(&p);
+    return s;
+}
+
+pn_status pn_edit_decode_parts(pn_edit *e, const pn_real *Z, int n, const double *const *masks,
+                               const pn_real *const *codes, const double *taken, const double *w,
+                               pn_edit_mode mode, double *V) {
+    int any = 0;
+    for (int j = 0; j < n; j++) any |= masks[j] != NULL;
+    if (e->frame == PN_EDIT_FRAME_WORLD || !any) return pn_edit_decode(e, Z, w, mode, V);
+    pn_status s;
+    double t0 = pn_now();
+    if ((s = pn_model_field_jacobians(e->M, &e->ws, &e->mm, &e->src, Z, e->J)) != PN_OK)
+        return s;
+    for (int j = 0; j < n; j++)
+        if (masks[j] && (s = parent_frame_of_mask(e, masks[j], codes[j], taken)) != PN_OK)
+            return s;
+    if (mode == PN_EDIT_PLAIN) {
+        s = pn_model_vertices_from_jacobians(e->M, &e->ws, &e->mm, e->J, w, V);
+    } else {
+        s = pn_model_vertices_from_jacobians(e->M, &e->ws, &e->mm, e->J, NULL, e->D);
+        if (s == PN_OK) residual_vertices(e, w, V);
+    }
+    e->t_decode = pn_now() - t0;
+    return s;
 }
 
 void pn_edit_field_lerp(pn_real *Z, int nf, int r, const pn_real *zA, const pn_real *zB,
@@ -152,7 +232,10 @@ pn_status pn_edit_partial(pn_edit *e, const pn_real *zA, const pn_real *zB, doub
                           const double *m, pn_edit_mode mode, double *V) {
     pn_edit_field_lerp(e->Z, e->nf, e->r, zA, zB, alpha, m);
     int any = m ? pn_edit_anchor_weights(e->X, &m, 1, e->w) : 0;
-    return pn_edit_decode(e, e->Z, any ? e->w : NULL, mode, V);
+    if (!m) return pn_edit_decode(e, e->Z, NULL, mode, V);
+    pn_edit_field_lerp(e->zpart, 1, e->r, zA, zB, alpha, NULL);   /* the part's code */
+    const pn_real *codes[1] = {e->zpart};
+    return pn_edit_decode_parts(e, e->Z, 1, &m, codes, NULL, any ? e->w : NULL, mode, V);
 }
 
 pn_status pn_edit_mix(pn_edit *e, int n, const pn_real *const *codes, const double *const *masks,
@@ -160,5 +243,10 @@ pn_status pn_edit_mix(pn_edit *e, int n, const pn_real *const *codes, const doub
     memset(e->Z, 0, (size_t)e->nf * (size_t)e->r * sizeof *e->Z);
     for (int j = 0; j < n; j++) pn_edit_field_add(e->Z, e->nf, e->r, codes[j], 1.0, masks[j]);
     int any = pn_edit_anchor_weights(e->X, masks, n, e->w);
-    return pn_edit_decode(e, e->Z, any ? e->w : NULL, mode, V);
+    for (int t = 0; t < e->nf; t++) {
+        double sum = 0;
+        for (int j = 0; j < n; j++) sum += masks[j] ? masks[j][t] : 1.0;
+        e->taken[t] = sum;
+    }
+    return pn_edit_decode_parts(e, e->Z, n, masks, codes, e->taken, any ? e->w : NULL, mode, V);
 }

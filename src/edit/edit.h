@@ -27,6 +27,7 @@
 #ifndef PN_EDIT_EDIT_H
 #define PN_EDIT_EDIT_H
 
+#include "edit/frame.h"
 #include "model/model.h"
 
 typedef enum pn_edit_mode { PN_EDIT_RESIDUAL = 0, PN_EDIT_PLAIN = 1 } pn_edit_mode;
@@ -43,6 +44,14 @@ typedef struct pn_edit {
     double             *w;     /* nv anchor weights scratch */
     double             *D;     /* nv x 3 scratch */
     double             *acc;   /* 8 x components scratch (anchor sums) */
+    pn_edit_frame       frame; /* masked parts: PN_EDIT_FRAME_PARENT (default, set by init) or
+                                * _WORLD (the paper's); see edit/frame.h */
+    double             *area;  /* nf face areas of X */
+    double             *J;     /* nf x 9 scratch: the field's Jacobians */
+    double             *Jfull; /* nf x 9 scratch: a part's full-deformation Jacobians */
+    double             *taken; /* nf scratch: the sum of a mix's masks */
+    pn_real            *Zb;    /* nf x r scratch: a part's code on its band */
+    pn_real            *zpart; /* r scratch: a partial edit's code */
     int                 nv, nf, r;
     double              t_encode, t_decode;  /* seconds of the last source encoding / decode */
 } pn_edit;
@@ -68,6 +77,15 @@ pn_status pn_edit_code_with(const pn_edit *e, pn_model *M, pn_model_ws *ws, cons
 pn_status pn_edit_decode(pn_edit *e, const pn_real *Z, const double *w, pn_edit_mode mode,
                          double *V);
 
+/* Decodes Z like pn_edit_decode, with each masked part of the n regions (mask masks[j], nf, NULL
+ * = everywhere, which has no parts; code codes[j], r: what a full deformation by that region
+ * would use) turned into its parent frame (edit/frame.h) when e->frame is PN_EDIT_FRAME_PARENT;
+ * bands avoid the faces where taken (nf, NULL = masks[j]) is non-zero.  With e->frame WORLD, or no
+ * masked part, this is pn_edit_decode exactly. */
+pn_status pn_edit_decode_parts(pn_edit *e, const pn_real *Z, int n, const double *const *masks,
+                               const pn_real *const *codes, const double *taken, const double *w,
+                               pn_edit_mode mode, double *V);
+
 /* ---- feature-field algebra (kernels; shapes as the legend) --------------------------------- */
 
 /* Z_t = zA + alpha m_t (zB - zA) for every face t; zA NULL = 0, m NULL = 1. */
@@ -85,11 +103,12 @@ int pn_edit_anchor_weights(const pn_mesh *X, const double *const *masks, int n_m
 /* Full deformation: Z_t = z, centroid anchor. */
 pn_status pn_edit_deform(pn_edit *e, const pn_real *z, pn_edit_mode mode, double *V);
 /* Interpolation zA -> zB at alpha (zA NULL = from X), restricted by the face mask m (NULL = the
- * whole mesh), anchored on the unmasked region. */
+ * whole mesh), anchored on the unmasked region; the masked parts in e->frame (their code:
+ * zA + alpha (zB - zA)). */
 pn_status pn_edit_partial(pn_edit *e, const pn_real *zA, const pn_real *zB, double alpha,
                           const double *m, pn_edit_mode mode, double *V);
 /* Mix: Z_t = sum_j masks[j]_t codes[j] (a NULL mask = everywhere), anchored on the region no mask
- * covers. */
+ * covers; each mask's parts in e->frame, with bands in the region no mask covers. */
 pn_status pn_edit_mix(pn_edit *e, int n, const pn_real *const *codes, const double *const *masks,
                       pn_edit_mode mode, double *V);
 

@@ -23,6 +23,7 @@ enum { OP_PARTIAL, OP_DEFORM, OP_TRANSFER, OP_MIX, OP_STATS };
 typedef struct edit_req {
     int              op;
     pn_edit_mode     mode;
+    pn_edit_frame    frame;             /* masked parts (edit/frame.h) */
     double           alpha, soft, c;
     int              k;                 /* stats: 0 = mean, 1.. = mode */
     const srv_code  *target, *from;
@@ -171,6 +172,11 @@ static int parse_req(srv_session *ss, const cJSON *o, edit_req *q, pn_serve_resp
     if (mode && !strcmp(mode, "residual")) q->mode = PN_EDIT_RESIDUAL;
     else if (mode && !strcmp(mode, "plain")) q->mode = PN_EDIT_PLAIN;
     else { srv_error(r, 400, "\"mode\" must be \"residual\" or \"plain\""); return 1; }
+    v = cJSON_GetObjectItemCaseSensitive(o, "frame");
+    const char *frame = cJSON_IsString(v) ? v->valuestring : v && !cJSON_IsNull(v) ? NULL : "parent";
+    if (frame && !strcmp(frame, "parent")) q->frame = PN_EDIT_FRAME_PARENT;
+    else if (frame && !strcmp(frame, "world")) q->frame = PN_EDIT_FRAME_WORLD;
+    else { srv_error(r, 400, "\"frame\" must be \"parent\" or \"world\""); return 1; }
     if (get_num(o, "soft", 0, 1e6, 0, &q->soft, r)) return 1;
     if (q->op == OP_MIX) {
         const cJSON *layers = cJSON_GetObjectItemCaseSensitive(o, "layers"), *e;
@@ -232,6 +238,7 @@ static int parse_req(srv_session *ss, const cJSON *o, edit_req *q, pn_serve_resp
 static int decode(srv_session *ss, const edit_req *q, double *V, pn_serve_response *r) {
     pn_edit *e = &ss->S.e;
     pn_status st = PN_OK;
+    e->frame = q->frame;
     switch (q->op) {
     case OP_DEFORM:
         st = pn_edit_partial(e, NULL, q->target->z, q->alpha, NULL, q->mode, V);
@@ -363,6 +370,7 @@ static void command_line(pn_server *s, srv_session *ss, const edit_req *q, pn_se
         sb_opt(&b, "--soft", num);
     }
     sb_arg(&b, q->mode == PN_EDIT_PLAIN ? "--plain" : "--residual");
+    if (q->frame == PN_EDIT_FRAME_WORLD && q->op != OP_DEFORM) sb_opt(&b, "--frame", "world");
     if (q->op == OP_PARTIAL || q->op == OP_TRANSFER || q->op == OP_DEFORM) {
         int steps, index;
         if (alpha_steps(q->alpha, &steps, &index)) {

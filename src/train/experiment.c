@@ -414,6 +414,7 @@ static pn_status eval_partials(int kind, const char *model, const pn_experiment_
             z = pn_malloc_array((size_t)ses.e.r, sizeof *z);
             if (!z) { s = PN_ERR_NOMEM; goto fail; }
             PN_TRY(pn_edit_session_code(&ses, p->full, z));
+            ses.e.frame = o->parent_frame ? PN_EDIT_FRAME_PARENT : PN_EDIT_FRAME_WORLD;
             PN_TRY(pn_edit_partial(&ses.e, NULL, z, 1.0, m,
                                    o->residual ? PN_EDIT_RESIDUAL : PN_EDIT_PLAIN, V));
         } else if (kind == METH_ARAP) {
@@ -739,11 +740,12 @@ static pn_status write_report_md(const pn_experiment_options *o, const items *it
         fprintf(f, "\n");
     }
     fprintf(f, "\n## Partial deformation against ground truth\n\n");
-    fprintf(f, "partial(X → full pose, part mask) (%s decoding, anchored on the unmasked region) "
+    fprintf(f, "partial(X → full pose, part mask) (%s decoding, %s frame, anchored on the unmasked region) "
                "against the pose with only that part's joints rotated; MSE inside / outside the mask (vertices of masked faces / the others, not "
                "centred); distortion on the masked faces against the true pose: mean |edge-length "
                "ratio − 1|, mean |area ratio − 1|, mean normal-angle change (degrees).\n\n",
-            o->residual ? "residual" : "plain");
+            o->residual ? "residual" : "plain",
+            o->parent_frame ? "parent (docs/model.md)" : "world (the paper's)");
     fprintf(f, "| method | MSE inside | × identity | MSE outside | edge ratio err | area ratio err | normal angle (°) |\n");
     fprintf(f, "|---|---|---|---|---|---|---|\n");
     for (int i = 0; i < nm; i++) {
@@ -802,6 +804,7 @@ static pn_status write_report_json(const pn_experiment_options *o, const items *
     cJSON_AddNumberToObject(root, "batch", o->batch);
     cJSON_AddStringToObject(root, "model_size", o->small ? "small" : "paper");
     cJSON_AddStringToObject(root, "decoding", o->residual ? "residual" : "plain");
+    cJSON_AddStringToObject(root, "partial_frame", o->parent_frame ? "parent" : "world");
     cJSON_AddNumberToObject(root, "nproc", nproc);
     cJSON_AddStringToObject(root, "cpu", cpu);
     cJSON_AddStringToObject(root, "commit", o->commit ? o->commit : "unknown");

@@ -53,6 +53,8 @@ typedef struct pn_experiment_options {
     int         figures;     /* 1: write figures/ */
     int         residual;    /* interpolation / partial decoding: 0 plain D(f, Z) (the paper's;
                               * default), 1 residual X + D(f, Z) - D(f, 0) (the editing default) */
+    int         parent_frame; /* partial edits: 0 the paper's world frame (default), 1 the parent
+                               * frame of edit/frame.h (the editing commands' default) */
 } pn_experiment_options;
 
 void pn_experiment_options_default(pn_experiment_options *o);
