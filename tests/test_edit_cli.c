@@ -126,6 +126,27 @@ PN_TEST(edit, cli_commands) {
     rc = run(t, a, out, sizeof out);
     CHECK(t, rc == 0 && strstr(out, "locality: mean displacement inside") &&
           strstr(out, "against the reference"), "partial --report (rc %d):\n%s", rc, out);
+    /* --frame: the summary names it; world and parent write different meshes; a bad value is
+     * a usage error */
+    snprintf(a, sizeof a, "cd '%s' && %s partial %s --target y.ply --mask top.npy --frame world "
+             "--out pw --quiet && %s partial %s --target y.ply --mask top.npy --out pp --quiet",
+             dir, getenv("PN_PANDAS"), C, getenv("PN_PANDAS"), C);
+    rc = run(t, a, out, sizeof out);
+    snprintf(f1, sizeof f1, "%s/pw/summary.json", dir);
+    js = NULL;
+    if (CHECK(t, rc == 0, "partial --frame world (rc %d):\n%s", rc, out)) {
+        CHECK_OK(t, pn_read_file(f1, 1 << 20, &js, &jn));
+        CHECK(t, js && strstr((char *)js, "\"frame\":\t\"world\""), "summary frame:\n%s", js);
+        pn_free(js);
+        char w0[1200], p0[1200];
+        snprintf(w0, sizeof w0, "%s/pw/partial_000.ply", dir);
+        snprintf(p0, sizeof p0, "%s/pp/partial_000.ply", dir);
+        CHECK(t, max_diff_files(t, w0, p0) > 0, "the two frames wrote the same mesh");
+    }
+    snprintf(a, sizeof a, "cd '%s' && %s partial %s --target y.ply --mask top.npy --frame local "
+             "--out e", dir, getenv("PN_PANDAS"), C);
+    rc = run(t, a, out, sizeof out);
+    CHECK(t, rc == 2 && strstr(out, "--frame"), "bad --frame (rc %d):\n%s", rc, out);
     /* mix, transfer, stats */
     snprintf(a, sizeof a, "cd '%s' && %s mix %s --pose y.ply --mask top.npy --pose x.ply --out mx",
              dir, getenv("PN_PANDAS"), C);

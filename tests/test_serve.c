@@ -259,6 +259,35 @@ PN_TEST(serve, http_api) {
     CHECK(t, d < 1e-5, "served decode differs from pn_edit_partial by %g", d);
     CHECK(t, moved > 1e-3, "the edit moves nothing (max %g): the test would be vacuous", moved);
     reply_free(&r);
+    {   /* "frame": "world" decodes as the library's world frame; the command line says so */
+        char wbody[65536];
+        snprintf(wbody, sizeof wbody, "%.*s,\"frame\":\"world\"}", (int)strlen(body) - 1, body);
+        double *Vw = pn_malloc_array((size_t)X.nv * 3, sizeof *Vw);
+        S.e.frame = PN_EDIT_FRAME_WORLD;
+        CHECK_OK(t, pn_edit_partial(&S.e, NULL, z, 0.75, m, PN_EDIT_RESIDUAL, Vw));
+        S.e.frame = PN_EDIT_FRAME_PARENT;
+        post_json(port, path, wbody, &r);
+        double dw = r.len == (size_t)X.nv * 12 ? 0 : INFINITY, apart = 0;
+        for (int i = 0; r.len == (size_t)X.nv * 12 && i < 3 * X.nv; i++) {
+            float f;
+            memcpy(&f, r.body + 4 * i, 4);
+            dw = fmax(dw, fabs(f - Vw[i]));
+            apart = fmax(apart, fabs(Vw[i] - V[i]));
+        }
+        CHECK(t, r.status == 200 && dw < 1e-5, "world frame: status %d, differs by %g", r.status, dw);
+        CHECK(t, apart > 1e-6, "world and parent frames agree (%g): the check would be vacuous", apart);
+        reply_free(&r);
+        char cpath[1200];
+        snprintf(cpath, sizeof cpath, "%s/command", base);
+        post_json(port, cpath, wbody, &r);
+        CHECK(t, r.status == 200 && strstr((char *)r.body, "--frame world"), "command: %s", r.body);
+        reply_free(&r);
+        snprintf(wbody, sizeof wbody, "%.*s,\"frame\":\"local\"}", (int)strlen(body) - 1, body);
+        post_json(port, path, wbody, &r);
+        expect_error(t, "unknown frame", &r, 400, "frame");
+        pn_free(Vw);
+    }
+    reply_free(&r);
     /* mix of one layer, the mean of one pose and the transfer from the same identity all equal
      * that partial edit at alpha 1 (same field, same anchor) */
     {
