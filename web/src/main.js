@@ -164,19 +164,20 @@ function maskSpec(painted) {
 
 function editSpec() {
   const op = $('op').value, mode = $('mode').value, soft = parseFloat($('soft').value) || 0;
+  const frame = $('frame').value;
   const alpha = parseFloat($('alpha').value), mask = maskSpec(st.painted);
   if (op === 'mix') {
     if (!st.layers.length) return null;
-    return { op, mode, soft, layers: st.layers.map((l) => ({ target: l.code, mask: l.mask })) };
+    return { op, mode, frame, soft, layers: st.layers.map((l) => ({ target: l.code, mask: l.mask })) };
   }
   if (op === 'stats') {
     const codes = st.codes.filter((c) => !c.transfer).map((c) => c.code);
     if (!codes.length) return null;
-    return { op, mode, soft, codes, k: parseInt($('k').value, 10), c: parseFloat($('c').value), mask };
+    return { op, mode, frame, soft, codes, k: parseInt($('k').value, 10), c: parseFloat($('c').value), mask };
   }
   const target = $('target').value;
   if (!target) return null;
-  const spec = { op, mode, soft, target, alpha, mask };
+  const spec = { op, mode, frame, soft, target, alpha, mask };
   if (op === 'partial' && $('from').value) spec.from = $('from').value;
   return spec;
 }
@@ -446,6 +447,7 @@ $('encodeAll').onclick = guard(encodeAll);
 for (const id of ['alpha', 'k', 'c', 'soft']) $(id).addEventListener('input', () => { showSliders(); changed(); });
 $('radius').addEventListener('input', showSliders);
 $('mode').onchange = changed;
+$('frame').onchange = changed;
 $('target').onchange = changed;
 $('from').onchange = changed;
 $('op').onchange = () => {

@@ -178,7 +178,15 @@ try {
   const cmd = await page.evaluate(() => __pandas.commandLine());
   check(/pandas partial .*--mask mask\.npy.*--steps 6/.test(cmd) && cmd.includes('partial_003.ply'),
     'the command line reproduces the edit (partial, mask.npy, alpha 3/5)');
-
+  check(!cmd.includes('--frame'), 'the default parent frame needs no --frame on the command line');
+  // the frame selector: world reaches the server, and the command line says --frame world
+  await page.select('#frame', 'world');
+  await page.waitForFunction(() => __pandas.idle(), { timeout: 30000 });
+  const cmdw = await page.evaluate(() => __pandas.commandLine());
+  const errw = await page.evaluate(() => document.getElementById('status').className === 'err');
+  check(cmdw.includes('--frame world') && !errw, 'frame: world reaches the server (--frame world)');
+  await page.select('#frame', 'parent');
+  await page.waitForFunction(() => __pandas.idle(), { timeout: 30000 });
 
   // the other tools, briefly: fill a part, mix layers, statistics over the identity's poses
   const statusErr = () => page.evaluate(() => document.getElementById('status').className === 'err' ? document.getElementById('status').textContent : null);
