@@ -5,7 +5,6 @@
 #include "linalg/rot3.h"
 
 #include <math.h>
-#include <stdlib.h>
 #include <string.h>
 
 void pn_frame_parts_free(pn_frame_parts *p) {
@@ -112,23 +111,51 @@ done:
     return s;
 }
 
-typedef struct scored { double score; int i; } scored;
-
-static int by_score_desc(const void *a, const void *b) {
-    const scored *x = a, *y = b;
-    if (x->score != y->score) return x->score > y->score ? -1 : 1;
-    return (x->i > y->i) - (x->i < y->i);
-}
-
-/* R = polar(sum over the kept faces of area_t J_t) (kept NULL = every band face). */
+/* R = polar(sum over the faces band[idx[q]], q < n, of area_t J_t) (idx NULL = band[0..n)). */
 static pn_status weighted_rotation(const double *J, const double *area, const int *band,
-                                   const scored *kept, int n, double R[9]) {
+                                   const int *idx, int n, double R[9]) {
     double A[9] = {0};
     for (int q = 0; q < n; q++) {
-        int t = band[kept ? kept[q].i : q];
+        int t = band[idx ? idx[q] : q];
         for (int k = 0; k < 9; k++) A[k] += area[t] * J[9L * t + k];
     }
     return pn_rot3_polar(A, R);
+}
+
+/* The k-th largest of v[0..n) (1 <= k <= n; v is reordered): Hoare's selection. */
+static double kth_largest(double *v, int n, int k) {
+    int lo = 0, hi = n - 1, want = k - 1;
+    while (lo < hi) {
+        double pivot = v[lo + (hi - lo) / 2];
+        int i = lo, j = hi;
+        while (i <= j) {
+            while (v[i] > pivot) i++;
+            while (v[j] < pivot) j--;
+            if (i <= j) {
+                double x = v[i];
+                v[i] = v[j];
+                v[j] = x;
+                i++;
+                j--;
+            }
+        }
+        if (want <= j) hi = j;
+        else if (want >= i) lo = i;
+        else break;
+    }
+    return v[want];
+}
+
+/* idx (written, k entries, ascending) = the k band faces of highest score; ties at the threshold
+ * go to the lower index.  tmp: n doubles of scratch. */
+static void top_k(const double *score, int n, int k, double *tmp, int *idx) {
+    memcpy(tmp, score, (size_t)n * sizeof *tmp);
+    const double thr = kth_largest(tmp, n, k);
+    int above = 0, m = 0;
+    for (int q = 0; q < n; q++) above += score[q] > thr;
+    int ties = k - above;
+    for (int q = 0; q < n; q++)
+        if (score[q] > thr || (score[q] == thr && ties-- > 0)) idx[m++] = q;
 }
 
 pn_status pn_frame_band_rotation(const double *J, const double *area, const int *band, int n,
@@ -137,9 +164,10 @@ pn_status pn_frame_band_rotation(const double *J, const double *area, const int 
     memcpy(R, eye, sizeof eye);
     if (n <= 0) return PN_OK;
     pn_status s;
-    double *P = pn_malloc_array((size_t)n * 9, sizeof *P);
-    scored *sc = pn_malloc_array((size_t)n, sizeof *sc);
-    if (!P || !sc) { s = PN_ERR_NOMEM; goto done; }
+    double *P = pn_malloc_array((size_t)n * 11, sizeof *P);   /* n x 9 rotations, scores, scratch */
+    int *idx = pn_malloc_array((size_t)n, sizeof *idx);
+    if (!P || !idx) { s = PN_ERR_NOMEM; goto done; }
+    double *score = P + 9L * n, *tmp = score + n;
     for (int q = 0; q < n; q++)
         if ((s = pn_rot3_polar(J + 9L * band[q], P + 9L * q)) != PN_OK) goto done;
     if ((s = weighted_rotation(J, area, band, NULL, n, R)) != PN_OK) goto done;
@@ -149,15 +177,14 @@ pn_status pn_frame_band_rotation(const double *J, const double *area, const int 
         for (int q = 0; q < n; q++) {
             double c = 0;
             for (int k = 0; k < 9; k++) c += R[k] * P[9L * q + k];   /* tr(R^T P_q) */
-            sc[q].score = c;
-            sc[q].i = q;
+            score[q] = c;
         }
-        qsort(sc, (size_t)n, sizeof *sc, by_score_desc);
-        if ((s = weighted_rotation(J, area, band, sc, keep, R)) != PN_OK) goto done;
+        top_k(score, n, keep, tmp, idx);
+        if ((s = weighted_rotation(J, area, band, idx, keep, R)) != PN_OK) goto done;
     }
 done:
     pn_free(P);
-    pn_free(sc);
+    pn_free(idx);
     return s;
 }
 
