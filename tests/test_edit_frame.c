@@ -109,13 +109,14 @@ PN_TEST(linalg, rot3_polar_and_power) {
     }
 }
 
-/* A 20 x 12 grid; mask: two blocks of columns (2 parts) plus a third block as another mask's
- * region (taken). */
+/* A 20 x 12 grid; mask: two blocks of columns (2 parts) with a soft mask's tail of 1e-4 on every
+ * other face (below PN_FRAME_MASK_MIN: not a part, usable as band), plus a third block as another
+ * mask's region (taken). */
 static void grid_masks(const pn_mesh *X, double *m, double *taken) {
     for (int t = 0; t < X->nf; t++) {
         double cx = 0;
         for (int k = 0; k < 3; k++) cx += X->V[3 * X->F[3 * t + k]] / 3;
-        m[t] = (cx < 3) || (cx > 16) ? 1.0 : 0.0;
+        m[t] = (cx < 3) || (cx > 16) ? 1.0 : 1e-4;
         taken[t] = m[t] + ((cx > 9 && cx < 11) ? 1.0 : 0.0);
     }
 }
@@ -130,7 +131,8 @@ PN_TEST(edit, frame_parts_and_bands) {
     CHECK_OK(t, pn_frame_parts_build(&X, m, taken, &q));
     CHECK(t, p.n == 2, "two parts, got %d", p.n);
     for (int f = 0; f < X.nf; f++)
-        CHECK(t, (p.part[f] >= 0) == (m[f] > 0), "face %d: part %d, mask %g", f, p.part[f], m[f]);
+        CHECK(t, (p.part[f] >= 0) == (m[f] > PN_FRAME_MASK_MIN), "face %d: part %d, mask %g", f,
+              p.part[f], m[f]);
     for (int c = 0; c < p.n; c++) {
         int n = p.band_at[c + 1] - p.band_at[c];
         CHECK(t, n > 0, "part %d has a band", c);
@@ -138,14 +140,15 @@ PN_TEST(edit, frame_parts_and_bands) {
             int f = p.band[k];
             double cx = 0;
             for (int j = 0; j < 3; j++) cx += X.V[3 * X.F[3 * f + j]] / 3;
-            CHECK(t, m[f] == 0, "band face %d is unmasked", f);
+            CHECK(t, m[f] <= PN_FRAME_MASK_MIN, "band face %d is unmasked", f);
             /* rings 2..8 of a 1-unit grid: between 1 and 9 columns from the part */
             double d = c == 0 ? cx - 3 : 16 - cx;
             CHECK(t, d > 0.3 && d < 9, "part %d band face %d at distance %.2f", c, f, d);
         }
     }
     for (int k = 0; k < q.band_at[q.n]; k++)
-        CHECK(t, taken[q.band[k]] == 0, "band face %d avoids the other mask", q.band[k]);
+        CHECK(t, taken[q.band[k]] <= PN_FRAME_MASK_MIN, "band face %d avoids the other mask",
+              q.band[k]);
     CHECK(t, q.band_at[q.n] < p.band_at[p.n], "the taken block removes band faces (%d vs %d)",
           q.band_at[q.n], p.band_at[p.n]);
     pn_frame_parts_free(&p);
@@ -178,22 +181,24 @@ PN_TEST(edit, parent_frame_removes_the_parent_rotation) {
     for (int f = 0; f < nf; f++) {
         double cy = 0;
         for (int k = 0; k < 3; k++) cy += X.V[3 * X.F[3 * f + k] + 1] / 3;
-        const double *full = m[f] > 0 ? RpRs : cy < 4 ? Rn : Rp;
+        const int in = m[f] > PN_FRAME_MASK_MIN;
+        const double *full = in ? RpRs : cy < 4 ? Rn : Rp;
         memcpy(Jf + 9L * f, full, 9 * sizeof *Jf);
-        memcpy(J + 9L * f, m[f] > 0 ? RpRs : I, 9 * sizeof *J);
+        memcpy(J + 9L * f, in ? RpRs : I, 9 * sizeof *J);
     }
     CHECK_OK(t, pn_frame_apply_parent(&p, m, Jf, area, J));
     double worst_part = 0, worst_rest = 0;
     for (int f = 0; f < nf; f++) {
-        if (m[f] > 0) worst_part = fmax(worst_part, max_abs_diff(J + 9L * f, Rs, 9));
+        if (m[f] > PN_FRAME_MASK_MIN) worst_part = fmax(worst_part, max_abs_diff(J + 9L * f, Rs, 9));
         else worst_rest = fmax(worst_rest, max_abs_diff(J + 9L * f, I, 9));
     }
     CHECK(t, worst_part < 1e-12, "masked faces get the part's own rotation (%.2e)", worst_part);
     CHECK(t, worst_rest == 0, "unmasked faces are untouched (%.2e)", worst_rest);
     /* a soft value turns by that fraction of the angle: m = 0.5 gives (Rp^T)^0.5 Rp Rs */
     for (int f = 0; f < nf; f++) {
-        if (m[f] > 0) m[f] = 0.5;
-        memcpy(J + 9L * f, m[f] > 0 ? RpRs : I, 9 * sizeof *J);
+        const int in = m[f] > PN_FRAME_MASK_MIN;
+        if (in) m[f] = 0.5;
+        memcpy(J + 9L * f, in ? RpRs : I, 9 * sizeof *J);
     }
     double Rpt[9], half[9], want[9];
     for (int i = 0; i < 3; i++)
@@ -203,7 +208,7 @@ PN_TEST(edit, parent_frame_removes_the_parent_rotation) {
     CHECK_OK(t, pn_frame_apply_parent(&p, m, Jf, area, J));
     worst_part = 0;
     for (int f = 0; f < nf; f++)
-        if (m[f] > 0) worst_part = fmax(worst_part, max_abs_diff(J + 9L * f, want, 9));
+        if (m[f] > PN_FRAME_MASK_MIN) worst_part = fmax(worst_part, max_abs_diff(J + 9L * f, want, 9));
     CHECK(t, worst_part < 1e-12, "half mask: half the parent rotation removed (%.2e)", worst_part);
     /* a non-finite band Jacobian: an error, J unchanged */
     memcpy(half, J, 9 * sizeof *J);

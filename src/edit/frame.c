@@ -23,12 +23,12 @@ static int root_of(int *up, int v) {
     return v;
 }
 
-/* p->part and p->n: faces with m_t > 0, joined when they share a vertex (union-find on vertices),
+/* p->part and p->n: faces with m_t > PN_FRAME_MASK_MIN, joined when they share a vertex (union-find on vertices),
  * parts numbered in the order of their first face.  lab: nv scratch. */
 static void label_parts(const pn_mesh *X, const double *m, pn_frame_parts *p, int *up, int *lab) {
     for (int v = 0; v < X->nv; v++) up[v] = v, lab[v] = -1;
     for (int t = 0; t < X->nf; t++) {
-        if (!(m[t] > 0)) continue;
+        if (!(m[t] > PN_FRAME_MASK_MIN)) continue;
         const int32_t *f = X->F + 3L * t;
         int r0 = root_of(up, f[0]);
         for (int c = 1; c < 3; c++) {
@@ -39,7 +39,7 @@ static void label_parts(const pn_mesh *X, const double *m, pn_frame_parts *p, in
     p->n = 0;
     for (int t = 0; t < X->nf; t++) {
         p->part[t] = -1;
-        if (!(m[t] > 0)) continue;
+        if (!(m[t] > PN_FRAME_MASK_MIN)) continue;
         int r = root_of(up, X->F[3L * t]);
         if (lab[r] < 0) lab[r] = p->n++;
         p->part[t] = lab[r];
@@ -60,7 +60,7 @@ static void rings_of_part(const pn_mesh *X, const pn_frame_parts *p, int c, cons
         int added = 0;
         for (int t = 0; t < X->nf; t++) {
             const double tk = taken ? taken[t] : m[t];
-            if (ring[t] || tk != 0) continue;
+            if (ring[t] || tk > PN_FRAME_MASK_MIN) continue;
             const int32_t *f = X->F + 3L * t;
             if (near[f[0]] || near[f[1]] || near[f[2]]) ring[t] = k, added++;
         }

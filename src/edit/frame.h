@@ -13,8 +13,8 @@
  * what stays outside the mask is unchanged.  When R_A,c and R_F,c come out identical (the same band
  * Jacobians, e.g. alpha = 0), part c is left exactly as it is.
  *
- * Band of a part: the faces with mask value 0 at face rings PN_FRAME_BAND_NEAR..PN_FRAME_BAND_FAR
- * around the part (ring 1 = unmasked faces sharing a vertex with the part; ring k those sharing a
+ * Band of a part: the faces with mask value <= PN_FRAME_MASK_MIN at face rings
+ * PN_FRAME_BAND_NEAR..PN_FRAME_BAND_FAR around the part (ring 1 = unmasked faces sharing a vertex with the part; ring k those sharing a
  * vertex with ring k-1).  Ring 1 is skipped because skinning blends it with the part itself.
  * Band rotation: the rotation of the polar decomposition of sum_t area_t J_t over the band, then
  * PN_FRAME_BAND_ITERS times again over the fraction PN_FRAME_BAND_KEEP of band faces whose own
@@ -34,6 +34,8 @@
 #define PN_FRAME_BAND_FAR   8
 #define PN_FRAME_BAND_KEEP  0.3
 #define PN_FRAME_BAND_ITERS 4
+#define PN_FRAME_MASK_MIN   0.01   /* mask values up to this are "unmasked" here: a soft mask's
+                                    * heat-diffused tail (> 0 on the whole mesh) leaves a band */
 
 typedef enum pn_edit_frame {
     PN_EDIT_FRAME_PARENT = 0,   /* default: masked parts follow their surroundings */
@@ -44,14 +46,15 @@ typedef enum pn_edit_frame {
 typedef struct pn_frame_parts {
     int  n;          /* parts */
     int  nf;         /* faces of the mesh */
-    int *part;       /* nf: the part of face t, -1 where m_t == 0 */
+    int *part;       /* nf: the part of face t, -1 where m_t <= PN_FRAME_MASK_MIN */
     int *band_at;    /* n + 1: part c's band is band[band_at[c] .. band_at[c + 1]) */
     int *band;       /* face indices, ascending within a part */
 } pn_frame_parts;
 
-/* The parts of mask m on X (faces with m_t > 0, connected through shared vertices) and their
- * bands, which use only faces with taken_t == 0 (taken NULL = m; a mix passes the sum of its
- * masks, so that a band never lies in another mask).  Errors: PN_ERR_NOMEM. */
+/* The parts of mask m on X (faces with m_t > PN_FRAME_MASK_MIN, connected through shared
+ * vertices) and their bands, which use only faces with taken_t <= PN_FRAME_MASK_MIN (taken NULL =
+ * m; a mix passes the sum of its masks, so that a band never lies in another mask).  Errors:
+ * PN_ERR_NOMEM. */
 pn_status pn_frame_parts_build(const pn_mesh *X, const double *m, const double *taken,
                                pn_frame_parts *p);
 void pn_frame_parts_free(pn_frame_parts *p);
