@@ -8,6 +8,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 static const char description[] =
     "Trains the PaNDaS model on the (template, target) pairs of DIR's training subjects: every\n"
@@ -77,6 +78,10 @@ static int run_training(pn_train_options *o, int threads) {
             fprintf(stderr, "pandas: rank %d of %d: %s\n", rank, ranks,
                     pn_last_error()[0] ? pn_last_error() : "failed");
             fflush(stderr);
+            /* a failure rank 0 shares (e.g. its --resume state, broadcast) has its reason on
+             * rank 0: the others wait a moment so that their abort does not kill rank 0 before
+             * it has printed it */
+            if (rank > 0) nanosleep(&(struct timespec){2, 0}, NULL);
             pn_dist_abort(1);
         }
         int rc = cli_fail();
