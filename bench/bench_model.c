@@ -11,6 +11,7 @@
 
 #include <cblas.h>
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -126,6 +127,7 @@ static pn_status operators_for(pn_operators *op, const pn_mesh *m, const pn_oper
 
 static int profile_reps;   /* > 0: batch-1 steps only, this many (solo_profile_step_*) */
 static int profile_decode; /* > 0: no training steps, this many decodes (solo_profile_decode_*) */
+static int infer_only;     /* 1: no training steps, the two inference rows only (solo_infer_*) */
 
 static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const char *const *poses,
                     const char *key, int subdiv) {
@@ -153,7 +155,7 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
         return;
     }
     oo.poisson = 0;
-    const int npose = subdiv || profile_reps || profile_decode ? 1 : 8;
+    const int npose = subdiv || profile_reps || profile_decode || infer_only ? 1 : 8;
     for (int i = 0; i < npose; i++) {
         const char *p = pn_bench_shared_data(poses[i]);
         if (!p || read_mesh(&b.Y[i], p, subdiv) != PN_OK ||
@@ -176,7 +178,7 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
     double enc = pn_diffnet_flops(&b.M.enc, nv, nf, K, nnzX, 0) + pn_diffnet_flops(&b.M.enc, nv, nf, K, nnzX, 1);
     double encd = pn_diffnet_flops(&b.M.enc_def, nv, nf, K, nnzY, 0) + pn_diffnet_flops(&b.M.enc_def, nv, nf, K, nnzY, 1);
     char k[96];
-    for (int B = 1; B <= npose && !profile_decode; B *= 8) {
+    for (int B = 1; B <= npose && !profile_decode && !infer_only; B *= 8) {
         b.B = B;
         double ms = pn_bench_median_ms(step, &b, profile_reps ? profile_reps : B == 1 ? 7 : 5);
         if (b.s != PN_OK) { pn_bench_fail(c, "step"); break; }
@@ -197,14 +199,23 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
         bm_free(&b);
         return;
     }
-    double ms = pn_bench_median_ms(infer, &b, 11);
+    double ms = pn_bench_median_ms(infer, &b, infer_only ? 101 : 11);
     if (b.s != PN_OK) pn_bench_fail(c, "inference");
     snprintf(k, sizeof k, "model/infer_cached_source/%s", key);
     pn_bench_report(c, k, ms, (pn_diffnet_flops(&b.M.enc_def, nv, nf, K, nnzY, 0) + dec) * 1e-9,
                     pn_bench_peak_rss_mib());
-    ms = pn_bench_median_ms(decode_only, &b, 21);
+    ms = pn_bench_median_ms(decode_only, &b, infer_only ? 201 : 21);
     snprintf(k, sizeof k, "model/decode/%s", key);
     pn_bench_report(c, k, ms, dec * 1e-9, 0);
+    if (infer_only) {   /* what the decode returned, to compare builds and thread counts */
+        double sum = 0, mx = 0;
+        for (long i = 0; i < 3L * nv; i++) {
+            sum += b.V[i] * (double)(1 + i % 7);
+            mx = fabs(b.V[i]) > mx ? fabs(b.V[i]) : mx;
+        }
+        printf("    decoded vertices: weighted sum %.12e, max |V| %.9e; code z[0..2] %.9e %.9e %.9e\n",
+               sum, mx, b.z[0], b.z[1], b.z[2]);
+    }
     bm_free(&b);
 }
 
@@ -225,6 +236,22 @@ PN_BENCH(model_body) {
 PN_BENCH(solo_model_body8k) {   /* mh_body subdivided once: 7994 vertices, batch 1 + peak RSS */
     static const char *poses[1] = {"mh_body/poses/b01_benchmark.ply"};
     run_set(b, "body8k", "mh_body/templates/b01_rest.ply", poses, "body7994", 1);
+}
+
+/* The two inference rows of model_hand / model_body alone (no training steps, one pose): for
+ * timing and profiling the latency work (perf record build/pn_bench solo_infer_hand). */
+PN_BENCH(solo_infer_hand) {
+    static const char *poses[1] = {"mh_hand/poses/h01_fist.ply"};
+    infer_only = 1;
+    run_set(b, "hand", "mh_hand/templates/h01_rest.ply", poses, "hand800", 0);
+    infer_only = 0;
+}
+
+PN_BENCH(solo_infer_body) {
+    static const char *poses[1] = {"mh_body/poses/b01_tpose.ply"};
+    infer_only = 1;
+    run_set(b, "body", "mh_body/templates/b01_rest.ply", poses, "body2000", 0);
+    infer_only = 0;
 }
 
 /* For profiles (perf record build/pn_bench solo_profile_decode_hand): 400 decodes, hand. */
