@@ -12,41 +12,65 @@
 #include <math.h>
 #include <string.h>
 
-/* Mean mu and reciprocal standard deviation r = 1 / sqrt(var + eps) of the Cg values x[0..Cg)
- * (biased variance): the statistics of one group, shared by the plain and the fused forward.
- * The double sums are SIMD reductions (several partial sums added at the end: a serial sum is
- * one chain of dependent additions, and was half of a decode's time). */
-static inline void group_stats(const pn_real *x, int Cg, double eps, double *mu, double *r) {
-    double m = 0, var = 0;
-#pragma omp simd reduction(+ : m)
-    for (int c = 0; c < Cg; c++) m += x[c];
-    m /= Cg;
-#pragma omp simd reduction(+ : var)
-    for (int c = 0; c < Cg; c++) {
-        double d = x[c] - m;
-        var += d * d;
+/* Means mu[k] and reciprocal standard deviations r[k] = 1 / sqrt(var + eps) (biased variance)
+ * of ng consecutive groups of Cg values, x[k Cg .. (k + 1) Cg): the statistics shared by the
+ * plain and the fused forward.  A block of rows is one run of groups (rows are contiguous).
+ * Each group's double sums run in eight partial sums (one SIMD register) added pairwise; the
+ * groups are independent, so the passes over a block overlap their latencies (sum, square root,
+ * division) instead of waiting for each group's chain in turn — one group at a time, that chain
+ * was most of the layer's time. */
+static void group_moments(const pn_real *x, int ng, int Cg, double eps, double *mu, double *r) {
+    for (int k = 0; k < ng; k++) {
+        const pn_real *xk = x + (long)k * Cg;
+        double s[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+        int c = 0;
+        for (; c + 8 <= Cg; c += 8)
+            for (int j = 0; j < 8; j++) s[j] += xk[c + j];
+        for (int j = 0; c < Cg; c++, j++) s[j] += xk[c];
+        mu[k] = (((s[0] + s[4]) + (s[2] + s[6])) + ((s[1] + s[5]) + (s[3] + s[7]))) / Cg;
     }
-    var /= Cg;
-    *mu = m;
-    *r = 1.0 / sqrt(var + eps);
+    for (int k = 0; k < ng; k++) {
+        const pn_real *xk = x + (long)k * Cg;
+        const double m = mu[k];
+        double q[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+        int c = 0;
+        for (; c + 8 <= Cg; c += 8)
+            for (int j = 0; j < 8; j++) {
+                const double d = xk[c + j] - m;
+                q[j] += d * d;
+            }
+        for (int j = 0; c < Cg; c++, j++) {
+            const double d = xk[c] - m;
+            q[j] += d * d;
+        }
+        r[k] = (((q[0] + q[4]) + (q[2] + q[6])) + ((q[1] + q[5]) + (q[3] + q[7]))) / Cg;
+    }
+    for (int k = 0; k < ng; k++) r[k] = 1.0 / sqrt(r[k] + eps);
 }
+
+/* Groups whose statistics one block of the forward computes before normalising them. */
+#define GN_BLOCK_GROUPS 64
 
 void pn_groupnorm_forward(pn_real *y, pn_real *xhat, pn_real *rstd, const pn_real *x,
                           const pn_real *gamma, const pn_real *beta, int n, int C, int G,
                           double eps) {
     PN_ASSERT(G > 0 && C % G == 0);
     const int Cg = C / G;
+    double mu[GN_BLOCK_GROUPS], r[GN_BLOCK_GROUPS];
     for (int i = 0; i < n; i++) {
-        for (int g = 0; g < G; g++) {
-            const long o = (long)i * C + (long)g * Cg;
-            double mu, r;
-            group_stats(x + o, Cg, eps, &mu, &r);
-            rstd[(long)i * G + g] = (pn_real)r;
-            for (int c = 0; c < Cg; c++) {
-                const int ch = g * Cg + c;
-                const pn_real xh = (pn_real)((x[o + c] - mu) * r);
-                xhat[o + c] = xh;
-                y[o + c] = gamma[ch] * xh + beta[ch];
+        for (int g0 = 0; g0 < G; g0 += GN_BLOCK_GROUPS) {
+            const int ng = G - g0 < GN_BLOCK_GROUPS ? G - g0 : GN_BLOCK_GROUPS;
+            group_moments(x + (long)i * C + (long)g0 * Cg, ng, Cg, eps, mu, r);
+            for (int k = 0; k < ng; k++) {
+                const int g = g0 + k;
+                const long o = (long)i * C + (long)g * Cg;
+                rstd[(long)i * G + g] = (pn_real)r[k];
+                for (int c = 0; c < Cg; c++) {
+                    const int ch = g * Cg + c;
+                    const pn_real xh = (pn_real)((x[o + c] - mu[k]) * r[k]);
+                    xhat[o + c] = xh;
+                    y[o + c] = gamma[ch] * xh + beta[ch];
+                }
             }
         }
     }
@@ -92,30 +116,40 @@ void pn_groupnorm_relu_forward(pn_real *y, pn_real *xhat, pn_real *rstd, const p
     const int drop = rng && p > 0;
     if (drop) pn_dropout_mask(keep, (long)n * C, p, rng); /* serial: one stream */
     const pn_real scale = drop ? (pn_real)(1.0 / (1.0 - p)) : 1;
+    /* blocks of rows: the statistics of all their groups first, then the normalising pass */
+    const int rows = G < GN_BLOCK_GROUPS ? GN_BLOCK_GROUPS / G : 1;
+    const int nblk = (n + rows - 1) / rows;
 #pragma omp parallel for schedule(static) if ((long)n * C > 65536)
-    for (int i = 0; i < n; i++) {
-        for (int g = 0; g < G; g++) {
-            const long o = (long)i * C + (long)g * Cg;
-            double mu, r;
-            group_stats(x + o, Cg, eps, &mu, &r);
-            rstd[(long)i * G + g] = (pn_real)r;
-            const pn_real *ga = gamma + (long)g * Cg, *be = beta + (long)g * Cg;
-            if (drop) {
-                const uint8_t *kp = keep + o;
+    for (int q = 0; q < nblk; q++) {
+        const int i0 = q * rows, nr = n - i0 < rows ? n - i0 : rows;
+        for (int g0 = 0; g0 < nr * G; g0 += GN_BLOCK_GROUPS) {   /* groups of the block */
+            const int ng = nr * G - g0 < GN_BLOCK_GROUPS ? nr * G - g0 : GN_BLOCK_GROUPS;
+            double mu[GN_BLOCK_GROUPS], r[GN_BLOCK_GROUPS];
+            group_moments(x + (long)i0 * C + (long)g0 * Cg, ng, Cg, eps, mu, r);
+            for (int k = 0; k < ng; k++) {
+                const long gi = (long)i0 * G + g0 + k;       /* group index over all rows */
+                const long o = gi * Cg;
+                const int g = (int)(gi % G);
+                rstd[gi] = (pn_real)r[k];
+                const pn_real *ga = gamma + (long)g * Cg, *be = beta + (long)g * Cg;
+                const double m = mu[k], rk = r[k];
+                if (drop) {
+                    const uint8_t *kp = keep + o;
 #pragma omp simd
-                for (int c = 0; c < Cg; c++) {
-                    const pn_real xh = (pn_real)((x[o + c] - mu) * r);
-                    const pn_real a = ga[c] * xh + be[c];
-                    xhat[o + c] = xh; /* may be x[o + c] itself: read above */
-                    y[o + c] = a > 0 && kp[c] ? a * scale : 0;
-                }
-            } else {
+                    for (int c = 0; c < Cg; c++) {
+                        const pn_real xh = (pn_real)((x[o + c] - m) * rk);
+                        const pn_real a = ga[c] * xh + be[c];
+                        xhat[o + c] = xh; /* may be x[o + c] itself: read above */
+                        y[o + c] = a > 0 && kp[c] ? a * scale : 0;
+                    }
+                } else {
 #pragma omp simd
-                for (int c = 0; c < Cg; c++) {
-                    const pn_real xh = (pn_real)((x[o + c] - mu) * r);
-                    const pn_real a = ga[c] * xh + be[c];
-                    xhat[o + c] = xh;
-                    y[o + c] = a > 0 ? a : 0;
+                    for (int c = 0; c < Cg; c++) {
+                        const pn_real xh = (pn_real)((x[o + c] - m) * rk);
+                        const pn_real a = ga[c] * xh + be[c];
+                        xhat[o + c] = xh;
+                        y[o + c] = a > 0 ? a : 0;
+                    }
                 }
             }
         }
