@@ -13,6 +13,9 @@
 #include "nn/linear.h"
 
 #include <limits.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -330,23 +333,45 @@ static void jacobians_of_output(const pn_real *o, double *J, int n) {
     for (long k = 0; k < 9L * n; k++) J[k] = (double)o[k] + ((k % 9) % 4 == 0 ? 1.0 : 0.0);
 }
 
+/* Rows of one tile of the decoder forward, at most: its activations (256 x 128 floats, 128 KiB a
+ * buffer) and the layer's weights stay in the core's L2 cache from one layer to the next. */
+#define DEC_TILE_MAX 256
+
 /* Given lin0 in xhat[0] (n x W1, pre-GroupNorm): the rest of the decoder, J = I + D(field)
  * (n x 9, double).  Hidden layers: fused GroupNorm + ReLU (xhat normalised in place; the ReLU
- * output, the next layer's input, is transient and rebuilt by the backward). */
+ * output, the next layer's input, is transient and rebuilt by the backward).  The rows run in
+ * tiles of at most DEC_TILE_MAX faces, as many tiles as a multiple of the thread count, each tile
+ * through all the layers on one OpenMP thread (OpenBLAS runs one thread inside a parallel
+ * region): one fork/join per decode instead of one per GEMM and per GroupNorm pass, and the
+ * activations stay in cache.  Rows are independent, so the tiling changes no result beyond the
+ * GEMM's own blocking. */
 static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n) {
     const pn_real *th = M->P.data;
     pn_real *ga, *gb, *gc;
     decoder_buffers(M, ws, &ga, &gb, &gc);
     pn_real *bufs[2] = {ga, gb};
-    for (int i = 0; i < M->n_lin - 1; i++) {
-        const int a = M->dims[i + 1], b = M->dims[i + 2];
-        pn_real *act = bufs[i & 1];
-        pn_groupnorm_relu_forward(act, ws->xhat[i], ws->rstd[i], ws->xhat[i], th + M->gn_w[i],
-                                  th + M->gn_b[i], NULL, 0, NULL, n, a, M->cfg.dec_groups, GN_EPS);
-        pn_real *out = i + 1 == M->n_lin - 1 ? ws->o9 : ws->xhat[i + 1];
-        pn_linear_forward(out, act, th + M->dec_w[i + 1], th + M->dec_b[i + 1], n, a, b);
+    const int G = M->cfg.dec_groups;
+    int nth = 1;
+#ifdef _OPENMP
+    nth = omp_get_max_threads();
+#endif
+    const int per = (n + nth * DEC_TILE_MAX - 1) / (nth * DEC_TILE_MAX);   /* tiles per thread */
+    const int rows = ((n + nth * per - 1) / (nth * per) + 15) / 16 * 16;   /* multiple of 16 */
+    const int ntile = n > 0 ? (n + rows - 1) / rows : 0;
+#pragma omp parallel for schedule(static) if (ntile > 1)
+    for (int q = 0; q < ntile; q++) {
+        const long r0 = (long)q * rows;
+        const int m = n - r0 < rows ? (int)(n - r0) : rows;
+        for (int i = 0; i < M->n_lin - 1; i++) {
+            const int a = M->dims[i + 1], b = M->dims[i + 2];
+            pn_real *act = bufs[i & 1] + r0 * a, *xh = ws->xhat[i] + r0 * a;
+            pn_groupnorm_relu_forward(act, xh, ws->rstd[i] + r0 * G, xh, th + M->gn_w[i],
+                                      th + M->gn_b[i], NULL, 0, NULL, m, a, G, GN_EPS);
+            pn_real *out = i + 1 == M->n_lin - 1 ? ws->o9 + r0 * 9 : ws->xhat[i + 1] + r0 * b;
+            pn_linear_forward(out, act, th + M->dec_w[i + 1], th + M->dec_b[i + 1], m, a, b);
+        }
+        jacobians_of_output(ws->o9 + r0 * 9, ws->J + r0 * 9, m);
     }
-    jacobians_of_output(ws->o9, ws->J, n);
 }
 
 /* The DiffusionNet decoder (variants.h) on the source, for the field [f, Z] (Z: nf x l per face,
