@@ -11,6 +11,10 @@
 #include "nn/gradfeat.h"
 #include "nn/linear.h"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -257,6 +261,9 @@ static void block_rebuild(pn_real *xd, pn_real *u, pn_real *v, pn_real *g,
     for (long i = 0; i < N; i++) g[i] = pn_tanh_real(u[i] * bre[i] + v[i] * bim[i]);
 }
 
+/* Rows of one tile of a block's row-wise part (gradient features, MiniMLP), at most. */
+#define BLOCK_TILE_MAX 256
+
 /* h (nv x 3C) = [x | x_d | g] row by row. */
 static void concat3(pn_real *h, const pn_real *x, const pn_real *xd, const pn_real *g, int nv,
                     int C) {
@@ -268,17 +275,16 @@ static void concat3(pn_real *h, const pn_real *x, const pn_real *xd, const pn_re
     }
 }
 
-/* y (n x C) = relu(y) * keep / (1 - p), in place, drawing keep (dropout; p = 0 or rng NULL: keep
- * everything).  The same stream of draws as pn_dropout_forward. */
-static void relu_dropout(pn_real *y, uint8_t *keep, long n, double p, pn_rng *rng) {
-    if (!rng || p == 0) {
-#pragma omp parallel for simd schedule(static) if (n > 65536)
+/* y (n x C) = relu(y) * keep / (1 - p), in place, with the mask keep drawn beforehand
+ * (pn_dropout_mask; p = 0 or keep NULL: keep everything). */
+static void relu_dropout(pn_real *y, const uint8_t *keep, long n, double p) {
+    if (!keep || p == 0) {
+#pragma omp simd
         for (long i = 0; i < n; i++) y[i] = y[i] > 0 ? y[i] : 0;
         return;
     }
     const pn_real scale = (pn_real)(1.0 / (1.0 - p));
-    pn_dropout_mask(keep, n, p, rng);
-#pragma omp parallel for simd schedule(static) if (n > 65536)
+#pragma omp simd
     for (long i = 0; i < n; i++) y[i] = keep[i] && y[i] > 0 ? y[i] * scale : 0;
 }
 
@@ -309,21 +315,47 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
         pn_diffusion_forward(xd, c->spec, x_in, theta + L->t, ops, C); /* x_d */
         pn_nn_spmm(&ops->gx, xd, u, C, 0);                             /* u = gradX x_d */
         pn_nn_spmm(&ops->gy, xd, v, C, 0);                             /* v = gradY x_d */
-        pn_gradfeat_forward(g, c->bre, c->bim, u, v, theta + L->Are,
-                            L->Aim >= 0 ? theta + L->Aim : NULL, nv, C); /* g */
-    }
+    }                                                      /* g: below, in the row tiles */
     /* MiniMLP([3C, C, C, C]) on h = [x|x_d|g], h transient (scratch; rebuilt by the backward) */
     c->mlp.p_used = rng ? p : 0;
     pn_real *h = scratch + 4 * vc, *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
-    concat3(h, x_in, xd, g, nv, C);
-    pn_linear_forward(a0, h, theta + L->W[0], theta + L->b[0], nv, 3 * C, C);
-    uint8_t *keep = scratch_keep(scratch, vc, ops->K, C);
-    relu_dropout(a0, keep, vc, c->mlp.p_used, rng);
-    pn_linear_forward(a1, a0, theta + L->W[1], theta + L->b[1], nv, C, C);
-    relu_dropout(a1, keep, vc, c->mlp.p_used, rng);
-    pn_linear_forward(out, a1, theta + L->W[2], theta + L->b[2], nv, C, C);
-#pragma omp parallel for simd schedule(static) if (vc > 65536)
-    for (long i = 0; i < vc; i++) out[i] += x_in[i]; /* + x_in */
+    /* the two dropout masks, drawn in the order the layers use them (one stream) */
+    uint8_t *keep0 = NULL, *keep1 = NULL;
+    if (c->mlp.p_used > 0) {
+        keep0 = scratch_keep(scratch, vc, ops->K, C);
+        keep1 = keep0 + vc;
+        pn_dropout_mask(keep0, vc, p, rng);
+        pn_dropout_mask(keep1, vc, p, rng);
+    }
+    /* the rest is row by row: tiles of rows, each through the gradient features and the MiniMLP
+     * on one OpenMP thread (OpenBLAS runs one thread inside a parallel region), one fork/join per
+     * block instead of one per GEMM and per element-wise pass */
+    int nth = 1;
+#ifdef _OPENMP
+    nth = omp_get_max_threads();
+#endif
+    const int per = (nv + nth * BLOCK_TILE_MAX - 1) / (nth * BLOCK_TILE_MAX); /* tiles a thread */
+    const int rows = ((nv + nth * per - 1) / (nth * per) + 15) / 16 * 16;    /* multiple of 16 */
+    const int ntile = (nv + rows - 1) / rows;
+    const pn_real *Are = theta + L->Are, *Aim = L->Aim >= 0 ? theta + L->Aim : NULL;
+#pragma omp parallel for schedule(static) if (ntile > 1)
+    for (int q = 0; q < ntile; q++) {
+        const long o = (long)q * rows * C;   /* first value of the tile */
+        const int m = nv - q * rows < rows ? nv - q * rows : rows;
+        const long mc = (long)m * C;
+        if (!L->pointwise)
+            pn_gradfeat_forward(g + o, c->bre + o, c->bim + o, u + o, v + o, Are, Aim, m, C); /* g */
+        concat3(h + 3 * o, x_in + o, xd + o, g + o, m, C);
+        pn_linear_forward(a0 + o, h + 3 * o, theta + L->W[0], theta + L->b[0], m, 3 * C, C);
+        relu_dropout(a0 + o, keep0 ? keep0 + o : NULL, mc, c->mlp.p_used);
+        pn_linear_forward(a1 + o, a0 + o, theta + L->W[1], theta + L->b[1], m, C, C);
+        relu_dropout(a1 + o, keep1 ? keep1 + o : NULL, mc, c->mlp.p_used);
+        pn_linear_forward(out + o, a1 + o, theta + L->W[2], theta + L->b[2], m, C, C);
+        pn_real *restrict ot = out + o;
+        const pn_real *restrict xt = x_in + o;
+#pragma omp simd
+        for (long i = 0; i < mc; i++) ot[i] += xt[i]; /* + x_in */
+    }
 }
 
 void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *dout,

@@ -17,8 +17,10 @@ void pn_gradfeat_forward(pn_real *g, pn_real *bre, pn_real *bim, const pn_real *
         pn_nn_gemm(0, 1, n, C, C, -1, v, C, Aim, C, 1, bre, C); /* b_re -= v Aim^T */
         pn_nn_gemm(0, 1, n, C, C, 1, u, C, Aim, C, 1, bim, C);  /* b_im += u Aim^T */
     }
+    /* on the calling thread: the DiffusionNet block calls this on tiles of rows, one tile per
+     * OpenMP thread (a nested "parallel for simd" there ran as a scalar loop) */
     const long N = (long)n * C;
-#pragma omp parallel for simd schedule(static) if (N > 65536)
+#pragma omp simd
     for (long i = 0; i < N; i++) g[i] = pn_tanh_real(u[i] * bre[i] + v[i] * bim[i]);
 }
 

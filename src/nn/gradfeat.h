@@ -16,7 +16,8 @@
 #include "core/pn.h"
 
 /* g, bre, bim: n x C outputs (bre/bim saved for backward).  u, v: n x C.
- * Are: C x C.  Aim: C x C, or NULL for the variant without rotations (then Are is A). */
+ * Are: C x C.  Aim: C x C, or NULL for the variant without rotations (then Are is A).
+ * Runs on the calling thread (its GEMMs threaded as OpenBLAS threads them there). */
 void pn_gradfeat_forward(pn_real *g, pn_real *bre, pn_real *bim, const pn_real *u, const pn_real *v,
                          const pn_real *Are, const pn_real *Aim, int n, int C);
 /* Accumulates du, dv (n x C) and dAre, dAim (C x C; dAim ignored without rotations); any of
