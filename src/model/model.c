@@ -337,15 +337,16 @@ static void jacobians_of_output(const pn_real *o, double *J, int n) {
  * buffer) and the layer's weights stay in the core's L2 cache from one layer to the next. */
 #define DEC_TILE_MAX 256
 
-/* Given lin0 in xhat[0] (n x W1, pre-GroupNorm): the rest of the decoder, J = I + D(field)
- * (n x 9, double).  Hidden layers: fused GroupNorm + ReLU (xhat normalised in place; the ReLU
+/* Given xhat[0] (n x W1) = lin0, or its source part P0 when Z (n x l, the rows' codes) is not
+ * NULL (lin0 = P0 + Z W0z^T, added here tile by tile): the rest of the decoder,
+ * J = I + D(field) (n x 9, double).  Hidden layers: fused GroupNorm + ReLU (xhat normalised in place; the ReLU
  * output, the next layer's input, is transient and rebuilt by the backward).  The rows run in
  * tiles of at most DEC_TILE_MAX faces, as many tiles as a multiple of the thread count, each tile
  * through all the layers on one OpenMP thread (OpenBLAS runs one thread inside a parallel
  * region): one fork/join per decode instead of one per GEMM and per GroupNorm pass, and the
  * activations stay in cache.  Rows are independent, so the tiling changes no result beyond the
  * GEMM's own blocking. */
-static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n) {
+static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n, const pn_real *Z) {
     const pn_real *th = M->P.data;
     pn_real *ga, *gb, *gc;
     decoder_buffers(M, ws, &ga, &gb, &gc);
@@ -362,6 +363,11 @@ static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n) {
     for (int q = 0; q < ntile; q++) {
         const long r0 = (long)q * rows;
         const int m = n - r0 < rows ? (int)(n - r0) : rows;
+        if (Z) {   /* lin0 = P0 + Z W0z^T (W0z = W0[:, l:]) */
+            const int l = M->cfg.latent, W1 = M->dims[1];
+            pn_nn_gemm(0, 1, m, W1, l, 1, Z + r0 * l, l, th + M->dec_w[0] + l, 2 * l, 1,
+                       ws->xhat[0] + r0 * W1, W1);
+        }
         for (int i = 0; i < M->n_lin - 1; i++) {
             const int a = M->dims[i + 1], b = M->dims[i + 2];
             pn_real *act = bufs[i & 1] + r0 * a, *xh = ws->xhat[i] + r0 * a;
@@ -528,7 +534,7 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
         for (int t = 0; t < nf; t++)                      /* lin0 = P0 + zw (field = [f_t, z]) */
             for (int o = 0; o < W1; o++)
                 ws->xhat[0][(long)t * W1 + o] = ws->P0[(long)t * W1 + o] + ws->zw[o];
-        decoder_forward(M, ws, nf);                                     /* J = I + D(field) */
+        decoder_forward(M, ws, nf, NULL);                               /* J = I + D(field) */
     }
     if ((s = pn_variant_solve(M, src, ws->J, ws->U)) != PN_OK) {        /* U = Poisson(J) */
         pn_error_prefix("target %d: ", b);
@@ -744,7 +750,7 @@ pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_me
     } else {
         decoder_first_source(M, out->f, nf, out->P0);                  /* P0 = f W0f^T + b0 */
         memcpy(ws->xhat[0], out->P0, (size_t)nf * out->W * sizeof *out->P0);
-        decoder_forward(M, ws, nf);                                     /* J0 = I + D(f, 0) */
+        decoder_forward(M, ws, nf, NULL);                               /* J0 = I + D(f, 0) */
     }
     memcpy(out->J0, ws->J, 9L * nf * sizeof *out->J0);
     return PN_OK;
@@ -802,9 +808,7 @@ pn_status pn_model_field_jacobians(pn_model *M, pn_model_ws *ws, const pn_model_
     }
     if (s->J0) memcpy(J, s->J0, 9L * nf * sizeof *J);
     if (na > 0) {
-        pn_nn_gemm(0, 1, na, W1, l, 1, ws->field, l, M->P.data + M->dec_w[0] + l, 2 * l, 1,
-                   ws->xhat[0], W1);
-        decoder_forward(M, ws, na);
+        decoder_forward(M, ws, na, ws->field);      /* lin0 += Z W0z^T, then the layers */
         for (int q = 0; q < na; q++) memcpy(J + 9L * act[q], ws->J + 9L * q, 9 * sizeof *J);
     }
     return PN_OK;
