@@ -460,6 +460,7 @@ void pn_diffnet_forward(const pn_diffnet *net, pn_real *theta, pn_diffnet_ws *ws
     }
     PN_ASSERT(nf > 0 && ops->F);
     pn_real *yf = cf->outputs_at == PN_OUTPUTS_AT_FACES ? out : ws->yf;
+#pragma omp parallel for schedule(static) if ((long)nf * Co > 65536)
     for (int f = 0; f < nf; f++) { /* mean of the 3 corners */
         const pn_real *a = ws->yv + (long)ops->F[3 * f] * Co,
                       *b = ws->yv + (long)ops->F[3 * f + 1] * Co,
@@ -478,15 +479,16 @@ void pn_diffnet_forward(const pn_diffnet *net, pn_real *theta, pn_diffnet_ws *ws
                        ops->evecs[(long)ops->F[3 * f + 2] * K + k];
             ws->ef[(long)f * s + k] = (pn_real)(scale * e / 3); /* e^k_t */
         }
-    /* p_k = sum A g e^k / Area: one pass over the face rows, s Co double sums (each still
-     * summed over f in order) in the scratch, which is idle after the blocks */
+    /* p_k = sum A g e^k / Area: s Co double sums (each summed over f in order; the s of them on
+     * the OpenMP threads) in the scratch, which is idle after the blocks */
     double *acc = (double *)ws_scratch(ws, pn_diffnet_scratch_size(C, nv, ops->K));
     PN_ASSERT(2L * s * Co <= pn_diffnet_scratch_size(C, nv, ops->K));
     memset(acc, 0, sizeof(double) * (size_t)s * Co);
-    for (int f = 0; f < nf; f++) {
-        const pn_real *yr = ws->yf + (long)f * Co;
-        for (int k = 0; k < s; k++) {
-            double *ak = acc + (long)k * Co;
+#pragma omp parallel for schedule(static) if ((long)nf * Co > 65536)
+    for (int k = 0; k < s; k++) {   /* each p_k on one thread, its sum over f in order */
+        double *ak = acc + (long)k * Co;
+        for (int f = 0; f < nf; f++) {
+            const pn_real *yr = ws->yf + (long)f * Co;
             const double w = ops->farea[f];
             const pn_real e = ws->ef[(long)f * s + k];
             for (int c = 0; c < Co; c++) ak[c] += w * yr[c] * e;

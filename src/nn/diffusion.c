@@ -23,8 +23,9 @@ void pn_diffusion_forward(pn_real *y, pn_real *spec, const pn_real *x, const pn_
     pn_real *S = spec, *Sd = spec + (long)K * C;
     PN_ASSERT(y != x);
     pn_nn_gemm(1, 0, K, C, nv, 1, ops->evecs_m, K, x, C, 0, S, C); /* S = (m Phi)^T x */
+#pragma omp parallel for schedule(static) if ((long)K * C > 4096)
     for (int k = 0; k < K; k++)
-        for (int c = 0; c < C; c++) /* S' = E . S */
+        for (int c = 0; c < C; c++) /* S' = E . S (K C exponentials) */
             Sd[(long)k * C + c] =
                 (pn_real)(exp(-(double)ops->evals[k] * teff(t[c])) * S[(long)k * C + c]);
     pn_nn_gemm(0, 0, nv, C, K, 1, ops->evecs, K, Sd, C, 0, y, C); /* y = Phi S' */
@@ -45,6 +46,7 @@ void pn_diffusion_backward(pn_real *dx, pn_real *dt, const pn_real *dy, const pn
         }
     }
     if (dx) {
+#pragma omp parallel for schedule(static) if ((long)K * C > 4096)
         for (int k = 0; k < K; k++)
             for (int c = 0; c < C; c++) /* dS = E . dS' */
                 dSd[(long)k * C + c] *= (pn_real)exp(-(double)ops->evals[k] * teff(t[c]));
