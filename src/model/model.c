@@ -333,19 +333,15 @@ static void jacobians_of_output(const pn_real *o, double *J, int n) {
     for (long k = 0; k < 9L * n; k++) J[k] = (double)o[k] + ((k % 9) % 4 == 0 ? 1.0 : 0.0);
 }
 
-/* Rows of one tile of the decoder forward, at most: its activations (256 x 128 floats, 128 KiB a
- * buffer) and the layer's weights stay in the core's L2 cache from one layer to the next. */
-#define DEC_TILE_MAX 256
-
 /* Given xhat[0] (n x W1) = lin0, or its source part P0 when Z (n x l, the rows' codes) is not
- * NULL (lin0 = P0 + Z W0z^T, added here tile by tile): the rest of the decoder,
- * J = I + D(field) (n x 9, double).  Hidden layers: fused GroupNorm + ReLU (xhat normalised in place; the ReLU
- * output, the next layer's input, is transient and rebuilt by the backward).  The rows run in
- * tiles of at most DEC_TILE_MAX faces, as many tiles as a multiple of the thread count, each tile
- * through all the layers on one OpenMP thread (OpenBLAS runs one thread inside a parallel
- * region): one fork/join per decode instead of one per GEMM and per GroupNorm pass, and the
- * activations stay in cache.  Rows are independent, so the tiling changes no result beyond the
- * GEMM's own blocking. */
+ * NULL (lin0 = P0 + Z W0z^T, added here): the rest of the decoder, J = I + D(field) (n x 9,
+ * double).  Hidden layers: fused GroupNorm + ReLU (xhat normalised in place; the ReLU output, the
+ * next layer's input, is transient and rebuilt by the backward).  The rows are split into one
+ * range per OpenMP thread, each range through all the layers on its thread (OpenBLAS runs one
+ * thread inside a parallel region): one fork/join per decode instead of one per GEMM and per
+ * GroupNorm pass.  (Ranges of at most 256 rows, several per thread, were slower: mh_body decode
+ * 4.62 against 4.34 ms.)  Rows are independent, so the split changes no result beyond the GEMM's
+ * own blocking. */
 static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n, const pn_real *Z) {
     const pn_real *th = M->P.data;
     pn_real *ga, *gb, *gc;
@@ -356,8 +352,7 @@ static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n, const pn_
 #ifdef _OPENMP
     nth = omp_get_max_threads();
 #endif
-    const int per = (n + nth * DEC_TILE_MAX - 1) / (nth * DEC_TILE_MAX);   /* tiles per thread */
-    const int rows = ((n + nth * per - 1) / (nth * per) + 15) / 16 * 16;   /* multiple of 16 */
+    const int rows = ((n + nth - 1) / nth + 15) / 16 * 16;   /* a multiple of 16 rows a range */
     const int ntile = n > 0 ? (n + rows - 1) / rows : 0;
 #pragma omp parallel for schedule(static) if (ntile > 1)
     for (int q = 0; q < ntile; q++) {

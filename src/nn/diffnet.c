@@ -261,9 +261,6 @@ static void block_rebuild(pn_real *xd, pn_real *u, pn_real *v, pn_real *g,
     for (long i = 0; i < N; i++) g[i] = pn_tanh_real(u[i] * bre[i] + v[i] * bim[i]);
 }
 
-/* Rows of one tile of a block's row-wise part (gradient features, MiniMLP), at most. */
-#define BLOCK_TILE_MAX 256
-
 /* h (nv x 3C) = [x | x_d | g] row by row. */
 static void concat3(pn_real *h, const pn_real *x, const pn_real *xd, const pn_real *g, int nv,
                     int C) {
@@ -327,15 +324,14 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
         pn_dropout_mask(keep0, vc, p, rng);
         pn_dropout_mask(keep1, vc, p, rng);
     }
-    /* the rest is row by row: tiles of rows, each through the gradient features and the MiniMLP
-     * on one OpenMP thread (OpenBLAS runs one thread inside a parallel region), one fork/join per
-     * block instead of one per GEMM and per element-wise pass */
+    /* the rest is row by row: one range of rows per OpenMP thread, each through the gradient
+     * features and the MiniMLP on its thread (OpenBLAS runs one thread inside a parallel
+     * region), one fork/join per block instead of one per GEMM and per element-wise pass */
     int nth = 1;
 #ifdef _OPENMP
     nth = omp_get_max_threads();
 #endif
-    const int per = (nv + nth * BLOCK_TILE_MAX - 1) / (nth * BLOCK_TILE_MAX); /* tiles a thread */
-    const int rows = ((nv + nth * per - 1) / (nth * per) + 15) / 16 * 16;    /* multiple of 16 */
+    const int rows = ((nv + nth - 1) / nth + 15) / 16 * 16;   /* a multiple of 16 rows a range */
     const int ntile = (nv + rows - 1) / rows;
     const pn_real *Are = theta + L->Are, *Aim = L->Aim >= 0 ? theta + L->Aim : NULL;
 #pragma omp parallel for schedule(static) if (ntile > 1)

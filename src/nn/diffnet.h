@@ -141,7 +141,7 @@ void pn_diffnet_ws_free(pn_diffnet_ws *ws);
 /* One block: out (nv x C, overwritten, distinct from x_in) = Block(x_in); theta: the params data
  * (only the block's tensors are read).  rng NULL = eval (no dropout).  scratch:
  * pn_diffnet_scratch_size(C, nv, K) values (x_d, u, v, g unless kept, h, the two dropout masks).
- * The row-wise part (gradient features, MiniMLP) runs in tiles of rows on the OpenMP threads. */
+ * The row-wise part (gradient features, MiniMLP) runs as one range of rows per OpenMP thread. */
 void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_real *x_in,
                               const pn_real *theta, const pn_diffnet_block_layout *L,
                               const pn_nn_ops *ops, int C, double p, pn_rng *rng,
