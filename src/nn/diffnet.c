@@ -124,7 +124,8 @@ long pn_diffnet_scratch_size(int C, int nv, int K) {
     return 14L * nv * C + (long)K * C;
 }
 
-/* The dropout mask bytes (nv C) in the scratch, after the block buffers and the chain gradients. */
+/* The forward's two dropout masks (nv C bytes each) in the scratch, after the block buffers and
+ * the chain gradients (nv C values are left there: room for four). */
 static uint8_t *scratch_keep(pn_real *scratch, long vc, int K, int C) {
     return (uint8_t *)(scratch + 13 * vc + (long)K * C);
 }
