@@ -213,8 +213,8 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
             sum += b.V[i] * (double)(1 + i % 7);
             mx = fabs(b.V[i]) > mx ? fabs(b.V[i]) : mx;
         }
-        printf("    decoded vertices: weighted sum %.12e, max |V| %.9e; code z[0..2] %.9e %.9e %.9e\n",
-               sum, mx, b.z[0], b.z[1], b.z[2]);
+        printf("    decoded vertices: weighted sum %.12e, max |V| %.9e; code z[0..2] %.9e %.9e "
+               "%.9e\n", sum, mx, b.z[0], b.z[1], b.z[2]);
     }
     bm_free(&b);
 }

@@ -333,16 +333,19 @@ static void jacobians_of_output(const pn_real *o, double *J, int n) {
     for (long k = 0; k < 9L * n; k++) J[k] = (double)o[k] + ((k % 9) % 4 == 0 ? 1.0 : 0.0);
 }
 
-/* Given xhat[0] (n x W1) = lin0, or its source part P0 when Z (n x l, the rows' codes) is not
- * NULL (lin0 = P0 + Z W0z^T, added here): the rest of the decoder, J = I + D(field) (n x 9,
- * double).  Hidden layers: fused GroupNorm + ReLU (xhat normalised in place; the ReLU output, the
- * next layer's input, is transient and rebuilt by the backward).  The rows are split into one
+/* Given xhat[0] (n x W1) = lin0, or its source part when Z (n x l, the rows' codes) is not NULL
+ * (lin0 = P0 + Z W0z^T, added here), or, when P0 (nf x W1) is not NULL too, neither: row q of
+ * xhat[0] is then copied here from P0 row face[q] (face: n indices): the rest of the decoder,
+ * J = I + D(field) (n x 9, double).  Hidden layers: fused GroupNorm + ReLU (xhat normalised in
+ * place; the ReLU output, the next layer's input, is transient and rebuilt by the backward).
+ * The rows are split into one
  * range per OpenMP thread, each range through all the layers on its thread (OpenBLAS runs one
  * thread inside a parallel region): one fork/join per decode instead of one per GEMM and per
  * GroupNorm pass.  (Ranges of at most 256 rows, several per thread, were slower: mh_body decode
  * 4.62 against 4.34 ms.)  Rows are independent, so the split changes no result beyond the GEMM's
  * own blocking. */
-static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n, const pn_real *Z) {
+static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n, const pn_real *Z,
+                            const pn_real *P0, const int *face) {
     const pn_real *th = M->P.data;
     pn_real *ga, *gb, *gc;
     decoder_buffers(M, ws, &ga, &gb, &gc);
@@ -360,6 +363,9 @@ static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n, const pn_
         const int m = n - r0 < rows ? (int)(n - r0) : rows;
         if (Z) {   /* lin0 = P0 + Z W0z^T (W0z = W0[:, l:]) */
             const int l = M->cfg.latent, W1 = M->dims[1];
+            for (int k = 0; P0 && k < m; k++)   /* the rows' source part */
+                memcpy(ws->xhat[0] + (r0 + k) * W1, P0 + (long)face[r0 + k] * W1,
+                       (size_t)W1 * sizeof *P0);
             pn_nn_gemm(0, 1, m, W1, l, 1, Z + r0 * l, l, th + M->dec_w[0] + l, 2 * l, 1,
                        ws->xhat[0] + r0 * W1, W1);
         }
@@ -529,7 +535,7 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
         for (int t = 0; t < nf; t++)                      /* lin0 = P0 + zw (field = [f_t, z]) */
             for (int o = 0; o < W1; o++)
                 ws->xhat[0][(long)t * W1 + o] = ws->P0[(long)t * W1 + o] + ws->zw[o];
-        decoder_forward(M, ws, nf, NULL);                               /* J = I + D(field) */
+        decoder_forward(M, ws, nf, NULL, NULL, NULL);                   /* J = I + D(field) */
     }
     if ((s = pn_variant_solve(M, src, ws->J, ws->U)) != PN_OK) {        /* U = Poisson(J) */
         pn_error_prefix("target %d: ", b);
@@ -745,7 +751,7 @@ pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_me
     } else {
         decoder_first_source(M, out->f, nf, out->P0);                  /* P0 = f W0f^T + b0 */
         memcpy(ws->xhat[0], out->P0, (size_t)nf * out->W * sizeof *out->P0);
-        decoder_forward(M, ws, nf, NULL);                               /* J0 = I + D(f, 0) */
+        decoder_forward(M, ws, nf, NULL, NULL, NULL);                   /* J0 = I + D(f, 0) */
     }
     memcpy(out->J0, ws->J, 9L * nf * sizeof *out->J0);
     return PN_OK;
@@ -790,7 +796,6 @@ pn_status pn_model_field_jacobians(pn_model *M, pn_model_ws *ws, const pn_model_
     /* the decoder on the faces with a non-zero code only (gathered in order), J0 elsewhere:
      * lin0 = P0_t + Z_t W0z^T on those faces */
     PN_ASSERT(s->P0 && s->W == M->dims[1]);
-    const int W1 = s->W;
     int *act = ws->active, na = 0;
     for (int t = 0; t < nf; t++) {
         const pn_real *z = Z + (long)t * l;
@@ -798,12 +803,11 @@ pn_status pn_model_field_jacobians(pn_model *M, pn_model_ws *ws, const pn_model_
         for (int c = 0; c < l && !nz; c++) nz = z[c] != 0;
         if (!nz) continue;
         memcpy(ws->field + (long)na * l, z, (size_t)l * sizeof(pn_real));
-        memcpy(ws->xhat[0] + (long)na * W1, s->P0 + (long)t * W1, (size_t)W1 * sizeof(pn_real));
-        act[na++] = t;
+        act[na++] = t;   /* (its P0 row: copied by decoder_forward) */
     }
     if (s->J0) memcpy(J, s->J0, 9L * nf * sizeof *J);
     if (na > 0) {
-        decoder_forward(M, ws, na, ws->field);      /* lin0 += Z W0z^T, then the layers */
+        decoder_forward(M, ws, na, ws->field, s->P0, act);   /* lin0 = P0 + Z W0z^T, layers */
         for (int q = 0; q < na; q++) memcpy(J + 9L * act[q], ws->J + 9L * q, 9 * sizeof *J);
     }
     return PN_OK;

@@ -341,7 +341,8 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
         const int m = nv - q * rows < rows ? nv - q * rows : rows;
         const long mc = (long)m * C;
         if (!L->pointwise)
-            pn_gradfeat_forward(g + o, c->bre + o, c->bim + o, u + o, v + o, Are, Aim, m, C); /* g */
+            pn_gradfeat_forward(g + o, c->bre + o, c->bim + o, u + o, v + o, Are, Aim, m,
+                                C); /* g */
         concat3(h + 3 * o, x_in + o, xd + o, g + o, m, C);
         pn_linear_forward(a0 + o, h + 3 * o, theta + L->W[0], theta + L->b[0], m, 3 * C, C);
         relu_dropout(a0 + o, keep0 ? keep0 + o : NULL, mc, c->mlp.p_used);
