@@ -11,6 +11,10 @@
 #include "nn/gradfeat.h"
 #include "nn/linear.h"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -120,7 +124,8 @@ long pn_diffnet_scratch_size(int C, int nv, int K) {
     return 14L * nv * C + (long)K * C;
 }
 
-/* The dropout mask bytes (nv C) in the scratch, after the block buffers and the chain gradients. */
+/* The forward's two dropout masks (nv C bytes each) in the scratch, after the block buffers and
+ * the chain gradients (nv C values are left there: room for four). */
 static uint8_t *scratch_keep(pn_real *scratch, long vc, int K, int C) {
     return (uint8_t *)(scratch + 13 * vc + (long)K * C);
 }
@@ -268,17 +273,16 @@ static void concat3(pn_real *h, const pn_real *x, const pn_real *xd, const pn_re
     }
 }
 
-/* y (n x C) = relu(y) * keep / (1 - p), in place, drawing keep (dropout; p = 0 or rng NULL: keep
- * everything).  The same stream of draws as pn_dropout_forward. */
-static void relu_dropout(pn_real *y, uint8_t *keep, long n, double p, pn_rng *rng) {
-    if (!rng || p == 0) {
-#pragma omp parallel for simd schedule(static) if (n > 65536)
+/* y (n x C) = relu(y) * keep / (1 - p), in place, with the mask keep drawn beforehand
+ * (pn_dropout_mask; p = 0 or keep NULL: keep everything). */
+static void relu_dropout(pn_real *y, const uint8_t *keep, long n, double p) {
+    if (!keep || p == 0) {
+#pragma omp simd
         for (long i = 0; i < n; i++) y[i] = y[i] > 0 ? y[i] : 0;
         return;
     }
     const pn_real scale = (pn_real)(1.0 / (1.0 - p));
-    pn_dropout_mask(keep, n, p, rng);
-#pragma omp parallel for simd schedule(static) if (n > 65536)
+#pragma omp simd
     for (long i = 0; i < n; i++) y[i] = keep[i] && y[i] > 0 ? y[i] * scale : 0;
 }
 
@@ -309,21 +313,47 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
         pn_diffusion_forward(xd, c->spec, x_in, theta + L->t, ops, C); /* x_d */
         pn_nn_spmm(&ops->gx, xd, u, C, 0);                             /* u = gradX x_d */
         pn_nn_spmm(&ops->gy, xd, v, C, 0);                             /* v = gradY x_d */
-        pn_gradfeat_forward(g, c->bre, c->bim, u, v, theta + L->Are,
-                            L->Aim >= 0 ? theta + L->Aim : NULL, nv, C); /* g */
-    }
+    }                                                      /* g: below, in the row tiles */
     /* MiniMLP([3C, C, C, C]) on h = [x|x_d|g], h transient (scratch; rebuilt by the backward) */
     c->mlp.p_used = rng ? p : 0;
     pn_real *h = scratch + 4 * vc, *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
-    concat3(h, x_in, xd, g, nv, C);
-    pn_linear_forward(a0, h, theta + L->W[0], theta + L->b[0], nv, 3 * C, C);
-    uint8_t *keep = scratch_keep(scratch, vc, ops->K, C);
-    relu_dropout(a0, keep, vc, c->mlp.p_used, rng);
-    pn_linear_forward(a1, a0, theta + L->W[1], theta + L->b[1], nv, C, C);
-    relu_dropout(a1, keep, vc, c->mlp.p_used, rng);
-    pn_linear_forward(out, a1, theta + L->W[2], theta + L->b[2], nv, C, C);
-#pragma omp parallel for simd schedule(static) if (vc > 65536)
-    for (long i = 0; i < vc; i++) out[i] += x_in[i]; /* + x_in */
+    /* the two dropout masks, drawn in the order the layers use them (one stream) */
+    uint8_t *keep0 = NULL, *keep1 = NULL;
+    if (c->mlp.p_used > 0) {
+        keep0 = scratch_keep(scratch, vc, ops->K, C);
+        keep1 = keep0 + vc;
+        pn_dropout_mask(keep0, vc, p, rng);
+        pn_dropout_mask(keep1, vc, p, rng);
+    }
+    /* the rest is row by row: one range of rows per OpenMP thread, each through the gradient
+     * features and the MiniMLP on its thread (OpenBLAS runs one thread inside a parallel
+     * region), one fork/join per block instead of one per GEMM and per element-wise pass */
+    int nth = 1;
+#ifdef _OPENMP
+    nth = omp_get_max_threads();
+#endif
+    const int rows = ((nv + nth - 1) / nth + 15) / 16 * 16;   /* a multiple of 16 rows a range */
+    const int ntile = (nv + rows - 1) / rows;
+    const pn_real *Are = theta + L->Are, *Aim = L->Aim >= 0 ? theta + L->Aim : NULL;
+#pragma omp parallel for schedule(static) if (ntile > 1)
+    for (int q = 0; q < ntile; q++) {
+        const long o = (long)q * rows * C;   /* first value of the tile */
+        const int m = nv - q * rows < rows ? nv - q * rows : rows;
+        const long mc = (long)m * C;
+        if (!L->pointwise)
+            pn_gradfeat_forward(g + o, c->bre + o, c->bim + o, u + o, v + o, Are, Aim, m,
+                                C); /* g */
+        concat3(h + 3 * o, x_in + o, xd + o, g + o, m, C);
+        pn_linear_forward(a0 + o, h + 3 * o, theta + L->W[0], theta + L->b[0], m, 3 * C, C);
+        relu_dropout(a0 + o, keep0 ? keep0 + o : NULL, mc, c->mlp.p_used);
+        pn_linear_forward(a1 + o, a0 + o, theta + L->W[1], theta + L->b[1], m, C, C);
+        relu_dropout(a1 + o, keep1 ? keep1 + o : NULL, mc, c->mlp.p_used);
+        pn_linear_forward(out + o, a1 + o, theta + L->W[2], theta + L->b[2], m, C, C);
+        pn_real *restrict ot = out + o;
+        const pn_real *restrict xt = x_in + o;
+#pragma omp simd
+        for (long i = 0; i < mc; i++) ot[i] += xt[i]; /* + x_in */
+    }
 }
 
 void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *dout,
@@ -428,6 +458,7 @@ void pn_diffnet_forward(const pn_diffnet *net, pn_real *theta, pn_diffnet_ws *ws
     }
     PN_ASSERT(nf > 0 && ops->F);
     pn_real *yf = cf->outputs_at == PN_OUTPUTS_AT_FACES ? out : ws->yf;
+#pragma omp parallel for schedule(static) if ((long)nf * Co > 65536)
     for (int f = 0; f < nf; f++) { /* mean of the 3 corners */
         const pn_real *a = ws->yv + (long)ops->F[3 * f] * Co,
                       *b = ws->yv + (long)ops->F[3 * f + 1] * Co,
@@ -446,15 +477,16 @@ void pn_diffnet_forward(const pn_diffnet *net, pn_real *theta, pn_diffnet_ws *ws
                        ops->evecs[(long)ops->F[3 * f + 2] * K + k];
             ws->ef[(long)f * s + k] = (pn_real)(scale * e / 3); /* e^k_t */
         }
-    /* p_k = sum A g e^k / Area: one pass over the face rows, s Co double sums (each still
-     * summed over f in order) in the scratch, which is idle after the blocks */
+    /* p_k = sum A g e^k / Area: s Co double sums (each summed over f in order; the s of them on
+     * the OpenMP threads) in the scratch, which is idle after the blocks */
     double *acc = (double *)ws_scratch(ws, pn_diffnet_scratch_size(C, nv, ops->K));
     PN_ASSERT(2L * s * Co <= pn_diffnet_scratch_size(C, nv, ops->K));
     memset(acc, 0, sizeof(double) * (size_t)s * Co);
-    for (int f = 0; f < nf; f++) {
-        const pn_real *yr = ws->yf + (long)f * Co;
-        for (int k = 0; k < s; k++) {
-            double *ak = acc + (long)k * Co;
+#pragma omp parallel for schedule(static) if ((long)nf * Co > 65536)
+    for (int k = 0; k < s; k++) {   /* each p_k on one thread, its sum over f in order */
+        double *ak = acc + (long)k * Co;
+        for (int f = 0; f < nf; f++) {
+            const pn_real *yr = ws->yf + (long)f * Co;
             const double w = ops->farea[f];
             const pn_real e = ws->ef[(long)f * s + k];
             for (int c = 0; c < Co; c++) ak[c] += w * yr[c] * e;
