@@ -44,7 +44,7 @@ OPENBLAS_DIR ?= /usr/lib/$(MULTIARCH)/openblas-openmp
 BLAS_RPATH = $(if $(OPENBLAS_DIR),-Wl$(comma)--disable-new-dtags$(comma)-rpath$(comma)$(OPENBLAS_DIR))
 comma := ,
 LDFLAGS = -fopenmp $(SAN) -L/usr/lib/$(MULTIARCH)/hdf5/serial $(BLAS_RPATH)
-LDLIBS  = -lcholmod -lamd -lcolamd -lcamd -lccolamd -lsuitesparseconfig -larpack -llapacke \
+LDLIBS  = -lcholmod -lamd -lcolamd -lcamd -lccolamd -lsuitesparseconfig -larpack -llapacke -ldnnl \
           -Wl,--push-state,--no-as-needed -lopenblas -llapack -lblas -Wl,--pop-state \
           -lpng -lcjson -lhdf5 -lmicrohttpd -lpthread -lz -lm
 

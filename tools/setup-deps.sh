@@ -21,8 +21,8 @@
 set -eu
 
 BUILD_PKGS="build-essential libopenblas-dev libopenblas0-openmp liblapacke-dev libsuitesparse-dev \
-libarpack2-dev libpng-dev libcjson-dev libhdf5-dev libmicrohttpd-dev python3-numpy pkgconf libopenmpi-dev \
-openmpi-bin"
+libarpack2-dev libdnnl-dev libpng-dev libcjson-dev libhdf5-dev libmicrohttpd-dev python3-numpy pkgconf \
+libopenmpi-dev openmpi-bin"
 WEB_PKGS="chromium"
 BENCH_PKGS="python3-torch python3-threadpoolctl"
 FIXTURE_PKGS="python3-torch"

@@ -1,11 +1,21 @@
-/* src/nn/gemm.c — pn_real GEMM through CBLAS, and its naive twin.
+/* src/nn/gemm.c — pn_real GEMM, and its naive twin.
  *
  * C = alpha op(A) op(B) + beta C (row-major).  Shapes: see gemm.h.  beta = 0 overwrites C
  * without reading it (NaNs in an uninitialised C do not propagate), as BLAS specifies.
+ * float: oneDNN's dnnl_sgemm (docs/model.md "Which GEMM library": 1.6-2.2x OpenBLAS's SGEMM on
+ * this model's shapes at 2 threads, same AVX-512 ISA; tools/gemm-libs.sh).  oneDNN picks its ISA
+ * from the CPU (OPENBLAS_CORETYPE does not apply to it; ONEDNN_MAX_CPU_ISA does) and runs one
+ * thread inside an OpenMP parallel region, as OpenBLAS does.  double (the finite-difference test
+ * build): OpenBLAS's cblas_dgemm; oneDNN has no double GEMM.
  */
 #include "nn/gemm.h"
 
+#include <string.h>
+#if PN_REAL_IS_DOUBLE
 #include <cblas.h>
+#else
+#include <oneapi/dnnl/dnnl.h>
+#endif
 
 void pn_nn_gemm(int transA, int transB, int M, int N, int Kd, pn_real alpha, const pn_real *A,
                 int lda, const pn_real *B, int ldb, pn_real beta, pn_real *C, int ldc) {
@@ -16,12 +26,17 @@ void pn_nn_gemm(int transA, int transB, int M, int N, int Kd, pn_real alpha, con
                 C[(long)i * ldc + j] = beta == 0 ? 0 : beta * C[(long)i * ldc + j];
         return;
     }
+#if PN_REAL_IS_DOUBLE
     enum CBLAS_TRANSPOSE ta = transA ? CblasTrans : CblasNoTrans;
     enum CBLAS_TRANSPOSE tb = transB ? CblasTrans : CblasNoTrans;
-#if PN_REAL_IS_DOUBLE
     cblas_dgemm(CblasRowMajor, ta, tb, M, N, Kd, alpha, A, lda, B, ldb, beta, C, ldc);
 #else
-    cblas_sgemm(CblasRowMajor, ta, tb, M, N, Kd, alpha, A, lda, B, ldb, beta, C, ldc);
+    if (beta == 0)   /* BLAS's beta = 0 rule: C is not read (dnnl_sgemm does not promise it) */
+        for (int i = 0; i < M; i++) memset(C + (long)i * ldc, 0, (size_t)N * sizeof *C);
+    dnnl_status_t st = dnnl_sgemm(transA ? 'T' : 'N', transB ? 'T' : 'N', M, N, Kd, alpha, A, lda,
+                                  B, ldb, beta, C, ldc);
+    PN_ASSERT(st == dnnl_success);   /* only invalid shapes fail: a bug of the caller */
+    (void)st;
 #endif
 }
 
