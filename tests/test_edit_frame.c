@@ -210,6 +210,21 @@ PN_TEST(edit, parent_frame_removes_the_parent_rotation) {
     for (int f = 0; f < nf; f++)
         if (m[f] > PN_FRAME_MASK_MIN) worst_part = fmax(worst_part, max_abs_diff(J + 9L * f, want, 9));
     CHECK(t, worst_part < 1e-12, "half mask: half the parent rotation removed (%.2e)", worst_part);
+    /* a mask over the whole grid: one part, no band, J unchanged (no rotation is estimated) */
+    {
+        double *all = pn_malloc_array((size_t)nf, sizeof *all), *J2 = pn_malloc_array((size_t)nf * 9, sizeof *J2);
+        for (int f = 0; f < nf; f++) all[f] = 1;
+        pn_frame_parts pa;
+        CHECK_OK(t, pn_frame_parts_build(&X, all, NULL, &pa));
+        CHECK(t, pa.n == 1 && pa.band_at[1] == 0, "whole mask: %d part(s), %d band faces", pa.n,
+              pa.n > 0 ? pa.band_at[pa.n] : -1);
+        memcpy(J2, J, (size_t)nf * 9 * sizeof *J);
+        CHECK_OK(t, pn_frame_apply_parent(&pa, all, Jf, area, J2));
+        CHECK(t, memcmp(J2, J, (size_t)nf * 9 * sizeof *J) == 0, "no band: J unchanged");
+        pn_frame_parts_free(&pa);
+        pn_free(all);
+        pn_free(J2);
+    }
     /* a non-finite band Jacobian: an error, J unchanged */
     memcpy(half, J, 9 * sizeof *J);
     Jf[9L * p.band[0]] = NAN;

@@ -145,7 +145,7 @@ static pn_status parent_frame_of_mask(pn_edit *e, const double *m, const pn_real
                                       const double *taken) {
     pn_frame_parts p;
     pn_status s = pn_frame_parts_build(e->X, m, taken, &p);
-    if (s != PN_OK || p.n == 0) goto done;
+    if (s != PN_OK || p.n == 0 || p.band_at[p.n] == 0) goto done;   /* no part has a band */
     /* the MLP decoder is per-face: the code on the band faces is enough; the DiffusionNet
      * decoder mixes faces, so it gets the full deformation */
     const int everywhere = e->M->cfg.decoder == PN_DECODER_DIFFUSIONNET;

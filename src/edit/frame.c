@@ -199,7 +199,7 @@ pn_status pn_frame_apply_parent(const pn_frame_parts *p, const double *m, const 
         return PN_ERR_NOMEM;
     }
     for (int c = 0; c < p->n; c++) {   /* every rotation first: J is unchanged on failure */
-        const int *band = p->band + p->band_at[c];
+        const int *band = p->band ? p->band + p->band_at[c] : NULL;   /* NULL: no band at all */
         const int nb = p->band_at[c + 1] - p->band_at[c];
         double RA[9], RF[9];
         if ((s = pn_frame_band_rotation(J, area, band, nb, RA)) != PN_OK ||

@@ -1,9 +1,11 @@
-/* src/nn/gemm.h — dense matrix products of the network in pn_real (OpenBLAS sgemm / dgemm).
+/* src/nn/gemm.h — dense matrix products of the network in pn_real (oneDNN sgemm, OpenBLAS
+ * dgemm).
  *
  * C = alpha * op(A) op(B) + beta * C, every matrix row-major, op(X) = X or X^T.
  * Shape legend: op(A) is M x Kd, op(B) is Kd x N, C is M x N; lda/ldb/ldc are row strides
  * (A is M x Kd stored with stride lda when not transposed, Kd x M when transposed).
- * pn_nn_gemm calls cblas_sgemm in the float build and cblas_dgemm in the double build;
+ * pn_nn_gemm calls oneDNN's dnnl_sgemm in the float build and OpenBLAS's cblas_dgemm in the
+ * double build (gemm.c says why);
  * pn_nn_gemm_naive is its plain-loop twin (accumulates in double) used by the tests.
  */
 #ifndef PN_NN_GEMM_H
