@@ -27,11 +27,13 @@ static void rotation_about(const double axis[3], double angle, double R[9]) {
     double n = sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
     double a[3] = {axis[0] / n, axis[1] / n, axis[2] / n}, c = cos(angle), s = sin(angle);
     for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++)
-            R[3 * i + j] = (i == j ? c : 0) + (1 - c) * a[i] * a[j];
-    R[1] -= s * a[2]; R[2] += s * a[1];
-    R[3] += s * a[2]; R[5] -= s * a[0];
-    R[6] -= s * a[1]; R[7] += s * a[0];
+        for (int j = 0; j < 3; j++) R[3 * i + j] = (i == j ? c : 0) + (1 - c) * a[i] * a[j];
+    R[1] -= s * a[2];
+    R[2] += s * a[1];
+    R[3] += s * a[2];
+    R[5] -= s * a[0];
+    R[6] -= s * a[1];
+    R[7] += s * a[0];
 }
 
 static double max_abs_diff(const double *A, const double *B, int n) {
@@ -50,7 +52,8 @@ static void check_polar(pn_test_ctx *t, const char *what, const double A[9], con
     double det = R[0] * (R[4] * R[8] - R[5] * R[7]) - R[1] * (R[3] * R[8] - R[5] * R[6]) +
                  R[2] * (R[3] * R[7] - R[4] * R[6]);
     double asym = fmax(fabs(H[1] - H[3]), fmax(fabs(H[2] - H[6]), fabs(H[5] - H[7])));
-    CHECK(t, max_abs_diff(RtR, I, 9) < 1e-12, "%s: R^T R - I = %.2e", what, max_abs_diff(RtR, I, 9));
+    CHECK(t, max_abs_diff(RtR, I, 9) < 1e-12, "%s: R^T R - I = %.2e", what,
+          max_abs_diff(RtR, I, 9));
     CHECK(t, fabs(det - 1) < 1e-12, "%s: det R = %.15f", what, det);
     CHECK(t, asym < 1e-12, "%s: R^T A not symmetric (%.2e)", what, asym);
 }
@@ -61,7 +64,7 @@ PN_TEST(linalg, rot3_polar_and_power) {
     for (int trial = 0; trial < 200; trial++) {
         double A[9], R[9];
         for (int k = 0; k < 9; k++) A[k] = pn_rng_normal(&rng);
-        if (trial % 2 == 0) {   /* near a rotation, det > 0: the Newton route */
+        if (trial % 2 == 0) { /* near a rotation, det > 0: the Newton route */
             double ax[3] = {pn_rng_normal(&rng), pn_rng_normal(&rng), pn_rng_normal(&rng)}, Q[9];
             rotation_about(ax, 3.0 * pn_rng_uniform(&rng), Q);
             for (int k = 0; k < 9; k++) A[k] = Q[k] + 0.2 * A[k];
@@ -124,7 +127,8 @@ static void grid_masks(const pn_mesh *X, double *m, double *taken) {
 PN_TEST(edit, frame_parts_and_bands) {
     pn_mesh X;
     CHECK_OK(t, pn_grid_patch(&X, 21, 13, 20, 12));
-    double *m = pn_malloc_array((size_t)X.nf, sizeof *m), *taken = pn_malloc_array((size_t)X.nf, sizeof *taken);
+    double *m = pn_malloc_array((size_t)X.nf, sizeof *m),
+           *taken = pn_malloc_array((size_t)X.nf, sizeof *taken);
     grid_masks(&X, m, taken);
     pn_frame_parts p, q;
     CHECK_OK(t, pn_frame_parts_build(&X, m, NULL, &p));
@@ -153,7 +157,7 @@ PN_TEST(edit, frame_parts_and_bands) {
           q.band_at[q.n], p.band_at[p.n]);
     pn_frame_parts_free(&p);
     pn_frame_parts_free(&q);
-    pn_frame_parts_free(&q);   /* idempotent */
+    pn_frame_parts_free(&q); /* idempotent */
     pn_free(m);
     pn_free(taken);
     pn_mesh_free(&X);
@@ -163,16 +167,18 @@ PN_TEST(edit, parent_frame_removes_the_parent_rotation) {
     pn_mesh X;
     CHECK_OK(t, pn_grid_patch(&X, 21, 13, 20, 12));
     const int nf = X.nf;
-    double *m = pn_malloc_array((size_t)nf, sizeof *m), *taken = pn_malloc_array((size_t)nf, sizeof *taken);
-    double *J = pn_malloc_array((size_t)nf * 9, sizeof *J), *Jf = pn_malloc_array((size_t)nf * 9, sizeof *Jf);
+    double *m = pn_malloc_array((size_t)nf, sizeof *m),
+           *taken = pn_malloc_array((size_t)nf, sizeof *taken);
+    double *J = pn_malloc_array((size_t)nf * 9, sizeof *J),
+           *Jf = pn_malloc_array((size_t)nf * 9, sizeof *Jf);
     double *area = pn_malloc_array((size_t)nf, sizeof *area);
     grid_masks(&X, m, taken);
     for (int f = 0; f < nf; f++) area[f] = 0.5;
     double ax1[3] = {0.2, 1, 0.3}, ax2[3] = {1, 0, 0}, ax3[3] = {0, 0, 1};
     double Rp[9], Rs[9], Rn[9], RpRs[9], I[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-    rotation_about(ax1, 0.8, Rp);    /* the parent's rotation in the full pose */
-    rotation_about(ax2, 1.1, Rs);    /* the part's own */
-    rotation_about(ax3, -1.4, Rn);   /* a neighbour inside the band turning elsewhere */
+    rotation_about(ax1, 0.8, Rp);  /* the parent's rotation in the full pose */
+    rotation_about(ax2, 1.1, Rs);  /* the part's own */
+    rotation_about(ax3, -1.4, Rn); /* a neighbour inside the band turning elsewhere */
     mat_mul(Rp, Rs, RpRs);
     pn_frame_parts p;
     CHECK_OK(t, pn_frame_parts_build(&X, m, NULL, &p));
@@ -189,8 +195,10 @@ PN_TEST(edit, parent_frame_removes_the_parent_rotation) {
     CHECK_OK(t, pn_frame_apply_parent(&p, m, Jf, area, J));
     double worst_part = 0, worst_rest = 0;
     for (int f = 0; f < nf; f++) {
-        if (m[f] > PN_FRAME_MASK_MIN) worst_part = fmax(worst_part, max_abs_diff(J + 9L * f, Rs, 9));
-        else worst_rest = fmax(worst_rest, max_abs_diff(J + 9L * f, I, 9));
+        if (m[f] > PN_FRAME_MASK_MIN)
+            worst_part = fmax(worst_part, max_abs_diff(J + 9L * f, Rs, 9));
+        else
+            worst_rest = fmax(worst_rest, max_abs_diff(J + 9L * f, I, 9));
     }
     CHECK(t, worst_part < 1e-12, "masked faces get the part's own rotation (%.2e)", worst_part);
     CHECK(t, worst_rest == 0, "unmasked faces are untouched (%.2e)", worst_rest);
@@ -208,11 +216,13 @@ PN_TEST(edit, parent_frame_removes_the_parent_rotation) {
     CHECK_OK(t, pn_frame_apply_parent(&p, m, Jf, area, J));
     worst_part = 0;
     for (int f = 0; f < nf; f++)
-        if (m[f] > PN_FRAME_MASK_MIN) worst_part = fmax(worst_part, max_abs_diff(J + 9L * f, want, 9));
+        if (m[f] > PN_FRAME_MASK_MIN)
+            worst_part = fmax(worst_part, max_abs_diff(J + 9L * f, want, 9));
     CHECK(t, worst_part < 1e-12, "half mask: half the parent rotation removed (%.2e)", worst_part);
     /* a mask over the whole grid: one part, no band, J unchanged (no rotation is estimated) */
     {
-        double *all = pn_malloc_array((size_t)nf, sizeof *all), *J2 = pn_malloc_array((size_t)nf * 9, sizeof *J2);
+        double *all = pn_malloc_array((size_t)nf, sizeof *all),
+               *J2 = pn_malloc_array((size_t)nf * 9, sizeof *J2);
         for (int f = 0; f < nf; f++) all[f] = 1;
         pn_frame_parts pa;
         CHECK_OK(t, pn_frame_parts_build(&X, all, NULL, &pa));
@@ -230,7 +240,11 @@ PN_TEST(edit, parent_frame_removes_the_parent_rotation) {
     Jf[9L * p.band[0]] = NAN;
     CHECK_FAILS(t, pn_frame_apply_parent(&p, m, Jf, area, J), PN_ERR_NUMERIC, "non-finite");
     pn_frame_parts_free(&p);
-    pn_free(m); pn_free(taken); pn_free(J); pn_free(Jf); pn_free(area);
+    pn_free(m);
+    pn_free(taken);
+    pn_free(J);
+    pn_free(Jf);
+    pn_free(area);
     pn_mesh_free(&X);
 }
 
@@ -239,7 +253,12 @@ PN_TEST(edit, parent_frame_removes_the_parent_rotation) {
 PN_TEST(edit, frame_world_is_the_paper_decode) {
     pn_model M;
     pn_model_config c = pn_model_config_default();
-    c.width = 8; c.n_block = 1; c.k_eig = 10; c.latent = 8; c.dec_width = 16; c.dec_layers = 2;
+    c.width = 8;
+    c.n_block = 1;
+    c.k_eig = 10;
+    c.latent = 8;
+    c.dec_width = 16;
+    c.dec_layers = 2;
     c.dropout = 0;
     CHECK_OK(t, pn_model_init(&M, &c, 3));
     pn_rng rng;
@@ -260,14 +279,15 @@ PN_TEST(edit, frame_world_is_the_paper_decode) {
     pn_real z[8];
     for (int k = 0; k < 8; k++) z[k] = (pn_real)(0.5 * pn_rng_normal(&rng));
     const long n3 = 3L * X.nv;
-    double *m = pn_malloc_array((size_t)X.nf, sizeof *m), *ones = pn_malloc_array((size_t)X.nf, sizeof *ones);
+    double *m = pn_malloc_array((size_t)X.nf, sizeof *m),
+           *ones = pn_malloc_array((size_t)X.nf, sizeof *ones);
     double *A = pn_malloc_array((size_t)n3, sizeof *A), *B = pn_malloc_array((size_t)n3, sizeof *B);
     double *w = pn_malloc_array((size_t)X.nv, sizeof *w);
     pn_real *Z = pn_malloc_array((size_t)X.nf * 8, sizeof *Z);
     for (int f = 0; f < X.nf; f++) {
         double cy = 0;
         for (int k = 0; k < 3; k++) cy += X.V[3 * X.F[3 * f + k] + 1] / 3;
-        m[f] = cy > 0.55 ? 1.0 : 0.0;   /* the cap above y = 0.55 */
+        m[f] = cy > 0.55 ? 1.0 : 0.0; /* the cap above y = 0.55 */
         ones[f] = 1;
     }
     for (int mode = 0; mode < 2; mode++) {
@@ -276,7 +296,8 @@ PN_TEST(edit, frame_world_is_the_paper_decode) {
         pn_edit_field_lerp(Z, X.nf, 8, NULL, z, 0.7, m);
         int any = pn_edit_anchor_weights(&X, (const double *const *)&m, 1, w);
         CHECK_OK(t, pn_edit_decode(&e, Z, any ? w : NULL, (pn_edit_mode)mode, B));
-        CHECK(t, memcmp(A, B, (size_t)n3 * sizeof *A) == 0, "mode %d: world = the paper's decode", mode);
+        CHECK(t, memcmp(A, B, (size_t)n3 * sizeof *A) == 0, "mode %d: world = the paper's decode",
+              mode);
         CHECK_OK(t, pn_edit_partial(&e, NULL, z, 1.0, ones, (pn_edit_mode)mode, A));
         e.frame = PN_EDIT_FRAME_PARENT;
         CHECK_OK(t, pn_edit_partial(&e, NULL, z, 1.0, ones, (pn_edit_mode)mode, B));
@@ -296,9 +317,16 @@ PN_TEST(edit, frame_world_is_the_paper_decode) {
             }
     pn_test_note_error(t, "far region moved, parent / world", far[1] / far[0]);
     CHECK(t, diff > 1e-6, "the parent frame changes a real partial edit (%.2e)", diff);
-    CHECK(t, far[1] < 1.5 * far[0] + 1e-9, "the far unmasked region moves no more than in the "
-          "world frame (parent %.2e, world %.2e)", far[1], far[0]);
-    pn_free(m); pn_free(ones); pn_free(A); pn_free(B); pn_free(w); pn_free(Z);
+    CHECK(t, far[1] < 1.5 * far[0] + 1e-9,
+          "the far unmasked region moves no more than in the "
+          "world frame (parent %.2e, world %.2e)",
+          far[1], far[0]);
+    pn_free(m);
+    pn_free(ones);
+    pn_free(A);
+    pn_free(B);
+    pn_free(w);
+    pn_free(Z);
     pn_edit_free(&e);
     pn_operators_free(&op);
     pn_mesh_free(&X);
@@ -320,14 +348,18 @@ PN_TEST(models, body_arm_edit_parent_frame_beats_world) {
     const char *mp = pn_test_shared_data(t, "mh_body_xl/masks/larm.npy");
     if (!mp) return;
     snprintf(maskp, sizeof maskp, "%s", mp);
-    if (access("models/body.safetensors", F_OK) != 0) { pn_test_skip(t, "models/body.safetensors absent"); return; }
+    if (access("models/body.safetensors", F_OK) != 0) {
+        pn_test_skip(t, "models/body.safetensors absent");
+        return;
+    }
     pn_edit_session S;
     CHECK_OK(t, pn_edit_session_open(&S, "models/body.safetensors", path[0], ""));
     if (t->failures) return;
     pn_mesh G;
     CHECK_OK(t, pn_mesh_read(&G, path[2]));
     const int nv = S.X.nv, nf = S.X.nf;
-    double *m = pn_malloc_array((size_t)nf, sizeof *m), *V = pn_malloc_array(3 * (size_t)nv, sizeof *V);
+    double *m = pn_malloc_array((size_t)nf, sizeof *m),
+           *V = pn_malloc_array(3 * (size_t)nv, sizeof *V);
     uint8_t *sel = pn_calloc((size_t)nv, 1);
     pn_real *z = pn_malloc_array((size_t)S.e.r, sizeof *z);
     CHECK_OK(t, pn_edit_session_mask(&S, maskp, 0, PN_MASK_MAJORITY, 0, m));
@@ -343,16 +375,21 @@ PN_TEST(models, body_arm_edit_parent_frame_beats_world) {
         for (int v = 0; v < nv; v++)
             if (sel[v]) {
                 double d = 0;
-                for (int k = 0; k < 3; k++) d += (V[3 * v + k] - G.V[3 * v + k]) * (V[3 * v + k] - G.V[3 * v + k]);
+                for (int k = 0; k < 3; k++)
+                    d += (V[3 * v + k] - G.V[3 * v + k]) * (V[3 * v + k] - G.V[3 * v + k]);
                 in += sqrt(d);
                 n++;
             }
         err[fr] = in / n;
     }
     pn_test_note_error(t, "mean error inside the arm, parent frame (m)", err[0]);
-    CHECK(t, err[0] < 0.5 * err[1], "parent %.4f m vs world %.4f m inside the mask", err[0], err[1]);
+    CHECK(t, err[0] < 0.5 * err[1], "parent %.4f m vs world %.4f m inside the mask", err[0],
+          err[1]);
     CHECK(t, err[0] < 0.15, "parent frame within 0.15 m of the truth inside the arm: %.4f", err[0]);
-    pn_free(m); pn_free(V); pn_free(sel); pn_free(z);
+    pn_free(m);
+    pn_free(V);
+    pn_free(sel);
+    pn_free(z);
     pn_mesh_free(&G);
     pn_edit_session_free(&S);
 }
