@@ -50,6 +50,9 @@ void pn_adam_step(pn_adam *a, pn_real *x, const pn_real *g) {
     const pn_real wd = (pn_real)a->weight_decay, eps = (pn_real)a->eps;
     const pn_real decay = (pn_real)(1 - a->lr * a->weight_decay);
     const long n = a->n;
+    /* elementwise, so every thread count gives the same bytes; on the OpenMP threads because it
+     * runs outside the parallel step (a serial 1M-parameter pass was ~10 % of a 2-thread step) */
+#pragma omp parallel for schedule(static) if (n > 65536)
     for (long i = 0; i < n; i++) {
         pn_real gi = g[i];
         if (a->decoupled)
