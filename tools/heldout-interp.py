@@ -7,7 +7,8 @@ then prints per-vertex MSE on centred shapes, divided by the identity's (y = X).
 
     tools/heldout-interp.py [--pandas build/pandas] [--data ../shared/data]
 
-Numbers of the shipped models: models/README.md.  Needs numpy."""
+Numbers of the shipped models: models/README.md.  Needs numpy and `make` (build/libpandas.so,
+read through python/pandasmesh)."""
 import argparse
 import os
 import subprocess
@@ -16,25 +17,16 @@ import tempfile
 
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "python"))
+import pandasmesh  # noqa: E402  (python/pandasmesh, over build/libpandas.so)
+
 SETS = [("hand", "mh_hand_xl", ["h27", "h28", "h29", "h30"], ["fist"]),
         ("body", "mh_body_xl", ["b15", "b16", "b17", "b18"], ["fight01", "run01"])]
-TYPES = {"float": "<f4", "float32": "<f4", "double": "<f8", "float64": "<f8", "uchar": "u1",
-         "uint8": "u1", "int": "<i4", "int32": "<i4"}
 
 
-def read_ply_vertices(path):
-    """The vertex positions (nv, 3) of a binary little-endian PLY."""
-    data = open(path, "rb").read()
-    end = data.index(b"end_header\n") + len(b"end_header\n")
-    header = data[:end].decode("ascii", "replace")
-    if "binary_little_endian" not in header:
-        sys.exit(f"heldout-interp: {path}: only binary little-endian PLY is read here")
-    nv = int(header.split("element vertex ")[1].split()[0])
-    block = header.split("element vertex")[1].split("element")[0]
-    props = [(ln.split()[2], TYPES[ln.split()[1]]) for ln in block.splitlines()
-             if ln.startswith("property")]
-    v = np.frombuffer(data, dtype=np.dtype(props), count=nv, offset=end)
-    return np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64)
+def read_vertices(path):
+    """The vertex positions (nv, 3) of a mesh file, through the project's own reader."""
+    return pandasmesh.Mesh.read(path).vertices
 
 
 def mse_centred(a, b):
@@ -52,16 +44,16 @@ def main():
             ours, lin, ident = [], [], []
             for s in subjects:
                 for p in poses:
-                    X = read_ply_vertices(f"{d}/templates/{s}_rest.ply")
-                    Y = read_ply_vertices(f"{d}/poses/{s}_{p}.ply")
+                    X = read_vertices(f"{d}/templates/{s}_rest.ply")
+                    Y = read_vertices(f"{d}/poses/{s}_{p}.ply")
                     out = os.path.join(tmp, f"{model}_{s}_{p}")
                     subprocess.run([a.pandas, "interp", "--model", model, "--source",
                                     f"{d}/templates/{s}_rest.ply", "--target",
                                     f"{d}/poses/{s}_{p}.ply", "--steps", "5", "--out", out,
                                     "--quiet"], check=True)
                     for k, t in ((1, "025"), (2, "050"), (3, "075")):
-                        G = read_ply_vertices(f"{d}/poses/{s}_{p}-t{t}.ply")
-                        V = read_ply_vertices(f"{out}/interp_{k:03d}.ply")
+                        G = read_vertices(f"{d}/poses/{s}_{p}-t{t}.ply")
+                        V = read_vertices(f"{out}/interp_{k:03d}.ply")
                         alpha = k / 4
                         ours.append(mse_centred(V, G))
                         lin.append(mse_centred((1 - alpha) * X + alpha * Y, G))
