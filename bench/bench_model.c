@@ -265,7 +265,7 @@ PN_BENCH(solo_profile_decode_hand) {
 /* For profiles (perf record build/pn_bench solo_profile_step_hand): 40 batch-1 steps, hand. */
 PN_BENCH(solo_profile_step_hand) {
     static const char *poses[1] = {"mh_hand/poses/h01_fist.ply"};
-    profile_reps = 40;
+    profile_reps = getenv("PN_PROFILE_REPS") ? atoi(getenv("PN_PROFILE_REPS")) : 40;
     run_set(b, "hand", "mh_hand/templates/h01_rest.ply", poses, "hand800_profile", 0);
     profile_reps = 0;
 }

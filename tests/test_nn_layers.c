@@ -14,6 +14,9 @@
 #include "nn/gemm.h"
 #include "nn/linear.h"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -50,6 +53,54 @@ PN_TEST(nn, gemm_vs_naive) {
             pn_free(C1);
             pn_free(C2);
         }
+}
+
+/* beta = 0 overwrites C without reading it (BLAS's rule; src/nn/gemm.c relies on the library
+ * for it): C full of NaN on the shapes this model's GEMMs take (rows: a tile, the hand's faces;
+ * columns: 9 .. 3C; depth: 1 .. 3C and a whole mesh for the weight gradients), on the calling
+ * thread and inside an OpenMP parallel region (one library thread each), against the naive twin */
+PN_TEST(nn, gemm_beta0_ignores_c) {
+    pn_rng r;
+    pn_rng_init(&r, 11);
+    static const int dims[][3] = {{1, 1, 1},     {16, 9, 128}, {400, 128, 384}, {1574, 128, 128},
+                                  {128, 384, 800}, {7, 5, 1},  {800, 128, 64},  {33, 129, 17},
+                                  {1574, 9, 256}};
+    for (size_t d = 0; d < sizeof dims / sizeof *dims; d++)
+        for (int ta = 0; ta < 2; ta++)
+            for (int tb = 0; tb < 2; tb++)
+                for (int par = 0; par < 2; par++) {
+                    const int M = dims[d][0], N = dims[d][1], Kd = dims[d][2];
+                    const int lda = ta ? M : Kd, ldb = tb ? Kd : N, ldc = N + 1;
+                    pn_real *A = rnd((long)M * Kd, &r), *B = rnd((long)Kd * N, &r);
+                    pn_real *C1 = pn_malloc_array((size_t)M * ldc, sizeof *C1),
+                            *C2 = pn_malloc_array((size_t)M * ldc, sizeof *C2);
+                    for (long i = 0; i < (long)M * ldc; i++) C1[i] = C2[i] = (pn_real)NAN;
+                    if (par) {
+#pragma omp parallel num_threads(2)
+                        {
+#ifdef _OPENMP
+                            if (omp_get_thread_num() == 0)
+#endif
+                                pn_nn_gemm(ta, tb, M, N, Kd, 1, A, lda, B, ldb, 0, C1, ldc);
+                        }
+                    } else {
+                        pn_nn_gemm(ta, tb, M, N, Kd, (pn_real)-0.5, A, lda, B, ldb, 0, C1, ldc);
+                    }
+                    pn_nn_gemm_naive(ta, tb, M, N, Kd, par ? 1 : (pn_real)-0.5, A, lda, B, ldb,
+                                     0, C2, ldc);
+                    for (int i = 0; i < M; i++) /* the padding column stays NaN: skip it */
+                        C1[(long)i * ldc + N] = C2[(long)i * ldc + N] = 0;
+                    double *w = pn_real_to_double(C2, (long)M * ldc);
+                    /* |terms| <= 1, <= 800 of them: a float sum is off by ~sqrt(K) ulps */
+                    pn_check_close_real(t, "gemm beta=0", C1, w, (long)M * ldc,
+                                        PN_REAL_IS_DOUBLE ? 1e-12 : 1e-4,
+                                        PN_REAL_IS_DOUBLE ? 1e-12 : 1e-4);
+                    pn_free(w);
+                    pn_free(A);
+                    pn_free(B);
+                    pn_free(C1);
+                    pn_free(C2);
+                }
 }
 
 PN_TEST(nn, linear_vs_naive) {

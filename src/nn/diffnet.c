@@ -120,15 +120,18 @@ long pn_diffnet_out_size(const pn_diffnet *net, int nv, int nf) {
 
 /* ---- workspace ------------------------------------------------------------------------------ */
 
+/* A block's scratch: 10 nv C values (pn_diffnet_block_backward's layout); the chain gradients
+ * of pn_diffnet_backward follow it. */
+#define BLOCK_SCRATCH_VC 10
+
 long pn_diffnet_scratch_size(int C, int nv, int K) {
-    return 14L * nv * C + (long)K * C;
+    (void)K;   /* K <= nv: the diffusion's K x C scratch fits in one nv x C buffer */
+    return (BLOCK_SCRATCH_VC + 2L) * nv * C;
 }
 
-/* The forward's two dropout masks (nv C bytes each) in the scratch, after the block buffers and
- * the chain gradients (nv C values are left there: room for four). */
-static uint8_t *scratch_keep(pn_real *scratch, long vc, int K, int C) {
-    return (uint8_t *)(scratch + 13 * vc + (long)K * C);
-}
+/* The forward's two dropout masks (nv C bytes each) in the scratch, after x_d, u, v, g (which the
+ * forward uses; the backward, which reuses that room, no longer needs the masks). */
+static uint8_t *scratch_keep(pn_real *scratch, long vc) { return (uint8_t *)(scratch + 4 * vc); }
 
 /* Whether a block on nv vertices keeps x_d, u, v, g under the workspace's bound. */
 static int keeps_activations(const pn_diffnet_ws *ws, int C, int nv) {
@@ -255,35 +258,45 @@ static void block_rebuild(pn_real *xd, pn_real *u, pn_real *v, pn_real *g,
     const int nv = ops->nv, K = ops->K;
     const long N = (long)nv * C;
     pn_nn_gemm(0, 0, nv, C, K, 1, ops->evecs, K, c->spec + (long)K * C, C, 0, xd, C);
-    pn_nn_spmm(&ops->gx, xd, u, C, 0);
-    pn_nn_spmm(&ops->gy, xd, v, C, 0);
     const pn_real *bre = c->bre, *bim = c->bim;
-#pragma omp parallel for simd schedule(static) if (N > 65536)
-    for (long i = 0; i < N; i++) g[i] = pn_tanh_real(u[i] * bre[i] + v[i] * bim[i]);
-}
-
-/* h (nv x 3C) = [x | x_d | g] row by row. */
-static void concat3(pn_real *h, const pn_real *x, const pn_real *xd, const pn_real *g, int nv,
-                    int C) {
-#pragma omp parallel for schedule(static) if ((long)nv * C > 65536)
-    for (int i = 0; i < nv; i++) {
-        memcpy(h + (long)i * 3 * C, x + (long)i * C, (size_t)C * sizeof *h);
-        memcpy(h + (long)i * 3 * C + C, xd + (long)i * C, (size_t)C * sizeof *h);
-        memcpy(h + (long)i * 3 * C + 2 * C, g + (long)i * C, (size_t)C * sizeof *h);
+    int nth = 1;
+#ifdef _OPENMP
+    nth = omp_get_max_threads();
+#endif
+    const int rows = (nv + nth - 1) / nth;
+#pragma omp parallel for schedule(static) if (N > 65536)
+    for (int q = 0; q < nth; q++) {
+        const int r0 = q * rows, r1 = r0 + rows < nv ? r0 + rows : nv;
+        if (r0 >= r1) continue;
+        pn_nn_spmm2_rows(&ops->gxy, xd, u, v, C, r0, r1);
+        const long a = (long)r0 * C, e = (long)r1 * C;
+#pragma omp simd
+        for (long i = a; i < e; i++) g[i] = pn_tanh_real(u[i] * bre[i] + v[i] * bim[i]);
     }
 }
 
-/* y (n x C) = relu(y) * keep / (1 - p), in place, with the mask keep drawn beforehand
- * (pn_dropout_mask; p = 0 or keep NULL: keep everything). */
-static void relu_dropout(pn_real *y, const uint8_t *keep, long n, double p) {
-    if (!keep || p == 0) {
+/* y (n x C) = relu(y + b) * keep / (1 - p), in place (b: C, broadcast over the rows), with the
+ * mask keep drawn beforehand (pn_dropout_mask; p = 0 or keep NULL: keep everything). */
+static void bias_relu_dropout(pn_real *y, const pn_real *b, const uint8_t *keep, int n, int C,
+                              double p) {
+    const pn_real scale = keep && p != 0 ? (pn_real)(1.0 / (1.0 - p)) : 1;
+    for (int i = 0; i < n; i++) {
+        pn_real *restrict r = y + (long)i * C;
+        if (!keep || p == 0) {
 #pragma omp simd
-        for (long i = 0; i < n; i++) y[i] = y[i] > 0 ? y[i] : 0;
-        return;
+            for (int j = 0; j < C; j++) {
+                const pn_real t = r[j] + b[j];
+                r[j] = t > 0 ? t : 0;
+            }
+        } else {
+            const uint8_t *restrict k = keep + (long)i * C;
+#pragma omp simd
+            for (int j = 0; j < C; j++) {
+                const pn_real t = r[j] + b[j];
+                r[j] = k[j] && t > 0 ? t * scale : 0;
+            }
+        }
     }
-    const pn_real scale = (pn_real)(1.0 / (1.0 - p));
-#pragma omp simd
-    for (long i = 0; i < n; i++) y[i] = keep[i] && y[i] > 0 ? y[i] * scale : 0;
 }
 
 /* d (n x C) = d * keep / (1 - p) * [drop > 0], in place: back through dropout and ReLU given
@@ -295,6 +308,9 @@ static void relu_dropout_backward(pn_real *d, const pn_real *drop, long n, doubl
     for (long i = 0; i < n; i++) d[i] = drop[i] > 0 ? d[i] * scale : 0;
 }
 
+/* The MiniMLP's first layer takes h = [x_in | x_d | g] (nv x 3C); it is never formed:
+ * h W0^T = x_in W0a^T + x_d W0b^T + g W0c^T with W0 = [W0a | W0b | W0c] (C x 3C, column blocks
+ * of C, leading dimension 3C), and its backward splits the same way. */
 void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_real *x_in,
                               const pn_real *theta, const pn_diffnet_block_layout *L,
                               const pn_nn_ops *ops, int C, double p, pn_rng *rng,
@@ -303,31 +319,26 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
     const long vc = (long)nv * C;
     PN_ASSERT(out != x_in);
     /* x_d, u, v, g: in the cache where it keeps them, else transient (scratch; the backward
-     * rebuilds them) */
+     * rebuilds them).  Pointwise blocks: x_d = x_in, no u, v, g. */
     pn_real *xd = c->xd ? c->xd : scratch, *u = c->xd ? c->u : scratch + vc,
             *v = c->xd ? c->v : scratch + 2 * vc, *g = c->xd ? c->g : scratch + 3 * vc;
-    if (L->pointwise) {                                            /* x_d = x_in, g = 0 */
-        memcpy(xd, x_in, (size_t)vc * sizeof *xd);
-        memset(g, 0, (size_t)vc * sizeof *g);
-    } else {
+    if (L->pointwise)
+        xd = (pn_real *)x_in;   /* read only */
+    else
         pn_diffusion_forward(xd, c->spec, x_in, theta + L->t, ops, C); /* x_d */
-        pn_nn_spmm(&ops->gx, xd, u, C, 0);                             /* u = gradX x_d */
-        pn_nn_spmm(&ops->gy, xd, v, C, 0);                             /* v = gradY x_d */
-    }                                                      /* g: below, in the row tiles */
-    /* MiniMLP([3C, C, C, C]) on h = [x|x_d|g], h transient (scratch; rebuilt by the backward) */
     c->mlp.p_used = rng ? p : 0;
-    pn_real *h = scratch + 4 * vc, *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
+    pn_real *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
     /* the two dropout masks, drawn in the order the layers use them (one stream) */
     uint8_t *keep0 = NULL, *keep1 = NULL;
     if (c->mlp.p_used > 0) {
-        keep0 = scratch_keep(scratch, vc, ops->K, C);
+        keep0 = scratch_keep(scratch, vc);
         keep1 = keep0 + vc;
         pn_dropout_mask(keep0, vc, p, rng);
         pn_dropout_mask(keep1, vc, p, rng);
     }
     /* the rest is row by row: one range of rows per OpenMP thread, each through the gradient
-     * features and the MiniMLP on its thread (OpenBLAS runs one thread inside a parallel
-     * region), one fork/join per block instead of one per GEMM and per element-wise pass */
+     * (u, v of its rows from all of x_d), the gradient features and the MiniMLP on its thread
+     * (the GEMM library runs one thread inside a parallel region): one fork/join per block */
     int nth = 1;
 #ifdef _OPENMP
     nth = omp_get_max_threads();
@@ -335,24 +346,35 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
     const int rows = ((nv + nth - 1) / nth + 15) / 16 * 16;   /* a multiple of 16 rows a range */
     const int ntile = (nv + rows - 1) / rows;
     const pn_real *Are = theta + L->Are, *Aim = L->Aim >= 0 ? theta + L->Aim : NULL;
+    const pn_real *W0 = theta + L->W[0];
 #pragma omp parallel for schedule(static) if (ntile > 1)
     for (int q = 0; q < ntile; q++) {
         const long o = (long)q * rows * C;   /* first value of the tile */
         const int m = nv - q * rows < rows ? nv - q * rows : rows;
         const long mc = (long)m * C;
-        if (!L->pointwise)
+        /* a0 = x_in W0a^T + x_d W0b^T (+ g W0c^T) */
+        pn_nn_gemm(0, 1, m, C, C, 1, x_in + o, C, W0, 3 * C, 0, a0 + o, C);
+        pn_nn_gemm(0, 1, m, C, C, 1, xd + o, C, W0 + C, 3 * C, 1, a0 + o, C);
+        if (!L->pointwise) {
+            pn_nn_spmm2_rows(&ops->gxy, xd, u, v, C, q * rows, q * rows + m); /* u, v */
             pn_gradfeat_forward(g + o, c->bre + o, c->bim + o, u + o, v + o, Are, Aim, m,
                                 C); /* g */
-        concat3(h + 3 * o, x_in + o, xd + o, g + o, m, C);
-        pn_linear_forward(a0 + o, h + 3 * o, theta + L->W[0], theta + L->b[0], m, 3 * C, C);
-        relu_dropout(a0 + o, keep0 ? keep0 + o : NULL, mc, c->mlp.p_used);
-        pn_linear_forward(a1 + o, a0 + o, theta + L->W[1], theta + L->b[1], m, C, C);
-        relu_dropout(a1 + o, keep1 ? keep1 + o : NULL, mc, c->mlp.p_used);
-        pn_linear_forward(out + o, a1 + o, theta + L->W[2], theta + L->b[2], m, C, C);
-        pn_real *restrict ot = out + o;
-        const pn_real *restrict xt = x_in + o;
+            pn_nn_gemm(0, 1, m, C, C, 1, g + o, C, W0 + 2 * C, 3 * C, 1, a0 + o, C);
+        }
+        bias_relu_dropout(a0 + o, theta + L->b[0], keep0 ? keep0 + o : NULL, m, C,
+                          c->mlp.p_used);
+        pn_nn_gemm(0, 1, m, C, C, 1, a0 + o, C, theta + L->W[1], C, 0, a1 + o, C);
+        bias_relu_dropout(a1 + o, theta + L->b[1], keep1 ? keep1 + o : NULL, m, C,
+                          c->mlp.p_used);
+        pn_nn_gemm(0, 1, m, C, C, 1, a1 + o, C, theta + L->W[2], C, 0, out + o, C);
+        const pn_real *restrict b2 = theta + L->b[2];
+        for (int i = 0; i < m; i++) { /* + b2 + x_in */
+            pn_real *restrict ot = out + o + (long)i * C;
+            const pn_real *restrict xt = x_in + o + (long)i * C;
 #pragma omp simd
-        for (long i = 0; i < mc; i++) ot[i] += xt[i]; /* + x_in */
+            for (int j = 0; j < C; j++) ot[j] += b2[j] + xt[j];
+        }
+        (void)mc;
     }
 }
 
@@ -362,24 +384,22 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
                                const pn_nn_ops *ops, int C, pn_real *scratch) {
     const int nv = ops->nv;
     const long vc = (long)nv * C;
-    /* scratch: xd u v g (unless kept) | h (3 vc; then dh, then du dv) | d1 (then dxd) |
-     * d0 (then dg) | tmp */
-    pn_real *h = scratch + 4 * vc, *d1 = h + 3 * vc, *d0 = d1 + vc, *tmp = d0 + vc; /* tmp: 2 vc + K C */
-    pn_real *dh = h, *du = h, *dv = h + vc, *dxd = d1, *dg = d0;
-    const pn_real *xd, *u, *v, *g;
-    if (c->xd) { /* kept by the forward */
+    PN_ASSERT(ops->K <= nv);
+    /* scratch (BLOCK_SCRATCH_VC = 10 vc): xd u v g (unless kept) | du dv dxd | d1 (then dg) |
+     * d0 (then, with the next vc, the gradient features' 2 vc) | one more vc */
+    pn_real *du = scratch + 4 * vc, *dv = du + vc, *dxd = dv + vc, *d1 = dxd + vc, *d0 = d1 + vc;
+    pn_real *dg = d1, *gtmp = d0, *dtmp = du; /* dtmp: K C <= vc (diffusion backward) */
+    const pn_real *xd, *u = NULL, *v = NULL, *g = NULL;
+    if (L->pointwise) {
+        xd = x_in;
+    } else if (c->xd) { /* kept by the forward */
         xd = c->xd;
         u = c->u;
         v = c->v;
         g = c->g;
     } else {
         pn_real *rxd = scratch, *ru = rxd + vc, *rv = ru + vc, *rg = rv + vc;
-        if (L->pointwise) { /* x_d = x_in, g = 0 */
-            memcpy(rxd, x_in, (size_t)vc * sizeof *rxd);
-            memset(rg, 0, (size_t)vc * sizeof *rg);
-        } else {
-            block_rebuild(rxd, ru, rv, rg, c, ops, C);
-        }
+        block_rebuild(rxd, ru, rv, rg, c, ops, C);
         xd = rxd;
         u = ru;
         v = rv;
@@ -387,6 +407,8 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
     }
     const pn_real *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
     const double p = c->mlp.p_used;
+    pn_real *dW0 = dtheta + L->W[0];
+    const pn_real *W0 = theta + L->W[0];
     /* out = a1 W2^T + b2 + x_in */
     pn_nn_gemm(0, 0, nv, C, C, 1, dout, C, theta + L->W[2], C, 0, d1, C); /* d a1 = dout W2 */
     pn_linear_backward(NULL, dtheta + L->W[2], dtheta + L->b[2], dout, a1, NULL, nv, C, C);
@@ -394,29 +416,26 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
     pn_nn_gemm(0, 0, nv, C, C, 1, d1, C, theta + L->W[1], C, 0, d0, C); /* a1 = a0 W1^T + b1 */
     pn_linear_backward(NULL, dtheta + L->W[1], dtheta + L->b[1], d1, a0, NULL, nv, C, C);
     relu_dropout_backward(d0, a0, vc, p);                                /* a0 = drop(relu) */
-    concat3(h, x_in, xd, g, nv, C);                                      /* h, rebuilt */
-    pn_linear_backward(NULL, dtheta + L->W[0], dtheta + L->b[0], d0, h, NULL, nv, 3 * C, C);
-    pn_nn_gemm(0, 0, nv, 3 * C, C, 1, d0, C, theta + L->W[0], 3 * C, 0, dh, 3 * C); /* dh = d0 W0 */
-    /* h = [x|x_d|g]; out += x_in (dxd, dg overwrite d1, d0, which are spent) */
-#pragma omp parallel for schedule(static) if (vc > 65536)
-    for (int i = 0; i < nv; i++) {
-        const pn_real *r = dh + (long)i * 3 * C, *dy = dout + (long)i * C;
-        pn_real *dx = dx_in + (long)i * C;
-        for (int k = 0; k < C; k++) dx[k] += r[k] + dy[k];
-        memcpy(dxd + (long)i * C, r + C, (size_t)C * sizeof *r);
-        memcpy(dg + (long)i * C, r + 2 * C, (size_t)C * sizeof *r);
-    }
-    if (L->pointwise) {                                 /* x_d = x_in: dx_in += dx_d; g const */
-        for (long k = 0; k < vc; k++) dx_in[k] += dxd[k];
+    /* a0 = x_in W0a^T + x_d W0b^T + g W0c^T + b0 */
+    pn_linear_backward(NULL, NULL, dtheta + L->b[0], d0, NULL, NULL, nv, C, C);
+    pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, x_in, C, 1, dW0, 3 * C);      /* dW0a += d0^T x_in */
+    pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, xd, C, 1, dW0 + C, 3 * C);    /* dW0b += d0^T x_d */
+#pragma omp parallel for simd schedule(static) if (vc > 65536)
+    for (long k = 0; k < vc; k++) dx_in[k] += dout[k];                  /* out += x_in */
+    pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0, 3 * C, 1, dx_in, C);       /* dx_in += d0 W0a */
+    if (L->pointwise) {                                  /* x_d = x_in: dx_in += d0 W0b; g = 0 */
+        pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + C, 3 * C, 1, dx_in, C);
         return;
     }
+    pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, g, C, 1, dW0 + 2 * C, 3 * C);  /* dW0c += d0^T g */
+    pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + C, 3 * C, 0, dxd, C);     /* dx_d = d0 W0b */
+    pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + 2 * C, 3 * C, 0, dg, C);  /* dg = d0 W0c */
     memset(du, 0, (size_t)(2 * vc) * sizeof *du); /* du, dv are adjacent */
     pn_gradfeat_backward(du, dv, dtheta + L->Are, L->Aim >= 0 ? dtheta + L->Aim : NULL, dg, g,
                          c->bre, c->bim, u, v, theta + L->Are,
-                         L->Aim >= 0 ? theta + L->Aim : NULL, nv, C, tmp); /* g */
-    pn_nn_spmm(&ops->gxT, du, dxd, C, 1);                                  /* dx_d += gradX^T du */
-    pn_nn_spmm(&ops->gyT, dv, dxd, C, 1);                                  /* dx_d += gradY^T dv */
-    pn_diffusion_backward(dx_in, dtheta + L->t, dxd, c->spec, theta + L->t, ops, C, tmp);
+                         L->Aim >= 0 ? theta + L->Aim : NULL, nv, C, gtmp); /* g */
+    pn_nn_spmm2_acc(&ops->gxyT, du, dv, dxd, C); /* dx_d += gradX^T du + gradY^T dv */
+    pn_diffusion_backward(dx_in, dtheta + L->t, dxd, c->spec, theta + L->t, ops, C, dtmp);
 }
 
 /* ---- network -------------------------------------------------------------------------------- */
@@ -540,7 +559,7 @@ void pn_diffnet_backward(const pn_diffnet *net, const pn_real *theta, pn_real *d
     }
     }
     pn_real *scratch = ws_scratch(ws, pn_diffnet_scratch_size(C, nv, ops->K));
-    pn_real *g = scratch + 11 * vc + (long)ops->K * C, *gn = g + vc; /* d x_N, then d x_b */
+    pn_real *g = scratch + BLOCK_SCRATCH_VC * vc, *gn = g + vc; /* d x_N, then d x_b */
     memset(g, 0, (size_t)vc * sizeof *g);
     pn_linear_backward(g, dtheta + net->last_w, dtheta + net->last_b, dyv, ws->X + N * vc,
                        theta + net->last_w, nv, C, Co); /* y = last_lin(x_N) */

@@ -85,7 +85,8 @@ long pn_diffnet_out_size(const pn_diffnet *net, int nv, int nf);
  * see pn_diffnet_ws.keep_max_bytes); otherwise the backward rebuilds them in its scratch from the
  * spectral coefficients (x_d = Phi S' is one nv x K x C product, u and v two sparse products, g
  * an element-wise tanh) — the same values, bit for bit.  The block input x_in is the network's
- * X[b]; h = [x_in | x_d | g] lives only in the scratch (the backward forms it again). */
+ * X[b]; h = [x_in | x_d | g] is never formed: the first MiniMLP layer runs as three products
+ * with the column blocks of its weight (docs/model.md "`make bench` after session 5"). */
 typedef struct pn_diffnet_block_cache {
     pn_real *spec;          /* 2 x K x C: S = (m Phi)^T x, S' = exp(-lambda t) S */
     pn_real *bre, *bim;     /* nv x C each */
@@ -130,9 +131,9 @@ typedef struct pn_diffnet_ws {
     struct pn_diffnet_ws *scratch_from; /* NULL: own scratch; else borrowed from that one */
 } pn_diffnet_ws;
 
-/* Values of scratch a network of width C needs on nv vertices and K eigenpairs
- * (14 nv C + K C: the block buffers (h transient), the two gradients of the block chain, and the
- * forward's transient dropout mask bytes). */
+/* Values of scratch a network of width C needs on nv vertices and K <= nv eigenpairs
+ * (12 nv C: a block's buffers (10 nv C; the forward's transient dropout mask bytes among them)
+ * and the two gradients of the block chain). */
 long pn_diffnet_scratch_size(int C, int nv, int K);
 
 pn_status pn_diffnet_ws_reserve(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, int K);
@@ -140,7 +141,7 @@ void pn_diffnet_ws_free(pn_diffnet_ws *ws);
 
 /* One block: out (nv x C, overwritten, distinct from x_in) = Block(x_in); theta: the params data
  * (only the block's tensors are read).  rng NULL = eval (no dropout).  scratch:
- * pn_diffnet_scratch_size(C, nv, K) values (x_d, u, v, g unless kept, h, the two dropout masks).
+ * pn_diffnet_scratch_size(C, nv, K) values (x_d, u, v, g unless kept, the two dropout masks).
  * The row-wise part (gradient features, MiniMLP) runs as one range of rows per OpenMP thread. */
 void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_real *x_in,
                               const pn_real *theta, const pn_diffnet_block_layout *L,

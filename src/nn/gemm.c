@@ -9,8 +9,6 @@
  * build): OpenBLAS's cblas_dgemm; oneDNN has no double GEMM.
  */
 #include "nn/gemm.h"
-
-#include <string.h>
 #if PN_REAL_IS_DOUBLE
 #include <cblas.h>
 #else
@@ -31,8 +29,10 @@ void pn_nn_gemm(int transA, int transB, int M, int N, int Kd, pn_real alpha, con
     enum CBLAS_TRANSPOSE tb = transB ? CblasTrans : CblasNoTrans;
     cblas_dgemm(CblasRowMajor, ta, tb, M, N, Kd, alpha, A, lda, B, ldb, beta, C, ldc);
 #else
-    if (beta == 0)   /* BLAS's beta = 0 rule: C is not read (dnnl_sgemm does not promise it) */
-        for (int i = 0; i < M; i++) memset(C + (long)i * ldc, 0, (size_t)N * sizeof *C);
+    /* beta = 0: oneDNN's kernels have a beta = 0 variant that writes C without reading it (also
+     * when it splits K and sums partial products); tests/test_nn_layers.c "gemm_beta0_ignores_c"
+     * checks it with NaN in C on this model's shapes, in and outside a parallel region.  A
+     * memset before every such call had cost 4.6 % of a training step. */
     dnnl_status_t st = dnnl_sgemm(transA ? 'T' : 'N', transB ? 'T' : 'N', M, N, Kd, alpha, A, lda,
                                   B, ldb, beta, C, ldc);
     PN_ASSERT(st == dnnl_success);   /* only invalid shapes fail: a bug of the caller */

@@ -48,6 +48,66 @@ static pn_status sparse_from_csr_transposed(pn_nn_sparse *T, const pn_csr *S, co
     return s;
 }
 
+static void sparse2_free(pn_nn_sparse2 *A) {
+    pn_free(A->rowptr);
+    pn_free(A->col);
+    pn_free(A->vx);
+    pn_free(A->vy);
+    memset(A, 0, sizeof *A);
+}
+
+/* P = (X, Y) on the union of their patterns (X, Y: same shape, already converted).  Within a row
+ * the entries keep X's order, then Y's entries that X lacks. */
+static pn_status sparse2_from_pair(pn_nn_sparse2 *P, const pn_nn_sparse *X, const pn_nn_sparse *Y) {
+    memset(P, 0, sizeof *P);
+    PN_ASSERT(X->rows == Y->rows && X->cols == Y->cols);
+    const long cap = X->nnz + Y->nnz;
+    P->rows = X->rows;
+    P->cols = X->cols;
+    P->rowptr = pn_malloc_array((size_t)X->rows + 1, sizeof *P->rowptr);
+    P->col = pn_malloc_array((size_t)cap + 1, sizeof *P->col);
+    P->vx = pn_malloc_array((size_t)cap + 1, sizeof *P->vx);
+    P->vy = pn_malloc_array((size_t)cap + 1, sizeof *P->vy);
+    long *slot = pn_malloc_array((size_t)X->cols + 1, sizeof *slot); /* col -> entry, or -1 */
+    if (!P->rowptr || !P->col || !P->vx || !P->vy || !slot) {
+        pn_free(slot);
+        sparse2_free(P);
+        return PN_ERR_NOMEM;
+    }
+    for (int j = 0; j < X->cols; j++) slot[j] = -1;
+    long n = 0;
+    for (int i = 0; i < X->rows; i++) {
+        P->rowptr[i] = n;
+        for (long k = X->rowptr[i]; k < X->rowptr[i + 1]; k++) {
+            const int j = X->col[k];
+            if (slot[j] < 0) {
+                slot[j] = n;
+                P->col[n] = j;
+                P->vx[n] = 0;
+                P->vy[n] = 0;
+                n++;
+            }
+            P->vx[slot[j]] += X->val[k];
+        }
+        for (long k = Y->rowptr[i]; k < Y->rowptr[i + 1]; k++) {
+            const int j = Y->col[k];
+            if (slot[j] < 0) {
+                slot[j] = n;
+                P->col[n] = j;
+                P->vx[n] = 0;
+                P->vy[n] = 0;
+                n++;
+            }
+            P->vy[slot[j]] += Y->val[k];
+        }
+        for (long k = P->rowptr[i]; k < n; k++) slot[P->col[k]] = -1;
+    }
+    P->rowptr[X->rows] = n;
+    P->nnz = n;
+    pn_free(slot);
+    return PN_OK;
+}
+
 pn_status pn_nn_ops_init(pn_nn_ops *o, int nv, int K, const double *evals, const double *evecs,
                          const double *mass, const pn_csr *gradX, const pn_csr *gradY, int nf,
                          const int32_t *F, const double *farea) {
@@ -99,6 +159,8 @@ pn_status pn_nn_ops_init(pn_nn_ops *o, int nv, int K, const double *evals, const
     PN_TRY(sparse_from_csr(&o->gy, gradY, "operators: gradY"));
     PN_TRY(sparse_from_csr_transposed(&o->gxT, gradX, "operators: gradX"));
     PN_TRY(sparse_from_csr_transposed(&o->gyT, gradY, "operators: gradY"));
+    PN_TRY(sparse2_from_pair(&o->gxy, &o->gx, &o->gy));
+    PN_TRY(sparse2_from_pair(&o->gxyT, &o->gxT, &o->gyT));
     if (nf > 0) {
         o->F = pn_malloc_array((size_t)nf * 3, sizeof *o->F);
         if (!o->F) {
@@ -150,6 +212,8 @@ void pn_nn_ops_free(pn_nn_ops *o) {
     sparse_free(&o->gy);
     sparse_free(&o->gxT);
     sparse_free(&o->gyT);
+    sparse2_free(&o->gxy);
+    sparse2_free(&o->gxyT);
     pn_free(o->F);
     pn_free(o->farea);
     memset(o, 0, sizeof *o);
@@ -183,6 +247,52 @@ void pn_nn_spmm(const pn_nn_sparse *A, const pn_real *X, pn_real *Y, int C, int 
             const pn_real *restrict x = X + (long)A->col[k] * C;
 #pragma omp simd
             for (int c = 0; c < C; c++) y[c] += a * x[c];
+        }
+    }
+}
+
+void pn_nn_spmm2_rows(const pn_nn_sparse2 *A, const pn_real *X, pn_real *U, pn_real *V, int C,
+                      int r0, int r1) {
+    for (int i = r0; i < r1; i++) {
+        pn_real *restrict u = U + (long)i * C, *restrict v = V + (long)i * C;
+        const long k0 = A->rowptr[i], k1 = A->rowptr[i + 1];
+        if (k0 == k1) {
+            memset(u, 0, (size_t)C * sizeof *u);
+            memset(v, 0, (size_t)C * sizeof *v);
+            continue;
+        }
+        {
+            const pn_real ax = A->vx[k0], ay = A->vy[k0];
+            const pn_real *restrict x = X + (long)A->col[k0] * C;
+#pragma omp simd
+            for (int c = 0; c < C; c++) {
+                u[c] = ax * x[c];
+                v[c] = ay * x[c];
+            }
+        }
+        for (long k = k0 + 1; k < k1; k++) {
+            const pn_real ax = A->vx[k], ay = A->vy[k];
+            const pn_real *restrict x = X + (long)A->col[k] * C;
+#pragma omp simd
+            for (int c = 0; c < C; c++) {
+                u[c] += ax * x[c];
+                v[c] += ay * x[c];
+            }
+        }
+    }
+}
+
+void pn_nn_spmm2_acc(const pn_nn_sparse2 *A, const pn_real *DU, const pn_real *DV, pn_real *Y,
+                     int C) {
+#pragma omp parallel for schedule(static) if ((long)A->rows * C > 65536)
+    for (int i = 0; i < A->rows; i++) {
+        pn_real *restrict y = Y + (long)i * C;
+        for (long k = A->rowptr[i]; k < A->rowptr[i + 1]; k++) {
+            const pn_real ax = A->vx[k], ay = A->vy[k];
+            const pn_real *restrict du = DU + (long)A->col[k] * C,
+                                    *restrict dv = DV + (long)A->col[k] * C;
+#pragma omp simd
+            for (int c = 0; c < C; c++) y[c] += ax * du[c] + ay * dv[c];
         }
     }
 }

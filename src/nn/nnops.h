@@ -25,6 +25,17 @@ typedef struct pn_nn_sparse {
     pn_real *val; /* nnz */
 } pn_nn_sparse;
 
+/* Two CSR matrices on one (union) pattern: A_x and A_y with an explicit zero where only the other
+ * has an entry, so that one pass over X gives both products (gradX, gradY share their pattern
+ * on a mesh: the same 1-ring). */
+typedef struct pn_nn_sparse2 {
+    int rows, cols;
+    long nnz;
+    long *rowptr;     /* rows + 1 */
+    int *col;         /* nnz */
+    pn_real *vx, *vy; /* nnz each */
+} pn_nn_sparse2;
+
 typedef struct pn_nn_ops {
     int nv, nf, K;
     pn_real *evals;                /* K */
@@ -33,6 +44,7 @@ typedef struct pn_nn_ops {
     pn_real *mass;                 /* nv */
     double mass_sum;               /* sum_v mass[v] */
     pn_nn_sparse gx, gy, gxT, gyT; /* nv x nv: gradX, gradY and their transposes */
+    pn_nn_sparse2 gxy, gxyT;       /* (gradX, gradY) and (gradX^T, gradY^T) on one pattern */
     int32_t *F;                    /* nf x 3 (NULL when nf == 0) */
     pn_real *farea;                /* nf face areas, or NULL when not given */
     double area_sum;               /* sum_f farea[f] (0 when farea is NULL) */
@@ -60,6 +72,15 @@ int pn_nn_ops_align_signs(pn_nn_ops *o, const pn_nn_ops *ref);
 /* Y = A X (accumulate = 0) or Y += A X (accumulate = 1).  X: A.cols x C, Y: A.rows x C.
  * Rows run on OpenMP threads above 64 Ki outputs (see docs/nn.md "Threading"). */
 void pn_nn_spmm(const pn_nn_sparse *A, const pn_real *X, pn_real *Y, int C, int accumulate);
+/* Rows [r0, r1) of U = A_x X and V = A_y X (overwritten), on the calling thread (the DiffusionNet
+ * block calls it on its row tiles).  X: A.cols x C; U, V: A.rows x C (rows outside [r0, r1) are
+ * not touched). */
+void pn_nn_spmm2_rows(const pn_nn_sparse2 *A, const pn_real *X, pn_real *U, pn_real *V, int C,
+                      int r0, int r1);
+/* Y += A_x DU + A_y DV (Y: A.rows x C; DU, DV: A.cols x C); rows on OpenMP threads above 64 Ki
+ * outputs.  With A = gxyT: Y += gradX^T DU + gradY^T DV. */
+void pn_nn_spmm2_acc(const pn_nn_sparse2 *A, const pn_real *DU, const pn_real *DV, pn_real *Y,
+                     int C);
 /* Y += A^T X by scattering over the rows of A (serial): the naive twin of
  * pn_nn_spmm(A^T, X, Y, C, 1) with the precomputed transpose.  X: A.rows x C, Y: A.cols x C. */
 void pn_nn_spmm_t_naive(const pn_nn_sparse *A, const pn_real *X, pn_real *Y, int C);
