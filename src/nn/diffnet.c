@@ -120,13 +120,13 @@ long pn_diffnet_out_size(const pn_diffnet *net, int nv, int nf) {
 
 /* ---- workspace ------------------------------------------------------------------------------ */
 
-/* A block's scratch: 10 nv C values (pn_diffnet_block_backward's layout); the chain gradients
- * of pn_diffnet_backward follow it. */
-#define BLOCK_SCRATCH_VC 10
+/* A block's scratch: 9 nv C values (pn_diffnet_block_backward's layout); the gradient of the
+ * block chain (one nv x C buffer, each block backward runs in place on it) follows. */
+#define BLOCK_SCRATCH_VC 9
 
 long pn_diffnet_scratch_size(int C, int nv, int K) {
     (void)K;   /* K <= nv: the diffusion's K x C scratch fits in one nv x C buffer */
-    return (BLOCK_SCRATCH_VC + 2L) * nv * C;
+    return (BLOCK_SCRATCH_VC + 1L) * nv * C;
 }
 
 /* The forward's two dropout masks (nv C bytes each) in the scratch, after x_d, u, v, g (which the
@@ -385,10 +385,12 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
     const int nv = ops->nv;
     const long vc = (long)nv * C;
     PN_ASSERT(ops->K <= nv);
-    /* scratch (BLOCK_SCRATCH_VC = 10 vc): xd u v g (unless kept) | du dv dxd | d1 (then dg) |
-     * d0 (then, with the next vc, the gradient features' 2 vc) | one more vc */
-    pn_real *du = scratch + 4 * vc, *dv = du + vc, *dxd = dv + vc, *d1 = dxd + vc, *d0 = d1 + vc;
-    pn_real *dg = d1, *gtmp = d0, *dtmp = du; /* dtmp: K C <= vc (diffusion backward) */
+    /* scratch (BLOCK_SCRATCH_VC = 9 vc), by slot of vc values: 0-3 x_d u v g (rebuilt unless
+     * kept); 4 d1, then dg, then the diffusion's K C; 5 d0, then du; 6 dv; 7-8 the gradient
+     * features' two products.  dx_d takes slot 0 once x_d is spent (the kept x_d is not in the
+     * scratch: then slot 0 is free all along). */
+    pn_real *d1 = scratch + 4 * vc, *d0 = scratch + 5 * vc, *dxd = scratch;
+    pn_real *dg = d1, *du = d0, *dv = scratch + 6 * vc, *gtmp = scratch + 7 * vc, *dtmp = d1;
     const pn_real *xd, *u = NULL, *v = NULL, *g = NULL;
     if (L->pointwise) {
         xd = x_in;
@@ -420,8 +422,10 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
     pn_linear_backward(NULL, NULL, dtheta + L->b[0], d0, NULL, NULL, nv, C, C);
     pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, x_in, C, 1, dW0, 3 * C);      /* dW0a += d0^T x_in */
     pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, xd, C, 1, dW0 + C, 3 * C);    /* dW0b += d0^T x_d */
+    if (dx_in != dout) { /* out += x_in (in place, dx_in already holds dout) */
 #pragma omp parallel for simd schedule(static) if (vc > 65536)
-    for (long k = 0; k < vc; k++) dx_in[k] += dout[k];                  /* out += x_in */
+        for (long k = 0; k < vc; k++) dx_in[k] += dout[k];
+    }
     pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0, 3 * C, 1, dx_in, C);       /* dx_in += d0 W0a */
     if (L->pointwise) {                                  /* x_d = x_in: dx_in += d0 W0b; g = 0 */
         pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + C, 3 * C, 1, dx_in, C);
@@ -430,7 +434,8 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
     pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, g, C, 1, dW0 + 2 * C, 3 * C);  /* dW0c += d0^T g */
     pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + C, 3 * C, 0, dxd, C);     /* dx_d = d0 W0b */
     pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + 2 * C, 3 * C, 0, dg, C);  /* dg = d0 W0c */
-    memset(du, 0, (size_t)(2 * vc) * sizeof *du); /* du, dv are adjacent */
+    memset(du, 0, (size_t)vc * sizeof *du); /* d0 is spent */
+    memset(dv, 0, (size_t)vc * sizeof *dv);
     pn_gradfeat_backward(du, dv, dtheta + L->Are, L->Aim >= 0 ? dtheta + L->Aim : NULL, dg, g,
                          c->bre, c->bim, u, v, theta + L->Are,
                          L->Aim >= 0 ? theta + L->Aim : NULL, nv, C, gtmp); /* g */
@@ -559,18 +564,13 @@ void pn_diffnet_backward(const pn_diffnet *net, const pn_real *theta, pn_real *d
     }
     }
     pn_real *scratch = ws_scratch(ws, pn_diffnet_scratch_size(C, nv, ops->K));
-    pn_real *g = scratch + BLOCK_SCRATCH_VC * vc, *gn = g + vc; /* d x_N, then d x_b */
+    pn_real *g = scratch + BLOCK_SCRATCH_VC * vc; /* d x_N, then d x_b (in place) */
     memset(g, 0, (size_t)vc * sizeof *g);
     pn_linear_backward(g, dtheta + net->last_w, dtheta + net->last_b, dyv, ws->X + N * vc,
                        theta + net->last_w, nv, C, Co); /* y = last_lin(x_N) */
-    for (int b = N - 1; b >= 0; b--) {
-        memset(gn, 0, (size_t)vc * sizeof *gn);
-        pn_diffnet_block_backward(gn, dtheta, g, &ws->blk[b], ws->X + b * vc, theta, &net->blk[b],
-                                  ops, C, scratch); /* x_{b+1} = Block(x_b) */
-        pn_real *t = g;
-        g = gn;
-        gn = t;
-    }
+    for (int b = N - 1; b >= 0; b--) /* x_{b+1} = Block(x_b) */
+        pn_diffnet_block_backward(g, dtheta, g, &ws->blk[b], ws->X + b * vc, theta, &net->blk[b],
+                                  ops, C, scratch);
     pn_linear_backward(dx, dtheta + net->first_w, dtheta + net->first_b, g, ws->x_in,
                        theta + net->first_w, nv, cf->C_in, C); /* x_0 = first_lin(x) */
 }

@@ -132,8 +132,8 @@ typedef struct pn_diffnet_ws {
 } pn_diffnet_ws;
 
 /* Values of scratch a network of width C needs on nv vertices and K <= nv eigenpairs
- * (12 nv C: a block's buffers (10 nv C; the forward's transient dropout mask bytes among them)
- * and the two gradients of the block chain). */
+ * (10 nv C: a block's buffers (9 nv C; the forward's transient dropout mask bytes among them)
+ * and the gradient of the block chain). */
 long pn_diffnet_scratch_size(int C, int nv, int K);
 
 pn_status pn_diffnet_ws_reserve(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, int K);
@@ -148,8 +148,9 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
                               const pn_nn_ops *ops, int C, double p, pn_rng *rng,
                               pn_real *scratch);
 /* Accumulates dx_in (nv x C) and the block's gradients in dtheta; takes x_d, u, v, g from the
- * cache, or recomputes them in the scratch where the cache does not keep them.
- * scratch: 10 nv C + K C. */
+ * cache, or recomputes them in the scratch where the cache does not keep them.  dx_in may be
+ * dout itself (in place: it then ends as dout + the rest, which is how the network chains its
+ * blocks).  scratch: 9 nv C values (K <= nv). */
 void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *dout,
                                const pn_diffnet_block_cache *c, const pn_real *x_in,
                                const pn_real *theta, const pn_diffnet_block_layout *L,
