@@ -477,9 +477,10 @@ static void centre_per_component(const pn_poisson *P, const double *Y, double *Y
 }
 
 static int all_finite(const pn_real *x, long n) {
-    for (long i = 0; i < n; i++)
-        if (!isfinite((double)x[i])) return 0;
-    return 1;
+    int bad = 0;
+#pragma omp parallel for simd schedule(static) reduction(| : bad) if (n > 65536)
+    for (long i = 0; i < n; i++) bad |= !isfinite((double)x[i]);
+    return !bad;
 }
 
 /* ---- training step -------------------------------------------------------------------------- */
@@ -579,12 +580,18 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
          * cs = column sums; dW0z += cs z^T; dz = W0z^T cs */
         double *csd = ws->cs;
         memset(csd, 0, (size_t)W1 * sizeof *csd);
-        for (int t = 0; t < nf; t++) {
-            const pn_real *d = dlin0 + (long)t * W1;
-            pn_real *acc = ws->dP0 + (long)t * W1;
-            for (int o = 0; o < W1; o++) {
-                acc[o] += d[o];
-                csd[o] += d[o];
+        /* columns in blocks of 16 on the OpenMP threads: each column summed over the faces in
+         * order (the same bytes at any thread count) */
+#pragma omp parallel for schedule(static) if ((long)nf * W1 > 65536)
+        for (int o0 = 0; o0 < W1; o0 += 16) {
+            const int o1 = o0 + 16 < W1 ? o0 + 16 : W1;
+            for (int t = 0; t < nf; t++) {
+                const pn_real *d = dlin0 + (long)t * W1;
+                pn_real *acc = ws->dP0 + (long)t * W1;
+                for (int o = o0; o < o1; o++) {
+                    acc[o] += d[o];
+                    csd[o] += d[o];
+                }
             }
         }
         pn_real *gW0 = g + M->dec_w[0];

@@ -434,8 +434,8 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
     pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, g, C, 1, dW0 + 2 * C, 3 * C);  /* dW0c += d0^T g */
     pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + C, 3 * C, 0, dxd, C);     /* dx_d = d0 W0b */
     pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + 2 * C, 3 * C, 0, dg, C);  /* dg = d0 W0c */
-    memset(du, 0, (size_t)vc * sizeof *du); /* d0 is spent */
-    memset(dv, 0, (size_t)vc * sizeof *dv);
+#pragma omp parallel for simd schedule(static) if (vc > 65536)
+    for (long k = 0; k < vc; k++) du[k] = dv[k] = 0; /* (d0 is spent) */
     pn_gradfeat_backward(du, dv, dtheta + L->Are, L->Aim >= 0 ? dtheta + L->Aim : NULL, dg, g,
                          c->bre, c->bim, u, v, theta + L->Are,
                          L->Aim >= 0 ? theta + L->Aim : NULL, nv, C, gtmp); /* g */
@@ -545,6 +545,7 @@ void pn_diffnet_backward(const pn_diffnet *net, const pn_real *theta, pn_real *d
             memset(ws->dP, 0, (size_t)s * Co * sizeof *ws->dP);
             pn_linear_backward(ws->dP, dtheta + net->agg_w, dtheta + net->agg_b, dout, ws->P,
                                theta + net->agg_w, 1, s * Co, Co); /* out = Lin(P) */
+#pragma omp parallel for schedule(static) if ((long)nf * Co > 65536)
             for (int f = 0; f < nf; f++)                           /* P_kc = sum_f A yf e / Area */
                 for (int c = 0; c < Co; c++) {
                     double acc = 0;
@@ -555,11 +556,17 @@ void pn_diffnet_backward(const pn_diffnet *net, const pn_real *theta, pn_real *d
             dyf = ws->dyf;
         }
         memset(dyv, 0, (size_t)nv * Co * sizeof *dyv);
-        for (int f = 0; f < nf; f++) /* yf = mean of corners */
-            for (int j = 0; j < 3; j++) {
-                pn_real *d = dyv + (long)ops->F[3 * f + j] * Co;
-                for (int c = 0; c < Co; c++) d[c] += dyf[(long)f * Co + c] / 3;
-            }
+        /* yf = mean of corners: scattered over the faces in order, channels in blocks of 16 on
+         * the OpenMP threads (the same order of additions at any thread count) */
+#pragma omp parallel for schedule(static) if ((long)nf * Co > 65536 && Co >= 32)
+        for (int c0 = 0; c0 < Co; c0 += 16) {
+            const int c1 = c0 + 16 < Co ? c0 + 16 : Co;
+            for (int f = 0; f < nf; f++)
+                for (int j = 0; j < 3; j++) {
+                    pn_real *d = dyv + (long)ops->F[3 * f + j] * Co;
+                    for (int c = c0; c < c1; c++) d[c] += dyf[(long)f * Co + c] / 3;
+                }
+        }
         break;
     }
     }
