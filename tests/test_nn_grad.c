@@ -18,6 +18,9 @@
 #include "nn/linear.h"
 #include "nn/mlp.h"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -310,6 +313,10 @@ static uint64_t net_pattern(void *p) {
     return h;
 }
 
+/* Vertices of the random operators check_net_keep builds (9: one row tile; more: several tiles,
+ * see grad/diffnet_row_tiles). */
+static int net_nv = 9;
+
 /* keep_max: the workspace's keep_max_bytes (0: default, the tiny mesh keeps x_d, u, v, g;
  * -1: the backward rebuilds them). */
 static void check_net_keep(pn_test_ctx *t, pn_outputs_at at, int rot, int C_in, int train,
@@ -324,7 +331,7 @@ static void check_net_keep(pn_test_ctx *t, pn_outputs_at at, int rot, int C_in, 
     cf.with_gradient_rotations = rot;
     cf.outputs_at = at;
     cf.spectral_s = 2;
-    CHECK_OK(t, pn_test_random_ops(&c.ops, 9, 11, 4, 3, 10 + (uint64_t)at));
+    CHECK_OK(t, pn_test_random_ops(&c.ops, net_nv, 11, 4, 3, 10 + (uint64_t)at));
     CHECK_OK(t, pn_diffnet_init(&c.net, &cf, &c.P, "enc."));
     CHECK_OK(t, pn_params_alloc(&c.P));
     pn_params_init_values(&c.P, 5);
@@ -366,6 +373,21 @@ static void check_net(pn_test_ctx *t, pn_outputs_at at, int rot, int C_in, int t
 }
 
 PN_TEST_F64(grad, diffnet_vertices_train) { check_net(t, PN_OUTPUTS_AT_VERTICES, 1, 6, 1); }
+/* 40 vertices on 2 OpenMP threads: the block's forward and backward run as two row ranges
+ * (32 + 8 rows), and the gradient is checked through both, with dropout, x_d, u, v, g rebuilt. */
+PN_TEST_F64(grad, diffnet_row_tiles) {
+#ifdef _OPENMP
+    const int threads = omp_get_max_threads();
+    omp_set_num_threads(2);
+#endif
+    net_nv = 40;
+    check_net_keep(t, PN_OUTPUTS_AT_VERTICES, 1, 6, 1, -1);
+    check_net_keep(t, PN_OUTPUTS_AT_SPECTRAL, 1, 3, 1, 0);
+    net_nv = 9;
+#ifdef _OPENMP
+    omp_set_num_threads(threads);
+#endif
+}
 PN_TEST_F64(grad, diffnet_vertices_train_rebuilt) {
     check_net_keep(t, PN_OUTPUTS_AT_VERTICES, 1, 6, 1, -1);
 }

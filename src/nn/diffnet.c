@@ -299,12 +299,12 @@ static void bias_relu_dropout(pn_real *y, const pn_real *b, const uint8_t *keep,
     }
 }
 
-/* d (n x C) = d * keep / (1 - p) * [drop > 0], in place: back through dropout and ReLU given
- * the dropout output drop (drop > 0 exactly where the ReLU passed and the unit was kept, so the
- * mask itself is not needed: dropped units have drop = 0). */
-static void relu_dropout_backward(pn_real *d, const pn_real *drop, long n, double p) {
+/* d (n values) = d * keep / (1 - p) * [drop > 0], in place, on the calling thread: back through
+ * dropout and ReLU given the dropout output drop (drop > 0 exactly where the ReLU passed and the
+ * unit was kept, so the mask itself is not needed: dropped units have drop = 0). */
+static void relu_dropout_backward_rows(pn_real *d, const pn_real *drop, long n, double p) {
     const pn_real scale = (pn_real)(1.0 / (1.0 - p));
-#pragma omp parallel for simd schedule(static) if (n > 65536)
+#pragma omp simd
     for (long i = 0; i < n; i++) d[i] = drop[i] > 0 ? d[i] * scale : 0;
 }
 
@@ -388,9 +388,11 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
     /* scratch (BLOCK_SCRATCH_VC = 9 vc), by slot of vc values: 0-3 x_d u v g (rebuilt unless
      * kept); 4 d1, then dg, then the diffusion's K C; 5 d0, then du; 6 dv; 7-8 the gradient
      * features' two products.  dx_d takes slot 0 once x_d is spent (the kept x_d is not in the
-     * scratch: then slot 0 is free all along). */
+     * scratch: then slot 0 is free all along).  A row's d0 turns into its du only after that
+     * row's products with d0 are done (same thread, same tile). */
     pn_real *d1 = scratch + 4 * vc, *d0 = scratch + 5 * vc, *dxd = scratch;
-    pn_real *dg = d1, *du = d0, *dv = scratch + 6 * vc, *gtmp = scratch + 7 * vc, *dtmp = d1;
+    pn_real *dg = d1, *du = d0, *dv = scratch + 6 * vc, *dbre = scratch + 7 * vc,
+            *dbim = scratch + 8 * vc, *dtmp = d1;
     const pn_real *xd, *u = NULL, *v = NULL, *g = NULL;
     if (L->pointwise) {
         xd = x_in;
@@ -410,35 +412,58 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
     const pn_real *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
     const double p = c->mlp.p_used;
     pn_real *dW0 = dtheta + L->W[0];
-    const pn_real *W0 = theta + L->W[0];
-    /* out = a1 W2^T + b2 + x_in */
-    pn_nn_gemm(0, 0, nv, C, C, 1, dout, C, theta + L->W[2], C, 0, d1, C); /* d a1 = dout W2 */
+    const pn_real *W0 = theta + L->W[0], *W1 = theta + L->W[1], *W2 = theta + L->W[2];
+    const pn_real *Are = theta + L->Are, *Aim = L->Aim >= 0 ? theta + L->Aim : NULL;
+    /* The row-local chain runs as one range of rows per OpenMP thread (as the forward), in two
+     * passes around the weight gradients, which sum over all rows (library-threaded GEMMs). */
+    int nth = 1;
+#ifdef _OPENMP
+    nth = omp_get_max_threads();
+#endif
+    const int rows = ((nv + nth - 1) / nth + 15) / 16 * 16;
+    const int ntile = (nv + rows - 1) / rows;
+    /* pass 1: out = a1 W2^T + b2 + x_in, a1 = drop(relu(a0 W1^T + b1)), a0 = drop(relu(...)) */
+#pragma omp parallel for schedule(static) if (ntile > 1)
+    for (int q = 0; q < ntile; q++) {
+        const long o = (long)q * rows * C;
+        const int m = nv - q * rows < rows ? nv - q * rows : rows;
+        pn_nn_gemm(0, 0, m, C, C, 1, dout + o, C, W2, C, 0, d1 + o, C); /* d a1 = dout W2 */
+        relu_dropout_backward_rows(d1 + o, a1 + o, (long)m * C, p);
+        pn_nn_gemm(0, 0, m, C, C, 1, d1 + o, C, W1, C, 0, d0 + o, C);   /* d a0 = d1 W1 */
+        relu_dropout_backward_rows(d0 + o, a0 + o, (long)m * C, p);
+    }
     pn_linear_backward(NULL, dtheta + L->W[2], dtheta + L->b[2], dout, a1, NULL, nv, C, C);
-    relu_dropout_backward(d1, a1, vc, p);                                /* a1 = drop(relu) */
-    pn_nn_gemm(0, 0, nv, C, C, 1, d1, C, theta + L->W[1], C, 0, d0, C); /* a1 = a0 W1^T + b1 */
     pn_linear_backward(NULL, dtheta + L->W[1], dtheta + L->b[1], d1, a0, NULL, nv, C, C);
-    relu_dropout_backward(d0, a0, vc, p);                                /* a0 = drop(relu) */
     /* a0 = x_in W0a^T + x_d W0b^T + g W0c^T + b0 */
     pn_linear_backward(NULL, NULL, dtheta + L->b[0], d0, NULL, NULL, nv, C, C);
-    pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, x_in, C, 1, dW0, 3 * C);      /* dW0a += d0^T x_in */
-    pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, xd, C, 1, dW0 + C, 3 * C);    /* dW0b += d0^T x_d */
-    if (dx_in != dout) { /* out += x_in (in place, dx_in already holds dout) */
-#pragma omp parallel for simd schedule(static) if (vc > 65536)
-        for (long k = 0; k < vc; k++) dx_in[k] += dout[k];
+    pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, x_in, C, 1, dW0, 3 * C);          /* dW0a += d0^T x_in */
+    pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, xd, C, 1, dW0 + C, 3 * C);        /* dW0b += d0^T x_d */
+    if (!L->pointwise)
+        pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, g, C, 1, dW0 + 2 * C, 3 * C); /* dW0c += d0^T g */
+    /* pass 2: dx_in, dx_d, dg from d0; then the gradient features' backward (d1, x_d spent) */
+#pragma omp parallel for schedule(static) if (ntile > 1)
+    for (int q = 0; q < ntile; q++) {
+        const long o = (long)q * rows * C, mc = (long)(nv - q * rows < rows ? nv - q * rows : rows) * C;
+        const int m = (int)(mc / C);
+        if (dx_in != dout) { /* out += x_in (in place, dx_in already holds dout) */
+            pn_real *restrict dx = dx_in + o;
+            const pn_real *restrict dy = dout + o;
+#pragma omp simd
+            for (long k = 0; k < mc; k++) dx[k] += dy[k];
+        }
+        pn_nn_gemm(0, 0, m, C, C, 1, d0 + o, C, W0, 3 * C, 1, dx_in + o, C); /* dx_in += d0 W0a */
+        if (L->pointwise) {                               /* x_d = x_in: dx_in += d0 W0b; g = 0 */
+            pn_nn_gemm(0, 0, m, C, C, 1, d0 + o, C, W0 + C, 3 * C, 1, dx_in + o, C);
+            continue;
+        }
+        pn_nn_gemm(0, 0, m, C, C, 1, d0 + o, C, W0 + C, 3 * C, 0, dxd + o, C);   /* dx_d = d0 W0b */
+        pn_nn_gemm(0, 0, m, C, C, 1, d0 + o, C, W0 + 2 * C, 3 * C, 0, dg + o, C); /* dg = d0 W0c */
+        pn_gradfeat_backward_rows(du + o, dv + o, dbre + o, dbim + o, dg + o, g + o, c->bre + o,
+                                  c->bim + o, u + o, v + o, Are, Aim, m, C); /* g */
     }
-    pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0, 3 * C, 1, dx_in, C);       /* dx_in += d0 W0a */
-    if (L->pointwise) {                                  /* x_d = x_in: dx_in += d0 W0b; g = 0 */
-        pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + C, 3 * C, 1, dx_in, C);
-        return;
-    }
-    pn_nn_gemm(1, 0, C, C, nv, 1, d0, C, g, C, 1, dW0 + 2 * C, 3 * C);  /* dW0c += d0^T g */
-    pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + C, 3 * C, 0, dxd, C);     /* dx_d = d0 W0b */
-    pn_nn_gemm(0, 0, nv, C, C, 1, d0, C, W0 + 2 * C, 3 * C, 0, dg, C);  /* dg = d0 W0c */
-#pragma omp parallel for simd schedule(static) if (vc > 65536)
-    for (long k = 0; k < vc; k++) du[k] = dv[k] = 0; /* (d0 is spent) */
-    pn_gradfeat_backward(du, dv, dtheta + L->Are, L->Aim >= 0 ? dtheta + L->Aim : NULL, dg, g,
-                         c->bre, c->bim, u, v, theta + L->Are,
-                         L->Aim >= 0 ? theta + L->Aim : NULL, nv, C, gtmp); /* g */
+    if (L->pointwise) return;
+    pn_gradfeat_backward_weights(dtheta + L->Are, Aim ? dtheta + L->Aim : NULL, dbre, dbim, u, v,
+                                 nv, C);
     pn_nn_spmm2_acc(&ops->gxyT, du, dv, dxd, C); /* dx_d += gradX^T du + gradY^T dv */
     pn_diffusion_backward(dx_in, dtheta + L->t, dxd, c->spec, theta + L->t, ops, C, dtmp);
 }

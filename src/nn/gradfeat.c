@@ -54,3 +54,35 @@ void pn_gradfeat_backward(pn_real *du, pn_real *dv, pn_real *dAre, pn_real *dAim
         }
     }
 }
+
+void pn_gradfeat_backward_rows(pn_real *du, pn_real *dv, pn_real *dbre, pn_real *dbim,
+                               const pn_real *dg, const pn_real *g, const pn_real *bre,
+                               const pn_real *bim, const pn_real *u, const pn_real *v,
+                               const pn_real *Are, const pn_real *Aim, int n, int C) {
+    const long N = (long)n * C;
+#pragma omp simd
+    for (long i = 0; i < N; i++) {
+        const pn_real dp = dg[i] * (1 - g[i] * g[i]); /* d(pre-tanh) */
+        dbre[i] = dp * u[i];
+        dbim[i] = dp * v[i];
+        du[i] = dp * bre[i];
+        dv[i] = dp * bim[i];
+    }
+    pn_nn_gemm(0, 0, n, C, C, 1, dbre, C, Are, C, 1, du, C); /* du += dbre Are */
+    pn_nn_gemm(0, 0, n, C, C, 1, dbim, C, Are, C, 1, dv, C); /* dv += dbim Are */
+    if (Aim) {
+        pn_nn_gemm(0, 0, n, C, C, 1, dbim, C, Aim, C, 1, du, C);  /* du += dbim Aim */
+        pn_nn_gemm(0, 0, n, C, C, -1, dbre, C, Aim, C, 1, dv, C); /* dv -= dbre Aim */
+    }
+}
+
+void pn_gradfeat_backward_weights(pn_real *dAre, pn_real *dAim, const pn_real *dbre,
+                                  const pn_real *dbim, const pn_real *u, const pn_real *v, int n,
+                                  int C) {
+    pn_nn_gemm(1, 0, C, C, n, 1, dbre, C, u, C, 1, dAre, C); /* dAre += dbre^T u */
+    pn_nn_gemm(1, 0, C, C, n, 1, dbim, C, v, C, 1, dAre, C); /* dAre += dbim^T v */
+    if (dAim) {
+        pn_nn_gemm(1, 0, C, C, n, 1, dbim, C, u, C, 1, dAim, C);  /* dAim += dbim^T u */
+        pn_nn_gemm(1, 0, C, C, n, -1, dbre, C, v, C, 1, dAim, C); /* dAim -= dbre^T v */
+    }
+}

@@ -27,4 +27,17 @@ void pn_gradfeat_backward(pn_real *du, pn_real *dv, pn_real *dAre, pn_real *dAim
                           const pn_real *u, const pn_real *v, const pn_real *Are,
                           const pn_real *Aim, int n, int C, pn_real *scratch);
 
+/* The same backward in two parts, for callers that run rows on their own threads (the
+ * DiffusionNet block): _rows writes du, dv (n x C, overwritten) and the products dbre, dbim
+ * (n x C, written: dbre = dp . u, dbim = dp . v with dp = dg (1 - g^2)) of n rows on the calling
+ * thread; _weights then accumulates dAre, dAim (dAim ignored when NULL) from them over all rows.
+ * Together they give what pn_gradfeat_backward gives from du = dv = 0. */
+void pn_gradfeat_backward_rows(pn_real *du, pn_real *dv, pn_real *dbre, pn_real *dbim,
+                               const pn_real *dg, const pn_real *g, const pn_real *bre,
+                               const pn_real *bim, const pn_real *u, const pn_real *v,
+                               const pn_real *Are, const pn_real *Aim, int n, int C);
+void pn_gradfeat_backward_weights(pn_real *dAre, pn_real *dAim, const pn_real *dbre,
+                                  const pn_real *dbim, const pn_real *u, const pn_real *v, int n,
+                                  int C);
+
 #endif
