@@ -50,6 +50,9 @@ pn_model_config pn_model_config_reference_code(void) {
     return c;
 }
 
+/* Faces per partial column sum of layer 0's gradient (target_pass). */
+#define CS_ROWS 256
+
 pn_status pn_model_config_check(const pn_model_config *c) {
 #define NEED(cond, ...) if (!(cond)) return PN_FAIL(PN_ERR_INVALID, __VA_ARGS__)
     NEED(c->width >= 1 && c->width <= 4096, "model: width %d not in [1, 4096]", c->width);
@@ -222,6 +225,7 @@ void pn_model_ws_free(pn_model_ws *ws) {
     pn_diffnet_ws_free(&ws->wsDec);
     pn_free(ws->dec_x); pn_free(ws->dec_dx); pn_free(ws->dec_do); pn_free(ws->dec_vw);
     pn_free(ws->f); pn_free(ws->df); pn_free(ws->zX); pn_free(ws->zY); pn_free(ws->dz);
+    pn_free(ws->cs_part);
     pn_free(ws->dzX); pn_free(ws->field); pn_free(ws->P0); pn_free(ws->dP0); pn_free(ws->o9);
     pn_free(ws->zw); pn_free(ws->cs);
     for (int i = 0; i < PN_MODEL_MAX_DEC; i++) { pn_free(ws->xhat[i]); pn_free(ws->rstd[i]); }
@@ -262,6 +266,7 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
     GET(ws->field, (long)nf * l, R);
     GET(ws->P0, (long)nf * W1, R); GET(ws->dP0, (long)nf * W1, R); GET(ws->o9, (long)nf * 9, R);
     GET(ws->zw, W1, R); GET(ws->cs, W1, D);
+    GET(ws->cs_part, (long)((nf + CS_ROWS - 1) / CS_ROWS) * W1, D);
     for (int i = 0; i < M->n_lin - 1; i++) {
         GET(ws->xhat[i], (long)nf * M->dims[i + 1], R);
         GET(ws->rstd[i], (long)nf * G, R);
@@ -580,20 +585,27 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
          * cs = column sums; dW0z += cs z^T; dz = W0z^T cs */
         double *csd = ws->cs;
         memset(csd, 0, (size_t)W1 * sizeof *csd);
-        /* columns in blocks of 16 on the OpenMP threads: each column summed over the faces in
-         * order (the same bytes at any thread count) */
+        /* rows on the OpenMP threads; the column sums in chunks of CS_ROWS faces, one partial
+         * sum per chunk, the chunks then added in order (the same bytes at any thread count) */
+        const int nch = (nf + CS_ROWS - 1) / CS_ROWS;
+        double *part = ws->cs_part;
 #pragma omp parallel for schedule(static) if ((long)nf * W1 > 65536)
-        for (int o0 = 0; o0 < W1; o0 += 16) {
-            const int o1 = o0 + 16 < W1 ? o0 + 16 : W1;
-            for (int t = 0; t < nf; t++) {
-                const pn_real *d = dlin0 + (long)t * W1;
-                pn_real *acc = ws->dP0 + (long)t * W1;
-                for (int o = o0; o < o1; o++) {
+        for (int ch = 0; ch < nch; ch++) {
+            double *restrict pc = part + (long)ch * W1;
+            for (int o = 0; o < W1; o++) pc[o] = 0;
+            const int t1 = (ch + 1) * CS_ROWS < nf ? (ch + 1) * CS_ROWS : nf;
+            for (int t = ch * CS_ROWS; t < t1; t++) {
+                const pn_real *restrict d = dlin0 + (long)t * W1;
+                pn_real *restrict acc = ws->dP0 + (long)t * W1;
+#pragma omp simd
+                for (int o = 0; o < W1; o++) {
                     acc[o] += d[o];
-                    csd[o] += d[o];
+                    pc[o] += d[o];
                 }
             }
         }
+        for (int ch = 0; ch < nch; ch++)
+            for (int o = 0; o < W1; o++) csd[o] += part[(long)ch * W1 + o];
         pn_real *gW0 = g + M->dec_w[0];
         const pn_real *W0 = th + M->dec_w[0];
         for (int o = 0; o < W1; o++) {

@@ -151,6 +151,7 @@ typedef struct pn_model_ws {
     pn_real *P0, *dP0;               /* nf x W: decoder layer 0 on f (+ bias); sum of its grads */
     pn_real *zw;                     /* W: W0z z */
     double  *cs;                     /* W: column sums of d lin0 */
+    double  *cs_part;                /* ceil(nf / 256) x W: their partial sums per 256 faces */
     pn_real *xhat[PN_MODEL_MAX_DEC], *rstd[PN_MODEL_MAX_DEC];   /* nf x W, nf x G per hidden */
     pn_real *o9;                     /* nf x 9: last linear output */
     pn_real *ga, *gb, *gc;           /* nf x max width: decoder scratch, NULL when it lives in

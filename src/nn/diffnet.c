@@ -580,17 +580,17 @@ void pn_diffnet_backward(const pn_diffnet *net, const pn_real *theta, pn_real *d
                 }
             dyf = ws->dyf;
         }
-        memset(dyv, 0, (size_t)nv * Co * sizeof *dyv);
-        /* yf = mean of corners: scattered over the faces in order, channels in blocks of 16 on
-         * the OpenMP threads (the same order of additions at any thread count) */
-#pragma omp parallel for schedule(static) if ((long)nf * Co > 65536 && Co >= 32)
-        for (int c0 = 0; c0 < Co; c0 += 16) {
-            const int c1 = c0 + 16 < Co ? c0 + 16 : Co;
-            for (int f = 0; f < nf; f++)
-                for (int j = 0; j < 3; j++) {
-                    pn_real *d = dyv + (long)ops->F[3 * f + j] * Co;
-                    for (int c = c0; c < c1; c++) d[c] += dyf[(long)f * Co + c] / 3;
-                }
+        /* yf = mean of corners: each vertex gathers its faces in increasing order (the order a
+         * scatter over the faces adds in), vertices on the OpenMP threads */
+#pragma omp parallel for schedule(static) if ((long)nv * Co > 65536)
+        for (int v = 0; v < nv; v++) {
+            pn_real *restrict d = dyv + (long)v * Co;
+            for (int c = 0; c < Co; c++) d[c] = 0;
+            for (long k = ops->vf_ptr[v]; k < ops->vf_ptr[v + 1]; k++) {
+                const pn_real *restrict y = dyf + (long)ops->vf_face[k] * Co;
+#pragma omp simd
+                for (int c = 0; c < Co; c++) d[c] += y[c] / 3;
+            }
         }
         break;
     }

@@ -176,6 +176,20 @@ pn_status pn_nn_ops_init(pn_nn_ops *o, int nv, int K, const double *evals, const
             }
             o->F[i] = F[i];
         }
+        /* vertex -> faces (counting sort by vertex, faces in increasing order): the backward of
+         * a mean over corners gathers per vertex, in the order a scatter over faces would add */
+        o->vf_ptr = pn_calloc((size_t)nv + 1, sizeof *o->vf_ptr);
+        o->vf_face = pn_malloc_array((size_t)nf * 3, sizeof *o->vf_face);
+        if (!o->vf_ptr || !o->vf_face) {
+            s = PN_ERR_NOMEM;
+            goto fail;
+        }
+        for (long i = 0; i < 3L * nf; i++) o->vf_ptr[F[i] + 1]++;
+        for (int v = 0; v < nv; v++) o->vf_ptr[v + 1] += o->vf_ptr[v];
+        for (int f = 0; f < nf; f++)
+            for (int j = 0; j < 3; j++) o->vf_face[o->vf_ptr[F[3 * f + j]]++] = f;
+        for (int v = nv; v > 0; v--) o->vf_ptr[v] = o->vf_ptr[v - 1]; /* back to the starts */
+        o->vf_ptr[0] = 0;
         if (farea) {
             o->farea = pn_malloc_array((size_t)nf, sizeof *o->farea);
             if (!o->farea) {
@@ -215,6 +229,8 @@ void pn_nn_ops_free(pn_nn_ops *o) {
     sparse2_free(&o->gxy);
     sparse2_free(&o->gxyT);
     pn_free(o->F);
+    pn_free(o->vf_ptr);
+    pn_free(o->vf_face);
     pn_free(o->farea);
     memset(o, 0, sizeof *o);
 }

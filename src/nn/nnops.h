@@ -46,6 +46,8 @@ typedef struct pn_nn_ops {
     pn_nn_sparse gx, gy, gxT, gyT; /* nv x nv: gradX, gradY and their transposes */
     pn_nn_sparse2 gxy, gxyT;       /* (gradX, gradY) and (gradX^T, gradY^T) on one pattern */
     int32_t *F;                    /* nf x 3 (NULL when nf == 0) */
+    long *vf_ptr;                  /* nv + 1: vertex v's faces are vf_face[vf_ptr[v] .. vf_ptr[v+1]) */
+    int32_t *vf_face;              /* 3 nf: the faces around each vertex, in increasing order */
     pn_real *farea;                /* nf face areas, or NULL when not given */
     double area_sum;               /* sum_f farea[f] (0 when farea is NULL) */
 } pn_nn_ops;
