@@ -180,7 +180,23 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
     char k[96];
     for (int B = 1; B <= npose && !profile_decode && !infer_only; B *= 8) {
         b.B = B;
+        if (profile_reps) { /* a warm-up step, then every profiled step's phases */
+            step(&b);
+            memset(b.ws.phase_s, 0, sizeof b.ws.phase_s);
+            b.ws.phase_on = 1;
+        }
         double ms = pn_bench_median_ms(step, &b, profile_reps ? profile_reps : B == 1 ? 7 : 5);
+        if (profile_reps) { /* the reps + 1 steps pn_bench_median_ms ran (its warm-up too) */
+            const int n = profile_reps + 1;
+            double tot = 0;
+            for (int i = 0; i < PN_MODEL_NPHASE; i++) tot += b.ws.phase_s[i];
+            printf("    where a step's time goes (wall clock, mean of %d steps: %.2f ms):\n", n,
+                   1e3 * tot / n);
+            for (int i = 0; i < PN_MODEL_NPHASE; i++)
+                printf("      %-28s %7.2f ms  %5.1f %%\n", pn_model_phase_names[i],
+                       1e3 * b.ws.phase_s[i] / n, 100 * b.ws.phase_s[i] / tot);
+            b.ws.phase_on = 0;
+        }
         if (b.s != PN_OK) { pn_bench_fail(c, "step"); break; }
         double gflop = (enc + encd + B * (encd + 3 * dec)) * 1e-9;
         snprintf(k, sizeof k, "model/train_step_b%d/%s", B, key);

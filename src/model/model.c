@@ -19,6 +19,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <time.h>
 
 #define GN_EPS 1e-5
 
@@ -48,6 +49,20 @@ pn_model_config pn_model_config_reference_code(void) {
     c.normal_loss = 0;
     c.loss = PN_LOSS_MSE_COORD;
     return c;
+}
+
+const char *const pn_model_phase_names[PN_MODEL_NPHASE] = {
+    "source encoders forward", "Enc_D(Y) forward", "decoder forward", "Poisson solve + losses",
+    "adjoint solve", "decoder backward", "Enc_D(Y) backward", "source encoders backward"};
+
+/* Profile: the seconds since the last mark go to phase i (nothing unless ws->phase_on). */
+static void phase_mark(pn_model_ws *ws, int i) {
+    if (!ws->phase_on) return;
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    const double t = ts.tv_sec + 1e-9 * ts.tv_nsec;
+    if (i >= 0) ws->phase_s[i] += t - ws->phase_t;
+    ws->phase_t = t;
 }
 
 /* Faces per partial column sum of layer 0's gradient (target_pass). */
@@ -250,12 +265,17 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
     if (ws->f && o->nv <= ws->nv_cap && o->nf <= ws->nf_cap) return PN_OK;
     int nv = o->nv > ws->nv_cap ? o->nv : ws->nv_cap, nf = o->nf > ws->nf_cap ? o->nf : ws->nf_cap;
     pn_diffnet_ws keepF = ws->wsF, keepX = ws->wsDX, keepY = ws->wsDY, keepD = ws->wsDec;
+    const int keep_phase_on = ws->phase_on;   /* a profile survives the workspace growing */
+    double keep_phase_s[PN_MODEL_NPHASE];
+    memcpy(keep_phase_s, ws->phase_s, sizeof keep_phase_s);
     memset(&ws->wsF, 0, sizeof ws->wsF);
     memset(&ws->wsDX, 0, sizeof ws->wsDX);
     memset(&ws->wsDY, 0, sizeof ws->wsDY);
     memset(&ws->wsDec, 0, sizeof ws->wsDec);
     pn_model_ws_free(ws);   /* (also drops the eval cache) */
     ws->wsF = keepF; ws->wsDX = keepX; ws->wsDY = keepY; ws->wsDec = keepD;
+    ws->phase_on = keep_phase_on;
+    memcpy(ws->phase_s, keep_phase_s, sizeof keep_phase_s);
     const int l = M->cfg.latent, w = M->cfg.dec_width > 9 ? M->cfg.dec_width : 9;
     const int G = M->cfg.dec_groups, W1 = M->dims[1] > 0 ? M->dims[1] : 1;  /* 0: DiffusionNet */
     const size_t R = sizeof(pn_real), D = sizeof(double);
@@ -495,6 +515,7 @@ pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh 
     pn_status s;
     PN_ASSERT(B >= 1);
     if ((s = ws_reserve(ws, M, src)) != PN_OK) return s;
+    phase_mark(ws, -1);
     ws->eval_valid = 0;
     const int nf = src->nn.nf, l = M->cfg.latent;
     pn_real *th = M->P.data;
@@ -511,6 +532,7 @@ pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh 
     ws->src = src;
     ws->B = B;
     ws->done = 0;
+    phase_mark(ws, PN_PHASE_SOURCE_FWD);
     return PN_OK;
 }
 
@@ -530,7 +552,9 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
                        Y->mesh->nv, Y->mesh->nf, nv, nf);
     if ((s = pn_diffnet_ws_reserve(&ws->wsDY, &M->enc_def, Y->nn.nv, Y->nn.nf, Y->nn.K)))
         return s;
+    phase_mark(ws, -1);
     pn_diffnet_forward(&M->enc_def, th, &ws->wsDY, Y->x, &Y->nn, rng, ws->zY);      /* zY */
+    phase_mark(ws, PN_PHASE_TARGET_ENC_FWD);
     const int W1 = M->dims[1], dnet = M->cfg.decoder == PN_DECODER_DIFFUSIONNET;
     for (int c = 0; c < l; c++) ws->zY[c] -= ws->zX[c];                /* zY now holds z */
     if (dnet) {
@@ -543,6 +567,7 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
                 ws->xhat[0][(long)t * W1 + o] = ws->P0[(long)t * W1 + o] + ws->zw[o];
         decoder_forward(M, ws, nf, NULL, NULL, NULL);                   /* J = I + D(field) */
     }
+    phase_mark(ws, PN_PHASE_DECODER_FWD);
     if ((s = pn_variant_solve(M, src, ws->J, ws->U)) != PN_OK) {        /* U = Poisson(J) */
         pn_error_prefix("target %d: ", b);
         return s;
@@ -569,6 +594,7 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
     loss->total += total / B;
     loss->mse_vertex += sq / nv / B;
     loss->mse_coord += sq / (3.0 * nv) / B;
+    phase_mark(ws, PN_PHASE_SOLVE_LOSS);
     if (!backward) {
         ws->done++;
         return PN_OK;
@@ -577,6 +603,7 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
         pn_error_prefix("target %d: ", b);
         return s;
     }
+    phase_mark(ws, PN_PHASE_ADJOINT);
     if (dnet) {
         decoder_diffnet_backward(M, ws, src);                /* d decoder; df += (step_end), dz */
     } else {
@@ -619,7 +646,9 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
         }
     }
     for (int c = 0; c < l; c++) ws->dzX[c] -= ws->dz[c];               /* z = zY - zX */
+    phase_mark(ws, PN_PHASE_DECODER_BWD);
     pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDY, ws->dz, &Y->nn, NULL);
+    phase_mark(ws, PN_PHASE_TARGET_ENC_BWD);
     ws->done++;
     return PN_OK;
 }
@@ -678,6 +707,7 @@ pn_status pn_model_step_end(pn_model *M, pn_model_ws *ws) {
     PN_ASSERT(src && ws->done == ws->B);
     pn_real *th = M->P.data, *g = M->P.grad;
     const int nf = src->nn.nf, l = M->cfg.latent, W1 = M->dims[1];
+    phase_mark(ws, -1);
     if (M->cfg.decoder != PN_DECODER_DIFFUSIONNET) {   /* (DiffusionNet: df summed already) */
         /* P0 = f W0f^T + b0 with dP0 = sum over the targets of d lin0 */
         pn_nn_gemm(1, 0, W1, l, nf, 1, ws->dP0, W1, ws->f, l, 1, g + M->dec_w[0], 2 * l); /* dW0f */
@@ -688,7 +718,9 @@ pn_status pn_model_step_end(pn_model *M, pn_model_ws *ws) {
     if (M->cfg.features == PN_FEATURES_LEARNED)
         pn_diffnet_backward(&M->enc, th, g, &ws->wsF, ws->df, &src->nn, NULL);
     ws->src = NULL;
-    if (!all_finite(g, M->P.total)) return PN_FAIL(PN_ERR_NUMERIC, "non-finite gradient");
+    const int finite = all_finite(g, M->P.total);
+    phase_mark(ws, PN_PHASE_SOURCE_BWD);
+    if (!finite) return PN_FAIL(PN_ERR_NUMERIC, "non-finite gradient");
     return PN_OK;
 }
 

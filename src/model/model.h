@@ -138,6 +138,21 @@ int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src);
  * keeps, per hidden layer, only the normalised xhat (and rstd): its ReLU output is rebuilt by the
  * backward.  Its first layer is split into the source part P0 = f W0f^T + b0 (once per step) and
  * the code part (one vector per target), see model.c. */
+/* Phases of a training step, for profiles (pn_model_ws.phase_on). */
+enum {
+    PN_PHASE_SOURCE_FWD,   /* step_begin: F(X), Enc_D(X), decoder layer 0 on f */
+    PN_PHASE_TARGET_ENC_FWD, /* Enc_D(Y) forward */
+    PN_PHASE_DECODER_FWD,  /* decoder forward (layers 1.., J) */
+    PN_PHASE_SOLVE_LOSS,   /* Poisson solve, centring, losses */
+    PN_PHASE_ADJOINT,      /* adjoint solve */
+    PN_PHASE_DECODER_BWD,  /* decoder backward (and layer 0's code part) */
+    PN_PHASE_TARGET_ENC_BWD, /* Enc_D(Y) backward */
+    PN_PHASE_SOURCE_BWD,   /* step_end: layer 0 on f, Enc_D(X), F(X) backward, finite check */
+    PN_MODEL_NPHASE
+};
+/* Their names, for printing ("source encoders forward", ...). */
+extern const char *const pn_model_phase_names[PN_MODEL_NPHASE];
+
 typedef struct pn_model_ws {
     pn_diffnet_ws wsF, wsDX, wsDY;   /* wsDX, wsDY borrow wsF's scratch */
     pn_diffnet_ws wsDec;             /* decoder DiffusionNet (borrows wsF's scratch) */
@@ -168,6 +183,10 @@ typedef struct pn_model_ws {
     int      eval_valid;
     pn_real *eval_theta, *eval_x, *eval_evecs;
     long     eval_ntheta, eval_nx, eval_nevecs;
+    /* profile: with phase_on set, every step adds each phase's wall-clock seconds to phase_s
+     * (the caller zeroes it; growing the workspace keeps them, pn_model_ws_free does not) */
+    int      phase_on;
+    double   phase_s[PN_MODEL_NPHASE], phase_t;
 } pn_model_ws;
 void pn_model_ws_free(pn_model_ws *ws);
 
