@@ -193,6 +193,48 @@ PN_TEST(nn, dropout) {
     pn_free(k2);
 }
 
+/* The mask on the threaded path (> 64 Ki elements): the rate p, neighbours independent (lanes of
+ * one value and across values), the same bytes at 1 and 2 threads, a fresh mask per call. */
+PN_TEST(nn, dropout_mask_threads) {
+    enum { N = 200003 };
+    const double p = 0.3;
+    uint8_t *k1 = pn_malloc(N), *k2 = pn_malloc(N), *k3 = pn_malloc(N);
+    pn_rng r;
+#ifdef _OPENMP
+    const int threads = omp_get_max_threads();
+    omp_set_num_threads(1);
+#endif
+    pn_rng_init(&r, 9);
+    pn_dropout_mask(k1, N, p, &r);
+#ifdef _OPENMP
+    omp_set_num_threads(2);
+#endif
+    pn_rng_init(&r, 9);
+    pn_dropout_mask(k2, N, p, &r);
+    pn_dropout_mask(k3, N, p, &r);
+#ifdef _OPENMP
+    omp_set_num_threads(threads);
+#endif
+    CHECK(t, memcmp(k1, k2, N) == 0, "the mask differs between 1 and 2 threads");
+    long kept = 0, same_next = 0, same_call = 0;
+    for (long i = 0; i < N; i++) {
+        kept += k2[i];
+        if (i + 1 < N) same_next += k2[i] == k2[i + 1];
+        same_call += k2[i] == k3[i];
+    }
+    /* Binomial(N, 0.7): sd 205; pairs agree with probability p^2 + (1-p)^2 = 0.58, sd 221; 5 sd */
+    const double q = p * p + (1 - p) * (1 - p);
+    CHECK(t, fabs(kept - (1 - p) * N) < 5 * sqrt(N * p * (1 - p)), "kept %ld of %d with p = %g",
+          kept, N, p);
+    CHECK(t, fabs(same_next - q * (N - 1)) < 5 * sqrt(N * q * (1 - q)),
+          "neighbours agree %ld times of %d (expected %.0f)", same_next, N - 1, q * (N - 1));
+    CHECK(t, fabs(same_call - q * N) < 5 * sqrt(N * q * (1 - q)),
+          "two masks agree %ld times of %d (expected %.0f)", same_call, N, q * N);
+    pn_free(k1);
+    pn_free(k2);
+    pn_free(k3);
+}
+
 /* The fused GroupNorm + ReLU + dropout kernel against the three unfused layers, forward and
  * backward, with and without dropout, on enough rows to take the threaded path. */
 PN_TEST(nn, groupnorm_relu_fused_vs_unfused) {

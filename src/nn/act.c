@@ -46,9 +46,19 @@ void pn_dropout_forward(pn_real *y, uint8_t *keep, const pn_real *x, long n, dou
 
 void pn_dropout_mask(uint8_t *keep, long n, double p, pn_rng *rng) {
     const uint32_t thr = (uint32_t)(p * 65536.0 + 0.5);   /* keep when a 16-bit draw >= p 2^16 */
-    for (long i = 0; i < n; i += 4) {
-        uint64_t r = pn_rng_u64(rng);                      /* four 16-bit draws per call */
-        for (long j = i; j < i + 4 && j < n; j++, r >>= 16) keep[j] = (uint32_t)(r & 0xffff) >= thr;
+    /* one draw from the stream keys the mask; its values are then the splitmix64 sequence from
+     * that key (four 16-bit draws per value), counter-based, so quads of the mask are computed
+     * independently: on the OpenMP threads above 64 Ki values, the same bytes at any count */
+    const uint64_t key = pn_rng_u64(rng);
+    const long nq = (n + 3) / 4;
+#pragma omp parallel for schedule(static) if (n > 65536)
+    for (long q = 0; q < nq; q++) {
+        uint64_t z = key + (uint64_t)(q + 1) * 0x9e3779b97f4a7c15ull;
+        z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+        z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+        z ^= z >> 31;
+        const long i = 4 * q;
+        for (long j = i; j < i + 4 && j < n; j++, z >>= 16) keep[j] = (uint32_t)(z & 0xffff) >= thr;
     }
 }
 

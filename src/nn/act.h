@@ -50,9 +50,10 @@ void pn_tanh_forward_naive(pn_real *y, const pn_real *x, long n);
 void pn_tanh_backward(pn_real *dx, const pn_real *dy, const pn_real *y, long n);
 
 /* Dropout with probability p in [0, 1).  rng == NULL means eval mode: y = x and keep[] = 1.
- * keep: n bytes (1 = kept), written.  The mask stream is drawn from rng in element order
- * (16 bits per element, four per pn_rng_u64: kept when the draw >= round(p 2^16), so p is
- * realised to 1.5e-5), so a given seed gives the same mask. */
+ * keep: n bytes (1 = kept), written.  A mask takes one pn_rng_u64 from rng as its key; element
+ * i is then the 16-bit lane i % 4 of the (i / 4 + 1)-th splitmix64 value from that key, kept
+ * when it is >= round(p 2^16) (p realised to 1.5e-5).  A given seed gives the same mask, at any
+ * thread count (the mask is computed on the OpenMP threads above 64 Ki elements). */
 void pn_dropout_forward(pn_real *y, uint8_t *keep, const pn_real *x, long n, double p, pn_rng *rng);
 /* keep (n bytes) = the dropout mask pn_dropout_forward draws (same stream of rng draws): 1 with
  * probability 1 - p.  rng required, 0 <= p < 1. */

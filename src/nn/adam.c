@@ -50,19 +50,26 @@ void pn_adam_step(pn_adam *a, pn_real *x, const pn_real *g) {
     const pn_real wd = (pn_real)a->weight_decay, eps = (pn_real)a->eps;
     const pn_real decay = (pn_real)(1 - a->lr * a->weight_decay);
     const long n = a->n;
+    const int decoupled = a->decoupled;
+    pn_real *restrict xp = x, *restrict m = a->m, *restrict v = a->v;
+    const pn_real *restrict gp = g;
     /* elementwise, so every thread count gives the same bytes; on the OpenMP threads because it
-     * runs outside the parallel step (a serial 1M-parameter pass was ~10 % of a 2-thread step) */
-#pragma omp parallel for schedule(static) if (n > 65536)
+     * runs outside the parallel step (a serial 1M-parameter pass was ~10 % of a 2-thread step);
+     * the state in local restrict pointers so that the loop vectorises (through `a` the compiler
+     * reloaded them every element) */
+#pragma omp parallel for simd schedule(static) if (n > 65536)
     for (long i = 0; i < n; i++) {
-        pn_real gi = g[i];
-        if (a->decoupled)
-            x[i] *= decay; /* AdamW: x *= 1 - lr wd */
-        else if (wd != 0)
-            gi = gi + wd * x[i];                 /* Adam: g += wd x */
-        a->m[i] = a->m[i] * b1 + omb1 * gi;      /* m = b1 m + (1 - b1) g */
-        a->v[i] = a->v[i] * b2 + omb2 * gi * gi; /* v = b2 v + (1 - b2) g^2 */
-        const pn_real denom = REAL_SQRT(a->v[i]) / bc2_sqrt + eps;
-        x[i] -= step_size * (a->m[i] / denom); /* x -= lr/bc1 * m / denom */
+        pn_real gi = gp[i], xi = xp[i];
+        if (decoupled)
+            xi *= decay; /* AdamW: x *= 1 - lr wd */
+        else
+            gi = wd != 0 ? gi + wd * xi : gi;       /* Adam: g += wd x */
+        const pn_real mi = m[i] * b1 + omb1 * gi;   /* m = b1 m + (1 - b1) g */
+        const pn_real vi = v[i] * b2 + omb2 * gi * gi; /* v = b2 v + (1 - b2) g^2 */
+        m[i] = mi;
+        v[i] = vi;
+        const pn_real denom = REAL_SQRT(vi) / bc2_sqrt + eps;
+        xp[i] = xi - step_size * (mi / denom); /* x -= lr/bc1 * m / denom */
     }
 }
 
