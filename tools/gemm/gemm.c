@@ -1,7 +1,7 @@
 /* tools/gemm/gemm.c — SGEMM on the shapes of a PaNDaS training step (hand: nv 800, nf 1574,
  * C 128, K 128; body: nv 2000, nf 3996) through cblas (OpenBLAS or BLIS, chosen by the link) or
  * oneDNN's dnnl_sgemm (-DUSE_DNNL).  Prints the median time and GFLOP/s of 9 batches of 50 calls
- * per shape.  Built and run by tools/gemm-libs.sh (docs/model.md "Which GEMM library"). */
+ * per shape, and the shapes of stacking a step's 8 targets.  Built and run by tools/gemm-libs.sh (docs/model.md "Which GEMM library"). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
@@ -42,6 +42,13 @@ int main(void) {
         {"hand spectral (K x nv)(nv x C)", 'T', 'N', 128, 128, 800},
         {"body MLP in  (nv x 3C)(3C x C)", 'N', 'T', 2000, 128, 384},
         {"body decoder (nf x W)(W x W)", 'N', 'T', 3996, 128, 128},
+        /* stacking the B = 8 targets of a step (issue 14): one thread's row range of a hand
+         * layer, against the same range over 8 targets; a weight gradient over one target's
+         * vertices against over 8 targets' */
+        {"tile, 1 target (400 x C)(C x C)", 'N', 'T', 400, 128, 128},
+        {"tile, 8 targets (3200 x C)(C x C)", 'N', 'T', 3200, 128, 128},
+        {"dW, 1 target (C x nv)(nv x C)", 'T', 'N', 128, 128, 800},
+        {"dW, 8 targets (C x 8nv)(8nv x C)", 'T', 'N', 128, 128, 6400},
     };
     const size_t big = 4000 * 400;
     float *A = malloc(sizeof(float) * big), *B = malloc(sizeof(float) * big),
