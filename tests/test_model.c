@@ -6,6 +6,9 @@
 #include "geom/primitives.h"
 #include "model/model.h"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -368,6 +371,66 @@ PN_TEST(model, batched_step_equals_mean_diffusionnet_decoder) {
     c.normal_loss = 0.05;
     c.decoder = PN_DECODER_DIFFUSIONNET;
     batched_step_check(t, &c);
+}
+
+/* F(X) and Enc_D(X) side by side on two threads (the small-mesh default) give the step one after
+ * the other gives: losses and every gradient, training with dropout (the two networks' mask
+ * streams are keyed in a fixed order), and the side-by-side workspace owns a second scratch. */
+PN_TEST(model, source_networks_side_by_side_equal_one_after_the_other) {
+    pn_model M;
+    pn_model_config c = tiny_config();
+    c.dropout = 0.3;
+    CHECK_OK(t, pn_model_init(&M, &c, 5));
+    pn_rng r;
+    pn_rng_init(&r, 19);
+    for (int i = 0; i < M.P.n; i++) {   /* away from the initial point (zero last layer) */
+        const pn_param_tensor *T = &M.P.t[i];
+        if (!strncmp(T->name, "decoder.", 8) || strstr(T->name, "bias"))
+            for (long k = 0; k < T->numel; k++)
+                M.P.data[T->offset + k] += (pn_real)(0.2 * (pn_rng_uniform(&r) - 0.5));
+    }
+    fixture fx;
+    CHECK_OK(t, fixture_init(&fx, &M, 1, 6));
+#ifdef _OPENMP
+    const int threads = omp_get_max_threads();
+    omp_set_num_threads(2);
+#endif
+    const long n = M.P.total;
+    pn_real *g[2];
+    pn_model_losses L[2];
+    const pn_model_mesh *both[2] = {&fx.mY[0], &fx.mY[1]};
+    for (int k = 0; k < 2; k++) {   /* 0: side by side, 1: one after the other */
+        pn_model_ws ws = {0};
+        ws.no_pair = k;
+        pn_rng d;
+        pn_rng_init(&d, 23);
+        pn_params_zero_grad(&M.P);
+        CHECK_OK(t, pn_model_step(&M, &ws, &fx.mX, both, 2, &d, &L[k]));
+        CHECK(t, (ws.wsDX.scratch_from == NULL) == !k && (ws.wsDX.scratch != NULL) == !k,
+              "no_pair %d: Enc_D(X) %s a scratch of its own", k, ws.wsDX.scratch ? "has" : "lacks");
+        g[k] = pn_malloc_array((size_t)n, sizeof *g[k]);
+        memcpy(g[k], M.P.grad, (size_t)n * sizeof *g[k]);
+        pn_model_ws_free(&ws);
+    }
+#ifdef _OPENMP
+    omp_set_num_threads(threads);
+#endif
+    double gmax = 0, emax = 0;
+    for (long k = 0; k < n; k++) {
+        gmax = fmax(gmax, fabs((double)g[1][k]));
+        emax = fmax(emax, fabs((double)g[0][k] - g[1][k]));
+    }
+    const double tol = PN_REAL_IS_DOUBLE ? 1e-12 : 1e-5;
+    pn_test_note_error(t, "gradient (rel. to max)", emax / gmax);
+    CHECK(t, gmax > 0, "zero gradient: the check is vacuous");
+    CHECK(t, emax <= tol * gmax, "side by side differs from one after the other by %.3e (max %.3e)",
+          emax, gmax);
+    CHECK(t, fabs(L[0].total - L[1].total) <= 1e-6 * fabs(L[1].total),
+          "losses: side by side %.17g, one after the other %.17g", L[0].total, L[1].total);
+    pn_free(g[0]);
+    pn_free(g[1]);
+    fixture_free(&fx);
+    pn_model_free(&M);
 }
 
 #include "model/metrics.h"

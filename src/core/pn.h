@@ -80,6 +80,9 @@ PN_NORETURN void pn_abort_at(const char *file, int line, const char *fmt, ...) P
  * they are).  The library never calls it by itself: the command line (--threads) or an
  * embedding program does, once, before the work. */
 void pn_set_threads(int n);
+/* Threads a loop over row ranges should plan for: omp_get_max_threads() outside a parallel
+ * region, 1 inside one (a nested region runs one thread: one range, the whole rows). */
+int pn_row_range_threads(void);
 
 /* ---- allocation ------------------------------------------------------------------------------ */
 

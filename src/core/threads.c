@@ -9,3 +9,5 @@ void pn_set_threads(int n) {
     omp_set_num_threads(n);
     openblas_set_num_threads(n);
 }
+
+int pn_row_range_threads(void) { return omp_in_parallel() ? 1 : omp_get_max_threads(); }

@@ -254,7 +254,14 @@ void pn_model_ws_free(pn_model_ws *ws) {
 static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_mesh *src) {
     pn_status s;
     const pn_nn_ops *o = &src->nn;
-    ws->wsDX.scratch_from = &ws->wsF;   /* the three networks run one after the other */
+    /* the networks run one after the other and share wsF's scratch, except Enc_D(X) beside
+     * F(X) on small meshes (source_pair_concurrent) */
+    const long pair_bytes =
+        pn_diffnet_scratch_size(M->enc_def.cfg.C_width, o->nv, o->K) * (long)sizeof(pn_real);
+    ws->wsDX.scratch_from = M->cfg.features == PN_FEATURES_LEARNED && !ws->no_pair &&
+                                    pair_bytes <= PN_MODEL_PAIR_SCRATCH_MAX_BYTES
+                                ? NULL
+                                : &ws->wsF;
     ws->wsDY.scratch_from = &ws->wsF;
     ws->wsDec.scratch_from = &ws->wsF;
     if (M->cfg.features == PN_FEATURES_LEARNED &&   /* geometry: no F (wsDX reserves the scratch) */
@@ -266,6 +273,7 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
     int nv = o->nv > ws->nv_cap ? o->nv : ws->nv_cap, nf = o->nf > ws->nf_cap ? o->nf : ws->nf_cap;
     pn_diffnet_ws keepF = ws->wsF, keepX = ws->wsDX, keepY = ws->wsDY, keepD = ws->wsDec;
     const int keep_phase_on = ws->phase_on;   /* a profile survives the workspace growing */
+    const int keep_no_pair = ws->no_pair;
     double keep_phase_s[PN_MODEL_NPHASE];
     memcpy(keep_phase_s, ws->phase_s, sizeof keep_phase_s);
     memset(&ws->wsF, 0, sizeof ws->wsF);
@@ -275,6 +283,7 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
     pn_model_ws_free(ws);   /* (also drops the eval cache) */
     ws->wsF = keepF; ws->wsDX = keepX; ws->wsDY = keepY; ws->wsDec = keepD;
     ws->phase_on = keep_phase_on;
+    ws->no_pair = keep_no_pair;
     memcpy(ws->phase_s, keep_phase_s, sizeof keep_phase_s);
     const int l = M->cfg.latent, w = M->cfg.dec_width > 9 ? M->cfg.dec_width : 9;
     const int G = M->cfg.dec_groups, W1 = M->dims[1] > 0 ? M->dims[1] : 1;  /* 0: DiffusionNet */
@@ -376,10 +385,7 @@ static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n, const pn_
     decoder_buffers(M, ws, &ga, &gb, &gc);
     pn_real *bufs[2] = {ga, gb};
     const int G = M->cfg.dec_groups;
-    int nth = 1;
-#ifdef _OPENMP
-    nth = omp_get_max_threads();
-#endif
+    const int nth = pn_row_range_threads();
     const int rows = ((n + nth - 1) / nth + 15) / 16 * 16;   /* a multiple of 16 rows a range */
     const int ntile = n > 0 ? (n + rows - 1) / rows : 0;
 #pragma omp parallel for schedule(static) if (ntile > 1)
@@ -510,6 +516,20 @@ static int all_finite(const pn_real *x, long n) {
 
 /* ---- training step -------------------------------------------------------------------------- */
 
+/* Whether F(X) and Enc_D(X) run side by side, one OpenMP thread each: learned features, a
+ * scratch of Enc_D(X)'s own (ws_reserve: small meshes), two threads and not already inside a
+ * parallel region.  Each network then runs on its thread alone (the GEMM library and the
+ * loops inside a parallel region run one thread): no fork/join inside the networks. */
+static int source_pair_concurrent(const pn_model *M, const pn_model_ws *ws) {
+    if (M->cfg.features != PN_FEATURES_LEARNED || ws->wsDX.scratch_from || !ws->wsDX.scratch)
+        return 0;
+#ifdef _OPENMP
+    return omp_get_max_threads() >= 2 && !omp_in_parallel();
+#else
+    return 0;
+#endif
+}
+
 pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src, int B,
                               pn_rng *rng) {
     pn_status s;
@@ -519,9 +539,28 @@ pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh 
     ws->eval_valid = 0;
     const int nf = src->nn.nf, l = M->cfg.latent;
     pn_real *th = M->P.data;
-    if (M->cfg.features == PN_FEATURES_GEOMETRY) pn_variant_geometry_features(src, ws->f, l);
-    else pn_diffnet_forward(&M->enc, th, &ws->wsF, src->x, &src->nn, rng, ws->f);  /* f = F(X) */
-    pn_diffnet_forward(&M->enc_def, th, &ws->wsDX, src->x, &src->nn, rng, ws->zX); /* zX */
+    /* the two source networks' dropout streams: keyed from rng in a fixed order, so that side
+     * by side or one after the other they draw the same masks */
+    pn_rng rF, rD, *pF = NULL, *pD = NULL;
+    if (rng) {
+        pn_rng_init(&rF, pn_rng_u64(rng));
+        pn_rng_init(&rD, pn_rng_u64(rng));
+        pF = &rF;
+        pD = &rD;
+    }
+    if (source_pair_concurrent(M, ws)) {
+#pragma omp parallel sections num_threads(2)
+        {
+#pragma omp section
+            pn_diffnet_forward(&M->enc, th, &ws->wsF, src->x, &src->nn, pF, ws->f); /* f = F(X) */
+#pragma omp section
+            pn_diffnet_forward(&M->enc_def, th, &ws->wsDX, src->x, &src->nn, pD, ws->zX); /* zX */
+        }
+    } else {
+        if (M->cfg.features == PN_FEATURES_GEOMETRY) pn_variant_geometry_features(src, ws->f, l);
+        else pn_diffnet_forward(&M->enc, th, &ws->wsF, src->x, &src->nn, pF, ws->f); /* f = F(X) */
+        pn_diffnet_forward(&M->enc_def, th, &ws->wsDX, src->x, &src->nn, pD, ws->zX); /* zX */
+    }
     if (M->cfg.decoder == PN_DECODER_DIFFUSIONNET) {   /* df summed over the targets */
         memset(ws->df, 0, (size_t)nf * l * sizeof *ws->df);
     } else {
@@ -714,9 +753,19 @@ pn_status pn_model_step_end(pn_model *M, pn_model_ws *ws) {
         pn_linear_backward(NULL, NULL, g + M->dec_b[0], ws->dP0, NULL, NULL, nf, l, W1);   /* db0 */
         pn_nn_gemm(0, 0, nf, l, W1, 1, ws->dP0, W1, th + M->dec_w[0], 2 * l, 0, ws->df, l); /* df */
     }
-    pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDX, ws->dzX, &src->nn, NULL);
-    if (M->cfg.features == PN_FEATURES_LEARNED)
-        pn_diffnet_backward(&M->enc, th, g, &ws->wsF, ws->df, &src->nn, NULL);
+    if (source_pair_concurrent(M, ws)) { /* disjoint parameters: no shared gradient */
+#pragma omp parallel sections num_threads(2)
+        {
+#pragma omp section
+            pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDX, ws->dzX, &src->nn, NULL);
+#pragma omp section
+            pn_diffnet_backward(&M->enc, th, g, &ws->wsF, ws->df, &src->nn, NULL);
+        }
+    } else {
+        pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDX, ws->dzX, &src->nn, NULL);
+        if (M->cfg.features == PN_FEATURES_LEARNED)
+            pn_diffnet_backward(&M->enc, th, g, &ws->wsF, ws->df, &src->nn, NULL);
+    }
     ws->src = NULL;
     const int finite = all_finite(g, M->P.total);
     phase_mark(ws, PN_PHASE_SOURCE_BWD);

@@ -37,6 +37,12 @@
 
 #define PN_MODEL_MAX_DEC 8
 
+/* Source networks side by side: when a DiffusionNet scratch on the source takes at most this
+ * many bytes, Enc_D(X) gets a scratch of its own and a step runs F(X) and Enc_D(X) (forward,
+ * and backward) on two threads at once, one network each (mh_hand 3.9 MiB, mh_body 9.8 MiB;
+ * the 7994-vertex body, 39 MiB, runs them one after the other, each on all threads). */
+#define PN_MODEL_PAIR_SCRATCH_MAX_BYTES (16L << 20)
+
 typedef enum pn_aggregation { PN_AGG_SPECTRAL = 0, PN_AGG_MEAN = 1 } pn_aggregation;
 typedef enum pn_loss_kind { PN_LOSS_MSE_VERTEX = 0, PN_LOSS_MSE_COORD = 1 } pn_loss_kind;
 /* Ablation variants (src/model/variants.h, docs/model.md "Variants"): the per-face features f of
@@ -187,6 +193,9 @@ typedef struct pn_model_ws {
      * (the caller zeroes it; growing the workspace keeps them, pn_model_ws_free does not) */
     int      phase_on;
     double   phase_s[PN_MODEL_NPHASE], phase_t;
+    /* set before the first step: 1 = F(X) and Enc_D(X) always one after the other (tests and
+     * benchmarks of PN_MODEL_PAIR_SCRATCH_MAX_BYTES; kept when the workspace grows) */
+    int      no_pair;
 } pn_model_ws;
 void pn_model_ws_free(pn_model_ws *ws);
 

@@ -259,10 +259,7 @@ static void block_rebuild(pn_real *xd, pn_real *u, pn_real *v, pn_real *g,
     const long N = (long)nv * C;
     pn_nn_gemm(0, 0, nv, C, K, 1, ops->evecs, K, c->spec + (long)K * C, C, 0, xd, C);
     const pn_real *bre = c->bre, *bim = c->bim;
-    int nth = 1;
-#ifdef _OPENMP
-    nth = omp_get_max_threads();
-#endif
+    const int nth = pn_row_range_threads();
     const int rows = (nv + nth - 1) / nth;
 #pragma omp parallel for schedule(static) if (N > 65536)
     for (int q = 0; q < nth; q++) {
@@ -339,10 +336,7 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
     /* the rest is row by row: one range of rows per OpenMP thread, each through the gradient
      * (u, v of its rows from all of x_d), the gradient features and the MiniMLP on its thread
      * (the GEMM library runs one thread inside a parallel region): one fork/join per block */
-    int nth = 1;
-#ifdef _OPENMP
-    nth = omp_get_max_threads();
-#endif
+    const int nth = pn_row_range_threads();
     const int rows = ((nv + nth - 1) / nth + 15) / 16 * 16;   /* a multiple of 16 rows a range */
     const int ntile = (nv + rows - 1) / rows;
     const pn_real *Are = theta + L->Are, *Aim = L->Aim >= 0 ? theta + L->Aim : NULL;
@@ -416,10 +410,7 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
     const pn_real *Are = theta + L->Are, *Aim = L->Aim >= 0 ? theta + L->Aim : NULL;
     /* The row-local chain runs as one range of rows per OpenMP thread (as the forward), in two
      * passes around the weight gradients, which sum over all rows (library-threaded GEMMs). */
-    int nth = 1;
-#ifdef _OPENMP
-    nth = omp_get_max_threads();
-#endif
+    const int nth = pn_row_range_threads();
     const int rows = ((nv + nth - 1) / nth + 15) / 16 * 16;
     const int ntile = (nv + rows - 1) / rows;
     /* pass 1: out = a1 W2^T + b2 + x_in, a1 = drop(relu(a0 W1^T + b1)), a0 = drop(relu(...)) */

@@ -395,9 +395,11 @@ fail:
 /* Writes the state, then the model.  The saved wall time is the time before this run plus this
  * run's so far; T->st.seconds itself keeps the time before this run. */
 static pn_status save_all(trainer *T, double loss) {
-    /* every rank checks that the replicas still agree; rank 0 alone writes */
-    TRY_RET(pn_dist_check_same(hash_reals(PN_HASH_INIT, T->M.P.data, T->M.P.total),
-                                  "the model parameters"));
+    /* every rank checks that the replicas still agree (a hash of the parameters: 4 ms a save
+     * on the 1 M-parameter model, so only when there are replicas); rank 0 alone writes */
+    if (T->size > 1)
+        TRY_RET(pn_dist_check_same(hash_reals(PN_HASH_INIT, T->M.P.data, T->M.P.total),
+                                      "the model parameters"));
     if (T->rank != 0) return PN_OK;
     pn_ckpt_meta m = {0};
     double before = T->st.seconds;
