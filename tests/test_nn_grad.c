@@ -314,8 +314,9 @@ static uint64_t net_pattern(void *p) {
 }
 
 /* Vertices of the random operators check_net_keep builds (9: one row tile; more: several tiles,
- * see grad/diffnet_row_tiles). */
-static int net_nv = 9;
+ * see grad/diffnet_row_tiles), and whether its workspace rebuilds b_re, b_im where it rebuilds
+ * x_d, u, v, g. */
+static int net_nv = 9, net_rebuild_b = 0;
 
 /* keep_max: the workspace's keep_max_bytes (0: default, the tiny mesh keeps x_d, u, v, g;
  * -1: the backward rebuilds them). */
@@ -325,6 +326,7 @@ static void check_net_keep(pn_test_ctx *t, pn_outputs_at at, int rot, int C_in, 
     memset(&c, 0, sizeof c);
     c.train = train;
     c.ws.keep_max_bytes = keep_max;
+    c.ws.rebuild_b = net_rebuild_b;
     pn_diffnet_config cf = pn_diffnet_config_default(C_in, 3);
     cf.C_width = 4;
     cf.n_block = 2;
@@ -383,6 +385,9 @@ PN_TEST_F64(grad, diffnet_row_tiles) {
     net_nv = 40;
     check_net_keep(t, PN_OUTPUTS_AT_VERTICES, 1, 6, 1, -1);
     check_net_keep(t, PN_OUTPUTS_AT_SPECTRAL, 1, 3, 1, 0);
+    net_rebuild_b = 1; /* b_re, b_im rebuilt on the same two row ranges */
+    check_net_keep(t, PN_OUTPUTS_AT_FACES, 1, 6, 1, -1);
+    net_rebuild_b = 0;
     net_nv = 9;
 #ifdef _OPENMP
     omp_set_num_threads(threads);
@@ -390,6 +395,12 @@ PN_TEST_F64(grad, diffnet_row_tiles) {
 }
 PN_TEST_F64(grad, diffnet_vertices_train_rebuilt) {
     check_net_keep(t, PN_OUTPUTS_AT_VERTICES, 1, 6, 1, -1);
+}
+PN_TEST_F64(grad, diffnet_vertices_train_rebuilt_b) { /* b_re, b_im rebuilt too */
+    net_rebuild_b = 1;
+    check_net_keep(t, PN_OUTPUTS_AT_VERTICES, 1, 6, 1, -1);
+    check_net_keep(t, PN_OUTPUTS_AT_VERTICES, 0, 3, 1, -1); /* without rotations */
+    net_rebuild_b = 0;
 }
 PN_TEST_F64(grad, diffnet_spectral_rebuilt) {
     check_net_keep(t, PN_OUTPUTS_AT_SPECTRAL, 0, 3, 1, -1);

@@ -504,9 +504,10 @@ PN_TEST(nn, outputs_consistent_and_ws_reuse) {
     pn_nn_ops_free(&big);
 }
 
-/* A block that keeps x_d, u, v, g and one that rebuilds them in the backward give the same
- * outputs and gradients bit for bit (training, with dropout; spatial and pointwise blocks), and
- * the workspace keeps them exactly up to its byte bound. */
+/* A block that keeps x_d, u, v, g, one that rebuilds them in the backward and one that rebuilds
+ * b_re, b_im too (rebuild_b) give the same outputs and gradients bit for bit (training, with
+ * dropout; spatial and pointwise blocks), and the workspace keeps them exactly up to its byte
+ * bound. */
 PN_TEST(nn, kept_activations_equal_rebuilt) {
     pn_nn_ops ops;
     CHECK_OK(t, pn_test_random_ops(&ops, 12, 16, 4, 3, 61));
@@ -522,16 +523,19 @@ PN_TEST(nn, kept_activations_equal_rebuilt) {
         pn_params_init_values(&P, 12);
         pn_rng r;
         pn_rng_init(&r, 13);
-        pn_real *x = rnd(ops.nv * 3L, &r), *dout = rnd(ops.nv * 4L, &r), out[2][48];
-        pn_real *grad[2], *dx[2];
+        pn_real *x = rnd(ops.nv * 3L, &r), *dout = rnd(ops.nv * 4L, &r), out[3][48];
+        pn_real *grad[3], *dx[3];
         const long bytes = 4L * ops.nv * c.C_width * (long)sizeof(pn_real); /* one block's */
-        const long lim[2] = {bytes, bytes - 1}; /* keeps, rebuilds */
-        for (int k = 0; k < 2; k++) {
+        const long lim[3] = {bytes, bytes - 1, bytes - 1}; /* keeps, rebuilds, and b too */
+        for (int k = 0; k < 3; k++) {
             pn_diffnet_ws ws = {0};
             ws.keep_max_bytes = lim[k];
+            ws.rebuild_b = k == 2;
             CHECK_OK(t, pn_diffnet_ws_reserve(&ws, &net, ops.nv, ops.nf, ops.K));
             CHECK(t, ws.keeps == !k && (ws.blk[0].xd != NULL) == !k,
                   "keep_max_bytes %ld: keeps %d", lim[k], ws.keeps);
+            CHECK(t, ws.keeps_b == (k < 2) && (ws.blk[1].bre != NULL) == (k < 2),
+                  "rebuild_b %d: keeps_b %d", ws.rebuild_b, ws.keeps_b);
             pn_rng d;
             pn_rng_init(&d, 14);
             pn_diffnet_forward(&net, P.data, &ws, x, &ops, &d, out[k]);
@@ -542,13 +546,15 @@ PN_TEST(nn, kept_activations_equal_rebuilt) {
             memcpy(grad[k], P.grad, (size_t)P.total * sizeof *P.grad);
             pn_diffnet_ws_free(&ws);
         }
-        CHECK(t, memcmp(out[0], out[1], (size_t)ops.nv * 4 * sizeof **out) == 0,
-              "pointwise %d: outputs differ", pw);
-        CHECK(t, memcmp(grad[0], grad[1], (size_t)P.total * sizeof *grad[0]) == 0,
-              "pointwise %d: parameter gradients differ", pw);
-        CHECK(t, memcmp(dx[0], dx[1], ops.nv * 3L * sizeof *dx[0]) == 0,
-              "pointwise %d: input gradients differ", pw);
-        for (int k = 0; k < 2; k++) {
+        for (int k = 1; k < 3; k++) {
+            CHECK(t, memcmp(out[0], out[k], (size_t)ops.nv * 4 * sizeof **out) == 0,
+                  "pointwise %d, way %d: outputs differ", pw, k);
+            CHECK(t, memcmp(grad[0], grad[k], (size_t)P.total * sizeof *grad[0]) == 0,
+                  "pointwise %d, way %d: parameter gradients differ", pw, k);
+            CHECK(t, memcmp(dx[0], dx[k], ops.nv * 3L * sizeof *dx[0]) == 0,
+                  "pointwise %d, way %d: input gradients differ", pw, k);
+        }
+        for (int k = 0; k < 3; k++) {
             pn_free(grad[k]);
             pn_free(dx[k]);
         }

@@ -254,6 +254,10 @@ void pn_model_ws_free(pn_model_ws *ws) {
 static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_mesh *src) {
     pn_status s;
     const pn_nn_ops *o = &src->nn;
+    /* the source networks live through the whole step (the targets' passes run between their
+     * forward and backward): above the keep bound they rebuild b_re, b_im too (docs/nn.md
+     * "Memory"); the target's Enc_D(Y) runs its backward right after its forward and keeps them */
+    ws->wsF.rebuild_b = ws->wsDX.rebuild_b = 1;
     /* the networks run one after the other and share wsF's scratch, except Enc_D(X) beside
      * F(X) on small meshes (source_pair_concurrent) */
     const long pair_bytes =

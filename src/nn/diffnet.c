@@ -120,9 +120,9 @@ long pn_diffnet_out_size(const pn_diffnet *net, int nv, int nf) {
 
 /* ---- workspace ------------------------------------------------------------------------------ */
 
-/* A block's scratch: 9 nv C values (pn_diffnet_block_backward's layout); the gradient of the
+/* A block's scratch: 11 nv C values (pn_diffnet_block_backward's layout); the gradient of the
  * block chain (one nv x C buffer, each block backward runs in place on it) follows. */
-#define BLOCK_SCRATCH_VC 9
+#define BLOCK_SCRATCH_VC 11
 
 long pn_diffnet_scratch_size(int C, int nv, int K) {
     (void)K;   /* K <= nv: the diffusion's K x C scratch fits in one nv x C buffer */
@@ -162,8 +162,11 @@ static long ws_layout(pn_diffnet_ws *ws, const pn_diffnet *net, int nv, int nf, 
     for (int b = 0; b < N; b++) {
         pn_diffnet_block_cache *c = &ws->blk[b];
         TAKE(c->spec, 2L * K * C);
-        TAKE(c->bre, vc);
-        TAKE(c->bim, vc);
+        c->bre = c->bim = NULL;
+        if (keeps || !ws->rebuild_b) {
+            TAKE(c->bre, vc);
+            TAKE(c->bim, vc);
+        }
         for (int j = 0; j < 2; j++) TAKE(c->mlp.drop[j], vc); /* masks: re-drawn (mask_rng) */
         c->xd = c->u = c->v = c->g = NULL;
         if (keeps) {
@@ -212,7 +215,7 @@ pn_status pn_diffnet_ws_reserve(pn_diffnet_ws *ws, const pn_diffnet *net, int nv
         so->scratch_cap = need;
     }
     if (ws->arena && same_layout(&ws->cfg, &net->cfg) && nv <= ws->nv_cap && nf <= ws->nf_cap &&
-        K <= ws->K_cap)
+        K <= ws->K_cap && ws->keeps_b == (ws->keeps || !ws->rebuild_b))
         return PN_OK;
     int nvc = nv > ws->nv_cap ? nv : ws->nv_cap;
     int nfc = nf > ws->nf_cap ? nf : ws->nf_cap;
@@ -235,38 +238,58 @@ pn_status pn_diffnet_ws_reserve(pn_diffnet_ws *ws, const pn_diffnet *net, int nv
     ws->K_cap = Kc;
     ws->cfg = net->cfg;
     ws->keeps = keeps;
+    ws->keeps_b = keeps || !ws->rebuild_b;
     ws_layout(ws, net, nvc, nfc, Kc, keeps, ws->arena, ws->keep_arena, &nk);
     return PN_OK;
 }
 
 void pn_diffnet_ws_free(pn_diffnet_ws *ws) {
     if (!ws) return;
-    const long keep_max = ws->keep_max_bytes; /* a setting, not an allocation: survives */
+    const long keep_max = ws->keep_max_bytes; /* settings, not allocations: they survive */
+    const int rebuild_b = ws->rebuild_b;
     pn_free(ws->arena);
     pn_free(ws->keep_arena);
     pn_free(ws->scratch);
     memset(ws, 0, sizeof *ws);
     ws->keep_max_bytes = keep_max;
+    ws->rebuild_b = rebuild_b;
 }
 
 /* ---- block ---------------------------------------------------------------------------------- */
 
 /* x_d = Diffusion(x_in) from the saved S' (x_d = Phi S'), u = gradX x_d, v = gradY x_d,
  * g = tanh(u . b_re + v . b_im): what the forward computed, rebuilt from the cache. */
-static void block_rebuild(pn_real *xd, pn_real *u, pn_real *v, pn_real *g,
-                          const pn_diffnet_block_cache *c, const pn_nn_ops *ops, int C) {
-    const int nv = ops->nv, K = ops->K;
-    const long N = (long)nv * C;
-    pn_nn_gemm(0, 0, nv, C, K, 1, ops->evecs, K, c->spec + (long)K * C, C, 0, xd, C);
-    const pn_real *bre = c->bre, *bim = c->bim;
+/* The row ranges of a block's row-wise passes: one per OpenMP thread (one inside a parallel
+ * region), *rows rows each (a multiple of 16; the last range shorter); returns their count.
+ * The forward, its rebuild and the backward use the same ranges, so the rebuild repeats the
+ * forward's products exactly. */
+static int block_tiles(int nv, int *rows) {
     const int nth = pn_row_range_threads();
-    const int rows = (nv + nth - 1) / nth;
-#pragma omp parallel for schedule(static) if (N > 65536)
-    for (int q = 0; q < nth; q++) {
-        const int r0 = q * rows, r1 = r0 + rows < nv ? r0 + rows : nv;
-        if (r0 >= r1) continue;
-        pn_nn_spmm2_rows(&ops->gxy, xd, u, v, C, r0, r1);
-        const long a = (long)r0 * C, e = (long)r1 * C;
+    *rows = ((nv + nth - 1) / nth + 15) / 16 * 16;
+    return (nv + *rows - 1) / *rows;
+}
+
+/* x_d = Diffusion(x_in) from the saved S' (x_d = Phi S'), u = gradX x_d, v = gradY x_d,
+ * g = tanh(u . b_re + v . b_im), and b_re, b_im themselves when the cache does not keep them
+ * (bre, bim: where to put them, else NULL): what the forward computed, rebuilt from the cache,
+ * on the forward's row ranges. */
+static void block_rebuild(pn_real *xd, pn_real *u, pn_real *v, pn_real *g, pn_real *rbre,
+                          pn_real *rbim, const pn_diffnet_block_cache *c, const pn_real *Are,
+                          const pn_real *Aim, const pn_nn_ops *ops, int C) {
+    const int nv = ops->nv, K = ops->K;
+    pn_nn_gemm(0, 0, nv, C, K, 1, ops->evecs, K, c->spec + (long)K * C, C, 0, xd, C);
+    const pn_real *bre = c->bre ? c->bre : rbre, *bim = c->bim ? c->bim : rbim;
+    int rows;
+    const int ntile = block_tiles(nv, &rows);
+#pragma omp parallel for schedule(static) if (ntile > 1)
+    for (int q = 0; q < ntile; q++) {
+        const int r0 = q * rows, m = nv - r0 < rows ? nv - r0 : rows;
+        const long a = (long)r0 * C, e = a + (long)m * C;
+        pn_nn_spmm2_rows(&ops->gxy, xd, u, v, C, r0, r0 + m);
+        if (!c->bre) { /* b_re, b_im and g as the forward made them */
+            pn_gradfeat_forward(g + a, rbre + a, rbim + a, u + a, v + a, Are, Aim, m, C);
+            continue;
+        }
 #pragma omp simd
         for (long i = a; i < e; i++) g[i] = pn_tanh_real(u[i] * bre[i] + v[i] * bim[i]);
     }
@@ -336,11 +359,12 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
     /* the rest is row by row: one range of rows per OpenMP thread, each through the gradient
      * (u, v of its rows from all of x_d), the gradient features and the MiniMLP on its thread
      * (the GEMM library runs one thread inside a parallel region): one fork/join per block */
-    const int nth = pn_row_range_threads();
-    const int rows = ((nv + nth - 1) / nth + 15) / 16 * 16;   /* a multiple of 16 rows a range */
-    const int ntile = (nv + rows - 1) / rows;
+    int rows;
+    const int ntile = block_tiles(nv, &rows);
     const pn_real *Are = theta + L->Are, *Aim = L->Aim >= 0 ? theta + L->Aim : NULL;
     const pn_real *W0 = theta + L->W[0];
+    /* b_re, b_im: kept, or transient (scratch slots 5, 6; the backward rebuilds them) */
+    pn_real *bre = c->bre ? c->bre : scratch + 5 * vc, *bim = c->bim ? c->bim : scratch + 6 * vc;
 #pragma omp parallel for schedule(static) if (ntile > 1)
     for (int q = 0; q < ntile; q++) {
         const long o = (long)q * rows * C;   /* first value of the tile */
@@ -351,8 +375,7 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
         pn_nn_gemm(0, 1, m, C, C, 1, xd + o, C, W0 + C, 3 * C, 1, a0 + o, C);
         if (!L->pointwise) {
             pn_nn_spmm2_rows(&ops->gxy, xd, u, v, C, q * rows, q * rows + m); /* u, v */
-            pn_gradfeat_forward(g + o, c->bre + o, c->bim + o, u + o, v + o, Are, Aim, m,
-                                C); /* g */
+            pn_gradfeat_forward(g + o, bre + o, bim + o, u + o, v + o, Are, Aim, m, C); /* g */
             pn_nn_gemm(0, 1, m, C, C, 1, g + o, C, W0 + 2 * C, 3 * C, 1, a0 + o, C);
         }
         bias_relu_dropout(a0 + o, theta + L->b[0], keep0 ? keep0 + o : NULL, m, C,
@@ -379,15 +402,17 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
     const int nv = ops->nv;
     const long vc = (long)nv * C;
     PN_ASSERT(ops->K <= nv);
-    /* scratch (BLOCK_SCRATCH_VC = 9 vc), by slot of vc values: 0-3 x_d u v g (rebuilt unless
+    /* scratch (BLOCK_SCRATCH_VC = 11 vc), by slot of vc values: 0-3 x_d u v g (rebuilt unless
      * kept); 4 d1, then dg, then the diffusion's K C; 5 d0, then du; 6 dv; 7-8 the gradient
-     * features' two products.  dx_d takes slot 0 once x_d is spent (the kept x_d is not in the
-     * scratch: then slot 0 is free all along).  A row's d0 turns into its du only after that
-     * row's products with d0 are done (same thread, same tile). */
+     * features' two products; 9-10 b_re, b_im when rebuilt.  dx_d takes slot 0 once x_d is
+     * spent (the kept x_d is not in the scratch: then slot 0 is free all along).  A row's d0
+     * turns into its du only after that row's products with d0 are done (same thread, same
+     * tile). */
     pn_real *d1 = scratch + 4 * vc, *d0 = scratch + 5 * vc, *dxd = scratch;
     pn_real *dg = d1, *du = d0, *dv = scratch + 6 * vc, *dbre = scratch + 7 * vc,
             *dbim = scratch + 8 * vc, *dtmp = d1;
-    const pn_real *xd, *u = NULL, *v = NULL, *g = NULL;
+    const pn_real *Are = theta + L->Are, *Aim = L->Aim >= 0 ? theta + L->Aim : NULL;
+    const pn_real *xd, *u = NULL, *v = NULL, *g = NULL, *bre = c->bre, *bim = c->bim;
     if (L->pointwise) {
         xd = x_in;
     } else if (c->xd) { /* kept by the forward */
@@ -397,22 +422,25 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
         g = c->g;
     } else {
         pn_real *rxd = scratch, *ru = rxd + vc, *rv = ru + vc, *rg = rv + vc;
-        block_rebuild(rxd, ru, rv, rg, c, ops, C);
+        pn_real *rbre = scratch + 9 * vc, *rbim = scratch + 10 * vc;
+        block_rebuild(rxd, ru, rv, rg, rbre, rbim, c, Are, Aim, ops, C);
         xd = rxd;
         u = ru;
         v = rv;
         g = rg;
+        if (!c->bre) {
+            bre = rbre;
+            bim = rbim;
+        }
     }
     const pn_real *a0 = c->mlp.drop[0], *a1 = c->mlp.drop[1];
     const double p = c->mlp.p_used;
     pn_real *dW0 = dtheta + L->W[0];
     const pn_real *W0 = theta + L->W[0], *W1 = theta + L->W[1], *W2 = theta + L->W[2];
-    const pn_real *Are = theta + L->Are, *Aim = L->Aim >= 0 ? theta + L->Aim : NULL;
     /* The row-local chain runs as one range of rows per OpenMP thread (as the forward), in two
      * passes around the weight gradients, which sum over all rows (library-threaded GEMMs). */
-    const int nth = pn_row_range_threads();
-    const int rows = ((nv + nth - 1) / nth + 15) / 16 * 16;
-    const int ntile = (nv + rows - 1) / rows;
+    int rows;
+    const int ntile = block_tiles(nv, &rows);
     /* pass 1: out = a1 W2^T + b2 + x_in, a1 = drop(relu(a0 W1^T + b1)), a0 = drop(relu(...)) */
 #pragma omp parallel for schedule(static) if (ntile > 1)
     for (int q = 0; q < ntile; q++) {
@@ -449,8 +477,8 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
         }
         pn_nn_gemm(0, 0, m, C, C, 1, d0 + o, C, W0 + C, 3 * C, 0, dxd + o, C);   /* dx_d = d0 W0b */
         pn_nn_gemm(0, 0, m, C, C, 1, d0 + o, C, W0 + 2 * C, 3 * C, 0, dg + o, C); /* dg = d0 W0c */
-        pn_gradfeat_backward_rows(du + o, dv + o, dbre + o, dbim + o, dg + o, g + o, c->bre + o,
-                                  c->bim + o, u + o, v + o, Are, Aim, m, C); /* g */
+        pn_gradfeat_backward_rows(du + o, dv + o, dbre + o, dbim + o, dg + o, g + o, bre + o,
+                                  bim + o, u + o, v + o, Are, Aim, m, C); /* g */
     }
     if (L->pointwise) return;
     pn_gradfeat_backward_weights(dtheta + L->Are, Aim ? dtheta + L->Aim : NULL, dbre, dbim, u, v,

@@ -89,7 +89,7 @@ long pn_diffnet_out_size(const pn_diffnet *net, int nv, int nf);
  * with the column blocks of its weight (docs/model.md "`make bench` after session 5"). */
 typedef struct pn_diffnet_block_cache {
     pn_real *spec;          /* 2 x K x C: S = (m Phi)^T x, S' = exp(-lambda t) S */
-    pn_real *bre, *bim;     /* nv x C each */
+    pn_real *bre, *bim;     /* nv x C each, or NULL (pn_diffnet_ws.rebuild_b: rebuilt) */
     pn_real *xd, *u, *v, *g; /* nv x C each when kept, else NULL (rebuilt by the backward) */
     pn_mlp_cache mlp;       /* drop[0..1] nv x C (keep unused), p_used */
 } pn_diffnet_block_cache;
@@ -113,6 +113,10 @@ typedef struct pn_diffnet_ws {
                               at most this many bytes a block at nv_cap vertices; 0 (a zeroed
                               workspace) = PN_DIFFNET_KEEP_MAX_BYTES, < 0 = never (always rebuilt) */
     int keeps;             /* whether the current layout keeps them (set by reserve) */
+    int rebuild_b;         /* set before reserving: 1 = where x_d, u, v, g are rebuilt (keeps
+                              0), b_re and b_im are rebuilt too (four C x C products a block in
+                              the backward, 2 nv C values a block less kept); 0 = always kept */
+    int keeps_b;           /* whether the current layout keeps b_re, b_im (set by reserve) */
     int nv_cap, nf_cap, K_cap;
     int nv, nf, K;       /* sizes of the last forward */
     const pn_real *x_in; /* input of the last forward (borrowed; must outlive the
