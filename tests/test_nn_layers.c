@@ -156,6 +156,65 @@ PN_TEST(nn, spmm_transpose_vs_scatter) {
     pn_nn_ops_free(&ops);
 }
 
+/* The paired products on the union pattern against the single ones: U = gradX X, V = gradY X
+ * row range by row range, and Y += gradX^T DU + gradY^T DV, with gradX and gradY on different
+ * patterns (gradY misses entries of gradX and has its own). */
+PN_TEST(nn, spmm2_vs_spmm) {
+    enum { NV = 30, C = 7 };
+    pn_rng r;
+    pn_rng_init(&r, 4);
+    int ri[3 * NV], ci[3 * NV], rj[3 * NV], cj[3 * NV];
+    double vx[3 * NV], vy[3 * NV];
+    int nx = 0, ny = 0;
+    for (int i = 0; i < NV; i++)
+        for (int d = 0; d < 3; d++) {
+            const int j = (i + 1 + 7 * d + (int)pn_rng_below(&r, 5)) % NV;
+            if (d < 2) { ri[nx] = i; ci[nx] = j; vx[nx++] = pn_rng_range(&r, -1, 1); }
+            if (d > 0) { rj[ny] = i; cj[ny] = j; vy[ny++] = pn_rng_range(&r, -1, 1); }
+        }
+    pn_csr GX = {0}, GY = {0};
+    CHECK_OK(t, pn_csr_from_triplets(&GX, NV, NV, nx, ri, ci, vx));
+    CHECK_OK(t, pn_csr_from_triplets(&GY, NV, NV, ny, rj, cj, vy));
+    double ev[2] = {0, 1}, E[2 * NV] = {0}, m[NV];
+    for (int i = 0; i < NV; i++) m[i] = 1;
+    pn_nn_ops o;
+    CHECK_OK(t, pn_nn_ops_init(&o, NV, 2, ev, E, m, &GX, &GY, 0, NULL, NULL));
+    CHECK(t, o.gxy.nnz >= o.gx.nnz && o.gxy.nnz >= o.gy.nnz &&
+                 o.gxy.nnz <= o.gx.nnz + o.gy.nnz,
+          "union pattern: %ld entries for %ld and %ld", o.gxy.nnz, o.gx.nnz, o.gy.nnz);
+    pn_real *X = rnd((long)NV * C, &r), *U = rnd((long)NV * C, &r), *V = rnd((long)NV * C, &r);
+    pn_real *U1 = pn_malloc_array((size_t)NV * C, sizeof *U1),
+            *V1 = pn_malloc_array((size_t)NV * C, sizeof *V1);
+    pn_nn_spmm2_rows(&o.gxy, X, U, V, C, 0, 11); /* two ranges: [0, 11), [11, NV) */
+    pn_nn_spmm2_rows(&o.gxy, X, U, V, C, 11, NV);
+    pn_nn_spmm(&o.gx, X, U1, C, 0);
+    pn_nn_spmm(&o.gy, X, V1, C, 0);
+    double *w = pn_real_to_double(U1, (long)NV * C);
+    pn_check_close_real(t, "gradX X", U, w, (long)NV * C, KTOL, KTOL);
+    pn_free(w);
+    w = pn_real_to_double(V1, (long)NV * C);
+    pn_check_close_real(t, "gradY X", V, w, (long)NV * C, KTOL, KTOL);
+    pn_free(w);
+    pn_real *Y = rnd((long)NV * C, &r), *Y1 = pn_malloc_array((size_t)NV * C, sizeof *Y1);
+    memcpy(Y1, Y, (size_t)NV * C * sizeof *Y);
+    pn_nn_spmm2_acc(&o.gxyT, U1, V1, Y, C);
+    pn_nn_spmm_t_naive(&o.gx, U1, Y1, C);
+    pn_nn_spmm_t_naive(&o.gy, V1, Y1, C);
+    w = pn_real_to_double(Y1, (long)NV * C);
+    pn_check_close_real(t, "gradX^T DU + gradY^T DV", Y, w, (long)NV * C, KTOL, KTOL);
+    pn_free(w);
+    pn_free(X);
+    pn_free(U);
+    pn_free(V);
+    pn_free(U1);
+    pn_free(V1);
+    pn_free(Y);
+    pn_free(Y1);
+    pn_nn_ops_free(&o);
+    pn_csr_free(&GX);
+    pn_csr_free(&GY);
+}
+
 PN_TEST(nn, dropout) {
     enum { N = 20000 };
     pn_real *x = pn_malloc_array(N, sizeof *x), *y = pn_malloc_array(N, sizeof *y);
@@ -396,9 +455,18 @@ PN_TEST(nn, ops_validation) {
     mass[1] = 1;
     CHECK_FAILS(t, pn_nn_ops_init(&o, 3, 2, evals, evecs, mass, &G2, &G, 0, NULL, NULL),
                 PN_ERR_INVALID, "gradX is 2x3");
+    double evals4[4] = {0, 1, 2, 3}, evecs12[12] = {0};
+    CHECK_FAILS(t, pn_nn_ops_init(&o, 3, 4, evals4, evecs12, mass, &G, &G, 0, NULL, NULL),
+                PN_ERR_INVALID, "4 eigenpairs for 3 vertices");
     F[2] = 2;
     CHECK_OK(t, pn_nn_ops_init(&o, 3, 2, evals, evecs, mass, &G, &G, 1, F, fa));
     CHECK(t, o.mass_sum == 3 && o.area_sum == 1 && o.gxT.nnz == 3, "ops sums");
+    /* gradX, gradY on one pattern (here the same matrix), and the faces around each vertex */
+    CHECK(t, o.gxy.nnz == 3 && o.gxyT.nnz == 3, "pair pattern nnz %ld / %ld", o.gxy.nnz,
+          o.gxyT.nnz);
+    CHECK(t, o.vf_ptr[0] == 0 && o.vf_ptr[1] == 1 && o.vf_ptr[2] == 2 && o.vf_ptr[3] == 3 &&
+                 o.vf_face[0] == 0 && o.vf_face[1] == 0 && o.vf_face[2] == 0,
+          "vertex -> face lists of one triangle");
     pn_nn_ops_free(&o);
     pn_nn_ops_free(&o); /* idempotent */
     pn_csr_free(&G);

@@ -115,6 +115,9 @@ pn_status pn_nn_ops_init(pn_nn_ops *o, int nv, int K, const double *evals, const
     memset(o, 0, sizeof *o);
     PN_ASSERT(nv > 0 && K >= 0 && nf >= 0 && evals && evecs && mass && gradX && gradY);
     PN_ASSERT(nf == 0 || F);
+    if (K > nv) /* the network's scratch holds K x C in one nv x C buffer (diffnet.c) */
+        return PN_FAIL(PN_ERR_INVALID, "operators: %d eigenpairs for %d vertices (at most %d)", K,
+                       nv, nv);
     if (gradX->rows != nv || gradX->cols != nv || gradY->rows != nv || gradY->cols != nv)
         return PN_FAIL(PN_ERR_INVALID, "operators: gradX is %dx%d and gradY %dx%d, expected %dx%d",
                        gradX->rows, gradX->cols, gradY->rows, gradY->cols, nv, nv);

@@ -53,7 +53,7 @@ typedef struct pn_nn_ops {
 } pn_nn_ops;
 
 /* Copies and converts the operators into *o (overwritten; free with pn_nn_ops_free).
- *   evals K, evecs nv x K, mass nv (all > 0): required.
+ *   evals K (K <= nv), evecs nv x K, mass nv (all > 0): required.
  *   gradX, gradY: nv x nv, required (both).
  *   F (nf x 3, indices in [0, nv)) and farea (nf, >= 0): optional (nf = 0, NULL); faces are needed
  *   for outputs at faces, farea additionally for the spectral aggregation.
