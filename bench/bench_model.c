@@ -278,10 +278,13 @@ PN_BENCH(solo_profile_decode_hand) {
     profile_decode = 0;
 }
 
-/* For profiles (perf record build/pn_bench solo_profile_step_hand): 40 batch-1 steps, hand. */
+/* For profiles (perf record build/pn_bench solo_profile_step_hand): PN_PROFILE_REPS batch-1
+ * steps (default 40; at least 1), hand, with the wall-clock time of each phase of the step
+ * (pn_model_ws.phase_on) printed after them. */
 PN_BENCH(solo_profile_step_hand) {
     static const char *poses[1] = {"mh_hand/poses/h01_fist.ply"};
-    profile_reps = getenv("PN_PROFILE_REPS") ? atoi(getenv("PN_PROFILE_REPS")) : 40;
+    const char *e = getenv("PN_PROFILE_REPS");
+    profile_reps = e && atoi(e) > 0 ? atoi(e) : 40;
     run_set(b, "hand", "mh_hand/templates/h01_rest.ply", poses, "hand800_profile", 0);
     profile_reps = 0;
 }
