@@ -310,18 +310,24 @@ PN_TEST_F64(model, gradient_check_arap_term) {
 /* The step's shared source work (f, z_X, the decoder's first layer on f, whose gradient is
  * summed over the targets and applied once in step_end) must give exactly the mean of the
  * per-target gradients: step(B = 2) == (step(Y0) + step(Y1)) / 2 to round-off, losses too. */
+/* Moves the decoder's parameters and every bias away from the initial point (its last layer is
+ * zero there, which would make most gradients vanish), by up to +-0.1, from seed. */
+static void perturb_from_init(pn_model *M, uint64_t seed) {
+    pn_rng r;
+    pn_rng_init(&r, seed);
+    for (int i = 0; i < M->P.n; i++) {
+        const pn_param_tensor *T = &M->P.t[i];
+        if (!strncmp(T->name, "decoder.", 8) || strstr(T->name, "bias"))
+            for (long k = 0; k < T->numel; k++)
+                M->P.data[T->offset + k] += (pn_real)(0.2 * (pn_rng_uniform(&r) - 0.5));
+    }
+}
+
 static void batched_step_check(pn_test_ctx *t, const pn_model_config *cfg) {
     pn_model M;
     pn_model_config c = *cfg;
     CHECK_OK(t, pn_model_init(&M, &c, 5));
-    pn_rng r;
-    pn_rng_init(&r, 17);
-    for (int i = 0; i < M.P.n; i++) {   /* away from the initial point (zero last layer) */
-        const pn_param_tensor *T = &M.P.t[i];
-        if (!strncmp(T->name, "decoder.", 8) || strstr(T->name, "bias"))
-            for (long k = 0; k < T->numel; k++)
-                M.P.data[T->offset + k] += (pn_real)(0.2 * (pn_rng_uniform(&r) - 0.5));
-    }
+    perturb_from_init(&M, 17);
     fixture fx;
     CHECK_OK(t, fixture_init(&fx, &M, 1, 6));
     pn_model_ws ws = {0};
@@ -381,14 +387,7 @@ PN_TEST(model, source_networks_side_by_side_equal_one_after_the_other) {
     pn_model_config c = tiny_config();
     c.dropout = 0.3;
     CHECK_OK(t, pn_model_init(&M, &c, 5));
-    pn_rng r;
-    pn_rng_init(&r, 19);
-    for (int i = 0; i < M.P.n; i++) {   /* away from the initial point (zero last layer) */
-        const pn_param_tensor *T = &M.P.t[i];
-        if (!strncmp(T->name, "decoder.", 8) || strstr(T->name, "bias"))
-            for (long k = 0; k < T->numel; k++)
-                M.P.data[T->offset + k] += (pn_real)(0.2 * (pn_rng_uniform(&r) - 0.5));
-    }
+    perturb_from_init(&M, 19);
     fixture fx;
     CHECK_OK(t, fixture_init(&fx, &M, 1, 6));
 #ifdef _OPENMP

@@ -63,8 +63,8 @@ void pn_adam_step(pn_adam *a, pn_real *x, const pn_real *g) {
         if (decoupled)
             xi *= decay; /* AdamW: x *= 1 - lr wd */
         else
-            gi = wd != 0 ? gi + wd * xi : gi;       /* Adam: g += wd x */
-        const pn_real mi = m[i] * b1 + omb1 * gi;   /* m = b1 m + (1 - b1) g */
+            gi = wd != 0 ? gi + wd * xi : gi;          /* Adam: g += wd x */
+        const pn_real mi = m[i] * b1 + omb1 * gi;      /* m = b1 m + (1 - b1) g */
         const pn_real vi = v[i] * b2 + omb2 * gi * gi; /* v = b2 v + (1 - b2) g^2 */
         m[i] = mi;
         v[i] = vi;

@@ -369,7 +369,6 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
     for (int q = 0; q < ntile; q++) {
         const long o = (long)q * rows * C;   /* first value of the tile */
         const int m = nv - q * rows < rows ? nv - q * rows : rows;
-        const long mc = (long)m * C;
         /* a0 = x_in W0a^T + x_d W0b^T (+ g W0c^T) */
         pn_nn_gemm(0, 1, m, C, C, 1, x_in + o, C, W0, 3 * C, 0, a0 + o, C);
         pn_nn_gemm(0, 1, m, C, C, 1, xd + o, C, W0 + C, 3 * C, 1, a0 + o, C);
@@ -391,7 +390,6 @@ void pn_diffnet_block_forward(pn_real *out, pn_diffnet_block_cache *c, const pn_
 #pragma omp simd
             for (int j = 0; j < C; j++) ot[j] += b2[j] + xt[j];
         }
-        (void)mc;
     }
 }
 
@@ -462,8 +460,9 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
     /* pass 2: dx_in, dx_d, dg from d0; then the gradient features' backward (d1, x_d spent) */
 #pragma omp parallel for schedule(static) if (ntile > 1)
     for (int q = 0; q < ntile; q++) {
-        const long o = (long)q * rows * C, mc = (long)(nv - q * rows < rows ? nv - q * rows : rows) * C;
-        const int m = (int)(mc / C);
+        const long o = (long)q * rows * C;
+        const int m = nv - q * rows < rows ? nv - q * rows : rows;
+        const long mc = (long)m * C;
         if (dx_in != dout) { /* out += x_in (in place, dx_in already holds dout) */
             pn_real *restrict dx = dx_in + o;
             const pn_real *restrict dy = dout + o;

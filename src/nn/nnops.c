@@ -56,6 +56,22 @@ static void sparse2_free(pn_nn_sparse2 *A) {
     memset(A, 0, sizeof *A);
 }
 
+/* Adds row i of S into row i of P (entries from P->rowptr[i] to *n so far; slot: column ->
+ * entry of the row, or -1) as its x (which 0) or y (which 1) values. */
+static void sparse2_add_row(pn_nn_sparse2 *P, long *slot, long *n, const pn_nn_sparse *S, int i,
+                            int which) {
+    for (long k = S->rowptr[i]; k < S->rowptr[i + 1]; k++) {
+        const int j = S->col[k];
+        if (slot[j] < 0) {
+            slot[j] = *n;
+            P->col[*n] = j;
+            P->vx[*n] = P->vy[*n] = 0;
+            ++*n;
+        }
+        (which ? P->vy : P->vx)[slot[j]] += S->val[k];
+    }
+}
+
 /* P = (X, Y) on the union of their patterns (X, Y: same shape, already converted).  Within a row
  * the entries keep X's order, then Y's entries that X lacks. */
 static pn_status sparse2_from_pair(pn_nn_sparse2 *P, const pn_nn_sparse *X, const pn_nn_sparse *Y) {
@@ -78,28 +94,8 @@ static pn_status sparse2_from_pair(pn_nn_sparse2 *P, const pn_nn_sparse *X, cons
     long n = 0;
     for (int i = 0; i < X->rows; i++) {
         P->rowptr[i] = n;
-        for (long k = X->rowptr[i]; k < X->rowptr[i + 1]; k++) {
-            const int j = X->col[k];
-            if (slot[j] < 0) {
-                slot[j] = n;
-                P->col[n] = j;
-                P->vx[n] = 0;
-                P->vy[n] = 0;
-                n++;
-            }
-            P->vx[slot[j]] += X->val[k];
-        }
-        for (long k = Y->rowptr[i]; k < Y->rowptr[i + 1]; k++) {
-            const int j = Y->col[k];
-            if (slot[j] < 0) {
-                slot[j] = n;
-                P->col[n] = j;
-                P->vx[n] = 0;
-                P->vy[n] = 0;
-                n++;
-            }
-            P->vy[slot[j]] += Y->val[k];
-        }
+        sparse2_add_row(P, slot, &n, X, i, 0);
+        sparse2_add_row(P, slot, &n, Y, i, 1);
         for (long k = P->rowptr[i]; k < n; k++) slot[P->col[k]] = -1;
     }
     P->rowptr[X->rows] = n;
