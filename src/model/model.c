@@ -232,22 +232,31 @@ int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src) {
 
 /* ---- workspace ------------------------------------------------------------------------------ */
 
+/* Frees the per-mesh arrays and the eval cache (pointers NULL, capacities 0); the networks'
+ * workspaces and the settings (phase_on, no_pair) and profile stay. */
+static void ws_free_arrays(pn_model_ws *ws) {
+#define FREE(p) (pn_free(p), (p) = NULL)
+    FREE(ws->dec_x); FREE(ws->dec_dx); FREE(ws->dec_do); FREE(ws->dec_vw);
+    FREE(ws->f); FREE(ws->df); FREE(ws->zX); FREE(ws->zY); FREE(ws->dz); FREE(ws->dzX);
+    FREE(ws->field); FREE(ws->P0); FREE(ws->dP0); FREE(ws->o9); FREE(ws->zw); FREE(ws->cs);
+    FREE(ws->cs_part);
+    for (int i = 0; i < PN_MODEL_MAX_DEC; i++) { FREE(ws->xhat[i]); FREE(ws->rstd[i]); }
+    FREE(ws->ga); FREE(ws->gb); FREE(ws->gc); FREE(ws->J); FREE(ws->dJ); FREE(ws->Jfield);
+    FREE(ws->U); FREE(ws->dU); FREE(ws->Yc); FREE(ws->cacc); FREE(ws->active);
+    FREE(ws->eval_theta); FREE(ws->eval_x); FREE(ws->eval_evecs);
+#undef FREE
+    ws->nv_cap = ws->nf_cap = 0;
+    ws->eval_valid = 0;
+    ws->eval_ntheta = ws->eval_nx = ws->eval_nevecs = 0;
+}
+
 void pn_model_ws_free(pn_model_ws *ws) {
     if (!ws) return;
     pn_diffnet_ws_free(&ws->wsF);
     pn_diffnet_ws_free(&ws->wsDX);
     pn_diffnet_ws_free(&ws->wsDY);
     pn_diffnet_ws_free(&ws->wsDec);
-    pn_free(ws->dec_x); pn_free(ws->dec_dx); pn_free(ws->dec_do); pn_free(ws->dec_vw);
-    pn_free(ws->f); pn_free(ws->df); pn_free(ws->zX); pn_free(ws->zY); pn_free(ws->dz);
-    pn_free(ws->cs_part);
-    pn_free(ws->dzX); pn_free(ws->field); pn_free(ws->P0); pn_free(ws->dP0); pn_free(ws->o9);
-    pn_free(ws->zw); pn_free(ws->cs);
-    for (int i = 0; i < PN_MODEL_MAX_DEC; i++) { pn_free(ws->xhat[i]); pn_free(ws->rstd[i]); }
-    pn_free(ws->ga); pn_free(ws->gb); pn_free(ws->gc); pn_free(ws->J);
-    pn_free(ws->eval_theta); pn_free(ws->eval_x); pn_free(ws->eval_evecs);
-    pn_free(ws->dJ); pn_free(ws->Jfield); pn_free(ws->U);
-    pn_free(ws->dU); pn_free(ws->Yc); pn_free(ws->cacc); pn_free(ws->active);
+    ws_free_arrays(ws);
     memset(ws, 0, sizeof *ws);
 }
 
@@ -275,20 +284,7 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
         (s = pn_diffnet_ws_reserve(&ws->wsDec, &M->dec_net, o->nv, o->nf, o->K)) != PN_OK) return s;
     if (ws->f && o->nv <= ws->nv_cap && o->nf <= ws->nf_cap) return PN_OK;
     int nv = o->nv > ws->nv_cap ? o->nv : ws->nv_cap, nf = o->nf > ws->nf_cap ? o->nf : ws->nf_cap;
-    pn_diffnet_ws keepF = ws->wsF, keepX = ws->wsDX, keepY = ws->wsDY, keepD = ws->wsDec;
-    const int keep_phase_on = ws->phase_on;   /* a profile survives the workspace growing */
-    const int keep_no_pair = ws->no_pair;
-    double keep_phase_s[PN_MODEL_NPHASE];
-    memcpy(keep_phase_s, ws->phase_s, sizeof keep_phase_s);
-    memset(&ws->wsF, 0, sizeof ws->wsF);
-    memset(&ws->wsDX, 0, sizeof ws->wsDX);
-    memset(&ws->wsDY, 0, sizeof ws->wsDY);
-    memset(&ws->wsDec, 0, sizeof ws->wsDec);
-    pn_model_ws_free(ws);   /* (also drops the eval cache) */
-    ws->wsF = keepF; ws->wsDX = keepX; ws->wsDY = keepY; ws->wsDec = keepD;
-    ws->phase_on = keep_phase_on;
-    ws->no_pair = keep_no_pair;
-    memcpy(ws->phase_s, keep_phase_s, sizeof keep_phase_s);
+    ws_free_arrays(ws);   /* (also drops the eval cache) */
     const int l = M->cfg.latent, w = M->cfg.dec_width > 9 ? M->cfg.dec_width : 9;
     const int G = M->cfg.dec_groups, W1 = M->dims[1] > 0 ? M->dims[1] : 1;  /* 0: DiffusionNet */
     const size_t R = sizeof(pn_real), D = sizeof(double);

@@ -190,7 +190,7 @@ typedef struct pn_model_ws {
     pn_real *eval_theta, *eval_x, *eval_evecs;
     long     eval_ntheta, eval_nx, eval_nevecs;
     /* profile: with phase_on set, every step adds each phase's wall-clock seconds to phase_s
-     * (the caller zeroes it; growing the workspace keeps them, pn_model_ws_free does not) */
+     * (the caller zeroes it; growing the workspace keeps it, pn_model_ws_free does not) */
     int      phase_on;
     double   phase_s[PN_MODEL_NPHASE], phase_t;
     /* set before the first step: 1 = F(X) and Enc_D(X) always one after the other (tests and
