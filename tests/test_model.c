@@ -5,6 +5,7 @@
 #include "geom/operators.h"
 #include "geom/primitives.h"
 #include "model/model.h"
+#include "model/model_io.h"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -194,6 +195,13 @@ static void gradient_check_config(pn_test_ctx *t, const pn_model_config *cfg) {
             for (long k = 0; k < T->numel; k++) x[k] = 0.05 + 0.1 * pn_rng_uniform(&r);
         else if (!strncmp(T->name, "decoder.", 8) || strstr(T->name, "bias"))
             for (long k = 0; k < T->numel; k++) x[k] += 0.2 * (pn_rng_uniform(&r) - 0.5);
+        /* the exact zero code's Jacobians move with z only: codes of order 10 (not the
+         * initialisation's 1e-2), so that the gradient stands well above the round-off of the
+         * loss's parameter-independent part in a central difference */
+        if (c.zero_exact && !strncmp(T->name, "encoder_def.last_lin.", 21))
+            for (long k = 0; k < T->numel; k++) x[k] *= 300;
+        if (c.zero_exact && T->offset == M.dec_w[M.n_lin - 1])   /* the last layer: J - I ~ 0.1 */
+            for (long k = 0; k < T->numel; k++) x[k] *= 10;
     }
     fixture fx;
     CHECK_OK(t, fixture_init(&fx, &M, 1, 6));
@@ -203,21 +211,31 @@ static void gradient_check_config(pn_test_ctx *t, const pn_model_config *cfg) {
     /* Keep every decoder ReLU input at least 1e-3 away from its kink (STYLE §6: a central
      * difference across a kink measures nothing): re-draw the GroupNorm shift of a channel whose
      * pre-activations come too close, deterministically, then recompute. */
-    for (int round = 0; round < 20; round++) {
+    for (int round = 0; round < 40; round++) {
         int moved = 0;
-        for (int i = 0; i + 1 < M.n_lin; i++) {
-            int C = M.dims[i + 1];
-            for (long k = 0; k < (long)fx.X.nf * C; k++) {
-                double y = M.P.data[M.gn_w[i] + k % C] * ws.xhat[i][k] + M.P.data[M.gn_b[i] + k % C];
-                if (fabs(y) < 1e-3) {
-                    M.P.data[M.gn_b[i] + k % C] += 0.05 * (pn_rng_uniform(&r) - 0.5);
-                    moved = 1;
-                    break;
+        /* every target's activations (a one-target step each), and the zero-code pass's */
+        for (int b = 0; b < 2 && !moved; b++) {
+            const pn_model_mesh *one[1] = {&fx.mY[b]};
+            pn_model_losses Lb;
+            pn_params_zero_grad(&M.P);
+            if (pn_model_step(&M, &ws, &fx.mX, one, 1, NULL, &Lb) != PN_OK) break;
+            for (int pass = 0; pass < (c.zero_exact ? 2 : 1); pass++)
+                for (int i = 0; i + 1 < M.n_lin; i++) {
+                    int C = M.dims[i + 1];
+                    const pn_real *xh = pass ? ws.xhat0[i] : ws.xhat[i];
+                    for (long k = 0; k < (long)fx.X.nf * C; k++) {
+                        double y = M.P.data[M.gn_w[i] + k % C] * xh[k] +
+                                   M.P.data[M.gn_b[i] + k % C];
+                        if (fabs(y) < 1e-3) {
+                            M.P.data[M.gn_b[i] + k % C] += 0.05 * (pn_rng_uniform(&r) - 0.5);
+                            moved = 1;
+                            break;
+                        }
+                    }
                 }
-            }
         }
-        if (!moved) break;
         L0 = step_loss(&M, &ws, &fx);
+        if (!moved) break;
     }
     pn_real *grad = pn_malloc_array((size_t)M.P.total, sizeof *grad);
     memcpy(grad, M.P.grad, (size_t)M.P.total * sizeof *grad);
@@ -227,6 +245,10 @@ static void gradient_check_config(pn_test_ctx *t, const pn_model_config *cfg) {
     double gmax = 0;
     for (long k = 0; k < M.P.total; k++) gmax = fmax(gmax, fabs((double)M.P.grad[k]));
     double floor_abs = 1e-4 * gmax;
+    /* the step: 1e-5, or 1e-4 for the exact zero code, whose gradients are ~1e-3 of the others'
+     * at an equal loss (J - I moves with z only), so that the stencil's round-off (~1e-16 |L| / h)
+     * stays below 1e-6 of the floor; the 4-point truncation, O(h^4), is still ~1e-16 */
+    const double h_rel = c.zero_exact ? 1e-4 : 1e-5;
     double worst = 0;
     char worst_name[128] = "";
     long checked = 0;
@@ -236,7 +258,7 @@ static void gradient_check_config(pn_test_ctx *t, const pn_model_config *cfg) {
         for (int j = 0; j < n; j++) {
             long k = T->offset + (long)pn_rng_below(&r, (uint64_t)T->numel);
             /* four-point central difference (ggml's option): truncation O(h^4) */
-            double x0 = M.P.data[k], h = 1e-5 * fmax(1.0, fabs(x0)), Lv[4];
+            double x0 = M.P.data[k], h = h_rel * fmax(1.0, fabs(x0)), Lv[4];
             const double off[4] = {2, 1, -1, -2};
             for (int q = 0; q < 4; q++) {
                 M.P.data[k] = x0 + off[q] * h;
@@ -282,6 +304,14 @@ PN_TEST_F64(model, gradient_check_displacement_decoder) {
     pn_model_config c = tiny_config();
     c.decoder = PN_DECODER_DISPLACEMENTS;
     c.normal_loss = 0;
+    gradient_check_config(t, &c);
+}
+/* The exact zero code (J = I + D(f, z) - D(f, 0)): the zero-code pass's backward (dJ0 = minus
+ * the targets' dJ, through the decoder once per step, into dP0). */
+PN_TEST_F64(model, gradient_check_zero_exact) {
+    pn_model_config c = tiny_config();
+    c.zero_exact = 1;
+    c.normal_loss = 0.05;
     gradient_check_config(t, &c);
 }
 PN_TEST_F64(model, gradient_check_mlp_encoder) {
@@ -499,4 +529,104 @@ PN_TEST(model, eval_source_cache_matches_fresh) {
     pn_model_ws_free(&ws);
     fixture_free(&fx);
     pn_model_free(&M);
+}
+
+/* Randomises the decoder (its last layer is zero at initialisation) so that D(f, 0) != 0. */
+static void randomise_decoder(pn_model *M, uint64_t seed) {
+    pn_rng r;
+    pn_rng_init(&r, seed);
+    for (int i = 0; i < M->P.n; i++) {
+        const pn_param_tensor *T = &M->P.t[i];
+        if (strncmp(T->name, "decoder.", 8)) continue;
+        for (long k = 0; k < T->numel; k++)
+            M->P.data[T->offset + k] += 0.3 * (pn_rng_uniform(&r) - 0.5);
+    }
+}
+
+/* The exact zero code: with a decoder whose D(f, 0) is far from 0, the code of X itself is 0
+ * and decodes to X (bitwise up to the Poisson solve's round-off), a zero field and a partial
+ * field keep J = I on every face without code, and on coded faces J is the learned model's
+ * J(Z) - J(0) + I with the same parameters. */
+PN_TEST(model, zero_exact_zero_code_returns_source) {
+    pn_model_config c = tiny_config();
+    pn_model Ml, Me;
+    CHECK_OK(t, pn_model_init(&Ml, &c, 5));
+    c.zero_exact = 1;
+    CHECK_OK(t, pn_model_init(&Me, &c, 5));
+    randomise_decoder(&Ml, 17);
+    randomise_decoder(&Me, 17);
+    fixture fx;
+    CHECK_OK(t, fixture_init(&fx, &Me, 2, 8));
+    pn_model_ws wl = {0}, we = {0};
+    pn_model_source sl, se;
+    CHECK_OK(t, pn_model_encode_source(&Ml, &wl, &fx.mX, &sl));
+    CHECK_OK(t, pn_model_encode_source(&Me, &we, &fx.mX, &se));
+    const int nf = fx.X.nf, nv = fx.X.nv;
+    pn_real z[4];
+    CHECK_OK(t, pn_model_encode_code(&Me, &we, &se, &fx.mX, z));
+    CHECK(t, z[0] == 0 && z[1] == 0 && z[2] == 0 && z[3] == 0, "the code of X is 0");
+    pn_real *Z = pn_calloc((size_t)nf * 4, sizeof *Z);
+    double *V = pn_malloc_array((size_t)nv * 3, sizeof *V);
+    double *Jl = pn_malloc_array((size_t)nf * 9, sizeof *Jl), *Je = pn_malloc_array((size_t)nf * 9, sizeof *Je);
+    CHECK_OK(t, pn_model_decode(&Ml, &wl, &fx.mX, &sl, Z, NULL, V, NULL));
+    double scale = 0, err = 0;
+    for (long k = 0; k < 3L * nv; k++) {
+        err = fmax(err, fabs(V[k] - fx.X.V[k]));
+        scale = fmax(scale, fabs(fx.X.V[k]));
+    }
+    CHECK(t, err > 1e-3 * scale, "the learned zero code does not return X (%.3e)", err / scale);
+    CHECK_OK(t, pn_model_decode(&Me, &we, &fx.mX, &se, Z, NULL, V, NULL));
+    err = 0;
+    for (long k = 0; k < 3L * nv; k++) err = fmax(err, fabs(V[k] - fx.X.V[k]));
+    pn_test_note_error(t, "exact zero code: max |decode - X| / max |X|", err / scale);
+    CHECK(t, err <= 1e-12 * scale, "the exact zero code differs from X by %.3e", err / scale);
+    /* a code on the first half of the faces only */
+    CHECK_OK(t, pn_model_encode_code(&Me, &we, &se, &fx.mY[1], z));
+    for (int f = 0; f < nf / 2; f++) memcpy(Z + 4 * f, z, sizeof z);
+    CHECK_OK(t, pn_model_field_jacobians(&Ml, &wl, &fx.mX, &sl, Z, Jl));
+    CHECK_OK(t, pn_model_field_jacobians(&Me, &we, &fx.mX, &se, Z, Je));
+    double eI = 0, eD = 0;
+    for (int f = 0; f < nf; f++)
+        for (int k = 0; k < 9; k++) {
+            const double I = k % 4 == 0 ? 1.0 : 0.0;
+            if (f >= nf / 2) eI = fmax(eI, fabs(Je[9L * f + k] - I));
+            else eD = fmax(eD, fabs(Je[9L * f + k] - (Jl[9L * f + k] - sl.J0[9L * f + k] + I)));
+        }
+    CHECK(t, eI == 0, "faces without code: J = I exactly (max deviation %g)", eI);
+    CHECK(t, eD <= 1e-12, "coded faces: J(Z) - J(0) + I (max deviation %g)", eD);
+    /* training-side forward: a step on Y = X has zero loss although D(f, 0) != 0 */
+    const pn_model_mesh *tg[1] = {&fx.mX};
+    pn_model_losses L;
+    pn_params_zero_grad(&Me.P);
+    CHECK_OK(t, pn_model_step(&Me, &we, &fx.mX, tg, 1, NULL, &L));
+    CHECK(t, L.rec < 1e-24, "Y = X: reconstruction loss %.3e", L.rec);
+    pn_free(Z); pn_free(V); pn_free(Jl); pn_free(Je);
+    pn_model_source_free(&sl);
+    pn_model_source_free(&se);
+    pn_model_ws_free(&wl);
+    pn_model_ws_free(&we);
+    fixture_free(&fx);
+    pn_model_free(&Ml);
+    pn_model_free(&Me);
+}
+
+/* The checkpoint key config.zero_exact: absent for the paper's model (its bytes unchanged),
+ * "1" and read back for the exact zero code; refused with another decoder. */
+PN_TEST(model, zero_exact_config_round_trip) {
+    pn_model_config c = tiny_config(), back;
+    pn_ckpt_meta m;
+    memset(&m, 0, sizeof m);
+    CHECK_OK(t, pn_model_config_to_meta(&c, &m));
+    CHECK(t, pn_ckpt_meta_get(&m, "config.zero_exact") == NULL, "no key for the paper's model");
+    pn_ckpt_meta_free(&m);
+    memset(&m, 0, sizeof m);
+    c.zero_exact = 1;
+    CHECK_OK(t, pn_model_config_to_meta(&c, &m));
+    const char *v = pn_ckpt_meta_get(&m, "config.zero_exact");
+    CHECK(t, v && !strcmp(v, "1"), "config.zero_exact = %s", v ? v : "(none)");
+    CHECK_OK(t, pn_model_config_from_meta(&back, &m, "x.safetensors"));
+    CHECK(t, back.zero_exact == 1, "read back");
+    pn_ckpt_meta_free(&m);
+    c.decoder = PN_DECODER_DIFFUSIONNET;
+    CHECK_FAILS(t, pn_model_config_check(&c), PN_ERR_INVALID, "Jacobian decoder");
 }

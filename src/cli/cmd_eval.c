@@ -73,7 +73,7 @@ static void print_report(const pn_eval_report *r, const char *model, pn_split sp
 int pn_cmd_eval(int argc, char **argv) {
     const char *model = NULL, *data = NULL, *cache = NULL, *poses = NULL;
     const char *ids[3] = {NULL, NULL, NULL};
-    int split_i = 2, json = 0;
+    int split_i = 2, json = 0, decode_i = 0;
     const cli_option t[] = {
         {"--model", CLI_STR, &model, "FILE|NAME", "trained model (.safetensors), or a shipped model's name:\n"
          "hand, body (models/README.md; $PANDAS_MODELS first)", .flags = CLI_REQ},
@@ -87,12 +87,14 @@ int pn_cmd_eval(int argc, char **argv) {
          "matches a shell pattern, e.g. --poses 'rnd*'", .def = "all"},
         {"--cache", CLI_STR, &cache, "DIR", "operator cache (\"\" = none)",
          .def = "$PANDAS_CACHE or ~/.cache/pandas/ops"},
+        {"--decode", CLI_ENUM, &decode_i, NULL, "plain: D(f, z), the paper's reconstruction;\n"
+         "residual: X + D(f, z) - D(f, 0), as `deform --residual`", .choices = "plain|residual"},
         {"--json", CLI_FLAG, &json, NULL, "print one JSON object instead of the table", .set = 1},
         {0}};
     const cli_command c = {"eval",
         "eval --model MODEL.safetensors --data DIR [--split train|val|test|all]\n"
         "                   [--train IDS] [--val IDS] [--test IDS] [--poses PATTERN] [--cache DIR]\n"
-        "                   [--json]",
+        "                   [--decode plain|residual] [--json]",
         description, t, NULL, outputs,
         "  pandas eval --model hand.safetensors --data hands --test s05,s06 --poses 'p0*'\n"};
     int prc;
@@ -107,6 +109,7 @@ int pn_cmd_eval(int argc, char **argv) {
     eo.split = split;
     eo.cache_dir = cache;
     eo.poses = poses;
+    eo.residual = decode_i == 1;
     for (int k = 0; k < 3; k++) eo.subjects[k] = ids[k];
     pn_eval_report r;
     int rc = pn_evaluate(&M, &eo, &r) != PN_OK ? cli_fail() : 0;

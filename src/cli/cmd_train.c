@@ -182,6 +182,12 @@ int pn_cmd_train(int argc, char **argv) {
          "(1-t) Y_a + t Y_b, b another pose of its subject, t ~ U(0,1)\n"
          "(one eigensolve per blended target)",
          .lo = 0, .hi = 1},
+        {"--identity", CLI_DBL, &o.identity_prob, "P", "with probability P a target is replaced\n"
+         "by its subject's template (Y = X, code 0): the zero code learns\n"
+         "to return X, as deform of X into itself should", .lo = 0, .hi = 1},
+        {"--blend-rest", CLI_DBL, &o.blend_rest_prob, "P", "with probability P a target becomes\n"
+         "(1-t) Y + t X, X its template, t ~ U(0,1): small motions and\n"
+         "in-between frames (one eigensolve per such target)", .lo = 0, .hi = 1},
         {"--seed", CLI_LONG, &seed, "S", "initialisation, batch order and dropout", .lo = 0, .hi = 2147483647},
         {"--threads", CLI_INT, &threads, "T", "OpenMP/OpenBLAS threads (per rank under MPI)", .lo = 1,
          .hi = 1024, .def = "OMP_NUM_THREADS, else the CPUs over the node's ranks"},
@@ -217,6 +223,10 @@ int pn_cmd_train(int argc, char **argv) {
          "or Jacobians from a DiffusionNet on X + Poisson (its width and blocks:\n"
          "--decoder-width, --decoder-layers)",
          .choices = "jacobians|displacements|diffusionnet"},
+        {"--zero-code", CLI_ENUM, &m->zero_exact, NULL, "learned: J = I + D(f, z) (the paper); exact:\n"
+         "J = I + D(f, z) - D(f, 0), so the zero code is the identity by\n"
+         "construction (X -> X returns X; the Jacobian decoder only)",
+         .choices = "learned|exact"},
         {"--arap-loss", CLI_DBL, &m->arap_loss, "W", "weight of the ARAP term on the Jacobians (0 = off)",
          .lo = 0, .hi = 1e6},
         CLI_HEADING("Data and files:"),

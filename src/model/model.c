@@ -100,6 +100,11 @@ pn_status pn_model_config_check(const pn_model_config *c) {
          c->arap_loss);
     NEED(c->decoder != PN_DECODER_DISPLACEMENTS || (c->normal_loss == 0 && c->arap_loss == 0),
          "model: the displacement decoder has no Jacobians: it needs normal-loss 0 and arap-loss 0");
+    NEED(c->zero_exact == 0 || c->zero_exact == 1, "model: zero_exact %d is not 0 or 1",
+         c->zero_exact);
+    NEED(!c->zero_exact || c->decoder == PN_DECODER_JACOBIANS,
+         "model: the exact zero code needs the per-face Jacobian decoder (not %s)",
+         pn_decoder_name(c->decoder));
 #undef NEED
     return PN_OK;
 }
@@ -241,6 +246,8 @@ static void ws_free_arrays(pn_model_ws *ws) {
     FREE(ws->field); FREE(ws->P0); FREE(ws->dP0); FREE(ws->o9); FREE(ws->zw); FREE(ws->cs);
     FREE(ws->cs_part);
     for (int i = 0; i < PN_MODEL_MAX_DEC; i++) { FREE(ws->xhat[i]); FREE(ws->rstd[i]); }
+    for (int i = 0; i < PN_MODEL_MAX_DEC; i++) { FREE(ws->xhat0[i]); FREE(ws->rstd0[i]); }
+    FREE(ws->o0); FREE(ws->dJ0);
     FREE(ws->ga); FREE(ws->gb); FREE(ws->gc); FREE(ws->J); FREE(ws->dJ); FREE(ws->Jfield);
     FREE(ws->U); FREE(ws->dU); FREE(ws->Yc); FREE(ws->cacc); FREE(ws->active);
     FREE(ws->eval_theta); FREE(ws->eval_x); FREE(ws->eval_evecs);
@@ -299,7 +306,12 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
     for (int i = 0; i < M->n_lin - 1; i++) {
         GET(ws->xhat[i], (long)nf * M->dims[i + 1], R);
         GET(ws->rstd[i], (long)nf * G, R);
+        if (M->cfg.zero_exact) {
+            GET(ws->xhat0[i], (long)nf * M->dims[i + 1], R);
+            GET(ws->rstd0[i], (long)nf * G, R);
+        }
     }
+    if (M->cfg.zero_exact) { GET(ws->o0, (long)nf * 9, R); GET(ws->dJ0, (long)nf * 9, D); }
     /* the decoder's three nf x w buffers: inside the DiffusionNet scratch when it is large enough
      * (the decoder never runs while a network does), else owned */
     if (3L * nf * w > pn_diffnet_scratch_size(M->cfg.width, nv, o->K)) {
@@ -461,6 +473,38 @@ static pn_real *decoder_backward(pn_model *M, pn_model_ws *ws, int n) {
     return cur;
 }
 
+/* Exchanges the decoder's activation buffers with the zero-code pass's (zero_exact models). */
+static void swap_zero_pass(const pn_model *M, pn_model_ws *ws) {
+    for (int i = 0; i < M->n_lin - 1; i++) {
+        pn_real *t = ws->xhat[i]; ws->xhat[i] = ws->xhat0[i]; ws->xhat0[i] = t;
+        t = ws->rstd[i]; ws->rstd[i] = ws->rstd0[i]; ws->rstd0[i] = t;
+    }
+}
+
+/* The zero-code pass of a step (zero_exact): o0 = D(f, 0) on every face from P0, with its
+ * activations kept in xhat0/rstd0 for zero_pass_backward; dJ0 = 0. */
+static void zero_pass_forward(const pn_model *M, pn_model_ws *ws, int nf) {
+    swap_zero_pass(M, ws);
+    memcpy(ws->xhat[0], ws->P0, (size_t)nf * M->dims[1] * sizeof *ws->P0);
+    decoder_forward(M, ws, nf, NULL, NULL, NULL);
+    memcpy(ws->o0, ws->o9, 9L * nf * sizeof *ws->o0);
+    swap_zero_pass(M, ws);
+    memset(ws->dJ0, 0, 9L * nf * sizeof *ws->dJ0);
+}
+
+/* The zero-code pass's backward from dJ0: the decoder's gradients, and dP0 += d lin0 (the code
+ * part of layer 0 has no gradient: z = 0). */
+static void zero_pass_backward(pn_model *M, pn_model_ws *ws, int nf) {
+    const int W1 = M->dims[1];
+    double *dJ = ws->dJ;
+    swap_zero_pass(M, ws);
+    ws->dJ = ws->dJ0;
+    const pn_real *dlin0 = decoder_backward(M, ws, nf);
+    ws->dJ = dJ;
+    swap_zero_pass(M, ws);
+    for (long k = 0; k < (long)nf * W1; k++) ws->dP0[k] += dlin0[k];
+}
+
 /* ---- losses --------------------------------------------------------------------------------- */
 
 /* Normal loss (1/nf) sum_t (1 - nY.nJ); adds weight * its gradient to dJ.  Returns the loss. */
@@ -566,6 +610,7 @@ pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh 
     } else {
         decoder_first_source(M, ws->f, nf, ws->P0);              /* P0 = f W0f^T + b0 */
         memset(ws->dP0, 0, (size_t)nf * M->dims[1] * sizeof *ws->dP0);
+        if (M->cfg.zero_exact) zero_pass_forward(M, ws, nf);       /* o0 = D(f, 0) */
     }
     memset(ws->dzX, 0, (size_t)l * sizeof *ws->dzX);
     ws->src = src;
@@ -605,6 +650,8 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
             for (int o = 0; o < W1; o++)
                 ws->xhat[0][(long)t * W1 + o] = ws->P0[(long)t * W1 + o] + ws->zw[o];
         decoder_forward(M, ws, nf, NULL, NULL, NULL);                   /* J = I + D(field) */
+        if (M->cfg.zero_exact)                                   /* J = I + D(f, z) - D(f, 0) */
+            for (long k = 0; k < 9L * nf; k++) ws->J[k] -= (double)ws->o0[k];
     }
     phase_mark(ws, PN_PHASE_DECODER_FWD);
     if ((s = pn_variant_solve(M, src, ws->J, ws->U)) != PN_OK) {        /* U = Poisson(J) */
@@ -646,6 +693,8 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
     if (dnet) {
         decoder_diffnet_backward(M, ws, src);                /* d decoder; df += (step_end), dz */
     } else {
+        if (M->cfg.zero_exact)   /* the zero-code pass's share: dJ0 -= dJ (step_end) */
+            for (long k = 0; k < 9L * nf; k++) ws->dJ0[k] -= ws->dJ[k];
         const pn_real *dlin0 = decoder_backward(M, ws, nf);                 /* d decoder */
         /* lin0 = P0 + 1 (W0z z)^T: dP0 += dlin0 (f side, summed over targets, see step_end);
          * cs = column sums; dW0z += cs z^T; dz = W0z^T cs */
@@ -748,6 +797,7 @@ pn_status pn_model_step_end(pn_model *M, pn_model_ws *ws) {
     const int nf = src->nn.nf, l = M->cfg.latent, W1 = M->dims[1];
     phase_mark(ws, -1);
     if (M->cfg.decoder != PN_DECODER_DIFFUSIONNET) {   /* (DiffusionNet: df summed already) */
+        if (M->cfg.zero_exact) zero_pass_backward(M, ws, nf);   /* dP0 += its d lin0 */
         /* P0 = f W0f^T + b0 with dP0 = sum over the targets of d lin0 */
         pn_nn_gemm(1, 0, W1, l, nf, 1, ws->dP0, W1, ws->f, l, 1, g + M->dec_w[0], 2 * l); /* dW0f */
         pn_linear_backward(NULL, NULL, g + M->dec_b[0], ws->dP0, NULL, NULL, nf, l, W1);   /* db0 */
@@ -905,10 +955,18 @@ pn_status pn_model_field_jacobians(pn_model *M, pn_model_ws *ws, const pn_model_
         memcpy(ws->field + (long)na * l, z, (size_t)l * sizeof(pn_real));
         act[na++] = t;   /* (its P0 row: copied by decoder_forward) */
     }
-    if (s->J0) memcpy(J, s->J0, 9L * nf * sizeof *J);
+    if (M->cfg.zero_exact) {   /* J = I + D(f, Z) - D(f, 0): the identity where Z_t = 0 */
+        for (long k = 0; k < 9L * nf; k++) J[k] = (k % 9) % 4 == 0 ? 1.0 : 0.0;
+    } else if (s->J0) {
+        memcpy(J, s->J0, 9L * nf * sizeof *J);
+    }
     if (na > 0) {
         decoder_forward(M, ws, na, ws->field, s->P0, act);   /* lin0 = P0 + Z W0z^T, layers */
         for (int q = 0; q < na; q++) memcpy(J + 9L * act[q], ws->J + 9L * q, 9 * sizeof *J);
+        if (M->cfg.zero_exact)   /* (J0 = I + D(f, 0) in double, as ws->J) */
+            for (int q = 0; q < na; q++)
+                for (int k = 0; k < 9; k++)
+                    J[9L * act[q] + k] -= s->J0[9L * act[q] + k] - ((k % 4) == 0 ? 1.0 : 0.0);
     }
     return PN_OK;
 }

@@ -83,6 +83,10 @@ typedef struct pn_model_config {
                                     * dec_groups unused) */
     double         arap_loss;      /* lambda_a of the ARAP term on the Jacobians (0 = off) */
     pn_encoder_kind  encoder;      /* diffusionnet (paper) | mlp (no spatial operators) */
+    int            zero_exact;     /* 1: J = I + D(f, z) - D(f, 0) (the per-face MLP decoder
+                                    * only): the zero code is the identity by construction, so
+                                    * X -> X returns X and unmasked faces of a partial edit keep
+                                    * J = I; 0: J = I + D(f, z) (the paper) */
 } pn_model_config;
 
 /* The paper's configuration (DESIGN D2, D5, D6, D10). */
@@ -174,6 +178,10 @@ typedef struct pn_model_ws {
     double  *cs;                     /* W: column sums of d lin0 */
     double  *cs_part;                /* ceil(nf / 256) x W: their partial sums per 256 faces */
     pn_real *xhat[PN_MODEL_MAX_DEC], *rstd[PN_MODEL_MAX_DEC];   /* nf x W, nf x G per hidden */
+    /* zero_exact models: the step's zero-code pass D(f, 0) — its activations, its output o0
+     * (nf x 9) and dJ0 (nf x 9) = minus the sum over the step's targets of dL/dJ */
+    pn_real *xhat0[PN_MODEL_MAX_DEC], *rstd0[PN_MODEL_MAX_DEC], *o0;
+    double  *dJ0;
     pn_real *o9;                     /* nf x 9: last linear output */
     pn_real *ga, *gb, *gc;           /* nf x max width: decoder scratch, NULL when it lives in
                                         wsF's DiffusionNet scratch (large enough, idle then) */

@@ -19,7 +19,7 @@ static const field fields[] = {
     FLD(spectral_s, F_INT),    FLD(dec_width, F_INT),   FLD(dec_layers, F_INT),
     FLD(dec_groups, F_INT),    FLD(dropout, F_DBL),     FLD(normal_loss, F_DBL),
     FLD(loss, F_LOSS),         OPT(features, F_FEAT),   OPT(decoder, F_DEC),
-    OPT(arap_loss, F_DBL),     OPT(encoder, F_ENC),
+    OPT(arap_loss, F_DBL),     OPT(encoder, F_ENC),     OPT(zero_exact, F_INT),
 };
 #undef OPT
 #undef FLD
@@ -29,6 +29,9 @@ pn_status pn_model_config_to_meta(const pn_model_config *c, pn_ckpt_meta *meta) 
     pn_status s = PN_OK;
     for (int i = 0; i < n_fields && s == PN_OK; i++) {
         const char *p = (const char *)c + fields[i].off;
+        /* a key newer than the paper's model is written only when it is not the default, so
+         * that checkpoints of the paper's configuration keep their bytes */
+        if (fields[i].off == offsetof(pn_model_config, zero_exact) && !c->zero_exact) continue;
         switch (fields[i].type) {
         case F_INT: s = pn_ckpt_meta_set_int(meta, fields[i].key, *(const int *)p); break;
         case F_DBL: s = pn_ckpt_meta_set_double(meta, fields[i].key, *(const double *)p); break;

@@ -62,9 +62,22 @@ const char *pn_pose_family_name(pn_pose_family f) {
     return f >= 0 && f < PN_FAMILY_COUNT ? names[f] : "?";
 }
 
-/* Reconstructs one pair and fills its row (name excluded). */
+/* The residual prediction of one source: R (nv x 3) = Xc - U0c, X and D(f, 0) centred per
+ * component, so that the residual y^ = X + D(f, z) - D(f, 0) centred is Uc + R. */
+static pn_status residual_offset(pn_model *M, pn_model_ws *ws, pn_model_mesh *mX, double **R) {
+    pn_model_losses l;
+    const int nv = mX->mesh->nv;
+    pn_status s = pn_model_eval(M, ws, mX, mX, &l);   /* z = 0: ws->U = D(f, 0), ws->Yc = X */
+    if (s != PN_OK) return s;
+    if (!(*R = pn_malloc_array((size_t)nv * 3, sizeof **R))) return PN_ERR_NOMEM;
+    for (long k = 0; k < 3L * nv; k++) (*R)[k] = ws->Yc[k] - ws->U[k];
+    return PN_OK;
+}
+
+/* Reconstructs one pair and fills its row (name excluded); R: the source's residual offset
+ * (residual decoding) or NULL (plain). */
 static pn_status eval_pair(pn_model *M, pn_model_ws *ws, pn_model_mesh *mX, const pn_pair *p,
-                           pn_eval_row *row) {
+                           const double *R, pn_eval_row *row) {
     pn_status s;
     pn_model_mesh mY;
     pn_model_losses l, li;
@@ -72,8 +85,18 @@ static pn_status eval_pair(pn_model *M, pn_model_ws *ws, pn_model_mesh *mX, cons
     pn_model_mesh_align_signs(&mY, mX);
     s = pn_model_eval(M, ws, mX, &mY, &l);
     if (s == PN_OK) {   /* after pn_model_eval: ws->U the centred prediction, ws->Yc the target */
-        row->hausdorff = pn_hausdorff_distance(ws->U, p->Y->nv, ws->Yc, p->Y->nv);
-        row->chamfer = pn_chamfer_distance(ws->U, p->Y->nv, ws->Yc, p->Y->nv);
+        const int nv = p->Y->nv;
+        if (R) {
+            double e = 0;
+            for (long k = 0; k < 3L * nv; k++) {
+                ws->U[k] += R[k];
+                e += (ws->U[k] - ws->Yc[k]) * (ws->U[k] - ws->Yc[k]);
+            }
+            l.mse_vertex = e / nv;
+            l.mse_coord = e / (3.0 * nv);
+        }
+        row->hausdorff = pn_hausdorff_distance(ws->U, nv, ws->Yc, nv);
+        row->chamfer = pn_chamfer_distance(ws->U, nv, ws->Yc, nv);
         pn_model_identity_losses(M, mX, &mY, &li);
         row->mse_vertex = l.mse_vertex;
         row->mse_coord = l.mse_coord;
@@ -118,6 +141,7 @@ pn_status pn_evaluate(pn_model *M, const pn_eval_options *o, pn_eval_report *r) 
     pn_loader L;
     pn_model_ws ws = {0};
     pn_model_mesh *mX = NULL;
+    double **R = NULL;   /* per subject: the residual offset (residual decoding) */
     memset(r, 0, sizeof *r);
     if ((s = pn_dataset_open(&d, o->data_dir, NULL)) != PN_OK) return s;
     memset(&L, 0, sizeof L);
@@ -134,7 +158,8 @@ pn_status pn_evaluate(pn_model *M, const pn_eval_options *o, pn_eval_report *r) 
     mX = pn_calloc((size_t)d.n_subjects + 1, sizeof *mX);
     r->rows = pn_calloc((size_t)L.n_pairs + 1, sizeof *r->rows);
     r->subject_ids = pn_calloc((size_t)d.n_subjects + 1, sizeof *r->subject_ids);
-    if (!mX || !r->rows || !r->subject_ids) { s = PN_ERR_NOMEM; goto fail; }
+    R = pn_calloc((size_t)d.n_subjects + 1, sizeof *R);
+    if (!mX || !r->rows || !r->subject_ids || !R) { s = PN_ERR_NOMEM; goto fail; }
     r->n_subjects = d.n_subjects;
     for (int i = 0; i < d.n_subjects; i++)
         if (!(r->subject_ids[i] = pn_strdup(d.subjects[i].id))) { s = PN_ERR_NOMEM; goto fail; }
@@ -143,8 +168,10 @@ pn_status pn_evaluate(pn_model *M, const pn_eval_options *o, pn_eval_report *r) 
         if (!pose_selected(o, &L, i)) continue;   /* before reading: no operators built */
         PN_TRY(pn_loader_get(&L, i, &p));
         if (!mX[p.subject].x) PN_TRY(pn_model_mesh_init(&mX[p.subject], M, p.X, p.ops_X));
+        if (o->residual && !R[p.subject])
+            PN_TRY(residual_offset(M, &ws, &mX[p.subject], &R[p.subject]));
         pn_eval_row *row = &r->rows[r->n];
-        PN_TRY(eval_pair(M, &ws, &mX[p.subject], &p, row));
+        PN_TRY(eval_pair(M, &ws, &mX[p.subject], &p, R[p.subject], row));
         if (!(row->name = pn_strdup(p.name))) { s = PN_ERR_NOMEM; goto fail; }
         row->family = (int)pn_pose_family_of(pose_name(&p));
         r->n++;
@@ -153,6 +180,8 @@ pn_status pn_evaluate(pn_model *M, const pn_eval_options *o, pn_eval_report *r) 
     s = PN_OK;
 fail:
     for (int i = 0; mX && i < d.n_subjects; i++) pn_model_mesh_free(&mX[i]);
+    for (int i = 0; R && i < d.n_subjects; i++) pn_free(R[i]);
+    pn_free(R);
     pn_free(mX);
     pn_model_ws_free(&ws);
     pn_loader_free(&L);

@@ -7,7 +7,9 @@
  *   mse_coord   (1/3n) sum_i |y^_i - y_i|^2         (the reference code's)
  *   hausdorff   max of the two directed maxima of nearest-vertex distances (not squared)
  *   chamfer     sum of the two mean squared nearest-vertex distances
- * and the identity baseline y^ = X measured the same way (identity_mse_*).
+ * and the identity baseline y^ = X measured the same way (identity_mse_*).  With residual set,
+ * y^ = X + D(f, z) - D(f, 0), all three centred per component (the decode of `deform
+ * --residual`).
  *
  * Pose families (pn_pose_family, from the pose name = the target's name after "<subject>_"):
  *   sequence  ground-truth intermediate frames "<base>-t<digits>" (e.g. fist-t050), the frames
@@ -30,6 +32,9 @@ typedef struct pn_eval_options {
     const char *poses;          /* fnmatch(3) pattern on the pose name (the target's name after
                                  * "<subject>_"), e.g. "rnd*"; NULL = every target */
     const char *cache_dir;      /* operator cache (NULL = default, "" = none) */
+    int         residual;       /* 0: plain decode y^ = D(f, z) (the paper's reconstruction);
+                                 * 1: residual y^ = X + D(f, z) - D(f, 0) (the editing
+                                 * commands' default; X -> X returns X exactly) */
 } pn_eval_options;
 
 void pn_eval_options_default(pn_eval_options *o);

@@ -64,6 +64,8 @@ pn_status pn_train_recipe_apply(pn_train_options *o, const char *name) {
     o->aug_rotate_deg = d.aug_rotate_deg;
     o->aug_scale = d.aug_scale;
     o->blend_prob = d.blend_prob;
+    o->identity_prob = d.identity_prob;
+    o->blend_rest_prob = d.blend_rest_prob;
     o->model.dropout = d.model.dropout;
     return PN_OK;
 }
@@ -383,6 +385,8 @@ static pn_status model_meta(trainer *T, pn_ckpt_meta *m, double loss, double val
         PN_TRY(pn_ckpt_meta_set_double(m, "train.aug_rotate_deg", o->aug_rotate_deg));
         PN_TRY(pn_ckpt_meta_set_double(m, "train.aug_scale", o->aug_scale));
         PN_TRY(pn_ckpt_meta_set_double(m, "train.blend", o->blend_prob));
+        PN_TRY(pn_ckpt_meta_set_double(m, "train.identity", o->identity_prob));
+        PN_TRY(pn_ckpt_meta_set_double(m, "train.blend_rest", o->blend_rest_prob));
     }
     PN_TRY(pn_ckpt_meta_set_double(m, "train.loss", loss));
     PN_TRY(pn_ckpt_meta_set_double(m, "train.seconds", T->st.seconds));
@@ -494,6 +498,12 @@ static pn_status recipe_options_check(const pn_train_options *o) {
         return PN_FAIL(PN_ERR_INVALID, "--aug-rotate %g must be in [0, 180]", o->aug_rotate_deg);
     if (!(o->blend_prob >= 0 && o->blend_prob <= 1))
         return PN_FAIL(PN_ERR_INVALID, "--blend %g must be in [0, 1]", o->blend_prob);
+    if (!(o->identity_prob >= 0 && o->identity_prob <= 1))
+        return PN_FAIL(PN_ERR_INVALID, "identity probability %g must be in [0, 1]",
+                       o->identity_prob);
+    if (!(o->blend_rest_prob >= 0 && o->blend_rest_prob <= 1))
+        return PN_FAIL(PN_ERR_INVALID, "rest-blend probability %g must be in [0, 1]",
+                       o->blend_rest_prob);
     if (o->lr_schedule == PN_LR_STEP && o->lr_step_every <= 0)
         return PN_FAIL(PN_ERR_INVALID, "--schedule step needs --lr-step N (N >= 1)");
     if (!(o->lr_min >= 0 && o->lr_min <= 1))
@@ -694,36 +704,71 @@ static void blended_free(blended_target *b) {
     memset(b, 0, sizeof *b);
 }
 
-/* With probability o->blend_prob (stream (step, pair)), *bt becomes the blend of pair's target
- * with another training pose of its subject; otherwise (or when the subject has one pose) bt
- * stays empty (bt->Y.V NULL). */
-static pn_status blended_target_draw(trainer *T, int pair, const pn_pair *pa, blended_target *bt) {
-    pn_status s;
-    memset(bt, 0, sizeof *bt);
-    const int sj = pa->subject, np = T->subj_npairs[sj];
-    pn_rng r;
-    recipe_rng(&r, T->o->seed, T->st.step, 2, (uint64_t)pair);
-    if (!(pn_rng_uniform(&r) < T->o->blend_prob) || np < 2) return PN_OK;
-    int other = T->subj_pairs[sj][pn_rng_below(&r, (uint64_t)np - 1)];
-    if (other == pair) other = T->subj_pairs[sj][np - 1];
-    const double t = pn_rng_uniform(&r);
+/* bt->Y (filled) = a copy of pa's target on its template's faces, to be blended in place. */
+static pn_status blended_target_copy(const pn_pair *pa, blended_target *bt) {
     const int nv = pa->Y->nv;
     bt->Y = *pa->Y;
     bt->Y.F = pa->X->F;
     bt->Y.vcolor = NULL;
     if (!(bt->Y.V = pn_malloc_array((size_t)nv * 3, sizeof *bt->Y.V))) return PN_ERR_NOMEM;
     memcpy(bt->Y.V, pa->Y->V, (size_t)nv * 3 * sizeof *bt->Y.V);
-    pn_pair pb;
-    if ((s = pn_loader_get(&T->Ltr, other, &pb)) != PN_OK) goto fail;
-    for (long k = 0; k < 3L * nv; k++) bt->Y.V[k] = (1 - t) * bt->Y.V[k] + t * pb.Y->V[k];
+    return PN_OK;
+}
+
+/* bt->Y.V = (1-t) bt->Y.V + t B, then its operators (no Poisson factor); on failure bt is
+ * emptied. */
+static pn_status blended_target_finish(trainer *T, const double *B, double t, blended_target *bt) {
+    pn_status s;
+    for (long k = 0; k < 3L * bt->Y.nv; k++) bt->Y.V[k] = (1 - t) * bt->Y.V[k] + t * B[k];
     pn_operators_opts oo = T->ops_opts;
     oo.poisson = 0;
-    if ((s = pn_operators_init(&bt->op, &bt->Y, &oo)) != PN_OK) goto fail;
-    return PN_OK;
-fail:
-    pn_free(bt->Y.V);
-    memset(bt, 0, sizeof *bt);
+    if ((s = pn_operators_init(&bt->op, &bt->Y, &oo)) != PN_OK) {
+        pn_free(bt->Y.V);
+        memset(bt, 0, sizeof *bt);
+    }
     return s;
+}
+
+/* With probability o->blend_rest_prob (stream (step, pair, 3)), *bt becomes the in-between
+ * (1-t) Y + t X of pair's target and its template, t ~ U(0,1); otherwise, with probability
+ * o->blend_prob (stream (step, pair, 2)), the blend of pair's target with another training pose
+ * of its subject; otherwise (or when the subject has one pose) bt stays empty (bt->Y.V NULL). */
+static pn_status blended_target_draw(trainer *T, int pair, const pn_pair *pa, blended_target *bt) {
+    pn_status s;
+    memset(bt, 0, sizeof *bt);
+    const int sj = pa->subject, np = T->subj_npairs[sj];
+    pn_rng r;
+    if (T->o->blend_rest_prob > 0) {
+        recipe_rng(&r, T->o->seed, T->st.step, 3, (uint64_t)pair);
+        if (pn_rng_uniform(&r) < T->o->blend_rest_prob) {
+            const double t = pn_rng_uniform(&r);
+            if ((s = blended_target_copy(pa, bt)) != PN_OK) return s;
+            return blended_target_finish(T, pa->X->V, t, bt);
+        }
+    }
+    if (!(T->o->blend_prob > 0)) return PN_OK;
+    recipe_rng(&r, T->o->seed, T->st.step, 2, (uint64_t)pair);
+    if (!(pn_rng_uniform(&r) < T->o->blend_prob) || np < 2) return PN_OK;
+    int other = T->subj_pairs[sj][pn_rng_below(&r, (uint64_t)np - 1)];
+    if (other == pair) other = T->subj_pairs[sj][np - 1];
+    const double t = pn_rng_uniform(&r);
+    /* the copy first: reading the other pose may evict pa's target from the loader's budget */
+    if ((s = blended_target_copy(pa, bt)) != PN_OK) return s;
+    pn_pair pb;
+    if ((s = pn_loader_get(&T->Ltr, other, &pb)) != PN_OK) {
+        pn_free(bt->Y.V);
+        memset(bt, 0, sizeof *bt);
+        return s;
+    }
+    return blended_target_finish(T, pb.Y->V, t, bt);
+}
+
+/* 1 when pair's target is replaced by its template in this step (stream (step, pair, 4)). */
+static int identity_target_drawn(const trainer *T, int pair) {
+    if (T->o->identity_prob <= 0) return 0;
+    pn_rng r;
+    recipe_rng(&r, T->o->seed, T->st.step, 4, (uint64_t)pair);
+    return pn_rng_uniform(&r) < T->o->identity_prob;
 }
 
 /* Runs the training pairs of subject subj among pairs[i0..n) as one pn_model_step_begin /
@@ -762,7 +807,10 @@ static pn_status subject_group_gradient(trainer *T, int subj, const int *pairs, 
         memset(&bt, 0, sizeof bt);
         if ((s = pn_loader_get(&T->Ltr, pairs[k], &p)) != PN_OK) goto fail;
         T->who = p.name;
-        if (o->blend_prob > 0) {
+        if (identity_target_drawn(T, pairs[k])) {
+            p.Y = p.X;
+            p.ops_Y = p.ops_X;
+        } else if (o->blend_prob > 0 || o->blend_rest_prob > 0) {
             if ((s = blended_target_draw(T, pairs[k], &p, &bt)) != PN_OK) goto fail;
             if (bt.Y.V) { p.Y = &bt.Y; p.ops_Y = &bt.op; }
         }

@@ -75,6 +75,13 @@ typedef struct pn_train_options {
     double          blend_prob;        /* pose blending: probability that a target becomes
                                         * (1-t) Y_a + t Y_b, b another training pose of its
                                         * subject, t ~ U(0,1) (0 = off) */
+    double          identity_prob;     /* identity pairs: probability that a target is replaced
+                                        * by its subject's template (Y = X, so z = 0 exactly:
+                                        * the zero code learns to decode to X) (0 = off) */
+    double          blend_rest_prob;   /* in-betweens: probability that a target becomes
+                                        * (1-t) X + t Y, X its subject's template, t ~ U(0,1)
+                                        * (small motions and interpolation frames; one
+                                        * eigensolve per such target) (0 = off) */
     pn_model_config model;
     const char     *cache_dir;         /* operator cache (NULL = default, "" = none) */
     size_t          budget_bytes;      /* RAM for targets and their operators */
