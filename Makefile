@@ -87,6 +87,7 @@ PCDIR   ?= $(LIBDIR)/pkgconfig
 PC_LIBS_PRIVATE := -fopenmp $(LDFLAGS:-fopenmp=) $(LDLIBS)
 
 .PHONY: all test asan bench demo models clean FORCE deps fixtures install uninstall shared examples web test-web \
+        blender-addon test-blender \
         fuzz fuzz-ci fuzz-build fuzz-corpus valgrind
 all: $(BUILD)/pandas $(BUILD)/libpandas.a $(BUILD)/libpandas.so
 shared: $(BUILD)/libpandas.so
@@ -236,6 +237,35 @@ $(BUILD)/web/app.js: $(WEB_SRC) web/node_modules/.stamp
 # real `pandas serve` on 127.0.0.1; the screenshot goes to BUILD/web-test/editor.png.
 test-web: $(BUILD)/pandas $(BUILD)/web/app.js
 	node web/test/editor.test.mjs $(BUILD)
+
+# ---- the Blender add-on (blender/pandas_addon, docs/blender.md) -------------------------------
+# BUILD/pandas_addon.zip for Blender's Preferences > Add-ons > Install: the add-on, pandasmesh,
+# the shared library as lib/libpandas.so.0 (debug info stripped; it links the system's OpenBLAS,
+# SuiteSparse... as the build does) and the shipped models with their templates.
+ADDON_STAGE := $(BUILD)/blender-addon/pandas_addon
+ADDON_MODELS := models/hand.safetensors models/body.safetensors models/hand_template.ply \
+                models/body_template.ply
+blender-addon: $(BUILD)/pandas_addon.zip
+$(BUILD)/pandas_addon.zip: $(wildcard blender/pandas_addon/*.py) $(wildcard python/pandasmesh/*.py) \
+                           $(BUILD)/libpandas.so $(ADDON_MODELS)
+	rm -rf $(BUILD)/blender-addon
+	mkdir -p $(ADDON_STAGE)/pandasmesh $(ADDON_STAGE)/lib $(ADDON_STAGE)/models
+	cp blender/pandas_addon/*.py $(ADDON_STAGE)/
+	cp python/pandasmesh/*.py $(ADDON_STAGE)/pandasmesh/
+	strip --strip-debug -o $(ADDON_STAGE)/lib/libpandas.so.0 $(BUILD)/libpandas.so.$(VERSION)
+	cp $(ADDON_MODELS) $(ADDON_STAGE)/models/
+	rm -f $@ $@.tmp
+	cd $(BUILD)/blender-addon && /usr/bin/python3 -m zipfile -c $(abspath $@).tmp pandas_addon
+	mv $@.tmp $@
+
+# The add-on in Debian's Blender, headless (tests/blender/test_addon.py): installed from the zip
+# into a Blender user folder of its own under BUILD/blender-test, checked against the CLI.
+test-blender: $(BUILD)/pandas $(BUILD)/pandas_addon.zip
+	@sh tools/setup-deps.sh blender
+	rm -rf $(BUILD)/blender-test
+	PN_BUILD=$(BUILD) BLENDER_USER_CONFIG=$(abspath $(BUILD))/blender-test/config \
+	    BLENDER_USER_SCRIPTS=$(abspath $(BUILD))/blender-test/scripts \
+	    blender -b --factory-startup --python-exit-code 1 --python tests/blender/test_addon.py
 
 fixtures:
 	@sh tools/setup-deps.sh fixtures

@@ -1,7 +1,7 @@
 #!/bin/sh
 # tools/setup-deps.sh — installs the Debian packages the build needs, only when missing.
 #
-#   tools/setup-deps.sh [build|bench|fixtures|web|fuzz|valgrind]
+#   tools/setup-deps.sh [build|bench|fixtures|web|fuzz|valgrind|blender]
 #
 # build    (default) the libraries the product links against (OpenBLAS: the OpenMP build,
 #          libopenblas0-openmp, which the Makefile links by path, see OPENBLAS_DIR) and what the tests use
@@ -15,7 +15,8 @@
 # web      adds chromium (driven headless by `make test-web`) and node + npm (the page's bundle).
 # fuzz     adds clang, its libFuzzer/sanitizer runtimes, libomp and time (/usr/bin/time) for
 #          `make fuzz` / `make fuzz-ci`;
-# valgrind adds valgrind for `make valgrind`.
+# valgrind adds valgrind for `make valgrind`;
+# blender  adds Debian's blender (3.4, run headless by `make test-blender`, tests/blender/).
 # Runs `apt-get update` once, then `apt-get install -y` for the missing packages.  When it cannot
 # install (not root, no apt-get, no network) it prints the exact command to run and exits 1.
 set -eu
@@ -28,6 +29,7 @@ BENCH_PKGS="python3-torch python3-threadpoolctl"
 FIXTURE_PKGS="python3-torch"
 FUZZ_PKGS="clang libclang-rt-dev libomp-dev time"
 VALGRIND_PKGS="valgrind"
+BLENDER_PKGS="blender"
 
 case "${1:-build}" in
     build)    want="$BUILD_PKGS" ;;
@@ -36,7 +38,8 @@ case "${1:-build}" in
     web)      want="$BUILD_PKGS $WEB_PKGS" ;;
     fuzz)     want="$BUILD_PKGS $FUZZ_PKGS" ;;
     valgrind) want="$BUILD_PKGS $VALGRIND_PKGS" ;;
-    *) echo "usage: $0 [build|bench|fixtures|web|fuzz|valgrind]" >&2; exit 2 ;;
+    blender)  want="$BUILD_PKGS $BLENDER_PKGS" ;;
+    *) echo "usage: $0 [build|bench|fixtures|web|fuzz|valgrind|blender]" >&2; exit 2 ;;
 esac
 
 missing=""
