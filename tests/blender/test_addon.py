@@ -10,6 +10,7 @@ missing model, and undo.
 PN_BUILD: the build folder (default build); the data: ../shared/data/mh_hand_xl beside the
 repository (PN_HAND_DATA overrides); skipped, saying so, when it is absent."""
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -33,6 +34,7 @@ def check(cond, what):
 
 
 def finish():
+    shutil.rmtree(TMP, ignore_errors=True)
     print("blender add-on: %d failed" % len(failures))
     sys.exit(1 if failures else 0)
 
@@ -316,9 +318,39 @@ settings("PARTIAL", group="empty")
 S.target.object = fist
 expect_error("an empty vertex group", "no face")
 
+# ---- the body model on meshes imported with Blender's default axes ------------------------------
+BODY = os.path.join(ROOT, "..", "shared", "data", "mh_body_xl")
+if os.path.isdir(BODY):
+    bsrc = os.path.join(ROOT, "models", "body_template.ply")
+    bpose = os.path.join(BODY, "poses", "b15_fight01.ply")
+    obj_file = os.path.join(TMP, "body_template.obj")
+    pm.Mesh.read(bsrc).write(obj_file)
+    bpy.ops.wm.obj_import(filepath=obj_file)                 # forward -Z, up Y (the defaults)
+    B = ctx.selected_objects[0]
+    bpy.ops.import_mesh.ply(filepath=bpose)
+    BP = ctx.active_object
+    check(abs(B.rotation_euler.x - np.pi / 2) < 1e-6, "OBJ import: the Y-up turn is the object's "
+          "rotation (%.4f rad about X)" % B.rotation_euler.x)
+    activate(B)
+    settings("DEFORM", decode="PLAIN", model="body")
+    S.target.object = BP
+    kb = write_key(B)
+    out = os.path.join(TMP, "body_deform.ply")
+    subprocess.run([os.path.join(BUILD, "pandas"), "deform", "--model",
+                    os.path.join(ROOT, "models", "body.safetensors"), "--source", bsrc, "--target",
+                    bpose, "--cache", CACHE, "--quiet", "--no-colors", "--out", out], check=True)
+    d = np.abs(key_vertices(B, kb) - cli_vertices(out)).max()
+    check(d <= TOL, "body (OBJ source, PLY target, default axes): key = CLI (max |diff| %.2e)" % d)
+    S.model = "hand"
+    activate(X)
+else:
+    print("skip  the body model check: %s is absent" % BODY)
+
 # ---- undo ----------------------------------------------------------------------------------------
 bpy.ops.ed.undo_push(message="before the last edit")
-n_before = len(X.data.shape_keys.key_blocks)
+names_before = [k.name for k in X.data.shape_keys.key_blocks]
+basis_before = key_vertices(X, X.data.shape_keys.reference_key)
+n_before = len(names_before)
 settings("DEFORM")
 S.target.object = fist
 write_key()
@@ -326,5 +358,8 @@ bpy.ops.ed.undo()
 X = bpy.data.objects["hand_template"]
 check(len(X.data.shape_keys.key_blocks) == n_before, "undo removes the written shape key (%d keys)"
       % len(X.data.shape_keys.key_blocks))
+check([k.name for k in X.data.shape_keys.key_blocks] == names_before and
+      np.array_equal(key_vertices(X, X.data.shape_keys.reference_key), basis_before),
+      "undo restores the shape keys and the mesh")
 
 finish()
