@@ -232,9 +232,12 @@ class Cache:
                 raise AddonError("%s %s: %s" % (what, pose_label(pose, None), e)) from None
         return self.codes[k]
 
-    def mask(self, pm, skey, src, obj, group, rule, soft):
-        """The face mask of vertex group `group` of obj (its weights per vertex, 0 where a vertex
-        is not in it) by the library's vertex -> face rule; None for no group (every face)."""
+    def mask(self, pm, skey, src, obj, group, weights, rule, soft):
+        """The face mask (nf) of vertex group `group` of obj (its weights per vertex, 0 where a
+        vertex is not in it); None for no group (every face).  weights "SOFT": a face's weight is
+        the mean of its three vertices' weights (a per-face weight file); "RULE": the library's
+        vertex -> face rule (a per-vertex file read with vertex = 1: a vertex with weight >= 0.5
+        is in, a face by `rule`).  Both through pandas_mask_read (checks, --soft)."""
         if not group:
             return None
         vg = obj.vertex_groups.get(group)
@@ -246,13 +249,17 @@ class Cache:
             for g in v.groups:
                 if g.group == gi:
                     w[v.index] = g.weight
-        k = (skey, group, rule, soft, digest(w))
+        k = (skey, group, weights, rule, soft, digest(w))
         if k not in self.masks:
             fd, tmp = tempfile.mkstemp(suffix=".npy", prefix="pandas-mask-")
             os.close(fd)
             try:
-                np.save(tmp, w)
-                self.masks[k] = src.mask_read(tmp, vertex=True, rule=RULES[rule], soft=soft)
+                if weights == "SOFT":
+                    np.save(tmp, w[src.mesh.faces].mean(axis=1))
+                    self.masks[k] = src.mask_read(tmp, soft=soft)
+                else:
+                    np.save(tmp, w)
+                    self.masks[k] = src.mask_read(tmp, vertex=True, rule=RULES[rule], soft=soft)
             except pm.PandasError as e:
                 msg = str(e).replace(tmp, "vertex group '%s'" % group)
                 raise AddonError(msg) from None
@@ -282,7 +289,8 @@ def compute(settings, obj, prefs):
         raise AddonError("source %s: %s" % (obj.name, e)) from None
     mode = pm.PLAIN if settings.decode == "PLAIN" else pm.RESIDUAL
     frame = pm.FRAME_WORLD if settings.frame == "WORLD" else pm.FRAME_PARENT
-    mask = lambda g: CACHE.mask(pm, skey, src, obj, g, settings.rule, settings.soft)
+    mask = lambda g: CACHE.mask(pm, skey, src, obj, g, settings.weights, settings.rule,
+                                settings.soft)
     code = lambda pose, what: CACHE.code(pm, skey, src, pose, axes, what)
     op, a = settings.operation, settings.alpha
     if op == "DEFORM":

@@ -101,6 +101,11 @@ class PandasSettings(bpy.types.PropertyGroup):
     decode: EnumProperty(name="Decode", update=refresh, items=[
         ("RESIDUAL", "Residual", "X + D(f, Z) - D(f, 0): exactly the source at alpha 0"),
         ("PLAIN", "Plain", "D(f, Z), the paper's reconstruction")])
+    weights: EnumProperty(name="Weights", update=refresh, items=[
+        ("SOFT", "Soft", "A face's mask weight is the mean of its three vertices' weights"),
+        ("RULE", "Rule", "The library's vertex -> face rule (pandas --vertex-mask --rule): a "
+                         "vertex of weight >= 0.5 is in, a face is in or out by the rule")],
+        description="How the vertex group's weights become the face mask")
     rule: EnumProperty(name="Rule", update=refresh, items=[
         ("MAJORITY", "Majority", "A face takes part when 2 of its 3 vertices do"),
         ("ANY", "Any", "... when any of its vertices does"),

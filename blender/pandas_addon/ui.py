@@ -64,7 +64,9 @@ class VIEW3D_PT_pandas(bpy.types.Panel):
         opts.prop(s, "decode")
         if s.operation in ("PARTIAL", "MIX", "TRANSFER", "STATS"):
             opts.prop(s, "frame")
-            opts.prop(s, "rule")
+            opts.prop(s, "weights")
+            if s.weights == "RULE":
+                opts.prop(s, "rule")
             opts.prop(s, "soft")
         row = L.row(align=True)
         row.prop(s, "live", toggle=True, icon="HIDE_OFF")

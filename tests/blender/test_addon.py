@@ -131,8 +131,16 @@ def group_weights(obj, name):
 
 
 def weights_file(name):
+    """The group's weights per vertex (for --vertex-mask: the add-on's Weights = Rule)."""
     p = os.path.join(TMP, name + ".npy")
     np.save(p, group_weights(X, name))
+    return p
+
+
+def face_weights_file(name):
+    """The group as face weights, the mean of each face's vertex weights (Weights = Soft)."""
+    p = os.path.join(TMP, name + "_faces.npy")
+    np.save(p, group_weights(X, name)[F0].mean(axis=1))
     return p
 
 
@@ -181,6 +189,7 @@ def write_key(obj=None):
 def settings(op, **kw):
     S.operation = op
     S.alpha, S.decode, S.frame, S.axes, S.group = 1.0, "RESIDUAL", "PARENT", "LOCAL", ""
+    S.weights, S.rule, S.soft = "SOFT", "MAJORITY", 0.0
     S.target.object, S.target.shape_key = None, ""
     for k, v in kw.items():
         setattr(S, k, v)
@@ -198,12 +207,18 @@ settings("PARTIAL", group="index_soft", alpha=0.5)
 S.target.object = fist
 kb = write_key()
 check(kb.name.startswith("PaNDaS partial h27_fist index_soft a0.50"), "key name: %s" % kb.name)
-ref = cli("partial", "--target", pose("h27_fist"), "--mask", weights_file("index_soft"),
-          "--vertex-mask", "--steps", "5")
-compare("partial soft alpha 0.5", kb, os.path.join(ref, "partial_002.ply"))
+ref = cli("partial", "--target", pose("h27_fist"), "--mask", face_weights_file("index_soft"),
+          "--steps", "5")
+compare("partial, soft weights, alpha 0.5", kb, os.path.join(ref, "partial_002.ply"))
 partial_half = key_vertices(X, kb)
 
-settings("PARTIAL", group="index", frame="WORLD", decode="PLAIN")
+settings("PARTIAL", group="index", weights="RULE", rule="ANY", soft=0.01, alpha=0.75)
+S.target.object = fist
+ref = cli("partial", "--target", pose("h27_fist"), "--mask", weights_file("index"),
+          "--vertex-mask", "--rule", "any", "--soft", "0.01", "--steps", "5")
+compare("partial, rule any, soften 0.01, alpha 0.75", write_key(), os.path.join(ref, "partial_003.ply"))
+
+settings("PARTIAL", group="index", frame="WORLD", decode="PLAIN", weights="RULE")
 S.target.object = fist
 kb = write_key()
 compare("partial world plain", kb, cli("partial", "--target", pose("h27_fist"), "--mask",
@@ -213,7 +228,7 @@ settings("DEFORM", decode="PLAIN")
 S.target.object = fist
 compare("deform", write_key(), cli("deform", "--target", pose("h27_fist")))
 
-settings("MIX")
+settings("MIX", weights="RULE")
 S.layers.clear()
 for p, g in ((fist, "index_soft"), (point, "thumb")):
     bpy.ops.pandas.layer_add()
@@ -223,7 +238,7 @@ compare("mix", kb, cli("mix", "--pose", pose("h27_fist"), "--mask", weights_file
                        "--pose", pose("h27_point"), "--mask", weights_file("thumb"),
                        "--vertex-mask"))
 
-settings("TRANSFER", group="index", identity=XB)
+settings("TRANSFER", group="index", identity=XB, weights="RULE")
 S.target.object = fist
 compare("transfer", write_key(), cli("transfer", "--pose-source",
         os.path.join(DATA, "templates", "h27_rest.ply"), "--target", pose("h27_fist"), "--mask",
@@ -231,9 +246,9 @@ compare("transfer", write_key(), cli("transfer", "--pose-source",
 
 ref = cli("stats", *[pose(n) for n in stats_poses], "--mask", weights_file("index"),
           "--vertex-mask", "--modes", "1", "--samples", "5", "--sigmas", "2")
-settings("STATS", group="index", poses=stats_coll, stats_mode=0)
+settings("STATS", group="index", poses=stats_coll, stats_mode=0, weights="RULE")
 compare("stats mean", write_key(), os.path.join(ref, "mean.ply"))
-settings("STATS", group="index", poses=stats_coll, stats_mode=1, stats_c=1.0)
+settings("STATS", group="index", poses=stats_coll, stats_mode=1, stats_c=1.0, weights="RULE")
 compare("stats mode 1, c = +1", write_key(), os.path.join(ref, "mode_1_03.ply"))
 
 # a shape key of the source as the target pose: the fist copied into a key of X
