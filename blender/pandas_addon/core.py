@@ -12,7 +12,7 @@ import tempfile
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
+HERE = os.path.dirname(os.path.realpath(__file__))   # a symlinked checkout: its real folder
 SHIPPED = ("hand", "body")
 PREVIEW_KEY = "PaNDaS preview"
 
