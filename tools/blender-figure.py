@@ -3,7 +3,7 @@ the shipped hand template with the index finger painted (vertex group from the d
 in orange), and the shape key the add-on writes (partial deformation towards h01_fist).
 
     make blender-addon
-    BLENDER_USER_SCRIPTS=$PWD/build/blender-fig BLENDER_USER_CONFIG=$PWD/build/blender-fig/config \
+    BLENDER_USER_SCRIPTS=$PWD/build/blender-fig BLENDER_USER_CONFIG=$PWD/build/blender-fig/config \\
         blender -b --factory-startup \\
         --python tools/blender-figure.py -- ../shared/data/mh_hand_xl docs/figures/blender_partial.png
 """

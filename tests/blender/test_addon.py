@@ -226,7 +226,10 @@ compare("partial world plain", kb, cli("partial", "--target", pose("h27_fist"), 
 
 settings("DEFORM", decode="PLAIN")
 S.target.object = fist
+n_codes, n_sources = len(core.CACHE.codes), len(core.CACHE.sources)
 compare("deform", write_key(), cli("deform", "--target", pose("h27_fist")))
+check((len(core.CACHE.codes), len(core.CACHE.sources)) == (n_codes, n_sources) == (1, 1),
+      "the source and the target were encoded once (cached: %d code, %d source)" % (n_codes, n_sources))
 
 settings("MIX", weights="RULE")
 S.layers.clear()
@@ -360,6 +363,67 @@ if os.path.isdir(BODY):
     activate(X)
 else:
     print("skip  the body model check: %s is absent" % BODY)
+
+# ---- the panel and the preferences draw every operation (headless Blender draws no UI: a layout
+# stand-in that checks each property and operator the panel names) ----------------------------
+class Layout:
+    def __init__(self):
+        self.names = []
+
+    def __getattr__(self, name):          # row, column, box, label...: a layout again
+        return lambda *a, **k: self
+
+    def prop(self, data, name, **k):
+        check_prop(data, name)
+        self.names.append(name)
+
+    def prop_search(self, data, name, search_data, search_name, **k):
+        check_prop(data, name)
+        check_prop(search_data, search_name)
+        self.names.append(name)
+
+    def operator(self, idname, **k):
+        mod, op = idname.split(".")
+        try:
+            getattr(getattr(bpy.ops, mod), op).get_rna_type()
+        except (AttributeError, KeyError):
+            draw_errors.append(idname)
+        return Props()
+
+
+class Props:
+    def __setattr__(self, k, v):
+        pass
+
+
+def check_prop(data, name):
+    if name not in data.bl_rna.properties:
+        draw_errors.append("%s.%s" % (type(data).__name__, name))
+
+
+draw_errors = []
+panel = pandas_addon.ui.VIEW3D_PT_pandas
+for op in ("PARTIAL", "DEFORM", "MIX", "TRANSFER", "STATS"):
+    for weights in ("SOFT", "RULE"):
+        S.operation, S.weights, S.stats_mode = op, weights, 1
+        L = Layout()
+        panel.draw(type("P", (), {"layout": L})(), ctx)
+        if op != "DEFORM" and ("group" not in L.names or "soft" not in L.names):
+            draw_errors.append("%s: no mask settings" % op)
+
+
+class PrefsProxy:                          # the preferences with a stand-in layout
+    layout = Layout()
+
+    def __getattr__(self, name):
+        return getattr(prefs, name)
+
+
+type(prefs).draw(PrefsProxy(), ctx)
+if PrefsProxy.layout.names != ["library_path", "models_dir", "cache_dir", "threads"]:
+    draw_errors.append("preferences draw %s" % PrefsProxy.layout.names)
+check(not draw_errors, "the panel draws every operation with existing properties and operators %s"
+      % draw_errors)
 
 # ---- undo ----------------------------------------------------------------------------------------
 bpy.ops.ed.undo_push(message="before the last edit")
