@@ -69,6 +69,31 @@ if [ -f models/body.safetensors ] && [ -d "$BX" ]; then
         --captions "ours t=0.25,true t=0.25,ours t=0.5,true t=0.5,ours t=0.75,true t=0.75" \
         --out $O/heldout_body_interp.png
 fi
+# 0c. the shipped face model on held-out f27: f28's "fear" transferred to f27's mouth region only
+#     (pandas transfer --mask), beside the true part-only expression and the error map; and a
+#     one-sided smile built by a partial edit (smile restricted to the left half of the face).
+#     Faces move by millimetres: the error map's range is fixed to 0..2 mm.
+FX=$D/ict_face_xl
+if [ -f models/face.safetensors ] && [ -d "$FX" ]; then
+    $P transfer --model face --source $FX/templates/f27_neutral.ply \
+        --pose-source $FX/templates/f28_neutral.ply --target $FX/expressions/f28_fear.ply \
+        --mask $FX/masks/mouth.npy --out "$TMP/face_fear.ply" --quiet
+    $P render $FX/templates/f27_neutral.ply $FX/expressions/f28_fear.ply "$TMP/face_fear.ply" \
+        $FX/expressions/f27_fear-mouthonly.ply "$TMP/face_fear.ply" \
+        --mask $FX/masks/mouth.npy --mask-panels 3 --error-to $FX/expressions/f27_fear-mouthonly.ply \
+        --field-panels 5 --range 0:0.002 --colorbar-label "error (m)" --azimuth 15 --elevation 5 \
+        --size 220x260 --captions "f27 (held out),f28 fear,f28 fear -> f27 mouth,true,error" \
+        --out $O/heldout_face_transfer.png
+    $P partial --model face --source $FX/templates/f27_neutral.ply \
+        --target $FX/expressions/f27_smile.ply --mask $FX/masks/left.npy --out "$TMP/face_smile.ply" \
+        --quiet
+    $P render $FX/templates/f27_neutral.ply $FX/expressions/f27_smile.ply "$TMP/face_smile.ply" \
+        "$TMP/face_smile.ply" --mask $FX/masks/left.npy --mask-panels 3 \
+        --error-to $FX/templates/f27_neutral.ply --field-panels 4 --range 0:0.006 \
+        --colorbar-label "moved (m)" --azimuth 15 --elevation 5 --size 220x260 \
+        --captions "f27 (held out),smile,smile on the left half,moved" \
+        --out $O/heldout_face_smile.png
+fi
 [ "${ONLY:-}" != heldout ] || exit 0   # ONLY=heldout: just the shipped models' figures
 
 # 1. the four hand templates (palm view, fingers up)
