@@ -121,7 +121,8 @@ PN_TEST(edit, cli_commands) {
     CHECK(t, js && strstr((char *)js, "\"alpha\":\t0.5"), "summary lists alpha 0.5:\n%s", js);
     pn_free(js);
     /* partial --report */
-    snprintf(a, sizeof a, "cd '%s' && %s partial %s --target y.ply --mask top.npy --report --out p",
+    snprintf(a, sizeof a, "cd '%s' && %s partial %s --target y.ply --mask top.npy --report "
+             "--reference y.ply --out p",
              dir, getenv("PN_PANDAS"), C);
     rc = run(t, a, out, sizeof out);
     CHECK(t, rc == 0 && strstr(out, "locality: mean displacement inside") &&

@@ -10,6 +10,7 @@
 #include "cli/opts.h"
 #include "mesh/mesh.h"
 #include "edit/mask.h"
+#include "model/frame.h"
 
 #include <stdio.h>
 
@@ -48,11 +49,43 @@ typedef struct cli_mask_opts { int vertex, rule; double soft; } cli_mask_opts;
      "soften the mask across its border over width W (mesh units, heat\n"                        \
      "diffusion; 0 = binary)", .lo = 0, .hi = 1e30}
 
+/* The inputs' frame against the model's (model/frame.h): --units m|cm|mm, --up y|z, --force.
+ * CLI_FRAME_IN_OPTIONS(&fi) inside a cli_option table; cli_frame_opts turns fi into the
+ * session's pn_frame_opts (coordinates scaled into metres, Z up turned to Y up, back on output). */
+typedef struct cli_frame_in { int units, up, force; } cli_frame_in;
+#define CLI_FRAME_IN_OPTIONS(fi)                                                                 \
+    {"--units", CLI_ENUM, &(fi)->units, NULL,                                                    \
+     "units of the input meshes: converted to the model's metres on\n"                          \
+     "reading and back on writing", .choices = "m|cm|mm"},                                     \
+    {"--up", CLI_ENUM, &(fi)->up, NULL,                                                          \
+     "up axis of the input meshes (z: Blender's; turned to the model's Y\n"                     \
+     "up on reading and back on writing)", .choices = "y|z"},                                    \
+    {"--force", CLI_FLAG, &(fi)->force, NULL,                                                    \
+     "use inputs whose size or axes do not match the model's training\n"                        \
+     "frame (an error without it)", .set = 1}
+pn_frame_opts cli_frame_opts(const cli_frame_in *fi);
+
 /* True when path ends in .ply or .obj (any case): a mesh file name. */
 bool cli_is_mesh_name(const char *path);
 /* --out of a command that writes a folder: a mesh file name there is a usage error ("--out
  * fist.ply: WHAT writes a folder, not one mesh file").  Returns 0, or 2 after the message. */
 int cli_out_folder(const char *cmd, const char *out, const char *what);
+
+/* Nothing overwritten by surprise (src/cli/out_paths.c).  An input of a command: the option
+ * that named it ("--source") and its path (NULL: not given). */
+typedef struct cli_input { const char *opt, *path; } cli_input;
+/* --out naming one of the n inputs (the same file, or the same text when either is missing) is
+ * a usage error.  Returns 0, or 2 after the message. */
+int cli_out_not_input(const char *cmd, const char *out, const cli_input *in, int n);
+/* --out ending in an extension that is not .ply/.obj (".stl", ".png": 1-4 characters with a
+ * letter, not an existing folder) is a usage error; file_ok: the command also writes one mesh
+ * file (the message says so).  Returns 0, or 2 after the message. */
+int cli_out_kind(const char *cmd, const char *out, int file_ok);
+/* An output folder holding an earlier run (dir/summary.json) has that run replaced as a whole:
+ * the files its summary lists under "file" keys that lie in dir, and the summary, are removed
+ * and listed on stderr (unless quiet); other files in dir are kept.  Refused (usage error) when
+ * one of those files is one of the n inputs.  Returns 0, 1 (I/O error printed) or 2. */
+int cli_out_replace_run(const char *cmd, const char *dir, const cli_input *in, int n_in, int quiet);
 
 /* `--render FILE` of the editing commands: a strip (PNG) or an animation (FILE ending in .gif) of
  * the source X and the n vertex sets V[i] (nv x 3 each, X's connectivity) with their captions

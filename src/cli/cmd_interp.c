@@ -23,6 +23,7 @@ typedef struct interp_args {
     const char *reference, *render;
     int steps, colors, report, quiet, mode, frame;
     cli_mask_opts mo;
+    cli_frame_in fi;
 } interp_args;
 
 static const char *const usage_of[] = {
@@ -49,7 +50,8 @@ static const char *const description_of[] = {
     "summary.json when --out is a folder).\n",
     "Reconstructs the pose Y (any connectivity) on the source X: Z_t = z = Enc_D(Y) - Enc_D(X)\n"
     "everywhere, decoded plainly (D(f, z), the paper's reconstruction; --residual for\n"
-    "X + D(f, z) - D(f, 0)).\n",
+    "X + D(f, z) - D(f, 0)).  Y is a pose of the same person as X: for another person's pose,\n"
+    "use `pandas transfer` (a note says so when Y looks like another person).\n",
     "Motion transfer: the code of pose YB of identity B, z = Enc_D(YB) - Enc_D(XB), applied to\n"
     "identity A: Decode(f(XA), alpha m z) on XA (m = 1 without --mask; the mask is on XA).  XA and\n"
     "XB may differ in connectivity.  --steps N interpolates alpha from 0 to 1 (default 1: alpha=1).\n",
@@ -79,6 +81,20 @@ static const char *const example_of[] = {
     "  pandas transfer --model hand.safetensors --source templates/h01_rest.ply \\\n"
     "      --pose-source templates/h02_rest.ply --target poses/h02_fist.ply --out h01_fist.ply\n",
 };
+
+/* The input files of the run (in, up to 8); returns their count. */
+static int inputs_of(const interp_args *a, cli_input *in) {
+    int n = 0;
+    in[n++] = (cli_input){"--source", a->source};
+    in[n++] = (cli_input){"--target", a->target};
+    in[n++] = (cli_input){"--from", a->from};
+    in[n++] = (cli_input){"--pose-source", a->pose_source};
+    in[n++] = (cli_input){"--mask", a->mask};
+    in[n++] = (cli_input){"--reference", a->reference};
+    in[n++] = (cli_input){"--model", a->model};
+    in[n++] = (cli_input){"--render", a->render};
+    return n;
+}
 
 /* Parses the options of kind a->k into a; 1 to go on, else 0 with *rc the exit status. */
 static int parse_args(interp_args *a, int argc, char **argv, int *rc) {
@@ -121,14 +137,16 @@ static int parse_args(interp_args *a, int argc, char **argv, int *rc) {
         o[n++] = (cli_option){"--report", CLI_FLAG, &a->report, NULL,
             "locality report of the last step (needs --mask)", .set = 1};
         o[n++] = (cli_option){"--reference", CLI_STR, &a->reference, "FILE",
-            "the report's errors against this mesh (default: the target when\n"
-            "it is registered to X)", .flags = 0};
+            "the report's errors against this mesh (the expected result,\n"
+            "registered to X); without it the report is locality only", .flags = 0};
     }
     o[n++] = (cli_option){"--cache", CLI_STR, &a->cache, "DIR",
         "operator cache (\"\" = none)", .def = "$PANDAS_CACHE or ~/.cache/pandas/ops"};
     o[n++] = (cli_option){"--render", CLI_STR, &a->render, "FILE",
         "also draw the source and every step in one strip (PNG), or an\n"
         "animation when FILE ends in .gif, the mask in colour", .flags = 0};
+    cli_option fopts[] = {CLI_FRAME_IN_OPTIONS(&a->fi)};
+    for (int i = 0; i < 3; i++) o[n++] = fopts[i];
     o[n++] = (cli_option){"--quiet", CLI_FLAG, &a->quiet, NULL, "print only errors", .set = 1};
     o[n++] = (cli_option){0};
     const cli_command c = {a->cmd, usage_of[k], description_of[k], o, notes, outputs, example_of[k]};
@@ -139,8 +157,81 @@ static int parse_args(interp_args *a, int argc, char **argv, int *rc) {
     if (cli_is_mesh_name(a->out) && a->steps > 1)
         return cli_usage_error(a->cmd, "--out %s: %d steps make a sequence: give a folder",
                                a->out, a->steps), 0;
+    cli_input in[8];
+    const int n_in = inputs_of(a, in);
+    if ((*rc = cli_out_kind(a->cmd, a->out, 1)) != 0 ||
+        (*rc = cli_out_not_input(a->cmd, a->out, in, n_in)) != 0)
+        return 0;
     *rc = 0;
     return 1;
+}
+
+/* The subject key of a file name ("h02" of ".../h02_fist.ply": letters then digits before the
+ * first '_'), into key; 0 when the name has none. */
+static int subject_key(const char *path, char *key, size_t n) {
+    const char *b = strrchr(path, '/');
+    b = b ? b + 1 : path;
+    size_t l = strcspn(b, "_"), k = 0;
+    if (!b[l] || l >= n) return 0;
+    while (k < l && ((b[k] >= 'a' && b[k] <= 'z') || (b[k] >= 'A' && b[k] <= 'Z'))) k++;
+    if (k == 0 || k == l) return 0;
+    for (size_t j = k; j < l; j++)
+        if (b[j] < '0' || b[j] > '9') return 0;
+    snprintf(key, n, "%.*s", (int)l, b);
+    return 1;
+}
+
+/* Median over the faces' edges of |log(length in Y / length in X)| (X, Y registered): about
+ * 0.01-0.06 between poses of one person in the shipped data, 0.1-0.45 between people. */
+static double edge_log_ratio(const pn_mesh *X, const pn_mesh *Y) {
+    const long n = 3L * X->nf;
+    double *r = pn_malloc_array((size_t)n + 1, sizeof *r);
+    if (!r) return 0;
+    long k = 0;
+    for (int f = 0; f < X->nf; f++)
+        for (int e = 0; e < 3; e++) {
+            int i = X->F[3 * f + e], j = X->F[3 * f + (e + 1) % 3];
+            double lx = 0, ly = 0;
+            for (int c = 0; c < 3; c++) {
+                lx += (X->V[3 * i + c] - X->V[3 * j + c]) * (X->V[3 * i + c] - X->V[3 * j + c]);
+                ly += (Y->V[3 * i + c] - Y->V[3 * j + c]) * (Y->V[3 * i + c] - Y->V[3 * j + c]);
+            }
+            if (lx > 0 && ly > 0) r[k++] = fabs(0.5 * log(ly / lx));
+        }
+    double m = 0;
+    for (long i = 0; i < k; i++) {   /* median by counting: n is small */
+        long below = 0, same = 0;
+        for (long j = 0; j < k; j++) below += r[j] < r[i], same += r[j] == r[i];
+        if (2 * below <= k && 2 * (below + same) >= k) { m = r[i]; break; }
+    }
+    pn_free(r);
+    return m;
+}
+
+/* deform: a note when the target looks like another person than the source (another subject
+ * key in the file names, or, registered, edge lengths that differ as between people): deform
+ * reproduces the target's shape, `pandas transfer` moves a pose onto another person. */
+static void identity_note(const interp_args *a, const pn_edit_session *S) {
+    char ks[64], kt[64], why[160] = "";
+    if (subject_key(a->source, ks, sizeof ks) && subject_key(a->target, kt, sizeof kt) &&
+        strcmp(ks, kt))
+        snprintf(why, sizeof why, "subject %s, the source is %s", kt, ks);
+    pn_mesh Y;
+    if (!why[0] && pn_mesh_read(&Y, a->target) == PN_OK) {
+        pn_frame_to_model(&Y, &S->fo);
+        if (Y.nv == S->X.nv && Y.nf == S->X.nf && !memcmp(Y.F, S->X.F, 3 * sizeof(int) * (size_t)Y.nf)) {
+            double m = edge_log_ratio(&S->X, &Y);
+            if (m > 0.08)
+                snprintf(why, sizeof why, "its edges differ from the source's by %.0f%% (median; "
+                         "poses of one person: under 8%%)", 100 * (exp(m) - 1));
+        }
+        pn_mesh_free(&Y);
+    }
+    if (why[0])
+        fprintf(stderr, "pandas deform: note: the target looks like another person (%s): deform "
+                "reproduces its shape on the source's mesh; to give the source this pose, use "
+                "`pandas transfer --source %s --pose-source NEUTRAL --target %s` with NEUTRAL the "
+                "target person's neutral mesh\n", why, a->source, a->target);
 }
 
 /* Adds the locality report to obj and prints it. */
@@ -217,7 +308,8 @@ static void run_free(interp_run *r) {
 /* Opens the sessions, reads the mask and the codes, allocates; PN_OK or the error. */
 static pn_status run_prepare(interp_run *r, const interp_args *a) {
     pn_edit_session *S = &r->S;
-    TRY(pn_edit_session_open(S, a->model, a->source, a->cache));
+    const pn_frame_opts fo = cli_frame_opts(&a->fi);
+    TRY(pn_edit_session_open_in(S, a->model, a->source, a->cache, &fo));
     S->e.frame = (pn_edit_frame)a->frame;
     const int rr = S->e.r, nf = S->X.nf;
     const long n3 = 3L * S->X.nv;
@@ -240,7 +332,7 @@ static pn_status run_prepare(interp_run *r, const interp_args *a) {
         if (a->mo.soft > 0) TRY(pn_mask_soften(&S->X, r->region, a->mo.soft, r->m));
     }
     if (a->k == K_TRANSFER) {
-        TRY(pn_edit_session_open(&r->B, a->model, a->pose_source, a->cache));
+        TRY(pn_edit_session_open_in(&r->B, a->model, a->pose_source, a->cache, &fo));
         TRY(pn_edit_session_code(&r->B, a->target, r->zB));
     } else {
         TRY(pn_edit_session_code(S, a->target, r->zB));
@@ -320,16 +412,22 @@ static int render_steps(interp_run *r, const interp_args *a) {
 static pn_status report_locality(interp_run *r, const interp_args *a) {
     pn_edit_locality L;
     pn_mesh R = {0};
-    const char *rp = a->reference ? a->reference : a->k != K_TRANSFER ? a->target : NULL;
-    if (rp) TRY(pn_mesh_read(&R, rp));
+    /* the target is the full pose, not what a partial edit should reach: errors are measured
+     * against --reference only */
+    const char *rp = a->reference;
+    if (rp) {
+        TRY(pn_mesh_read(&R, rp));
+        pn_frame_to_model(&R, &r->S.fo);
+    }
     if (rp && R.nv != r->S.X.nv) {
         const int nv = R.nv;
         pn_mesh_free(&R);
-        if (a->reference)
-            return PN_FAIL(PN_ERR_INVALID, "%s: %d vertices, the source has %d (not registered)",
-                           rp, nv, r->S.X.nv);
-        rp = NULL;
+        return PN_FAIL(PN_ERR_INVALID, "%s: %d vertices, the source has %d (not registered)",
+                       rp, nv, r->S.X.nv);
     }
+    if (!rp && !a->quiet)
+        printf("locality only: no --reference, so no errors are reported (the target is the full "
+               "pose, not the expected result of a partial edit)\n");
     pn_status ls = pn_edit_locality_compute(&r->S.X, r->V, rp ? R.V : NULL, r->region, 0, 8, &L);
     if (rp) cJSON_AddStringToObject(r->root, "reference", rp);
     pn_mesh_free(&R);
@@ -357,6 +455,10 @@ int pn_cmd_interp(int argc, char **argv) {
         rc = cli_fail();
         goto done;
     }
+    cli_input in[8];
+    if (!to_file && (rc = cli_out_replace_run(a.cmd, a.out, in, inputs_of(&a, in), a.quiet)) != 0)
+        goto done;
+    if (a.k == K_DEFORM) identity_note(&a, &r.S);
     summary_header(&r, &a);
     if (write_steps(&r, &a, to_file) != PN_OK) { rc = cli_fail(); goto done; }
     if (a.render && (rc = render_steps(&r, &a)) != 0) goto done;

@@ -89,6 +89,14 @@ static int parse_args(mask_args *a, int argc, char **argv, int *rc) {
     if (is_dir(a->out) || (ol && a->out[ol - 1] == '/'))
         return cli_usage_error("mask", "--out %s is a folder: name the mask file to write (.npy "
                                "or .txt)", a->out), 0;
+    cli_input in = {"--mesh", a->mesh};
+    if ((*rc = cli_out_not_input("mask", a->out, &in, 1)) != 0) return 0;
+    *rc = 2;
+    for (int i = 0; i < a->sel.n; i++) {   /* --from FILE and the other file selections */
+        in = (cli_input){a->sel.v[i].opt, a->sel.v[i].val};
+        if (in.path && (*rc = cli_out_not_input("mask", a->out, &in, 1)) != 0) return 0;
+    }
+    *rc = 2;
     uint8_t rgb[3];
     if (a->color && !cli_color_parse(a->color, rgb))
         return cli_usage_error("mask", "--color: '%s' is not a colour (#RRGGBB, RRGGBB, R,G,B "

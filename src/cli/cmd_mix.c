@@ -16,6 +16,7 @@ typedef struct mix_args {
     const char *poses[MAX_POSES], *masks[MAX_POSES];
     int n, colors, quiet, mode, frame;
     cli_mask_opts mo;
+    cli_frame_in fi;
     cli_list seq;   /* --pose and --mask in command-line order */
 } mix_args;
 
@@ -32,6 +33,19 @@ static const char outputs[] =
     "  --render FILE       the figure (source and mix, PNG or GIF)\n";
 
 /* Parses into a; pairs each --mask with the --pose before it.  1 to go on, else 0 (*rc). */
+/* The input files (in, up to 2 MAX_POSES + 3); returns their count. */
+static int inputs_of(const mix_args *a, cli_input *in) {
+    int n = 0;
+    in[n++] = (cli_input){"--model", a->model};
+    in[n++] = (cli_input){"--source", a->source};
+    in[n++] = (cli_input){"--render", a->render};
+    for (int i = 0; i < a->n; i++) {
+        in[n++] = (cli_input){"--pose", a->poses[i]};
+        in[n++] = (cli_input){"--mask", a->masks[i]};
+    }
+    return n;
+}
+
 static int parse_args(mix_args *a, int argc, char **argv, int *rc) {
     const cli_option o[] = {
         {"--model", CLI_STR, &a->model, "FILE|NAME", "trained model (.safetensors), or a shipped model's name:\n"
@@ -52,6 +66,7 @@ static int parse_args(mix_args *a, int argc, char **argv, int *rc) {
          "masks in colour, in one strip (PNG), or an animation (.gif)", .flags = 0},
         {"--out", CLI_STR, &a->out, "DIR|FILE", "output folder (created) or mesh file (see Outputs)",
          .flags = CLI_REQ},
+        CLI_FRAME_IN_OPTIONS(&a->fi),
         {"--quiet", CLI_FLAG, &a->quiet, NULL, "print only errors", .set = 1},
         {0}};
     const cli_command c = {"mix",
@@ -74,6 +89,11 @@ static int parse_args(mix_args *a, int argc, char **argv, int *rc) {
             a->masks[a->n - 1] = it->val;
         }
     }
+    cli_input in[2 * MAX_POSES + 3];
+    const int n_in = inputs_of(a, in);
+    if ((*rc = cli_out_kind("mix", a->out, 1)) != 0 ||
+        (*rc = cli_out_not_input("mix", a->out, in, n_in)) != 0)
+        return 0;
     *rc = 0;
     return 1;
 }
@@ -120,7 +140,8 @@ int pn_cmd_mix(int argc, char **argv) {
     if (!ok) return rc;
     const int to_file = cli_is_mesh_name(A.out), n = A.n;
     pn_edit_session S;
-    if (pn_edit_session_open(&S, A.model, A.source, A.cache) != PN_OK) return cli_fail();
+    const pn_frame_opts fo = cli_frame_opts(&A.fi);
+    if (pn_edit_session_open_in(&S, A.model, A.source, A.cache, &fo) != PN_OK) return cli_fail();
     S.e.frame = (pn_edit_frame)A.frame;
     const int nf = S.X.nf, r = S.e.r;
     rc = 0;
@@ -147,6 +168,9 @@ int pn_cmd_mix(int argc, char **argv) {
     if (overlap) fprintf(stderr, "pandas mix: note: %d faces are in more than one mask (their "
                          "codes add up)\n", overlap);
     if (!to_file && pn_mkdir_p(A.out) != PN_OK) { rc = cli_fail(); goto done; }
+    cli_input in[2 * MAX_POSES + 3];
+    if (!to_file && (rc = cli_out_replace_run("mix", A.out, in, inputs_of(&A, in), A.quiet)) != 0)
+        goto done;
     char path[4096];
     if (to_file) snprintf(path, sizeof path, "%s", A.out);
     else snprintf(path, sizeof path, "%s/mix.ply", A.out);

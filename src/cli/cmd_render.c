@@ -126,6 +126,10 @@ static int parse_args(render_args *a, int argc, char **argv, int *rc) {
                            t, NULL, outputs, examples};
     if (!cli_parse(&c, argc, argv, rc)) return 0;
     if (!finish_options(a)) return (*rc = 2), 0;
+    for (int i = 0; i < a->meshes.n; i++) {
+        cli_input in = {"MESH", a->meshes.v[i].val};
+        if ((*rc = cli_out_not_input("render", a->out, &in, 1)) != 0) return 0;
+    }
     return 1;
 }
 

@@ -14,6 +14,7 @@ typedef struct stats_args {
     int modes, samples, mode, quiet, frame;
     double sigmas;
     cli_mask_opts mo;
+    cli_frame_in fi;
     cli_list poses;
 } stats_args;
 
@@ -50,6 +51,7 @@ static int parse_args(stats_args *a, int argc, char **argv, int *rc) {
          .def = "$PANDAS_CACHE or ~/.cache/pandas/ops"},
         {"--render", CLI_STR, &a->render, "FILE", "also draw the mean and the samples of mode 1, the\n"
          "mask in colour, in one strip (PNG), or an animation (.gif)", .flags = 0},
+        CLI_FRAME_IN_OPTIONS(&a->fi),
         {"--quiet", CLI_FLAG, &a->quiet, NULL, "print only errors", .set = 1},
         {0}};
     const cli_command c = {"stats",
@@ -59,6 +61,7 @@ static int parse_args(stats_args *a, int argc, char **argv, int *rc) {
         "      --out stats/ poses/h01_*.ply\n"};
     if (!cli_parse(&c, argc, argv, rc)) return 0;
     if ((*rc = cli_out_folder("stats", a->out, "stats")) != 0) return 0;
+    if ((*rc = cli_out_kind("stats", a->out, 0)) != 0) return 0;
     if (a->mo.soft > 0 && !a->mask) return (*rc = cli_usage_error("stats", "--soft needs --mask")), 0;
     return 1;
 }
@@ -154,7 +157,8 @@ int pn_cmd_stats(int argc, char **argv) {
     memset(&R, 0, sizeof R);
     rc = 0;
     const int n = A.poses.n;
-    if (pn_edit_session_open(&R.S, A.model, A.source, A.cache) != PN_OK) { rc = cli_fail(); goto done; }
+    const pn_frame_opts fo = cli_frame_opts(&A.fi);
+    if (pn_edit_session_open_in(&R.S, A.model, A.source, A.cache, &fo) != PN_OK) { rc = cli_fail(); goto done; }
     R.S.e.frame = (pn_edit_frame)A.frame;
     const int nf = R.S.X.nf, r = R.S.e.r;
     R.codes = pn_calloc((size_t)n * (size_t)r, sizeof *R.codes);
@@ -181,6 +185,16 @@ int pn_cmd_stats(int argc, char **argv) {
         rc = cli_fail();
         goto done;
     }
+    cli_input *in = pn_malloc_array((size_t)n + 4, sizeof *in);
+    if (!in) { rc = cli_fail(); goto done; }
+    in[0] = (cli_input){"--model", A.model};
+    in[1] = (cli_input){"--source", A.source};
+    in[2] = (cli_input){"--mask", A.mask};
+    in[3] = (cli_input){"--render", A.render};
+    for (int j = 0; j < n; j++) in[4 + j] = (cli_input){"POSE", A.poses.v[j].val};
+    rc = cli_out_replace_run("stats", A.out, in, n + 4, A.quiet);
+    pn_free(in);
+    if (rc) goto done;
     summary_header(&R, &A);
     if (write_samples(&R, &A, A.modes < R.st.k ? A.modes : R.st.k) != PN_OK) { rc = cli_fail(); goto done; }
     if (A.render && (rc = render_samples(&R, &A)) != 0) goto done;

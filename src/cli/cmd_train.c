@@ -8,6 +8,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 
 static const char description[] =
@@ -132,6 +133,7 @@ int pn_cmd_train(int argc, char **argv) {
     int recipe = 0, schedule = o.lr_schedule, mix = o.batch_mix;
     long seed = (long)o.seed, budget = (long)(o.budget_bytes >> 20);
     int threads = 0;   /* 0: leave OpenMP/OpenBLAS as they are */
+    int force = 0;
     if (!cli_peek(argc, argv, "--epochs") && !cli_peek(argc, argv, "--steps") &&
         !cli_peek(argc, argv, "--time"))
         o.epochs = 100;
@@ -231,6 +233,8 @@ int pn_cmd_train(int argc, char **argv) {
         {"--checkpoint-steps", CLI_LONG, &o.checkpoint_steps, "N", "and every N steps (0 = off)",
          .lo = 0, .hi = 1000000000},
         {"--resume", CLI_FLAG, &o.resume, NULL, "continue exactly from MODEL.state (same options)", .set = 1},
+        {"--force", CLI_FLAG, &force, NULL, "replace an existing MODEL (without it, and without\n"
+         "--resume, an existing MODEL is refused)", .set = 1},
         {"--cache", CLI_STR, &o.cache_dir, "DIR", "operator cache (\"\" = none)",
          .def = "$PANDAS_CACHE, $XDG_CACHE_HOME/pandas/ops or ~/.cache/pandas/ops"},
         {"--budget", CLI_LONG, &budget, "MB", "RAM for target meshes and operators; the rest is re-read",
@@ -246,6 +250,12 @@ int pn_cmd_train(int argc, char **argv) {
     (void)recipe;   /* applied by apply_config */
     o.lr_schedule = schedule;
     o.batch_mix = mix;
+    struct stat st;
+    if (!o.resume && !force && stat(o.out, &st) == 0)
+        return cli_usage_error("train", "--out %s exists: give --resume to continue its training "
+                               "or --force to replace it", o.out);
+    if (o.resume && force)
+        return cli_usage_error("train", "--resume and --force exclude each other");
     if (o.lr_schedule == PN_LR_STEP && o.lr_step_every <= 0)
         return cli_usage_error("train", "--schedule step needs --lr-step N");
     if (o.patience > 0 && o.val_every == 0)

@@ -186,6 +186,23 @@ static int missing_required(const cli_command *c, const unsigned char *seen, cha
     return total;
 }
 
+/* A non-list option may be given once: a second `--model`, or a second option with the same
+ * destination (`--plain` after `--residual`, `-k` after `--k-eig`), is a usage error rather
+ * than the last one winning silently.  Lists (CLI_LIST) repeat by design, and a flag repeated
+ * as itself (`--vertex-mask ... --vertex-mask`) means the same thing twice.  False after the
+ * message. */
+static int once(const cli_command *c, const cli_option *o, const unsigned char *seen) {
+    if (o->type == CLI_LIST || (o->type == CLI_FLAG && seen[o - c->opts])) return 1;
+    int idx = 0;
+    for (const cli_option *p = c->opts; !is_end(p); p++, idx++) {
+        if (!seen[idx] || !p->name || p->dst != o->dst || p->type == CLI_LIST) continue;
+        if (p == o) return cli_usage_error(c->name, "%s given twice (give it once)", o->name), 0;
+        return cli_usage_error(c->name, "%s and %s set the same thing (give one of them)",
+                               p->name, o->name), 0;
+    }
+    return 1;
+}
+
 int cli_parse(const cli_command *c, int argc, char **argv, int *rc) {
     int n_opts = 0;
     const cli_option *positional = NULL;
@@ -219,6 +236,7 @@ int cli_parse(const cli_command *c, int argc, char **argv, int *rc) {
             if (i + 1 >= argc) return cli_usage_error(c->name, "%s needs a value", o->name), 0;
             val = argv[++i];
         }
+        if (!once(c, o, seen)) return 0;
         if (!store(c, o, val)) return 0;
         seen[o - c->opts] = 1;
     }

@@ -20,7 +20,10 @@
  * An option whose name does not start with '-' takes the positional arguments (CLI_LIST or
  * CLI_STR); without one, positional arguments are usage errors.
  *
- * Accepted spellings: `--opt VALUE` and `--opt=VALUE`; a value may start with '-'.  `-h` and
+ * Accepted spellings: `--opt VALUE` and `--opt=VALUE`; a value may start with '-'.  An option
+ * that is not a CLI_LIST is given at most once: a second value (`--model a --model b`), or two
+ * options with one destination (`--plain --residual`, an alias and its name), is a usage error;
+ * a flag repeated as itself is accepted (the same meaning twice).  `-h` and
  * `--help` print the help (exit 0).  Usage errors (exit 2) print one line: "pandas CMD:
  * MESSAGE (try 'pandas CMD --help')"; an unknown option names the closest known one.
  */

@@ -30,15 +30,30 @@ pn_status pn_edit_session_operators(const pn_edit_session *s, const pn_mesh *m, 
 
 pn_status pn_edit_session_open(pn_edit_session *s, const char *model_path, const char *source_path,
                                const char *cache_dir) {
+    return pn_edit_session_open_in(s, model_path, source_path, cache_dir, NULL);
+}
+
+pn_status pn_edit_session_open_in(pn_edit_session *s, const char *model_path,
+                                  const char *source_path, const char *cache_dir,
+                                  const pn_frame_opts *fo) {
     memset(s, 0, sizeof *s);
+    s->fo = fo ? *fo : (pn_frame_opts)PN_FRAME_OPTS_DEFAULT;
     pn_status st;
     if (!cache_dir) {
         if ((st = pn_operators_cache_dir_default(s->cache, sizeof s->cache)) != PN_OK) return st;
     } else {
         snprintf(s->cache, sizeof s->cache, "%s", cache_dir);
     }
-    if ((st = pn_model_load(&s->M, model_path, NULL)) != PN_OK) return st;
-    if ((st = pn_mesh_read(&s->X, source_path)) != PN_OK) {
+    pn_ckpt_meta meta = {0};
+    if ((st = pn_model_load(&s->M, model_path, &meta)) != PN_OK) return st;
+    st = pn_model_frame_from_meta(&meta, model_path, &s->frame);
+    pn_ckpt_meta_free(&meta);
+    if (st == PN_OK && (st = pn_mesh_read(&s->X, source_path)) == PN_OK) {
+        pn_frame_to_model(&s->X, &s->fo);
+        if ((st = pn_model_frame_check(&s->frame, &s->X, source_path, &s->fo, 1)) != PN_OK)
+            pn_mesh_free(&s->X);
+    }
+    if (st != PN_OK) {
         pn_model_free(&s->M);
         return st;
     }
@@ -64,6 +79,11 @@ pn_status pn_edit_session_code(pn_edit_session *s, const char *target_path, pn_r
     pn_operators op;
     pn_status st = pn_mesh_read(&Y, target_path);
     if (st != PN_OK) return st;
+    pn_frame_to_model(&Y, &s->fo);
+    if ((st = pn_model_frame_check(&s->frame, &Y, target_path, &s->fo, 0)) != PN_OK) {
+        pn_mesh_free(&Y);
+        return st;
+    }
     if ((st = pn_edit_session_operators(s, &Y, 0, &op)) == PN_OK) {
         st = pn_edit_code(&s->e, &Y, &op, z);
         pn_operators_free(&op);
@@ -108,7 +128,14 @@ void pn_edit_mask_colors(const pn_mesh *X, const double *m, uint8_t *rgb) {
 
 pn_status pn_edit_session_write(const pn_edit_session *s, const double *V, const double *m,
                                 const char *path) {
-    return pn_edit_write_result(&s->X, V, m, path);
+    if (s->fo.scale == 1.0 && !s->fo.up_z) return pn_edit_write_result(&s->X, V, m, path);
+    double *W = pn_malloc_array((size_t)s->X.nv * 3, sizeof *W);   /* back in the input's frame */
+    if (!W) return PN_FAIL(PN_ERR_NOMEM, "out of memory");
+    memcpy(W, V, (size_t)s->X.nv * 3 * sizeof *W);
+    pn_frame_to_input(W, s->X.nv, &s->fo);
+    pn_status st = pn_edit_write_result(&s->X, W, m, path);
+    pn_free(W);
+    return st;
 }
 
 pn_status pn_edit_write_result(const pn_mesh *X, const double *V, const double *m,

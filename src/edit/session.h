@@ -13,6 +13,7 @@
 
 #include "edit/edit.h"
 #include "edit/mask.h"
+#include "model/frame.h"
 
 typedef struct pn_edit_session {
     pn_model     M;
@@ -20,6 +21,9 @@ typedef struct pn_edit_session {
     pn_operators op;
     pn_edit      e;
     char         cache[1024];   /* "" = no cache */
+    pn_model_frame frame;       /* the model's training frame (frame.known = 0: none recorded) */
+    pn_frame_opts  fo;          /* the inputs' frame (--units, --up, --force): X and targets are
+                                 * converted into the model's on reading, results back on writing */
     int          open;
 } pn_edit_session;
 
@@ -27,6 +31,13 @@ typedef struct pn_edit_session {
  * name the file: an unreadable model or mesh, a mesh the model cannot use. */
 pn_status pn_edit_session_open(pn_edit_session *s, const char *model_path, const char *source_path,
                                const char *cache_dir);
+/* The same with the inputs' frame fo (NULL = the model's units and axes, checked): the source is
+ * converted (pn_frame_to_model) and checked against the model's frame (model/frame.h: "looks to
+ * be in mm", "looks Z up", "another kind of shape"), as is every target pn_edit_session_code
+ * reads; pn_edit_session_write converts the result back. */
+pn_status pn_edit_session_open_in(pn_edit_session *s, const char *model_path,
+                                  const char *source_path, const char *cache_dir,
+                                  const pn_frame_opts *fo);
 void pn_edit_session_free(pn_edit_session *s);
 
 /* Operators of mesh m for this session's model (K = k_eig; with the Poisson system when poisson)

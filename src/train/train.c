@@ -6,6 +6,7 @@
 #include "core/progress.h"
 #include "data/loader.h"
 #include "geom/operators.h"
+#include "model/frame.h"
 #include "model/model_io.h"
 #include "nn/adam.h"
 #include "nn/diffusion.h"
@@ -353,7 +354,27 @@ typedef struct {
     long            xsave_n;
     int           **subj_pairs;   /* n_subjects: each subject's training pairs (blending) */
     int            *subj_npairs;
+    pn_model_frame  frame;        /* of the training templates, recorded in every checkpoint */
 } trainer;
+
+/* T->frame: the frame of the training templates (model/frame.h), named by the data folder. */
+static pn_status training_frame(trainer *T) {
+    const pn_mesh **ts = pn_malloc_array((size_t)T->d.n_subjects + 1, sizeof *ts);
+    if (!ts) return PN_FAIL(PN_ERR_NOMEM, "out of memory");
+    int n = 0;
+    for (int i = 0; i < T->d.n_subjects; i++)
+        if (T->Ltr.X[i].nv) ts[n++] = &T->Ltr.X[i];
+    char name[128];
+    const char *d = T->o->data_dir;
+    size_t len = strlen(d);
+    while (len > 1 && d[len - 1] == '/') len--;
+    size_t b = len;
+    while (b > 0 && d[b - 1] != '/') b--;
+    snprintf(name, sizeof name, "%.*s", (int)(len - b), d + b);
+    pn_status s = n ? pn_model_frame_of_meshes(ts, n, name, &T->frame) : PN_OK;
+    pn_free(ts);
+    return s;
+}
 
 static pn_status model_meta(trainer *T, pn_ckpt_meta *m, double loss, double val) {
     pn_status s;
@@ -364,6 +385,7 @@ static pn_status model_meta(trainer *T, pn_ckpt_meta *m, double loss, double val
     PN_TRY(pn_ckpt_meta_set(m, "pandas.git_revision", pn_git_revision()));
     PN_TRY(pn_ckpt_meta_set(m, "data.dir", T->o->data_dir));
     PN_TRY(pn_ckpt_meta_set(m, "data.manifest_hash", buf));
+    if (T->frame.known) PN_TRY(pn_model_frame_to_meta(&T->frame, m));
     PN_TRY(pn_ckpt_meta_set_int(m, "train.steps", T->st.step));
     PN_TRY(pn_ckpt_meta_set_int(m, "train.epochs", T->st.epoch));
     PN_TRY(pn_ckpt_meta_set_int(m, "train.batch", T->o->batch));
@@ -590,6 +612,7 @@ static pn_status trainer_init(trainer *T, const pn_train_options *o) {
             goto fail;
         }
     }
+    if ((s = training_frame(T)) != PN_OK) goto fail;
     /* Build (or load) every pair's operators before training: building runs the eigensolver,
      * which pins OpenBLAS to one thread while it runs (src/linalg/eigs.h), and a restart then
      * finds everything in the cache. */
