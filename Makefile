@@ -10,6 +10,7 @@
 #   make examples   the programs of examples/ built against the installed header and pkg-config
 #   make web        the editor page of `pandas serve` (npm ci + esbuild -> BUILD/web); needs npm
 #   make test-web   the page in headless Debian chromium against the real server (needs npm)
+#   make test-readme  README.md's "A session" run as written (tools/readme-session.sh, ~4 min)
 #   make fuzz       every libFuzzer harness fuzz/fuzz_*.c for FUZZ_SECONDS each (clang; build/fuzz)
 #   make fuzz-ci    the same, briefly (FUZZ_CI_SECONDS each), as .ci/run does
 #   make fuzz-corpus  regenerate the committed seeds fuzz/corpus/ (fuzz/make_corpus.c)
@@ -86,7 +87,7 @@ BINDIR  ?= $(PREFIX)/bin
 PCDIR   ?= $(LIBDIR)/pkgconfig
 PC_LIBS_PRIVATE := -fopenmp $(LDFLAGS:-fopenmp=) $(LDLIBS)
 
-.PHONY: all test asan bench demo models clean FORCE deps fixtures install uninstall shared examples web test-web \
+.PHONY: all test test-readme asan bench demo models clean FORCE deps fixtures install uninstall shared examples web test-web \
         fuzz fuzz-ci fuzz-build fuzz-corpus valgrind
 all: $(BUILD)/pandas $(BUILD)/libpandas.a $(BUILD)/libpandas.so
 shared: $(BUILD)/libpandas.so
@@ -212,6 +213,10 @@ bench: $(BUILD)/pn_bench $(BUILD)/pandas
 
 demo: $(BUILD)/pandas
 	sh tools/demo.sh $(BUILD)
+
+# README.md's "A session" run exactly as written (about 4 minutes on 2 cores; CI runs it).
+test-readme: $(BUILD)/pandas
+	sh tools/readme-session.sh $(BUILD)
 
 # Retrains the shipped models (models/README.md): hand then body, 1 thread each (about 1.5 h
 # each on 2 cores); `make models WHAT=hand` and `make models WHAT=body` in two shells train both

@@ -416,3 +416,34 @@ PN_TEST(cli_newcomer, shipped_and_trained_models_record_their_frame) {
         pn_ckpt_meta_free(&meta);
     }
 }
+
+/* A model file cut in half is reported as cut short (it was "the configuration has N
+ * parameters, more than the M allowed"); NaN weights name the tensor (they were blamed on the
+ * source mesh: "non-finite source encoding"). */
+PN_TEST(cli_newcomer, corrupt_model_messages_name_the_cause) {
+    char dir[1024], p[1400], q[1400];
+    snprintf(dir, sizeof dir, "%s", pn_test_tmpdir(t));
+    pn_mesh X;
+    fixture(t, dir, &X, 0);
+    pn_mesh_free(&X);
+    snprintf(p, sizeof p, "%s/m.safetensors", dir);
+    unsigned char *b = NULL;
+    size_t n = 0;
+    CHECK_OK(t, pn_read_file(p, 1 << 26, &b, &n));
+    if (!b) return;
+    snprintf(q, sizeof q, "%s/half.safetensors", dir);
+    CHECK(t, pn_test_write_file(t, q, b, n / 2), "write half");
+    pn_model M;
+    CHECK_FAILS(t, pn_model_load(&M, q, NULL), PN_ERR_FORMAT, "the file was cut short (truncated)");
+    /* every value of the first tensor NaN (float32 0x7fc00000) */
+    size_t hdr = 8 + (size_t)pn_le64(b);
+    for (size_t k = hdr; k + 4 <= hdr + 64 && k + 4 <= n; k += 4) {
+        b[k] = 0; b[k + 1] = 0; b[k + 2] = 0xc0; b[k + 3] = 0x7f;
+    }
+    snprintf(q, sizeof q, "%s/nan.safetensors", dir);
+    CHECK(t, pn_test_write_file(t, q, b, n), "write nan");
+    pn_free(b);
+    CHECK_FAILS(t, pn_model_load(&M, q, NULL), PN_ERR_FORMAT, "non-finite values (NaN or Inf)");
+    CHECK(t, strstr(pn_last_error(), "nan.safetensors: tensor ") != NULL, "names the tensor: %s",
+          pn_last_error());
+}

@@ -9,10 +9,8 @@
 
 /* ---- models ------------------------------------------------------------------------------- */
 
-/* The file of a model named on the command line or in pandas_model_open.
- * NAME RESOLVER CALL SITE: shipped model names ("hand", "body") are resolved by the model
- * layer's name resolver (issue 13, src/model/model_io.c) once it lands on main; until then the
- * argument is a path and is returned as it is. */
+/* The file of a model named in pandas_model_open: returned as it is, since pn_model_load
+ * resolves shipped model names ("hand", "body") itself (pn_model_resolve, model/model_io.h). */
 static const char *model_file(const char *path_or_name) { return path_or_name; }
 
 /* The forward pass clamps the learned diffusion times in place (nn/diffusion.h); doing it once

@@ -3,6 +3,7 @@
 #include "model/variants.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -172,6 +173,18 @@ pn_status pn_model_load(pn_model *M, const char *name, pn_ckpt_meta *meta_out) {
         goto done;
     }
     if ((s = pn_checkpoint_read(path, &M->P, NULL)) != PN_OK) { pn_model_free(M); goto done; }
+    for (int i = 0; i < M->P.n; i++) {   /* NaN weights are the file's fault, not a mesh's */
+        const pn_param_tensor *t = &M->P.t[i];
+        long bad = 0;
+        for (long k = 0; k < t->numel; k++) bad += !isfinite((double)M->P.data[t->offset + k]);
+        if (bad) {
+            s = PN_FAIL(PN_ERR_FORMAT, "%s: tensor %s holds %ld non-finite values (NaN or Inf) of "
+                        "%ld: the model is corrupt (or saved from a diverged training)", path,
+                        t->name, bad, t->numel);
+            pn_model_free(M);
+            goto done;
+        }
+    }
 done:
     if (s == PN_OK && meta_out) *meta_out = meta;
     else pn_ckpt_meta_free(&meta);

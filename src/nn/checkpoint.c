@@ -11,6 +11,7 @@
 #include <inttypes.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <math.h>
 #include <string.h>
 
 #define CKPT_MAX_BYTES  ((size_t)1 << 36)
@@ -201,6 +202,26 @@ static pn_status load(loaded *L, const char *path) {
     }
     L->data = L->bytes + 8 + n;
     L->data_len = L->size - 8 - (size_t)n;
+    /* a file cut short (an interrupted copy) is named as such, before any tensor or size check
+     * can blame its metadata */
+    double need = 0, first = INFINITY;   /* the end of all data; the first tensor cut */
+    const char *cut = NULL;
+    for (const cJSON *t = L->root->child; t; t = t->next) {
+        const cJSON *off = cJSON_GetObjectItemCaseSensitive(t, "data_offsets");
+        const cJSON *end = cJSON_IsArray(off) ? cJSON_GetArrayItem(off, 1) : NULL;
+        if (!cJSON_IsNumber(end)) continue;
+        if (end->valuedouble > need) need = end->valuedouble;
+        if (end->valuedouble > (double)L->data_len && end->valuedouble < first) {
+            first = end->valuedouble;
+            cut = t->string;
+        }
+    }
+    if (cut) {
+        s = PN_FAIL(PN_ERR_FORMAT, "%s: the file was cut short (truncated): %zu bytes, its header "
+                    "describes %.0f; tensor %s and those after it are missing (copy the file "
+                    "again)", path, L->size, 8.0 + (double)n + need, cut);
+        goto fail;
+    }
     return PN_OK;
 fail:
     loaded_free(L);
