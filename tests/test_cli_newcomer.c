@@ -447,3 +447,27 @@ PN_TEST(cli_newcomer, corrupt_model_messages_name_the_cause) {
     CHECK(t, strstr(pn_last_error(), "nan.safetensors: tensor ") != NULL, "names the tensor: %s",
           pn_last_error());
 }
+
+/* A data set without dataset.json (the shipped mh_* sets) has its masks/ folder read as the
+ * manifest would list it: masks/<subject>_<name>.npy for one subject, masks/<name>.npy for every
+ * subject (`--named index` failed with "no mask 'index'", the editor's fill list was empty). */
+PN_TEST(cli_newcomer, masks_folder_without_a_manifest) {
+    SKIP_WITHOUT_PANDAS();
+    char dir[1024], a[3000], out[65536];
+    snprintf(dir, sizeof dir, "%s", pn_test_tmpdir(t));
+    snprintf(a, sizeof a, "synth hand --out h --identities 2 --poses 1 --sequences 0 --vertices 200 "
+             "--remeshed 0 --quiet && rm h/dataset.json && cp h/masks/s01_thumb.npy h/masks/thumbs.npy");
+    int rc = pandas_in(t, dir, a, out, sizeof out);
+    CHECK(t, rc == 0, "synth (rc %d):\n%s", rc, out);
+    struct { const char *subject, *name; } ok[] = {{"s01", "index"}, {"s02", "index"},
+                                                   {"s01", "thumbs"}, {"s02", "thumbs"}};
+    for (int k = 0; k < 4; k++) {
+        snprintf(a, sizeof a, "mask --mesh h/templates/%s_rest.ply --data h --subject %s --named %s "
+                 "--out m%d.npy", ok[k].subject, ok[k].subject, ok[k].name, k);
+        rc = pandas_in(t, dir, a, out, sizeof out);
+        CHECK(t, rc == 0 && strstr(out, "faces (binary"), "'%s' (rc %d):\n%s", a, rc, out);
+    }
+    rc = pandas_in(t, dir, "info dataset h", out, sizeof out);
+    CHECK(t, strstr(out, "masks/thumbs.npy") && strstr(out, "masks/s02_index.npy"),
+          "info dataset lists the scanned masks (rc %d):\n%s", rc, out);
+}

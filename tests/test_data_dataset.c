@@ -90,7 +90,10 @@ PN_TEST(data, shared_sets_load) {
         }
         pn_dataset_report r;
         CHECK_OK(t, pn_dataset_check(&d, &r, NULL));
-        int want = cases[c].nsub * (1 + cases[c].ntarg);
+        /* the meshes, and the masks of masks/ (scanned without a manifest: one per subject) */
+        int want = cases[c].nsub * (1 + cases[c].ntarg) + d.n_masks;
+        CHECK(t, d.n_masks % cases[c].nsub == 0 && (c > 1 || d.n_masks > 0), "%s: %d scanned masks",
+              cases[c].set, d.n_masks);
         CHECK(t, r.n_checked == want && r.n_ok == want && r.n_problems == 0,
               "%s: %d checked, %d ok, %d problems (first: %s)", cases[c].set, r.n_checked, r.n_ok,
               r.n_problems, r.n_problems ? r.problems[0].message : "-");

@@ -245,6 +245,8 @@ pn_status pn_dataset_scan_flat(pn_dataset *d, const char *templates_dir, const c
     return s;
 }
 
+static pn_status scan_masks(pn_dataset *d, const char *dir);
+
 pn_status pn_dataset_open(pn_dataset *d, const char *dir, const pn_dataset_options *opt) {
     static const pn_dataset_options none = {0};
     if (!opt) opt = &none;
@@ -282,9 +284,63 @@ pn_status pn_dataset_open(pn_dataset *d, const char *dir, const pn_dataset_optio
     if (!pn_is_dir(pfull)) { s = PN_FAIL(PN_ERR_IO, "%s: not a folder", pfull); goto fail; }
     if (!(d->root = pn_strdup(dir))) { s = PN_ERR_NOMEM; goto fail; }
     PN_TRY(scan(d, tfull, pfull, tdir, pdir));
+    PN_TRY(scan_masks(d, dir));
     return PN_OK;
 fail:
     pn_dataset_free(d);
+    return s;
+}
+
+/* Adds a mask entry (copies of the strings); PN_OK or PN_ERR_NOMEM. */
+static pn_status add_mask(pn_dataset *d, int *cap, const char *name, const char *subject,
+                          const char *file) {
+    if (d->n_masks == *cap) {
+        int nc = *cap ? 2 * *cap : 16;
+        pn_dataset_mask *p = pn_realloc(d->masks, (size_t)nc * sizeof *p);
+        if (!p) return PN_FAIL(PN_ERR_NOMEM, "out of memory");
+        d->masks = p;
+        *cap = nc;
+    }
+    pn_dataset_mask *m = &d->masks[d->n_masks++];
+    m->name = pn_strdup(name);
+    m->subject_id = pn_strdup(subject);
+    m->file = pn_strdup(file);
+    return m->name && m->subject_id && m->file ? PN_OK : PN_FAIL(PN_ERR_NOMEM, "out of memory");
+}
+
+/* A scanned dataset (no manifest) with a masks/ folder: masks/<subject>_<name>.npy is mask
+ * <name> of that subject, any other masks/<name>.npy a mask of every subject (the shipped
+ * mh_* sets: masks/index.npy), as a manifest would list them.  Sorted by file name. */
+static pn_status scan_masks(pn_dataset *d, const char *dir) {
+    char mdir[4096];
+    pn_status s = pn_path_join(mdir, sizeof mdir, dir, "masks");
+    if (s != PN_OK || !pn_is_dir(mdir)) return s;
+    struct dirent **ents = NULL;
+    int n = scandir(mdir, &ents, NULL, alphasort), cap = 0;
+    for (int i = 0; i < n; i++) {
+        const char *f = ents[i]->d_name;
+        size_t len = strlen(f);
+        char name[256], file[300];
+        if (s != PN_OK || len <= 4 || len >= sizeof name || strcmp(f + len - 4, ".npy") || f[0] == '.')
+            continue;
+        snprintf(file, sizeof file, "masks/%s", f);
+        int own = -1;
+        for (int k = 0; k < d->n_subjects && own < 0; k++) {
+            size_t l = strlen(d->subjects[k].id);
+            if (!strncmp(f, d->subjects[k].id, l) && f[l] == '_' && len > l + 5) own = k;
+        }
+        if (own >= 0) {
+            size_t l = strlen(d->subjects[own].id) + 1;
+            snprintf(name, sizeof name, "%.*s", (int)(len - 4 - l), f + l);
+            s = add_mask(d, &cap, name, d->subjects[own].id, file);
+        } else {
+            snprintf(name, sizeof name, "%.*s", (int)(len - 4), f);
+            for (int k = 0; k < d->n_subjects && s == PN_OK; k++)
+                s = add_mask(d, &cap, name, d->subjects[k].id, file);
+        }
+    }
+    for (int i = 0; i < n; i++) free(ents[i]);
+    free(ents);
     return s;
 }
 
