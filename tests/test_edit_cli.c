@@ -120,6 +120,34 @@ PN_TEST(edit, cli_commands) {
     CHECK_OK(t, pn_read_file(f1, 1 << 20, &js, &jn));
     CHECK(t, js && strstr((char *)js, "\"alpha\":\t0.5"), "summary lists alpha 0.5:\n%s", js);
     pn_free(js);
+    /* interp --endpoints kept: step 0 is X, step 2 is Y itself (to the float32 of the PLY), the
+     * middle step is the decoded one plus half of each endpoint's error; --plain: the same ends */
+    for (int plain = 0; plain < 2; plain++) {
+        snprintf(a, sizeof a, "%s%s interp %s --target y.ply --steps 3 --endpoints kept %s "
+                 "--out k%d --quiet", base, getenv("PN_PANDAS"), C, plain ? "--plain" : "", plain);
+        rc = run(t, a, out, sizeof out);
+        CHECK(t, rc == 0, "interp --endpoints kept exit %d:\n%s", rc, out);
+        char k0[1200], k2[1200], ref[1200];
+        snprintf(k0, sizeof k0, "%s/k%d/interp_000.ply", dir, plain);
+        snprintf(k2, sizeof k2, "%s/k%d/interp_002.ply", dir, plain);
+        snprintf(ref, sizeof ref, "%s/x.ply", dir);
+        double d0 = max_diff_files(t, k0, ref);
+        snprintf(ref, sizeof ref, "%s/y.ply", dir);
+        double d2 = max_diff_files(t, k2, ref);
+        CHECK(t, d0 <= 1e-6 && d2 <= 1e-6, "kept endpoints (plain %d): |step 0 - X| %g, "
+              "|step 2 - Y| %g", plain, d0, d2);
+    }
+    {
+        char m1[1200], m2[1200];
+        snprintf(m1, sizeof m1, "%s/k0/interp_001.ply", dir);
+        snprintf(m2, sizeof m2, "%s/i/interp_001.ply", dir);
+        CHECK(t, max_diff_files(t, m1, m2) > 1e-5, "the kept path differs inside");
+    }
+    snprintf(a, sizeof a, "%s%s interp %s --target y.ply --endpoints kept --mask top.npy --out km",
+             base, getenv("PN_PANDAS"), C);
+    rc = run(t, a, out, sizeof out);
+    CHECK(t, rc == 2 && strstr(out, "--endpoints kept"), "kept with a mask: usage error (%d):\n%s",
+          rc, out);
     /* partial --report */
     snprintf(a, sizeof a, "cd '%s' && %s partial %s --target y.ply --mask top.npy --report "
              "--reference y.ply --out p",

@@ -21,7 +21,7 @@ typedef struct interp_args {
     kind k;
     const char *cmd, *model, *source, *target, *from, *out, *mask, *cache, *pose_source;
     const char *reference, *render;
-    int steps, colors, report, quiet, mode, frame;
+    int steps, colors, report, quiet, mode, frame, keep;
     cli_mask_opts mo;
     cli_frame_in fi;
 } interp_args;
@@ -133,6 +133,13 @@ static int parse_args(interp_args *a, int argc, char **argv, int *rc) {
         k == K_DEFORM ? "X + D(f, z) - D(f, 0)"
                       : "X + D(f, z) - D(f, 0), exactly X at alpha 0 (default)", .set = PN_EDIT_RESIDUAL};
     o[n++] = (cli_option){"--no-colors", CLI_FLAG, &a->colors, NULL, "do not colour the output vertices by the mask", .set = 0};
+    if (k == K_INTERP)
+        o[n++] = (cli_option){"--endpoints", CLI_ENUM, &a->keep, NULL,
+            "decoded: every step as decoded; kept: each step plus the\n"
+            "endpoints' decoding errors blended along the path,\n"
+            "(1-alpha)(A - D(zA)) + alpha (Y - D(zB)), so that alpha = 0 is the\n"
+            "start (X or --from) and alpha = 1 is Y exactly (Y and --from registered\n"
+            "to X; docs/edit.md \"Interpolation\")", .choices = "decoded|kept"};
     if (k != K_DEFORM) {
         o[n++] = (cli_option){"--report", CLI_FLAG, &a->report, NULL,
             "locality report of the last step (needs --mask)", .set = 1};
@@ -154,6 +161,9 @@ static int parse_args(interp_args *a, int argc, char **argv, int *rc) {
     *rc = 2;
     if (a->report && !a->mask) return cli_usage_error(a->cmd, "--report needs --mask"), 0;
     if (a->mo.soft > 0 && !a->mask) return cli_usage_error(a->cmd, "--soft needs --mask"), 0;
+    if (a->keep && a->mask)
+        return cli_usage_error(a->cmd, "--endpoints kept is for the full path: a masked path "
+                               "does not end at --target (use `pandas partial`)"), 0;
     if (cli_is_mesh_name(a->out) && a->steps > 1)
         return cli_usage_error(a->cmd, "--out %s: %d steps make a sequence: give a folder",
                                a->out, a->steps), 0;
@@ -293,6 +303,7 @@ typedef struct interp_run {
     pn_edit_session S, B;
     pn_real *zA, *zB;
     double *m, *region, *V, *all;
+    double *cA, *cB;   /* --endpoints kept: A - D(zA) and Y - D(zB) (nv x 3) */
     cJSON *root;
     double t_dec;
 } interp_run;
@@ -301,8 +312,44 @@ static void run_free(interp_run *r) {
     cJSON_Delete(r->root);
     pn_free(r->zA); pn_free(r->zB); pn_free(r->m); pn_free(r->region); pn_free(r->V);
     pn_free(r->all);
+    pn_free(r->cA); pn_free(r->cB);
     pn_edit_session_free(&r->B);
     pn_edit_session_free(&r->S);
+}
+
+/* *c (nv x 3, allocated) = the mesh at path (in the model's frame; registered to X: the same
+ * vertex count and face list, else an error) minus V. */
+static pn_status endpoint_error(interp_run *r, const char *path, const double *V, double **c) {
+    const pn_mesh *X = &r->S.X;
+    pn_mesh Y;
+    TRY(pn_mesh_read(&Y, path));
+    pn_frame_to_model(&Y, &r->S.fo);
+    pn_status s = PN_OK;
+    if (Y.nv != X->nv || Y.nf != X->nf || memcmp(Y.F, X->F, 3 * sizeof *Y.F * (size_t)Y.nf))
+        s = PN_FAIL(PN_ERR_INVALID, "%s: --endpoints kept needs a mesh registered to the source "
+                    "(the same %d vertices and face list); this one has %d vertices and %d faces%s",
+                    path, X->nv, Y.nv, Y.nf, Y.nv == X->nv ? " or another face list" : "");
+    else if (!(*c = pn_malloc_array((size_t)X->nv * 3, sizeof **c)))
+        s = PN_ERR_NOMEM;
+    for (long k = 0; s == PN_OK && k < 3L * X->nv; k++) (*c)[k] = Y.V[k] - V[k];
+    pn_mesh_free(&Y);
+    return s;
+}
+
+/* --endpoints kept: the decoding errors of the two endpoints, A - D(zA) (A = X, or --from) and
+ * Y - D(zB). */
+static pn_status endpoint_corrections(interp_run *r, const interp_args *a) {
+    const pn_edit_mode mode = (pn_edit_mode)a->mode;
+    TRY(pn_edit_partial(&r->S.e, a->from ? r->zA : NULL, r->zB, 0.0, NULL, mode, r->V));
+    if (a->from) {
+        TRY(endpoint_error(r, a->from, r->V, &r->cA));
+    } else {
+        const long n3 = 3L * r->S.X.nv;
+        if (!(r->cA = pn_malloc_array((size_t)n3, sizeof *r->cA))) return PN_ERR_NOMEM;
+        for (long k = 0; k < n3; k++) r->cA[k] = r->S.X.V[k] - r->V[k];
+    }
+    TRY(pn_edit_partial(&r->S.e, a->from ? r->zA : NULL, r->zB, 1.0, NULL, mode, r->V));
+    return endpoint_error(r, a->target, r->V, &r->cB);
 }
 
 /* Opens the sessions, reads the mask and the codes, allocates; PN_OK or the error. */
@@ -338,6 +385,7 @@ static pn_status run_prepare(interp_run *r, const interp_args *a) {
         TRY(pn_edit_session_code(S, a->target, r->zB));
     }
     if (a->from) TRY(pn_edit_session_code(S, a->from, r->zA));
+    if (a->keep) TRY(endpoint_corrections(r, a));
     return PN_OK;
 }
 
@@ -351,6 +399,7 @@ static void summary_header(interp_run *r, const interp_args *a) {
     if (a->from) cJSON_AddStringToObject(root, "from", a->from);
     if (a->pose_source) cJSON_AddStringToObject(root, "pose_source", a->pose_source);
     cJSON_AddStringToObject(root, "mode", a->mode == PN_EDIT_PLAIN ? "plain" : "residual");
+    if (a->k == K_INTERP) cJSON_AddStringToObject(root, "endpoints", a->keep ? "kept" : "decoded");
     if (a->mask) {
         cJSON_AddStringToObject(root, "mask", a->mask);
         cJSON_AddNumberToObject(root, "mask_faces", pn_mask_count(r->region, nf));
@@ -375,6 +424,8 @@ static pn_status write_steps(interp_run *r, const interp_args *a, int to_file) {
         else snprintf(path, sizeof path, "%s/%s_%03d.ply", a->out, a->cmd, s);
         TRY(pn_edit_partial(&r->S.e, a->from ? r->zA : NULL, r->zB, alpha, r->m,
                                    (pn_edit_mode)a->mode, r->V));
+        if (r->cA)   /* --endpoints kept */
+            for (long k = 0; k < n3; k++) r->V[k] += (1 - alpha) * r->cA[k] + alpha * r->cB[k];
         TRY(pn_edit_session_write(&r->S, r->V, a->colors ? r->m : NULL, path));
         r->t_dec += r->S.e.t_decode;
         if (r->all) memcpy(r->all + n3 * s, r->V, (size_t)n3 * sizeof *r->V);
