@@ -4,6 +4,7 @@
  * identity baseline there.  Skips, saying so, when the data or the model file is absent.  Nothing
  * is trained here; a few seconds (operators of a handful of meshes, no disk cache). */
 #include "test_util.h"
+#include "geom/operators.h"
 #include "model/model_io.h"
 #include "train/evaluate.h"
 
@@ -38,6 +39,44 @@ static bool read_heldout(pn_test_ctx *t, const char *name, heldout_row *row) {
     return CHECK(t, found, "models/heldout.tsv: no row for model '%s'", name);
 }
 
+/* A model with the exact zero code returns a held-out neutral X for deform X -> X (per-vertex
+ * MSE <= 1e-9 in squared mesh units: the goal of issues 25 and 30; the Poisson solve's round-off
+ * is far below). */
+static void check_self_deform(pn_test_ctx *t, pn_model *M, const char *path) {
+    pn_mesh X;
+    pn_operators op;
+    pn_model_mesh mX;
+    pn_model_ws ws = {0};
+    pn_model_source src;
+    pn_operators_opts oo;
+    pn_operators_opts_default(&oo);
+    oo.K = M->cfg.k_eig;
+    if (!CHECK(t, pn_mesh_read(&X, path) == PN_OK, "read %s: %s", path, pn_last_error())) return;
+    if (!CHECK(t, pn_operators_init(&op, &X, &oo) == PN_OK, "operators: %s", pn_last_error())) {
+        pn_mesh_free(&X);
+        return;
+    }
+    CHECK_OK(t, pn_model_mesh_init(&mX, M, &X, &op));
+    CHECK_OK(t, pn_model_encode_source(M, &ws, &mX, &src));
+    pn_real *z = pn_malloc_array((size_t)src.r, sizeof *z);
+    pn_real *Z = pn_malloc_array((size_t)X.nf * src.r, sizeof *Z);
+    double *V = pn_malloc_array((size_t)X.nv * 3, sizeof *V);
+    CHECK_OK(t, pn_model_encode_code(M, &ws, &src, &mX, z));
+    for (int f = 0; f < X.nf; f++) memcpy(Z + (long)f * src.r, z, (size_t)src.r * sizeof *z);
+    CHECK_OK(t, pn_model_decode(M, &ws, &mX, &src, Z, NULL, V, NULL));
+    double e = 0;
+    for (long k = 0; k < 3L * X.nv; k++) e += (V[k] - X.V[k]) * (V[k] - X.V[k]);
+    e /= X.nv;
+    pn_test_note_error(t, "deform X -> X, per-vertex MSE", e);
+    CHECK(t, e <= 1e-9, "deform of %s into itself: per-vertex MSE %.3g", path, e);
+    pn_free(z); pn_free(Z); pn_free(V);
+    pn_model_source_free(&src);
+    pn_model_ws_free(&ws);
+    pn_model_mesh_free(&mX);
+    pn_operators_free(&op);
+    pn_mesh_free(&X);
+}
+
 static void check_shipped(pn_test_ctx *t, const char *name) {
     char path[4096], file[64];
     snprintf(file, sizeof file, "models/%s.safetensors", name);
@@ -45,7 +84,8 @@ static void check_shipped(pn_test_ctx *t, const char *name) {
     heldout_row row;
     if (!read_heldout(t, name, &row)) return;
     char probe[200];
-    snprintf(probe, sizeof probe, "%s/templates/%s_rest.ply", row.data, row.subject);
+    const char *rest = strncmp(row.data, "ict_face", 8) ? "rest" : "neutral";   /* faces */
+    snprintf(probe, sizeof probe, "%s/templates/%s_%s.ply", row.data, row.subject, rest);
     if (!pn_test_shared_data(t, probe)) return;                 /* skips when absent */
     const char *tmpl = pn_test_shared_data(t, probe);
     char dir[4096];
@@ -77,11 +117,13 @@ static void check_shipped(pn_test_ctx *t, const char *name) {
     CHECK(t, r.mean.mse_vertex < r.mean.identity_mse_vertex, "%s: MSE %.3g vs identity %.3g",
           name, r.mean.mse_vertex, r.mean.identity_mse_vertex);
     pn_eval_report_free(&r);
+    if (M.cfg.zero_exact) check_self_deform(t, &M, tmpl);
     pn_model_free(&M);
 }
 
 PN_TEST(models, hand_reconstructs_heldout_poses) { check_shipped(t, "hand"); }
 PN_TEST(models, body_reconstructs_heldout_poses) { check_shipped(t, "body"); }
+PN_TEST(models, face_reconstructs_heldout_poses) { check_shipped(t, "face"); }
 
 /* The resolver: a path is used as is; a name is searched in $PANDAS_MODELS first; a missing
  * name is an error naming the folders searched. */
