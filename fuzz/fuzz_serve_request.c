@@ -67,6 +67,7 @@ int LLVMFuzzerInitialize(int *argc, char ***argv) {
     cfg.max_sessions = 4;
     cfg.max_body = 1 << 20;
     cfg.sync_jobs = 1;
+    cfg.no_token = 1;   /* the fuzzer reaches the routes (the token check is tests/test_serve.c's) */
     cfg.quiet = 1;
     if (pn_server_open(&srv, &cfg) != PN_OK) setup_fail("server");
     pn_serve_response r;

@@ -4,9 +4,10 @@
  * Float32Array), alpha 0 giving X; the mask export reading back as the painted faces; the
  * command line; bad requests (bad JSON, NaN, out-of-range numbers, wrong mask size, unknown
  * ids, a mesh that does not parse, a body over the cap, wrong methods, paths outside the API)
- * each answered with its 4xx and a message; the token; shutdown (the port refuses afterwards).
+ * each answered with its 4xx and a message; the token (by default, --no-token); shutdown (the
+ * port refuses afterwards).  The security rules and limits: tests/test_serve_security.c.
  * Also pn_edit_code_with == pn_edit_code. */
-#include "test_util.h"
+#include "test_serve_util.h"
 
 #include "core/fileio.h"
 #include "edit/session.h"
@@ -23,137 +24,6 @@
 #include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
-
-typedef struct http_reply {
-    int            status;
-    unsigned char *body;   /* pn_malloc, NUL-terminated */
-    size_t         len;
-    char           head[2048];
-} http_reply;
-
-static void reply_free(http_reply *r) { pn_free(r->body); memset(r, 0, sizeof *r); }
-
-/* One HTTP/1.0 request to 127.0.0.1:port; status -1 when the connection fails. */
-static void http(int port, const char *method, const char *path, const char *extra_headers,
-                 const void *body, size_t len, http_reply *r) {
-    memset(r, 0, sizeof *r);
-    r->status = -1;
-    int fd = socket(AF_INET, SOCK_STREAM, 0);
-    if (fd < 0) return;
-    struct sockaddr_in a;
-    memset(&a, 0, sizeof a);
-    a.sin_family = AF_INET;
-    a.sin_port = htons((uint16_t)port);
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    if (connect(fd, (struct sockaddr *)&a, sizeof a) != 0) { close(fd); return; }
-    char head[1024];
-    int hn = snprintf(head, sizeof head,
-                      "%s %s HTTP/1.0\r\nHost: 127.0.0.1\r\nContent-Length: %zu\r\n%s\r\n", method,
-                      path, len, extra_headers ? extra_headers : "");
-    ssize_t w = write(fd, head, (size_t)hn);
-    for (size_t off = 0; w >= 0 && off < len; off += (size_t)w)
-        if ((w = write(fd, (const char *)body + off, len - off)) <= 0) break;
-    size_t cap = 1 << 16, n = 0;
-    unsigned char *buf = pn_malloc(cap + 1);
-    ssize_t got;
-    while (buf && (got = read(fd, buf + n, cap - n)) > 0) {
-        n += (size_t)got;
-        if (n == cap) {
-            unsigned char *nb = pn_realloc(buf, 2 * cap + 1);
-            if (!nb) break;
-            buf = nb;
-            cap *= 2;
-        }
-    }
-    close(fd);
-    if (!buf) return;
-    buf[n] = 0;
-    unsigned char *sep = (unsigned char *)strstr((char *)buf, "\r\n\r\n");
-    if (!sep || sscanf((char *)buf, "HTTP/%*s %d", &r->status) != 1) { pn_free(buf); r->status = -2; return; }
-    size_t hl = (size_t)(sep - buf);
-    snprintf(r->head, sizeof r->head, "%.*s", (int)(hl < sizeof r->head - 1 ? hl : sizeof r->head - 1), buf);
-    r->len = n - hl - 4;
-    r->body = pn_malloc(r->len + 1);
-    if (r->body) {
-        memcpy(r->body, sep + 4, r->len);
-        r->body[r->len] = 0;
-    }
-    pn_free(buf);
-}
-
-static void post_json(int port, const char *path, const char *json, http_reply *r) {
-    http(port, "POST", path, "Content-Type: application/json\r\n", json, strlen(json), r);
-}
-
-/* Polls job id until it leaves "running" (at most 60 s); returns the final reply body's state. */
-static int wait_job(pn_test_ctx *t, int port, int id, char *result, size_t n) {
-    char path[64];
-    snprintf(path, sizeof path, "/api/jobs/%d", id);
-    for (int i = 0; i < 6000; i++) {
-        http_reply r;
-        http(port, "GET", path, NULL, NULL, 0, &r);
-        int running = r.status == 200 && strstr((char *)r.body, "\"running\"");
-        int done = r.status == 200 && strstr((char *)r.body, "\"done\"");
-        if (!running) {
-            snprintf(result, n, "%s", r.body ? (char *)r.body : "");
-            CHECK(t, done, "job %d: %d %s", id, r.status, r.body ? (char *)r.body : "");
-            reply_free(&r);
-            return done;
-        }
-        reply_free(&r);
-        struct timespec ts = {0, 10000000};
-        nanosleep(&ts, NULL);
-    }
-    CHECK(t, 0, "job %d still running after 60 s", id);
-    return 0;
-}
-
-static int json_int(const char *text, const char *key) {
-    const char *p = strstr(text, key);
-    return p ? atoi(p + strlen(key)) : -1;
-}
-
-/* A 4xx with an {"error": ...} body that contains needle. */
-static void expect_error(pn_test_ctx *t, const char *what, const http_reply *r, int status,
-                         const char *needle) {
-    CHECK(t, r->status == status, "%s: status %d, expected %d (%s)", what, r->status, status,
-          r->body ? (char *)r->body : "");
-    CHECK(t, r->body && strstr((char *)r->body, "\"error\"") &&
-                 (!needle || strstr((char *)r->body, needle)),
-          "%s: body '%s' lacks \"%s\"", what, r->body ? (char *)r->body : "", needle ? needle : "error");
-}
-
-static void make_files(pn_test_ctx *t, const char *dir, pn_mesh *X) {
-    char p[1200];
-    pn_model_config c = pn_model_config_default();
-    c.width = 8; c.n_block = 1; c.k_eig = 10; c.latent = 8; c.dec_width = 16; c.dec_layers = 2;
-    c.dropout = 0;
-    pn_model M;
-    CHECK_OK(t, pn_model_init(&M, &c, 5));
-    int last = M.n_lin - 1;   /* a non-trivial decoder: edits move vertices */
-    for (long i = 0; i < 9L * M.dims[last]; i++)
-        M.P.data[M.dec_w[last] + i] = (pn_real)(0.03 * sin(1.7 * (double)i));
-    pn_ckpt_meta meta = {0};
-    CHECK_OK(t, pn_model_config_to_meta(&c, &meta));
-    snprintf(p, sizeof p, "%s/m.safetensors", dir);
-    CHECK_OK(t, pn_model_save(&M, p, &meta));
-    pn_ckpt_meta_free(&meta);
-    pn_model_free(&M);
-    CHECK_OK(t, pn_icosphere(X, 2, 1.0));
-    pn_mesh Y;
-    CHECK_OK(t, pn_mesh_copy(&Y, X));
-    for (int v = 0; v < Y.nv; v++)
-        if (Y.V[3 * v + 1] > 0) Y.V[3 * v + 1] *= 1.4;
-    snprintf(p, sizeof p, "%s/data/templates", dir);
-    CHECK_OK(t, pn_mkdir_p(p));
-    snprintf(p, sizeof p, "%s/data/poses", dir);
-    CHECK_OK(t, pn_mkdir_p(p));
-    snprintf(p, sizeof p, "%s/data/templates/s1_rest.ply", dir);
-    CHECK_OK(t, pn_mesh_write(X, p, NULL, NULL));
-    snprintf(p, sizeof p, "%s/data/poses/s1_up.ply", dir);
-    CHECK_OK(t, pn_mesh_write(&Y, p, NULL, NULL));
-    pn_mesh_free(&Y);
-}
 
 PN_TEST(serve, http_api) {
     char dir[1024], model[1200], src[1200], pose[1200], body[65536], res[4096];
@@ -177,6 +47,7 @@ PN_TEST(serve, http_api) {
     if (!s) { pn_mesh_free(&X); return; }
     CHECK_OK(t, pn_server_listen(s));
     const int port = pn_server_port(s);
+    serve_test_token(pn_server_token(s));
     CHECK(t, port > 0 && port < 65536, "port %d", port);
     http_reply r;
 
@@ -193,13 +64,13 @@ PN_TEST(serve, http_api) {
     /* a session (job) */
     post_json(port, "/api/sessions", "{\"source\":\"default\"}", &r);
     CHECK(t, r.status == 202, "sessions: %d %s", r.status, r.body);
-    char sid[64] = "";
-    const char *q = r.body ? strstr((char *)r.body, "\"session\":\"") : NULL;
-    if (q) sscanf(q + 11, "%40[0-9a-f]", sid);
-    int job = r.body ? json_int((char *)r.body, "\"job\":") : -1;
+    char sid[64] = "", job[64];
+    json_str((char *)r.body, "\"session\"", sid, sizeof sid);
+    json_str((char *)r.body, "\"job\"", job, sizeof job);
     reply_free(&r);
-    CHECK(t, strlen(sid) == 32, "session id '%s'", sid);
-    wait_job(t, port, job, res, sizeof res);
+    CHECK(t, strlen(sid) == 32 && strspn(sid, "0123456789abcdef") == 32, "session id '%s'", sid);
+    CHECK(t, strlen(job) == 32 && strspn(job, "0123456789abcdef") == 32, "job id '%s'", job);
+    wait_job(t, port, sid, job, res, sizeof res);
     char base[128], path[256];
     snprintf(base, sizeof base, "/api/s/%s", sid);
     http(port, "GET", base, NULL, NULL, 0, &r);
@@ -222,9 +93,9 @@ PN_TEST(serve, http_api) {
     snprintf(path, sizeof path, "%s/codes", base);
     post_json(port, path, "{\"pose\":\"pose:0:0\"}", &r);
     CHECK(t, r.status == 202, "codes: %d %s", r.status, r.body);
-    job = r.body ? json_int((char *)r.body, "\"job\":") : -1;
+    json_str((char *)r.body, "\"job\"", job, sizeof job);
     reply_free(&r);
-    wait_job(t, port, job, res, sizeof res);
+    wait_job(t, port, sid, job, res, sizeof res);
     CHECK(t, strstr(res, "\"code\":\"c1\"") != NULL, "code job result %s", res);
 
     /* the reference: the library on the same files */
@@ -306,10 +177,10 @@ PN_TEST(serve, http_api) {
         char codes_path[256];
         snprintf(codes_path, sizeof codes_path, "%s/codes", base);
         post_json(port, codes_path, "{\"pose\":\"pose:0:0\",\"pose_source\":\"default\"}", &r);
-        job = r.body ? json_int((char *)r.body, "\"job\":") : -1;
+        json_str((char *)r.body, "\"job\"", job, sizeof job);
         CHECK(t, r.status == 202, "transfer code: %d %s", r.status, r.body);
         reply_free(&r);
-        wait_job(t, port, job, res, sizeof res);
+        wait_job(t, port, sid, job, res, sizeof res);
         CHECK(t, strstr(res, "\"code\":\"c2\"") && strstr(res, "\"transfer\":true"), "transfer code %s", res);
         const char *ops[3] = {"{\"op\":\"mix\",\"layers\":[{\"target\":\"c1\",%s}]}",
                               "{\"op\":\"stats\",\"codes\":[\"c1\"],\"k\":0,\"c\":0,%s}",
@@ -429,8 +300,9 @@ PN_TEST(serve, http_api) {
     http(port, "GET", "/../../etc/passwd", NULL, NULL, 0, &r);
     CHECK(t, r.status == 404 && !strstr((char *)r.body, "root:"), "traversal: %d", r.status);
     reply_free(&r);
-    http(port, "GET", "/api/jobs/x", NULL, NULL, 0, &r);
-    expect_error(t, "job id", &r, 400, NULL);
+    snprintf(path, sizeof path, "%s/jobs/x", base);
+    http(port, "GET", path, NULL, NULL, 0, &r);
+    expect_error(t, "job id", &r, 404, "no job");
     reply_free(&r);
     snprintf(path, sizeof path, "%s/codes", base);
     post_json(port, path, "{\"pose\":\"pose:7:0\"}", &r);
@@ -439,17 +311,17 @@ PN_TEST(serve, http_api) {
     post_json(port, "/api/sessions", "{\"source\":\"/etc/passwd\"}", &r);
     expect_error(t, "source path", &r, 400, "source id");
     reply_free(&r);
-    http(port, "POST", "/api/uploads/junk.ply", NULL, "ply\nformat nonsense\n", 19, &r);
+    post_upload(port, "junk.ply", "ply\nformat nonsense\n", 19, &r);
     expect_error(t, "upload that does not parse", &r, 400, "junk.ply");
     reply_free(&r);
-    http(port, "POST", "/api/uploads/..%2Fx.ply", NULL, "ply\n", 4, &r);
+    post_upload(port, "..%2Fx.ply", "ply\n", 4, &r);
     CHECK(t, r.status == 400, "upload name with a slash: %d", r.status);
     reply_free(&r);
     {
         size_t big = (size_t)2 << 20;
         char *b = pn_malloc(big);
         if (b) memset(b, ' ', big);
-        http(port, "POST", "/api/uploads/big.ply", NULL, b, b ? big : 0, &r);
+        post_upload(port, "big.ply", b, b ? big : 0, &r);
         expect_error(t, "body over the cap", &r, 413, "limit");
         reply_free(&r);
         pn_free(b);
@@ -461,8 +333,11 @@ PN_TEST(serve, http_api) {
         unsigned char *bytes;
         size_t blen;
         CHECK_OK(t, pn_read_file(up, (size_t)1 << 24, &bytes, &blen));
-        http(port, "POST", "/api/uploads/my_pose.ply", NULL, bytes, blen, &r);
-        CHECK(t, r.status == 201 && strstr((char *)r.body, "\"upload:1\""), "upload: %d %s", r.status, r.body);
+        post_upload(port, "my_pose.ply", bytes, blen, &r);
+        char uid[64];
+        json_str((char *)r.body, "\"upload\"", uid, sizeof uid);
+        CHECK(t, r.status == 201 && strlen(uid) == 39 && !strncmp(uid, "upload:", 7) &&
+                     strspn(uid + 7, "0123456789abcdef") == 32, "upload: %d %s", r.status, r.body);
         reply_free(&r);
         pn_free(bytes);
     }
@@ -481,8 +356,8 @@ PN_TEST(serve, http_api) {
     CHECK(t, r.status == -1, "after close: status %d", r.status);
     reply_free(&r);
 
-    /* a token-protected server */
-    cfg.require_token = 1;
+    /* the token: required by default (32 hex digits), on every API request, not on the page */
+    serve_test_token(NULL);
     CHECK_OK(t, pn_server_open(&s, &cfg));
     if (s) {
         CHECK_OK(t, pn_server_listen(s));
@@ -491,8 +366,18 @@ PN_TEST(serve, http_api) {
         http(p2, "GET", "/api/info", NULL, NULL, 0, &r);
         expect_error(t, "no token", &r, 403, "token");
         reply_free(&r);
+        post_json(p2, "/api/sessions", "{}", &r);
+        expect_error(t, "no token, POST", &r, 403, "token");
+        reply_free(&r);
         http(p2, "GET", "/api/info?token=wrong", NULL, NULL, 0, &r);
         expect_error(t, "wrong token", &r, 403, "token");
+        reply_free(&r);
+        char tk[40];
+        snprintf(tk, sizeof tk, "%s", pn_server_token(s));
+        tk[31] = tk[31] == '0' ? '1' : '0';   /* one digit off */
+        snprintf(path, sizeof path, "/api/info?token=%s", tk);
+        http(p2, "GET", path, NULL, NULL, 0, &r);
+        expect_error(t, "token one digit off", &r, 403, "token");
         reply_free(&r);
         snprintf(path, sizeof path, "/api/info?token=%s", pn_server_token(s));
         http(p2, "GET", path, NULL, NULL, 0, &r);
@@ -502,6 +387,19 @@ PN_TEST(serve, http_api) {
         snprintf(hdr, sizeof hdr, "X-Pandas-Token: %s\r\n", pn_server_token(s));
         http(p2, "GET", "/api/info", hdr, NULL, 0, &r);
         CHECK(t, r.status == 200, "token header: %d", r.status);
+        reply_free(&r);
+        http(p2, "GET", "/", NULL, NULL, 0, &r);
+        CHECK(t, r.status == 200, "the page without the token: %d", r.status);
+        reply_free(&r);
+        pn_server_close(s);
+    }
+    cfg.no_token = 1;   /* --no-token */
+    CHECK_OK(t, pn_server_open(&s, &cfg));
+    if (s) {
+        CHECK_OK(t, pn_server_listen(s));
+        CHECK(t, pn_server_token(s)[0] == 0, "no_token: a token '%s'", pn_server_token(s));
+        http(pn_server_port(s), "GET", "/api/info", NULL, NULL, 0, &r);
+        CHECK(t, r.status == 200, "no_token: %d", r.status);
         reply_free(&r);
         pn_server_close(s);
     }

@@ -20,10 +20,14 @@ static const char description[] =
     "Serves until interrupted (Ctrl-C).\n";
 
 static const char notes[] =
-    "Limits: request bodies (uploads included) 32 MiB; 64 uploads; 256 poses per session.\n";
+    "Security: every API request carries the random token of the printed URL (the page keeps it);\n"
+    "the Host header must name this server (localhost, the loopback or --host), requests that\n"
+    "change anything must come from the server's own page (Origin) with Content-Type JSON (or\n"
+    "application/octet-stream for uploads).  Other limits: 64 uploads held (the least recently\n"
+    "used goes), 256 poses per session, 4 encodings at once.  docs/serve.md.\n";
 
 static const char outputs[] =
-    "  stdout: the URL to open (with ?token=... when a token is required)\n";
+    "  stdout: the URL to open (with ?token=... unless --no-token)\n";
 
 static volatile sig_atomic_t stop_flag;
 static void on_signal(int sig) { (void)sig; stop_flag = 1; }
@@ -54,6 +58,14 @@ int pn_cmd_serve(int argc, char **argv) {
     c.port = 8080;
     c.max_sessions = PN_SERVE_MAX_SESSIONS;
     int token = 0;
+    int max_json_kib = (int)(PN_SERVE_MAX_JSON >> 10), max_upload_mib = (int)(PN_SERVE_MAX_BODY >> 20);
+    int max_mem_mib = (int)(PN_SERVE_MEM_BUDGET >> 20);
+    double idle = PN_SERVE_IDLE_S, upload_ttl = PN_SERVE_UPLOAD_TTL_S;
+    c.max_vertices = PN_SERVE_MAX_VERTICES;
+    c.max_faces = PN_SERVE_MAX_FACES;
+    c.max_connections = PN_SERVE_CONNECTIONS;
+    c.per_ip = PN_SERVE_PER_IP;
+    c.timeout_s = PN_SERVE_TIMEOUT_S;
     const cli_option t[] = {
         {"--model", CLI_STR, &c.model_path, "FILE", "trained model (.safetensors, `pandas train`)",
          .flags = CLI_REQ},
@@ -62,15 +74,33 @@ int pn_cmd_serve(int argc, char **argv) {
         {"--data", CLI_STR, &c.data_dir, "DIR", "dataset whose templates, poses, parts and named masks\n"
          "the page lists", .flags = 0},
         {"--port", CLI_INT, &c.port, "N", "TCP port (0 = any free port, printed)", .lo = 0, .hi = 65535},
-        {"--host", CLI_STR, &c.host, "ADDR", "numeric address to bind.  Any other than loopback prints a\n"
-         "warning and requires a random token, part of the printed URL", .def = "127.0.0.1"},
-        {"--token", CLI_FLAG, &token, NULL, "require the token even on 127.0.0.1", .set = 1},
+        {"--host", CLI_STR, &c.host, "ADDR", "numeric address to bind (any other than loopback prints a\n"
+         "warning: reachable from other machines)", .def = "127.0.0.1"},
+        {"--no-token", CLI_FLAG, &c.no_token, NULL, "no token: any program or web page that reaches the\n"
+         "port may use the API (prints a warning; refused off loopback)", .set = 1},
+        {"--token", CLI_FLAG, &token, NULL, "the token (the default; kept for old scripts)", .set = 1,
+         .flags = CLI_HIDDEN},
         {"--assets", CLI_STR, &c.assets_dir, "DIR", "the page (index.html, app.js; `make web` builds\n"
          "BUILD/web)", .def = "$PANDAS_WEB_ASSETS, else the folder web/ beside the pandas binary"},
         {"--cache", CLI_STR, &c.cache_dir, "DIR", "operator cache (\"\" = none)",
          .def = "$PANDAS_CACHE or ~/.cache/pandas/ops"},
         {"--max-sessions", CLI_INT, &c.max_sessions, "N", "editing sessions at once (each is one browser tab)",
          .lo = 1, .hi = 1024},
+        {"--max-json", CLI_INT, &max_json_kib, "KIB", "largest JSON request body", .lo = 16, .hi = 1 << 20},
+        {"--max-upload", CLI_INT, &max_upload_mib, "MIB", "largest mesh upload", .lo = 1, .hi = 4096},
+        {"--max-vertices", CLI_INT, &c.max_vertices, "N", "uploads with more vertices are refused (413)",
+         .lo = 3, .hi = 1 << 30},
+        {"--max-faces", CLI_INT, &c.max_faces, "N", "uploads with more faces are refused (413)",
+         .lo = 1, .hi = 1 << 30},
+        {"--max-memory", CLI_INT, &max_mem_mib, "MIB", "memory budget of the sessions and running\n"
+         "encodings (estimate: 25 KB per vertex); past it the least recently used session is closed",
+         .lo = 64, .hi = 1 << 24},
+        {"--idle", CLI_DBL, &idle, "S", "a session unused this long is closed", .lo = 1, .hi = 1e7},
+        {"--upload-ttl", CLI_DBL, &upload_ttl, "S", "an upload unused this long is freed (also freed\n"
+         "with the session that first used it)", .lo = 1, .hi = 1e7},
+        {"--max-connections", CLI_INT, &c.max_connections, "N", "open connections at once", .lo = 8, .hi = 65536},
+        {"--per-ip", CLI_INT, &c.per_ip, "N", "open connections from one address", .lo = 1, .hi = 65536},
+        {"--timeout", CLI_INT, &c.timeout_s, "S", "a connection silent this long is closed", .lo = 1, .hi = 3600},
         {"--quiet", CLI_FLAG, &c.quiet, NULL, "print only the URL and errors", .set = 1},
         {0}};
     const cli_command cmd = {"serve",
@@ -83,7 +113,17 @@ int pn_cmd_serve(int argc, char **argv) {
     if (!cli_parse(&cmd, argc, argv, &rc)) return rc;
     if (!c.source_path && !c.data_dir) return cli_usage_error("serve", "give --source or --data");
     if (!c.host) c.host = "127.0.0.1";
-    c.require_token = token || !is_loopback(c.host);
+    (void)token;
+    if (c.no_token && !is_loopback(c.host))
+        return cli_usage_error("serve", "--no-token is refused off the loopback (--host)");
+    if (c.no_token)
+        fprintf(stderr, "pandas serve: warning: --no-token: any program or web page that reaches "
+                        "port %d may read and change the editing sessions\n", c.port);
+    c.max_json = (size_t)max_json_kib << 10;
+    c.max_body = (size_t)max_upload_mib << 20;
+    c.mem_budget = (size_t)max_mem_mib << 20;
+    c.idle_s = idle;
+    c.upload_ttl_s = upload_ttl;
     char abuf[4096];
     if (!c.assets_dir) c.assets_dir = default_assets(abuf, sizeof abuf);
     if (!c.assets_dir)

@@ -6,17 +6,32 @@ import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 
 const $ = (id) => document.getElementById(id);
-const token = new URLSearchParams(location.search).get('token');
+// The server's token (docs/serve.md "Security"): it comes in the printed URL (?token=...); the
+// page keeps it in sessionStorage (this tab only), takes it out of the address bar and sends it
+// as the header X-Pandas-Token on every API request.
+const token = (() => {
+  const fromUrl = new URLSearchParams(location.search).get('token');
+  if (fromUrl) {
+    try { sessionStorage.setItem('pandas-token', fromUrl); } catch (e) { /* storage off */ }
+    history.replaceState(null, '', location.pathname);
+    return fromUrl;
+  }
+  try { return sessionStorage.getItem('pandas-token'); } catch (e) { return null; }
+})();
 
 // ---- API -----------------------------------------------------------------------------------
-async function api(path, { method = 'GET', json, body } = {}) {
+// A POST carries JSON (Content-Type: application/json) or, for uploads, a file
+// (application/octet-stream): the server refuses any other (no cross-site form can post).
+async function api(path, { method = 'GET', json, body, keepalive = false } = {}) {
   const headers = {};
   if (token) headers['X-Pandas-Token'] = token;
   let b = body;
+  if (method === 'POST' && json === undefined && body === undefined) json = {};
   if (json !== undefined) { b = JSON.stringify(json); headers['Content-Type'] = 'application/json'; }
+  else if (b !== undefined) headers['Content-Type'] = 'application/octet-stream';
   let r;
   for (let i = 0; ; i++) {   // 503: every job thread busy (another tab encodes): retry
-    r = await fetch('/api/' + path, { method, headers, body: b });
+    r = await fetch('/api/' + path, { method, headers, body: b, keepalive });
     if (r.status !== 503 || i >= 40) break;
     status('the server is busy encoding, retrying…');
     await new Promise((res) => setTimeout(res, 250));
@@ -36,10 +51,10 @@ function status(text, err = false) {
 }
 function progress(p) { $('bar').firstElementChild.style.width = Math.round(100 * p) + '%'; }
 
-// Polls a job until it is done (the page stays usable meanwhile).
-async function waitJob(id, label) {
+// Polls a job of session sid until it is done (the page stays usable meanwhile).
+async function waitJob(sid, id, label) {
   for (;;) {
-    const j = await (await api('jobs/' + id)).json();
+    const j = await (await api(`s/${sid}/jobs/${id}`)).json();
     progress(j.progress);
     if (j.state === 'done') { progress(0); return j.result; }
     if (j.state === 'failed') { progress(0); throw new Error(j.error); }
@@ -243,8 +258,8 @@ async function openSession(source) {
   st.sid = null;
   status('opening the source…');
   const r = await (await api('sessions', { method: 'POST', json: { source } })).json();
-  await waitJob(r.job, 'opening');
   const sid = r.session;
+  await waitJob(sid, r.job, 'opening');
   const info = await (await api('s/' + sid)).json();
   const X = new Float32Array(await (await api(`s/${sid}/vertices`)).arrayBuffer());
   const F = new Uint32Array(await (await api(`s/${sid}/faces`)).arrayBuffer());
@@ -274,7 +289,7 @@ async function encodePose(poseId) {
   if (psrc) body.pose_source = psrc;
   const sid = st.sid;
   const r = await (await api(`s/${sid}/codes`, { method: 'POST', json: body })).json();
-  const res = await waitJob(r.job, 'encoding the pose');
+  const res = await waitJob(sid, r.job, 'encoding the pose');
   if (sid !== st.sid) return;
   st.codes.push(res);
   refreshCodes(res.code);
@@ -478,7 +493,7 @@ $('expObj').onclick = guard(async () => download(await exportMesh('obj'), 'edit.
 $('expMask').onclick = guard(async () => download(await exportMask(), 'mask.npy'));
 $('expCmd').onclick = guard(async () => { $('cmd').value = await commandLine(); });
 window.addEventListener('beforeunload', () => {
-  if (st.sid) navigator.sendBeacon(`/api/s/${st.sid}/close${token ? '?token=' + token : ''}`);
+  if (st.sid) api(`s/${st.sid}/close`, { method: 'POST', keepalive: true }).catch(() => {});
 });
 
 // The test hook (web/test/editor.test.mjs): read-only views and the same actions as the buttons.
