@@ -385,7 +385,7 @@ PN_TEST(serve, memory_budget) {
         http(port, "POST", "/api/sessions", "Content-Type: text/plain\r\n", "{}", 2, &r);
         refused_type += r.status == 415;
         reply_free(&r);
-        snprintf(path, sizeof path, "/api/s/%s/codes", sids[i]);
+        snprintf(path, sizeof path, "/api/s/%.40s/codes", sids[i]);
         post_json(port, path, "{\"pose\":\"pose:0:0\"}", &r);   /* an encoding: its own share */
         char job[64], res[512];
         json_str((char *)r.body, "\"job\"", job, sizeof job);
@@ -400,7 +400,7 @@ PN_TEST(serve, memory_budget) {
     sleep_s(0.5);   /* the last encodings end */
     int live = 0, told = 0;
     for (int i = 0; i < 12; i++) {
-        snprintf(path, sizeof path, "/api/s/%s", sids[i]);
+        snprintf(path, sizeof path, "/api/s/%.40s", sids[i]);
         http(port, "GET", path, NULL, NULL, 0, &r);
         live += r.status == 200;
         told += r.status == 410 && strstr((char *)r.body, "memory budget") != NULL;
