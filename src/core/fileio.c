@@ -7,8 +7,10 @@
 #define _GNU_SOURCE /* fopencookie */
 #include "core/fileio.h"
 
+#include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <signal.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/file.h>
@@ -61,6 +63,36 @@ static int cookie_close(void *c) {
     return r;
 }
 
+/* Removes the temporaries "<base>.tmp.<pid>.<n>" beside path that a killed process left: those
+ * whose pid no longer runs (kill(pid, 0): ESRCH).  A running writer's, ours included, stay. */
+static void sweep_stray_temporaries(const char *path) {
+    const char *slash = strrchr(path, '/');
+    char dir[4096];
+    const char *base = slash ? slash + 1 : path;
+    size_t dl = slash ? (size_t)(slash - path) : 0;
+    if (dl >= sizeof dir || !*base) return;
+    if (slash) snprintf(dir, sizeof dir, "%.*s", (int)(dl ? dl : 1), dl ? path : "/");
+    else snprintf(dir, sizeof dir, ".");
+    DIR *d = opendir(dir);
+    if (!d) return;
+    size_t bl = strlen(base);
+    struct dirent *e;
+    while ((e = readdir(d)) != NULL) {
+        const char *n = e->d_name;
+        if (strncmp(n, base, bl) != 0 || strncmp(n + bl, ".tmp.", 5) != 0) continue;
+        const char *p = n + bl + 5, *dot = strchr(p, '.');
+        if (!dot || dot == p || strspn(p, "0123456789") != (size_t)(dot - p) || !dot[1] ||
+            strspn(dot + 1, "0123456789") != strlen(dot + 1))
+            continue;
+        long pid = strtol(p, NULL, 10);
+        if (pid <= 0 || pid == (long)getpid() || kill((pid_t)pid, 0) == 0 || errno != ESRCH) continue;
+        char full[8192];
+        snprintf(full, sizeof full, "%s/%s", dir, n);
+        unlink(full);
+    }
+    closedir(d);
+}
+
 pn_status pn_atomic_open(pn_atomic_file *a, const char *path) {
     static long counter;
     memset(a, 0, sizeof *a);
@@ -73,6 +105,7 @@ pn_status pn_atomic_open(pn_atomic_file *a, const char *path) {
     k->fd = -1;
     k->path = a->path;
     long c = __atomic_add_fetch(&counter, 1, __ATOMIC_RELAXED);
+    sweep_stray_temporaries(path);
     snprintf(a->tmp, n, "%s.tmp.%ld.%ld", path, (long)getpid(), c);
     k->fd = open(a->tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
     if (k->fd < 0) {
@@ -130,15 +163,34 @@ void pn_atomic_abort(pn_atomic_file *a) {
     memset(a, 0, sizeof *a);
 }
 
+static const char *file_kind(mode_t m) {
+    return S_ISDIR(m) ? "a directory" : S_ISFIFO(m) ? "a FIFO" : S_ISSOCK(m) ? "a socket"
+         : S_ISCHR(m) ? "a character device" : S_ISBLK(m) ? "a block device" : "not a plain file";
+}
+
 pn_status pn_read_file(const char *path, size_t max_bytes, unsigned char **data, size_t *size) {
     *data = NULL;
     *size = 0;
-    FILE *f = fopen(path, "rb");
-    if (!f) return PN_FAIL(PN_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+    /* O_NONBLOCK: opening a FIFO would otherwise wait for a writer forever; the descriptor is
+     * checked to be a regular file before a byte is read, then made blocking again */
+    int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) return PN_FAIL(PN_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
     struct stat st;
-    if (fstat(fileno(f), &st) != 0 || !S_ISREG(st.st_mode)) {
-        fclose(f);
-        return PN_FAIL(PN_ERR_IO, "%s: not a regular file", path);
+    if (fstat(fd, &st) != 0) {
+        int e = errno;
+        close(fd);
+        return PN_FAIL(PN_ERR_IO, "%s: cannot stat: %s", path, strerror(e));
+    }
+    if (!S_ISREG(st.st_mode)) {
+        close(fd);
+        return PN_FAIL(PN_ERR_IO, "%s: not a regular file (%s)", path, file_kind(st.st_mode));
+    }
+    int fl = fcntl(fd, F_GETFL);
+    if (fl >= 0) fcntl(fd, F_SETFL, fl & ~O_NONBLOCK);
+    FILE *f = fdopen(fd, "rb");
+    if (!f) {
+        close(fd);
+        return PN_FAIL(PN_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
     }
     if ((unsigned long long)st.st_size > max_bytes) {
         fclose(f);

@@ -5,6 +5,12 @@
  * readers see either the old file or the whole new one — never a half file, even if the process
  * is killed.  pn_atomic_abort closes and removes the temporary.  Two processes writing the same
  * path each use their own temporary; the last rename wins and both results are complete.
+ * A process killed mid-write leaves its temporary; the next pn_atomic_open of the same path
+ * removes every "<path>.tmp.<pid>.<n>" whose pid no longer runs (a running writer's stay).
+ *
+ * Reading: pn_read_file opens without blocking and refuses anything but a regular file (a FIFO,
+ * a socket, a device, a directory: "X: not a regular file (a FIFO)") before reading a byte, so a
+ * FIFO given as any input is an error, never a hang.
  */
 #ifndef PN_CORE_FILEIO_H
 #define PN_CORE_FILEIO_H

@@ -76,31 +76,7 @@ void srv_temp_path(pn_server *s, const char *ext, char *buf, size_t n) {
 }
 
 pn_status srv_read_file(const char *path, size_t max, unsigned char **data, size_t *len) {
-    *data = NULL;
-    *len = 0;
-    FILE *f = fopen(path, "rb");
-    if (!f) return PN_FAIL(PN_ERR_IO, "%s: %s", path, strerror(errno));
-    size_t cap = 1 << 16, n = 0;
-    unsigned char *b = pn_malloc(cap);
-    while (b) {
-        if (n == cap) {
-            if (cap >= max) { pn_free(b); fclose(f); return PN_FAIL(PN_ERR_INVALID, "%s: larger than %zu bytes", path, max); }
-            unsigned char *nb = pn_realloc(b, cap * 2);
-            if (!nb) { pn_free(b); b = NULL; break; }
-            b = nb;
-            cap *= 2;
-        }
-        size_t got = fread(b + n, 1, cap - n, f);
-        n += got;
-        if (got == 0) break;
-    }
-    int err = ferror(f);
-    fclose(f);
-    if (!b) return PN_FAIL(PN_ERR_NOMEM, "%s: out of memory", path);
-    if (err) { pn_free(b); return PN_FAIL(PN_ERR_IO, "%s: read error", path); }
-    *data = b;
-    *len = n;
-    return PN_OK;
+    return pn_read_file(path, max, data, len);   /* a regular file only (never a FIFO) */
 }
 
 static const char *base_name(const char *p) {
