@@ -322,12 +322,15 @@ static pn_status report_locality(interp_run *r, const interp_args *a) {
     pn_mesh R = {0};
     const char *rp = a->reference ? a->reference : a->k != K_TRANSFER ? a->target : NULL;
     if (rp) TRY(pn_mesh_read(&R, rp));
-    if (rp && R.nv != r->S.X.nv) {
+    if (rp && !pn_mesh_registered(&r->S.X, &R)) {   /* registered: the identical face list */
         const int nv = R.nv;
         pn_mesh_free(&R);
         if (a->reference)
-            return PN_FAIL(PN_ERR_INVALID, "%s: %d vertices, the source has %d (not registered)",
-                           rp, nv, r->S.X.nv);
+            return PN_FAIL(PN_ERR_INVALID, "%s: %d vertices, the source has %d%s (not registered)",
+                           rp, nv, r->S.X.nv, nv == r->S.X.nv ? ", but another face list" : "");
+        if (nv == r->S.X.nv && !a->quiet)
+            fprintf(stderr, "pandas %s: note: %s has the source's vertex count but another face "
+                            "list: not registered, so the report has no reference\n", a->cmd, rp);
         rp = NULL;
     }
     pn_status ls = pn_edit_locality_compute(&r->S.X, r->V, rp ? R.V : NULL, r->region, 0, 8, &L);

@@ -96,6 +96,11 @@ pn_status pn_mesh_write(const pn_mesh *m, const char *path, const uint8_t *vcolo
 
 /* ---- sets --------------------------------------------------------------------------------- */
 
+int pn_mesh_registered(const pn_mesh *a, const pn_mesh *b) {
+    return a->nv == b->nv && a->nf == b->nf &&
+           (a->F == b->F || !memcmp(a->F, b->F, (size_t)a->nf * 3 * sizeof *a->F));
+}
+
 pn_status pn_mesh_same_connectivity(const pn_mesh *a, const pn_mesh *b, const char *name_b) {
     if (b->nv != a->nv)
         return PN_FAIL(PN_ERR_INVALID, "%s: %d vertices, expected %d (not registered to the "

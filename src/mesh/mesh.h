@@ -104,6 +104,9 @@ void pn_face_cross(const pn_mesh *m, int f, double c[3], double *emax2);
  * PN_ERR_INVALID naming name_b and how it differs ("800 vertices, expected 778", "face 12 is
  * (3 7 9), expected (3 7 8)"). */
 pn_status pn_mesh_same_connectivity(const pn_mesh *a, const pn_mesh *b, const char *name_b);
+/* 1 when b is registered to a: the same vertex count and the identical face list (docs/formats.md
+ * "Registered"); a mesh with a's counts but another face list (a shuffled vertex order) is not. */
+int pn_mesh_registered(const pn_mesh *a, const pn_mesh *b);
 
 typedef struct pn_mesh_set {
     int      n;

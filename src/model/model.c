@@ -226,7 +226,11 @@ void pn_model_mesh_free(pn_model_mesh *mm) {
 }
 
 int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src) {
-    if (tgt->nn.nv != src->nn.nv || tgt->nn.K > src->nn.K) return 0;   /* unregistered */
+    /* registered = the identical face list, not merely the vertex count (a shuffled vertex
+     * order would pair unrelated vertices) */
+    if (!tgt->mesh || !src->mesh || !pn_mesh_registered(src->mesh, tgt->mesh) ||
+        tgt->nn.K > src->nn.K)
+        return 0;
     return pn_nn_ops_align_signs(&tgt->nn, &src->nn);
 }
 

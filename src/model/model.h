@@ -136,7 +136,8 @@ void pn_model_mesh_free(pn_model_mesh *mm);
 /* Registered target: flips the target's eigenvectors whose M_X-inner product with the source's
  * is negative (pn_nn_ops_align_signs), so the spectral code compares like with like
  * (reference-spec §4.3; the diffusion layers do not depend on the signs).  Does nothing when the
- * vertex counts differ (unregistered: the bundle's own sign rule stands).  Returns the number of
+ * target is not registered to the source (pn_mesh_registered: another vertex count or another
+ * face list; the bundle's own sign rule stands).  Returns the number of
  * flipped vectors. */
 int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src);
 
