@@ -11,8 +11,9 @@ static const char description[] =
     "characteristic, whether it is a closed / oriented manifold, its genus (oriented manifolds,\n"
     "summed over components; a disc has genus 0 and one boundary loop), polygons that were\n"
     "fan-triangulated, vertex colours, and warnings: zero-area faces, duplicate faces,\n"
-    "unreferenced vertices, non-manifold edges/vertices, inconsistent orientation, several\n"
-    "components.\n";
+    "unreferenced vertices, non-manifold edges/vertices, inconsistent orientation, vertices\n"
+    "beyond 1e6 median edges from the others (absurd coordinates), several components.\n"
+    "Coordinates beyond +-1e9 are refused when the file is read.\n";
 
 static const char notes[] =
     "Exit status: 0 when every file was read, 1 when one could not be (the error names the file,\n"
@@ -36,6 +37,9 @@ static int warnings_of(const pn_mesh_topology *t, warning *w) {
     if (t->n_inconsistent_edges)
         w[n++] = (warning){"inconsistent_orientation", t->n_inconsistent_edges,
                            "edges with inconsistent face orientation"};
+    if (t->n_far_vertices)
+        w[n++] = (warning){"far_vertices", t->n_far_vertices,
+                           "vertices beyond 1e6 median edges from the rest (absurd coordinates)"};
     if (t->n_components > 1)
         w[n++] = (warning){"several_components", t->n_components, "connected components"};
     return n;
@@ -58,7 +62,7 @@ static void print_text(const char *path, const pn_mesh *m, const pn_mesh_topolog
     if (t->genus >= 0) printf("  genus            %d\n", t->genus);
     else printf("  genus            undefined (not an oriented manifold)\n");
     printf("  vertex colours   %s\n", m->vcolor ? "yes" : "no");
-    warning w[8];
+    warning w[10];
     int nw = warnings_of(t, w);
     if (!nw) printf("  warnings         none\n");
     for (int i = 0; i < nw; i++) printf("  warning          %d %s\n", w[i].count, w[i].text);
@@ -81,7 +85,7 @@ static void print_json(const char *path, const pn_mesh *m, const pn_mesh_topolog
     if (t->genus >= 0) printf("%d", t->genus);
     else printf("null");
     printf(", \"vertex_colors\": %s,\n  \"warnings\": {", m->vcolor ? "true" : "false");
-    warning w[8];
+    warning w[10];
     int nw = warnings_of(t, w);
     for (int i = 0; i < nw; i++) printf("%s\"%s\": %d", i ? ", " : "", w[i].key, w[i].count);
     printf("}}");

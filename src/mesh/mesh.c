@@ -45,6 +45,10 @@ pn_status pn_mesh_validate(const pn_mesh *m, const char *name) {
             if (!isfinite(m->V[3 * i + k]))
                 return PN_FAIL(PN_ERR_FORMAT, "%s: vertex %d: coordinate %c is %s", name, i,
                                "xyz"[k], isnan(m->V[3 * i + k]) ? "NaN" : "infinite");
+            else if (fabs(m->V[3 * i + k]) > PN_MESH_MAX_COORD)
+                return PN_FAIL(PN_ERR_FORMAT, "%s: vertex %d: coordinate %c is %g, beyond +-%g "
+                               "(products of squared lengths overflow)", name, i, "xyz"[k],
+                               m->V[3 * i + k], PN_MESH_MAX_COORD);
     for (int f = 0; f < m->nf; f++)
         for (int k = 0; k < 3; k++) {
             int32_t v = m->F[3 * f + k];

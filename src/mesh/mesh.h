@@ -59,8 +59,8 @@ pn_status pn_ply_write(const pn_mesh *m, const char *path, const uint8_t *vcolor
                        const uint8_t *fcolor);
 pn_status pn_obj_write(const pn_mesh *m, const char *path);
 
-/* Checks the invariants every consumer relies on: nv >= 1, nf >= 1, finite coordinates, face
- * indices in [0, nv).  Names the first offending vertex/face.  `name` prefixes the message. */
+/* Checks the invariants every consumer relies on: nv >= 1, nf >= 1, finite coordinates within
+ * +-PN_MESH_MAX_COORD, face indices in [0, nv).  Names the first offending vertex/face.  `name` prefixes the message. */
 pn_status pn_mesh_validate(const pn_mesh *m, const char *name);
 
 /* ---- topology and diagnostics ------------------------------------------------------------- */
@@ -85,7 +85,15 @@ typedef struct pn_mesh_topology {
     double bbox_min[3], bbox_max[3];
     double area;                     /* total surface area */
     double mean_edge;                /* mean undirected edge length */
+    double median_edge;              /* median length of the faces' edges */
+    int    n_far_vertices;           /* vertices farther than PN_MESH_FAR_FACTOR x median_edge
+                                        from the per-axis median vertex, in some coordinate */
 } pn_mesh_topology;
+
+#define PN_MESH_FAR_FACTOR 1e6
+/* pn_mesh_validate refuses coordinates beyond this magnitude (the geometry's products of squared
+ * lengths overflow single precision past it). */
+#define PN_MESH_MAX_COORD 1e9
 
 /* Computes every field above.  Degenerate faces count as faces for the topology.  Never fails on a
  * validated mesh except for memory. */

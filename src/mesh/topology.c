@@ -230,6 +230,40 @@ static pn_status compute_genus(pn_mesh_topology *t, const pn_mesh *m, const topo
     return PN_OK;
 }
 
+static int cmp_double(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* The median of n values (reordered in place). */
+static double median_of(double *x, long n) {
+    qsort(x, (size_t)n, sizeof *x, cmp_double);
+    return n % 2 ? x[n / 2] : 0.5 * (x[n / 2 - 1] + x[n / 2]);
+}
+
+/* Median edge length and the vertices farther than PN_MESH_FAR_FACTOR median edges from the
+ * per-axis median of the vertices (in any coordinate): a coordinate of 1e30 in a hand. */
+static pn_status count_far_vertices(pn_mesh_topology *t, const pn_mesh *m) {
+    long n = 3L * m->nf > m->nv ? 3L * m->nf : m->nv;
+    double *buf = pn_malloc_array((size_t)n, sizeof *buf), c[3];
+    if (!buf) return PN_FAIL(PN_ERR_NOMEM, "mesh topology: out of memory");
+    for (long i = 0; i < 3L * m->nf; i++) {
+        const int32_t *F = m->F + 3 * (i / 3);
+        buf[i] = dist(m->V + 3 * F[i % 3], m->V + 3 * F[(i % 3 + 1) % 3]);
+    }
+    t->median_edge = median_of(buf, 3L * m->nf);
+    for (int k = 0; k < 3; k++) {
+        for (int v = 0; v < m->nv; v++) buf[v] = m->V[3 * v + k];
+        c[k] = median_of(buf, m->nv);
+    }
+    pn_free(buf);
+    const double lim = PN_MESH_FAR_FACTOR * t->median_edge;
+    for (int v = 0; v < m->nv && lim > 0; v++)
+        for (int k = 0; k < 3; k++)
+            if (fabs(m->V[3 * v + k] - c[k]) > lim) { t->n_far_vertices++; break; }
+    return PN_OK;
+}
+
 pn_status pn_mesh_topology_compute(pn_mesh_topology *t, const pn_mesh *m) {
     memset(t, 0, sizeof *t);
     t->nv = m->nv;
@@ -240,6 +274,7 @@ pn_status pn_mesh_topology_compute(pn_mesh_topology *t, const pn_mesh *m) {
     scan_faces(t, m, &w);
     scan_edges(t, m, &w);
     s = count_nonmanifold_vertices(t, m, &w);
+    if (s == PN_OK) s = count_far_vertices(t, m);
     if (s == PN_OK) {
         int nref = m->nv - t->n_unreferenced;
         t->euler = nref - t->ne + m->nf;

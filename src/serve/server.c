@@ -425,7 +425,19 @@ static void route_upload(pn_server *s, const char *name, const unsigned char *bo
     }
     if (st == PN_OK && (st = pn_mesh_validate(&m, nm)) != PN_OK) pn_mesh_free(&m);
     if (st != PN_OK) { srv_error(r, 400, "%s", pn_last_error()); return; }
-    char path[1100], id[8 + SRV_ID_LEN], buf[256];
+    pn_mesh_topology tp;
+    if (pn_mesh_topology_compute(&tp, &m) != PN_OK) {
+        pn_mesh_free(&m);
+        srv_error(r, 500, "%s", pn_last_error());
+        return;
+    }
+    if (tp.n_far_vertices) {   /* the operators of such a mesh are meaningless: refused */
+        srv_error(r, 400, "%s: %d vertices lie beyond %g median edges from the others (absurd "
+                  "coordinates)", nm, tp.n_far_vertices, PN_MESH_FAR_FACTOR);
+        pn_mesh_free(&m);
+        return;
+    }
+    char path[1100], id[8 + SRV_ID_LEN], buf[512];
     srv_temp_path(s, ".ply", path, sizeof path);
     pn_free(m.vcolor);   /* the server's copy: geometry only */
     m.vcolor = NULL;
@@ -434,8 +446,10 @@ static void route_upload(pn_server *s, const char *name, const unsigned char *bo
     pn_mesh_free(&m);
     if (st != PN_OK) { srv_error(r, 500, "%s", pn_last_error()); return; }
     srv_upload_add(s, nm, path, nv, nf, id);
-    snprintf(buf, sizeof buf, "{\"upload\":\"%s\",\"name\":\"%s\",\"nv\":%d,\"nf\":%d}", id,
-             nm, nv, nf);
+    snprintf(buf, sizeof buf, "{\"upload\":\"%s\",\"name\":\"%s\",\"nv\":%d,\"nf\":%d,"
+             "\"warnings\":{\"duplicate_faces\":%d,\"nonmanifold_edges\":%d,"
+             "\"unreferenced_vertices\":%d,\"zero_area_faces\":%d}}", id, nm, nv, nf,
+             tp.n_duplicate_faces, tp.n_nonmanifold_edges, tp.n_unreferenced, tp.n_degenerate);
     srv_json_text(r, 201, buf);
 }
 
