@@ -288,3 +288,45 @@ PN_TEST(ckpt, allocation_failures) {
     pn_params_free(&P);
     pn_params_free(&Q);
 }
+
+/* A safetensors file with tensors a and b (2 float32 each) at the given byte ranges and
+ * data_len bytes of data. */
+static void write_layout(pn_test_ctx *t, const char *path, int a0, int a1, int b0, int b1,
+                         int data_len) {
+    char hdr[400];
+    int n = snprintf(hdr, sizeof hdr,
+                     "{\"a\":{\"dtype\":\"F32\",\"shape\":[2],\"data_offsets\":[%d,%d]},"
+                     "\"b\":{\"dtype\":\"F32\",\"shape\":[2],\"data_offsets\":[%d,%d]}}",
+                     a0, a1, b0, b1);
+    while (n % 8) hdr[n++] = ' ';
+    unsigned char buf[512];
+    pn_put_le64(buf, (uint64_t)n);
+    memcpy(buf + 8, hdr, (size_t)n);
+    memset(buf + 8 + n, 0, (size_t)data_len);
+    pn_test_write_file(t, path, buf, 8 + (size_t)n + (size_t)data_len);
+}
+
+/* The tensors must tile the data exactly (safetensors): overlapping ranges, a gap and trailing
+ * bytes are refused, naming the tensors; the exact tiling in either order reads. */
+PN_TEST(ckpt, overlap_and_gaps_refused) {
+    pn_params S = {0};
+    long off;
+    int shp[1] = {2};
+    CHECK_OK(t, pn_params_add(&S, "a", 1, shp, PN_PARAM_INIT_ZEROS, 0, &off));
+    CHECK_OK(t, pn_params_add(&S, "b", 1, shp, PN_PARAM_INIT_ZEROS, 0, &off));
+    CHECK_OK(t, pn_params_alloc(&S));
+    const char *p = pn_test_tmp_path(t, "layout.safetensors");
+    write_layout(t, p, 0, 8, 8, 16, 16);
+    CHECK_OK(t, pn_checkpoint_read(p, &S, NULL));
+    write_layout(t, p, 8, 16, 0, 8, 16);   /* another order, still a tiling */
+    CHECK_OK(t, pn_checkpoint_read(p, &S, NULL));
+    write_layout(t, p, 0, 8, 0, 8, 16);
+    CHECK_FAILS(t, pn_checkpoint_read(p, &S, NULL), PN_ERR_FORMAT, "tensors a and b overlap");
+    write_layout(t, p, 0, 8, 4, 12, 16);
+    CHECK_FAILS(t, pn_checkpoint_read(p, &S, NULL), PN_ERR_FORMAT, "overlap");
+    write_layout(t, p, 0, 8, 12, 20, 20);
+    CHECK_FAILS(t, pn_checkpoint_read(p, &S, NULL), PN_ERR_FORMAT, "gap of 4 bytes before tensor b");
+    write_layout(t, p, 0, 8, 8, 16, 24);
+    CHECK_FAILS(t, pn_checkpoint_read(p, &S, NULL), PN_ERR_FORMAT, "trailing bytes");
+    pn_params_free(&S);
+}

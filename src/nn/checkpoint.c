@@ -312,6 +312,53 @@ static pn_status read_tensor(const loaded *L, const char *path, const pn_param_t
     return PN_OK;
 }
 
+typedef struct span { uint64_t b, e; const char *name; } span;
+
+static int span_cmp(const void *x, const void *y) {
+    const span *a = x, *b = y;
+    return (a->b > b->b) - (a->b < b->b);
+}
+
+/* The safetensors rule: the tensors' byte ranges tile the data buffer exactly — sorted by start,
+ * the first at 0, each starting where the previous ends (no overlap, no gap), the last ending at
+ * the end of the file.  Fails naming the two tensors (or the tensor and the gap). */
+static pn_status check_layout(const loaded *L, const char *path) {
+    int n = 0;
+    for (const cJSON *it = L->root->child; it; it = it->next) n += strcmp(it->string, "__metadata__") != 0;
+    span *sp = pn_malloc_array((size_t)(n ? n : 1), sizeof *sp);
+    if (!sp) return PN_FAIL(PN_ERR_NOMEM, "%s: out of memory", path);
+    int k = 0;
+    pn_status s = PN_OK;
+    for (const cJSON *it = L->root->child; it && s == PN_OK; it = it->next) {
+        if (!strcmp(it->string, "__metadata__")) continue;
+        const cJSON *off = cJSON_GetObjectItemCaseSensitive(it, "data_offsets");
+        if (!cJSON_IsArray(off) || cJSON_GetArraySize(off) != 2 ||
+            !json_uint(cJSON_GetArrayItem(off, 0), &sp[k].b) ||
+            !json_uint(cJSON_GetArrayItem(off, 1), &sp[k].e) || sp[k].e < sp[k].b)
+            s = PN_FAIL(PN_ERR_FORMAT, "%s: tensor %s: malformed data_offsets", path, it->string);
+        sp[k++].name = it->string;
+    }
+    if (s == PN_OK) qsort(sp, (size_t)k, sizeof *sp, span_cmp);
+    uint64_t at = 0;
+    for (int i = 0; i < k && s == PN_OK; i++) {
+        if (sp[i].b < at)
+            s = PN_FAIL(PN_ERR_FORMAT, "%s: tensors %s and %s overlap (bytes %" PRIu64 "..%" PRIu64
+                        " of the data): not a valid safetensors file", path, sp[i - 1].name,
+                        sp[i].name, sp[i].b, at);
+        else if (sp[i].b > at)
+            s = PN_FAIL(PN_ERR_FORMAT, "%s: a gap of %" PRIu64 " bytes before tensor %s (at byte %"
+                        PRIu64 " of the data): not a valid safetensors file", path, sp[i].b - at,
+                        sp[i].name, at);
+        at = sp[i].e > at ? sp[i].e : at;
+    }
+    if (s == PN_OK && at != L->data_len)
+        s = PN_FAIL(PN_ERR_FORMAT, "%s: the tensors cover %" PRIu64 " of the %zu data bytes "
+                    "(%s): not a valid safetensors file", path, at, L->data_len,
+                    at < L->data_len ? "trailing bytes" : "truncated");
+    pn_free(sp);
+    return s;
+}
+
 pn_status pn_checkpoint_read(const char *path, pn_params *P, const pn_ckpt_meta *expect) {
     PN_ASSERT(P->data);
     loaded L;
@@ -346,6 +393,7 @@ pn_status pn_checkpoint_read(const char *path, pn_params *P, const pn_ckpt_meta 
     }
     for (int i = 0; i < P->n; i++)
         PN_TRY(read_tensor(&L, path, &P->t[i], P->data + P->t[i].offset));
+    PN_TRY(check_layout(&L, path));
     s = PN_OK;
 fail:
     pn_ckpt_meta_free(&meta);
