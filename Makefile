@@ -3,6 +3,7 @@
 #   make            library build/libpandas.a and command build/pandas
 #   make test       build and run the test suite (float build + double gradient-check build)
 #   make asan       the same suite under AddressSanitizer + UndefinedBehaviorSanitizer
+#   make tsan       the server's tests and a short concurrent load under ThreadSanitizer
 #   make bench      benchmarks, with the PyTorch reference measured in the same run
 #   make demo       the main job on the embedded synthetic data
 #   make install PREFIX=/usr/local   libpandas.a, libpandas.so (versioned soname), pandas.h,
@@ -86,7 +87,7 @@ BINDIR  ?= $(PREFIX)/bin
 PCDIR   ?= $(LIBDIR)/pkgconfig
 PC_LIBS_PRIVATE := -fopenmp $(LDFLAGS:-fopenmp=) $(LDLIBS)
 
-.PHONY: all test asan bench demo models clean FORCE deps fixtures install uninstall shared examples web test-web \
+.PHONY: all test asan tsan bench demo models clean FORCE deps fixtures install uninstall shared examples web test-web \
         fuzz fuzz-ci fuzz-build fuzz-corpus valgrind
 all: $(BUILD)/pandas $(BUILD)/libpandas.a $(BUILD)/libpandas.so
 shared: $(BUILD)/libpandas.so
@@ -205,6 +206,15 @@ asan:
 	ASAN_OPTIONS=$${ASAN_OPTIONS:-detect_leaks=1} $(MAKE) BUILD=build/asan OPT=-O1 \
 	    SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
 	    test
+
+# The server's tests (tests/test_serve*.c: the HTTP front, the tables, the sweeper and a short
+# bounded concurrent load on 127.0.0.1) under ThreadSanitizer, one OpenMP/BLAS thread (libgomp
+# is not instrumented); any report fails (docs/reliability.md).
+TSAN_SAN = -fsanitize=thread -fno-omit-frame-pointer
+tsan:
+	$(MAKE) BUILD=build/tsan OPT=-O1 SAN="$(TSAN_SAN)" build/tsan/pn_tests
+	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 PANDAS_QUIET=1 \
+	    TSAN_OPTIONS="halt_on_error=1 exitcode=66 suppressions=$(CURDIR)/tests/tsan.supp $${TSAN_OPTIONS:-}" build/tsan/pn_tests serve/
 
 bench: $(BUILD)/pn_bench $(BUILD)/pandas
 	@sh tools/setup-deps.sh bench

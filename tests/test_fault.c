@@ -41,7 +41,7 @@ static struct {
 
 int pn_test_io_fault(pn_io_op op, const char *path) {
     if (F.target && strcmp(path, F.target) != 0) return 0;
-    long k = ++F.count[op];
+    long k = __atomic_add_fetch(&F.count[op], 1, __ATOMIC_RELAXED);   /* writers in threads (serve) */
     return (int)op == F.fail_op && k == F.fail_at ? F.err : 0;
 }
 

@@ -15,6 +15,7 @@
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -365,11 +366,13 @@ PN_TEST(serve, memory_budget) {
     pn_server *s = start(t, &f);
     if (!s) { pn_mesh_free(&f.X); return; }
     const int port = pn_server_port(s);
-    char *huge = pn_malloc((size_t)256 << 10);
+    const size_t hn = (size_t)256 << 10;   /* a JSON object of 256 KiB, over the 64 KiB cap */
+    char *huge = pn_malloc(hn + 1);
     if (huge) {
-        memset(huge, ' ', (size_t)256 << 10);
+        memset(huge, ' ', hn);
         huge[0] = '{';
-        huge[((size_t)256 << 10) - 1] = '}';
+        huge[hn - 1] = '}';
+        huge[hn] = 0;
     }
     char sids[12][64], path[256];
     int opened = 0, over = 0, refused_json = 0, refused_type = 0;
@@ -423,6 +426,80 @@ PN_TEST(serve, memory_budget) {
     reply_free(&r);
     CHECK(t, pn_server_session_bytes(s) == 0, "the expired session still holds %zu bytes",
           pn_server_session_bytes(s));
+    pn_server_close(s);
+    pn_mesh_free(&f.X);
+}
+
+/* ---- a short concurrent load (what `make tsan` runs under ThreadSanitizer) ----------------- */
+
+typedef struct load_arg {
+    int          port, nv, ok, bad;
+    const unsigned char *upload;
+    size_t       upload_len;
+} load_arg;
+
+static void *load_client(void *p) {
+    load_arg *a = p;
+    char sid[64] = "", job[64], path[200], res[1024];
+    http_reply r;
+    if (!open_session(NULL, a->port, "default", sid)) { a->bad++; return NULL; }
+    snprintf(path, sizeof path, "/api/s/%s/codes", sid);
+    for (int i = 0; i < 100; i++) {   /* 503 while 4 jobs run: retried, bounded */
+        post_json(a->port, path, "{\"pose\":\"pose:0:0\"}", &r);
+        int busy = r.status == 503;
+        json_str((char *)r.body, "\"job\"", job, sizeof job);
+        reply_free(&r);
+        if (!busy) break;
+        sleep_s(0.02);
+    }
+    if (!job[0] || !wait_job(NULL, a->port, sid, job, res, sizeof res)) { a->bad++; return NULL; }
+    for (int i = 0; i < 25; i++) {
+        snprintf(path, sizeof path, "/api/s/%s/decode", sid);
+        post_json(a->port, path, "{\"op\":\"partial\",\"target\":\"c1\",\"alpha\":0.3}", &r);
+        if (r.status == 200 && r.len == (size_t)a->nv * 12) a->ok++;
+        else a->bad++;
+        reply_free(&r);
+        http(a->port, "GET", "/api/info", "Host: evil.example\r\n", NULL, 0, &r);
+        a->bad += r.status != 421;
+        reply_free(&r);
+    }
+    post_upload(a->port, "p.ply", a->upload, a->upload_len, &r);
+    a->bad += r.status != 201;
+    reply_free(&r);
+    snprintf(path, sizeof path, "/api/s/%s/close", sid);
+    post_json(a->port, path, "{}", &r);
+    a->bad += r.status != 200;
+    reply_free(&r);
+    return NULL;
+}
+
+PN_TEST(serve, concurrent_load) {
+    fixture f;
+    fixture_init(t, &f);
+    f.cfg.idle_s = 5;   /* the sweeper runs beside the clients (every 1.25 s) */
+    f.cfg.upload_ttl_s = 5;
+    pn_server *s = start(t, &f);
+    if (!s) { pn_mesh_free(&f.X); return; }
+    unsigned char *bytes = NULL;
+    size_t blen = 0;
+    CHECK_OK(t, pn_read_file(f.pose, (size_t)1 << 24, &bytes, &blen));
+    enum { N = 6 };
+    pthread_t th[N];
+    load_arg a[N];
+    int started[N];
+    for (int i = 0; i < N; i++) {
+        a[i] = (load_arg){pn_server_port(s), f.X.nv, 0, 0, bytes, blen};
+        started[i] = pthread_create(&th[i], NULL, load_client, &a[i]) == 0;
+    }
+    int ok = 0, bad = 0;
+    for (int i = 0; i < N; i++) {
+        if (started[i]) pthread_join(th[i], NULL);
+        else bad++;
+        ok += a[i].ok;
+        bad += a[i].bad;
+    }
+    CHECK(t, ok == 25 * N && bad == 0, "%d of %d decodes answered, %d other failures", ok, 25 * N, bad);
+    pn_free(bytes);
     pn_server_close(s);
     pn_mesh_free(&f.X);
 }

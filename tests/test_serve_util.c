@@ -17,6 +17,9 @@
 
 static char g_token[64];
 
+/* A check when t is given; NULL (a client thread of a load test) only returns the result. */
+#define SCHECK(t, cond, ...) ((t) ? CHECK((t), (cond), __VA_ARGS__) : (cond))
+
 void serve_test_token(const char *token) { snprintf(g_token, sizeof g_token, "%s", token ? token : ""); }
 
 void reply_free(http_reply *r) { pn_free(r->body); memset(r, 0, sizeof *r); }
@@ -90,7 +93,7 @@ int wait_job(pn_test_ctx *t, int port, const char *sid, const char *id, char *re
         int done = r.status == 200 && strstr((char *)r.body, "\"done\"");
         if (!running) {
             snprintf(result, n, "%s", r.body ? (char *)r.body : "");
-            CHECK(t, done, "job %s: %d %s", id, r.status, r.body ? (char *)r.body : "");
+            (void)SCHECK(t, done, "job %s: %d %s", id, r.status, r.body ? (char *)r.body : "");
             reply_free(&r);
             return done;
         }
@@ -98,7 +101,7 @@ int wait_job(pn_test_ctx *t, int port, const char *sid, const char *id, char *re
         struct timespec ts = {0, 10000000};
         nanosleep(&ts, NULL);
     }
-    CHECK(t, 0, "job %s still running after 60 s", id);
+    (void)SCHECK(t, 0, "job %s still running after 60 s", id);
     return 0;
 }
 
@@ -124,8 +127,14 @@ int open_session(pn_test_ctx *t, int port, const char *source, char *sid) {
     char body[200], job[64], res[4096];
     snprintf(body, sizeof body, "{\"source\":\"%s\"}", source);
     http_reply r;
-    post_json(port, "/api/sessions", body, &r);
-    CHECK(t, r.status == 202, "sessions (%s): %d %s", source, r.status, r.body ? (char *)r.body : "");
+    for (int i = 0; i < 200; i++) {   /* 503: every job slot busy (a load test): retried, bounded */
+        post_json(port, "/api/sessions", body, &r);
+        if (r.status != 503) break;
+        reply_free(&r);
+        struct timespec ts = {0, 20000000};
+        nanosleep(&ts, NULL);
+    }
+    (void)SCHECK(t, r.status == 202, "sessions (%s): %d %s", source, r.status, r.body ? (char *)r.body : "");
     json_str((char *)r.body, "\"session\"", sid, 33);
     json_str((char *)r.body, "\"job\"", job, sizeof job);
     reply_free(&r);

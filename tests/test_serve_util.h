@@ -30,7 +30,7 @@ void http(int port, const char *method, const char *path, const char *extra_head
 void post_json(int port, const char *path, const char *json, http_reply *r);
 void post_upload(int port, const char *name, const void *body, size_t len, http_reply *r);
 /* Polls job id of session sid until it leaves "running" (at most 60 s); 1 when done, its body
- * in result. */
+ * in result.  These two check through t; t = NULL (from a client thread) only returns. */
 int wait_job(pn_test_ctx *t, int port, const char *sid, const char *id, char *result, size_t n);
 /* The integer after key ("\"nv\":"), -1 when absent; the string value of key ("\"job\"") into
  * out (n bytes), "" when absent. */
@@ -42,8 +42,8 @@ void expect_error(pn_test_ctx *t, const char *what, const http_reply *r, int sta
 /* dir/m.safetensors (a tiny model), dir/data/{templates/s1_rest.ply, poses/s1_up.ply}; *X is the
  * template (caller frees). */
 void make_files(pn_test_ctx *t, const char *dir, pn_mesh *X);
-/* Opens a session on source (JSON string value) and waits for it: its id into sid (33 bytes);
- * 1 on success. */
+/* Opens a session on source (JSON string value; 503 retried for 4 s) and waits for it: its id
+ * into sid (33 bytes); 1 on success. */
 int open_session(pn_test_ctx *t, int port, const char *source, char *sid);
 
 #endif

@@ -34,13 +34,17 @@ def percentile(xs, p):
 
 
 class Client:
-    def __init__(self, port, deadline):
-        self.port, self.deadline = port, deadline
+    def __init__(self, port, deadline, token=None):
+        self.port, self.deadline, self.token = port, deadline, token
         self.conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
 
     def req(self, method, path, body=None):
         data = json.dumps(body).encode() if body is not None else None
-        headers = {"Content-Type": "application/json"} if data is not None else {}
+        headers = {"Content-Type": "application/json"} if method == "POST" else {}
+        if method == "POST" and data is None:
+            data = b"{}"
+        if self.token:
+            headers["X-Pandas-Token"] = self.token
         self.conn.request(method, path, body=data, headers=headers)
         r = self.conn.getresponse()
         return r.status, r.read(), r.getheader("X-Decode-Ms")
@@ -56,32 +60,33 @@ class Client:
             raise RuntimeError("%s: %d %s" % (path, st, b[:200]))
         return json.loads(b)
 
-    def job(self, jid):
+    def job(self, sid, jid):
+        """Polls job jid through its session sid (the only one that may read it)."""
         while time.time() < self.deadline:
-            st, b, _ = self.req("GET", "/api/jobs/%d" % jid)
+            st, b, _ = self.req("GET", "/api/s/%s/jobs/%s" % (sid, jid))
             j = json.loads(b)
             if j["state"] != "running":
                 if j["state"] != "done":
-                    raise RuntimeError("job %d: %s" % (jid, j.get("error")))
+                    raise RuntimeError("job %s: %s" % (jid, j.get("error")))
                 return j["result"]
             time.sleep(0.05)
-        raise RuntimeError("job %d: time limit" % jid)
+        raise RuntimeError("job %s: time limit" % jid)
 
 
-def run_client(port, n, deadline, out, errors, lock):
+def run_client(port, token, n, deadline, out, errors, lock):
     lat, dec = [], []
     try:
-        c = Client(port, deadline)
+        c = Client(port, deadline, token)
         s = c.start_job("/api/sessions", {"source": "default"})
-        c.job(s["job"])
         sid = s["session"]
+        c.job(sid, s["job"])
         st, b, _ = c.req("GET", "/api/s/" + sid)
         info = json.loads(b)
         nv, nf = info["nv"], info["nf"]
         st, b, _ = c.req("GET", "/api/info")
         gi = json.loads(b)
         j = c.start_job("/api/s/%s/codes" % sid, {"pose": gi["poses"][0]["id"]})
-        code = c.job(j["job"])["code"]
+        code = c.job(sid, j["job"])["code"]
         faces = None
         if gi["parts"] and info.get("parts"):
             st, b, _ = c.req("POST", "/api/s/%s/fill" % sid, {"part": gi["parts"][-1]})
@@ -141,16 +146,16 @@ def main():
     srv = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
     try:
         line = srv.stdout.readline()
-        m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
+        m = re.search(r"http://127\.0\.0\.1:(\d+)/(?:\?token=([0-9a-f]+))?", line)
         if not m:
             print("serve_load: the server printed %r" % line, file=sys.stderr)
             return 1
-        port = int(m.group(1))
+        port, token = int(m.group(1)), m.group(2)
         deadline = time.time() + a.time_limit
         out, errors, lock = ([], []), [], threading.Lock()
         t0 = time.time()
         th = [threading.Thread(target=run_client,
-                               args=(port, a.requests, deadline, out, errors, lock))
+                               args=(port, token, a.requests, deadline, out, errors, lock))
               for _ in range(a.clients)]
         for t in th:
             t.start()
