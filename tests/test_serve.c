@@ -22,6 +22,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -420,6 +421,27 @@ PN_TEST(serve, open_errors) {
     CHECK(t, st != PN_OK && strstr(pn_last_error(), "/nonexistent/m.safetensors"),
           "missing model: %s", pn_last_error());
     CHECK(t, s == NULL, "server returned on failure");
+    /* a FIFO as the model or the source: a clear error at once, never a hang */
+    char dir[1024], model[1200], fifo[1200];
+    snprintf(dir, sizeof dir, "%s", pn_test_tmpdir(t));
+    pn_mesh X;
+    make_files(t, dir, &X);
+    pn_mesh_free(&X);
+    snprintf(model, sizeof model, "%s/m.safetensors", dir);
+    snprintf(fifo, sizeof fifo, "%s/fifo.ply", dir);
+    CHECK(t, mkfifo(fifo, 0600) == 0, "mkfifo");
+    cfg.model_path = model;
+    cfg.source_path = fifo;
+    cfg.cache_dir = "";
+    st = pn_server_open(&s, &cfg);
+    CHECK(t, st != PN_OK && strstr(pn_last_error(), "fifo.ply: not a regular file"),
+          "a FIFO source: %s", st == PN_OK ? "accepted" : pn_last_error());
+    if (st == PN_OK) pn_server_close(s);
+    cfg.model_path = fifo;
+    st = pn_server_open(&s, &cfg);
+    CHECK(t, st != PN_OK && strstr(pn_last_error(), "not a regular file (a FIFO)"),
+          "a FIFO model: %s", st == PN_OK ? "accepted" : pn_last_error());
+    if (st == PN_OK) pn_server_close(s);
 }
 
 PN_TEST(edit, code_with_matches_code) {

@@ -197,6 +197,8 @@ pn_status pn_server_open(pn_server **out, const pn_serve_config *cfg) {
         struct stat sb;
         if (stat(s->source_path, &sb) != 0)
             st = PN_FAIL(PN_ERR_IO, "%s: %s", s->source_path, strerror(errno));
+        else if (!S_ISREG(sb.st_mode))   /* a FIFO, a directory: refused now, not in a job */
+            st = PN_FAIL(PN_ERR_IO, "%s: not a regular file", s->source_path);
     }
     if (st == PN_OK) st = load_assets(s);
     if (st == PN_OK) {
