@@ -116,9 +116,6 @@ int pn_cmd_serve(int argc, char **argv) {
     (void)token;
     if (c.no_token && !is_loopback(c.host))
         return cli_usage_error("serve", "--no-token is refused off the loopback (--host)");
-    if (c.no_token)
-        fprintf(stderr, "pandas serve: warning: --no-token: any program or web page that reaches "
-                        "port %d may read and change the editing sessions\n", c.port);
     c.max_json = (size_t)max_json_kib << 10;
     c.max_body = (size_t)max_upload_mib << 20;
     c.mem_budget = (size_t)max_mem_mib << 20;
@@ -138,6 +135,9 @@ int pn_cmd_serve(int argc, char **argv) {
         pn_server_close(s);
         return cli_fail();
     }
+    if (c.no_token)
+        fprintf(stderr, "pandas serve: warning: --no-token: any program or web page that reaches "
+                        "port %d may read and change the editing sessions\n", pn_server_port(s));
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal;

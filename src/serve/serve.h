@@ -3,8 +3,9 @@
  * The API, the security rules and the limits are in docs/serve.md.
  *
  * Two layers:
- *   pn_serve_handle   the whole API as a function of (method, path, token, body): no socket, no
- *                     file path taken from the request (what the tests and the fuzz target call);
+ *   pn_serve_request_handle  the whole API as a function of one request (method, path, token,
+ *                     Host, Origin, Content-Type, body): no socket, no file path taken from the
+ *                     request; pn_serve_handle is the in-process form (the fuzz target's);
  *   pn_server_listen  the HTTP front (src/serve/http.c): a thread pool answering on host:port,
  *                     bodies capped (413 past it), connections limited and timed out.
  * A sweeper thread (src/serve/limits.c) closes idle sessions and frees old uploads.
