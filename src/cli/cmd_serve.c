@@ -93,7 +93,8 @@ int pn_cmd_serve(int argc, char **argv) {
         {"--max-faces", CLI_INT, &c.max_faces, "N", "uploads with more faces are refused (413)",
          .lo = 1, .hi = 1 << 30},
         {"--max-memory", CLI_INT, &max_mem_mib, "MIB", "memory budget of the sessions and running\n"
-         "encodings (estimate: 25 KB per vertex); past it the least recently used session is closed",
+         "encodings (estimate: 25 KB per vertex); past it the least\n"
+         "recently used session is closed",
          .lo = 64, .hi = 1 << 24},
         {"--idle", CLI_DBL, &idle, "S", "a session unused this long is closed", .lo = 1, .hi = 1e7},
         {"--upload-ttl", CLI_DBL, &upload_ttl, "S", "an upload unused this long is freed (also freed\n"
