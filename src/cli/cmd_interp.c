@@ -325,7 +325,7 @@ static pn_status endpoint_error(interp_run *r, const char *path, const double *V
     TRY(pn_mesh_read(&Y, path));
     pn_frame_to_model(&Y, &r->S.fo);
     pn_status s = PN_OK;
-    if (Y.nv != X->nv || Y.nf != X->nf || memcmp(Y.F, X->F, 3 * sizeof *Y.F * (size_t)Y.nf))
+    if (!pn_mesh_registered(X, &Y))
         s = PN_FAIL(PN_ERR_INVALID, "%s: --endpoints kept needs a mesh registered to the source "
                     "(the same %d vertices and face list); this one has %d vertices and %d faces%s",
                     path, X->nv, Y.nv, Y.nf, Y.nv == X->nv ? " or another face list" : "");
@@ -470,11 +470,11 @@ static pn_status report_locality(interp_run *r, const interp_args *a) {
         TRY(pn_mesh_read(&R, rp));
         pn_frame_to_model(&R, &r->S.fo);
     }
-    if (rp && R.nv != r->S.X.nv) {
+    if (rp && !pn_mesh_registered(&r->S.X, &R)) {   /* registered: the identical face list */
         const int nv = R.nv;
         pn_mesh_free(&R);
-        return PN_FAIL(PN_ERR_INVALID, "%s: %d vertices, the source has %d (not registered)",
-                       rp, nv, r->S.X.nv);
+        return PN_FAIL(PN_ERR_INVALID, "%s: %d vertices, the source has %d%s (not registered)",
+                       rp, nv, r->S.X.nv, nv == r->S.X.nv ? ", but another face list" : "");
     }
     if (!rp && !a->quiet)
         printf("locality only: no --reference, so no errors are reported (the target is the full "
