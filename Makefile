@@ -11,6 +11,8 @@
 #   make web        the editor page of `pandas serve` (npm ci + esbuild -> BUILD/web); needs npm
 #   make test-web   the page in headless Debian chromium against the real server (needs npm)
 #   make test-readme  README.md's "A session" run as written (tools/readme-session.sh, ~4 min)
+#   make test-python  pip install ./python offline into a fresh venv, the package and
+#                   docs/python.md's example run from outside the tree (tools/test-python.sh)
 #   make fuzz       every libFuzzer harness fuzz/fuzz_*.c for FUZZ_SECONDS each (clang; build/fuzz)
 #   make fuzz-ci    the same, briefly (FUZZ_CI_SECONDS each), as .ci/run does
 #   make fuzz-corpus  regenerate the committed seeds fuzz/corpus/ (fuzz/make_corpus.c)
@@ -87,7 +89,7 @@ BINDIR  ?= $(PREFIX)/bin
 PCDIR   ?= $(LIBDIR)/pkgconfig
 PC_LIBS_PRIVATE := -fopenmp $(LDFLAGS:-fopenmp=) $(LDLIBS)
 
-.PHONY: all test test-readme asan bench demo models clean FORCE deps fixtures install uninstall shared examples web test-web \
+.PHONY: all test test-readme test-python asan bench demo models clean FORCE deps fixtures install uninstall shared examples web test-web \
         blender-addon test-blender \
         fuzz fuzz-ci fuzz-build fuzz-corpus valgrind
 all: $(BUILD)/pandas $(BUILD)/libpandas.a $(BUILD)/libpandas.so
@@ -212,12 +214,17 @@ bench: $(BUILD)/pn_bench $(BUILD)/pandas
 	@sh tools/setup-deps.sh bench
 	sh bench/run.sh $(BUILD)
 
-demo: $(BUILD)/pandas
+# The demo leaves BUILD/libpandas.so behind too: its last step runs the demo's model from Python.
+demo: $(BUILD)/pandas $(BUILD)/libpandas.so
 	sh tools/demo.sh $(BUILD)
 
 # README.md's "A session" run exactly as written (about 4 minutes on 2 cores; CI runs it).
 test-readme: $(BUILD)/pandas
 	sh tools/readme-session.sh $(BUILD)
+
+# The Python package as a user installs it (docs/python.md; about 20 s; CI runs it).
+test-python: $(BUILD)/pandas $(BUILD)/libpandas.a $(BUILD)/libpandas.so
+	sh tools/test-python.sh $(BUILD)
 
 # Retrains the shipped models (models/README.md): hand then body, 1 thread each (about 1.5 h
 # each on 2 cores); `make models WHAT=hand` and `make models WHAT=body` in two shells train both

@@ -5,7 +5,8 @@
 # minutes on 2 cores; PANDAS_DEMO_TRAIN_SECONDS, default 240), then writes a partial
 # interpolation of one finger (binary and soft mask, with the locality report), a mix of two poses
 # on two parts, a full interpolation and a statistics run, with figures when `pandas render`
-# exists.  Everything goes to one folder ($PANDAS_DEMO_DIR, default BUILD/demo) whose path and a
+# exists, and the same partial edit from Python (pandasmesh over BUILD/libpandas.so, which
+# `make demo` builds; skipped without Debian's python3-numpy).  Everything goes to one folder ($PANDAS_DEMO_DIR, default BUILD/demo) whose path and a
 # summary (README.txt there) are printed at the end.  A second run reuses the data, the operator
 # cache and the trained model (delete DIR/model to retrain).
 set -eu
@@ -144,6 +145,28 @@ if has render; then
     note "partial-compare.png   binary / soft / plain partial deformations coloured by the distance"
     note "                      to the true pose"
     note "mix.png, interp.png, interp.gif   the mix and the full interpolation"
+fi
+
+# ---- 8. the same edit from Python ----------------------------------------------------------------
+if [ -f "$BUILD/libpandas.so" ] && /usr/bin/python3 -c "import numpy" 2>/dev/null; then
+    step "8. the same partial edit from Python (pandasmesh over $BUILD/libpandas.so)"
+    ROOT=$(cd "$(dirname "$0")/.." && pwd)
+    PYTHONPATH="$ROOT/python" PANDASMESH_LIBRARY="$BUILD/libpandas.so" /usr/bin/python3 - \
+        "$MODEL" "$CACHE" "$TEMPLATE" "$POSE_I" "$OUT/index_grown.npy" "$OUT" <<'PYEOF'
+import sys
+import numpy as np
+import pandasmesh as pm
+model, cache, template, pose, mask, out = sys.argv[1:]
+src = pm.Model(model, cache=cache).source(pm.Mesh.read(template))
+m = src.mask_read(mask)
+V = src.partial(src.code(pm.Mesh.read(pose)), alpha=1.0, mask=m)
+src.write(V, out + "/python_partial.ply", mask=m)
+d = np.abs(V - pm.Mesh.read(out + "/partial/partial_004.ply").vertices).max()
+print("python_partial.ply: max |python - pandas partial (alpha 1)| = %.2e" % d)
+PYEOF
+    note ""
+    note "python_partial.ply    the index edit at alpha = 1 made from Python (docs/python.md), the"
+    note "                      same vertices as partial/partial_004.ply"
 fi
 
 step "done"

@@ -1,7 +1,7 @@
 #!/bin/sh
 # tools/setup-deps.sh — installs the Debian packages the build needs, only when missing.
 #
-#   tools/setup-deps.sh [build|bench|fixtures|web|fuzz|valgrind|blender]
+#   tools/setup-deps.sh [build|bench|fixtures|web|fuzz|valgrind|blender|python]
 #
 # build    (default) the libraries the product links against (OpenBLAS: the OpenMP build,
 #          libopenblas0-openmp, which the Makefile links by path, see OPENBLAS_DIR) and what the tests use
@@ -16,7 +16,9 @@
 # fuzz     adds clang, its libFuzzer/sanitizer runtimes, libomp and time (/usr/bin/time) for
 #          `make fuzz` / `make fuzz-ci`;
 # valgrind adds valgrind for `make valgrind`;
-# blender  adds Debian's blender (3.4, run headless by `make test-blender`, tests/blender/).
+# blender  adds Debian's blender (3.4, run headless by `make test-blender`, tests/blender/);
+# python   adds python3-venv, python3-pip, python3-setuptools and python3-wheel: `make test-python`
+#          pip-installs python/ offline into a fresh venv (docs/python.md).
 # Runs `apt-get update` once, then `apt-get install -y` for the missing packages.  When it cannot
 # install (not root, no apt-get, no network) it prints the exact command to run and exits 1.
 set -eu
@@ -30,6 +32,7 @@ FIXTURE_PKGS="python3-torch"
 FUZZ_PKGS="clang libclang-rt-dev libomp-dev time"
 VALGRIND_PKGS="valgrind"
 BLENDER_PKGS="blender"
+PYTHON_PKGS="python3-venv python3-pip python3-setuptools python3-wheel"
 
 case "${1:-build}" in
     build)    want="$BUILD_PKGS" ;;
@@ -39,7 +42,8 @@ case "${1:-build}" in
     fuzz)     want="$BUILD_PKGS $FUZZ_PKGS" ;;
     valgrind) want="$BUILD_PKGS $VALGRIND_PKGS" ;;
     blender)  want="$BUILD_PKGS $BLENDER_PKGS" ;;
-    *) echo "usage: $0 [build|bench|fixtures|web|fuzz|valgrind|blender]" >&2; exit 2 ;;
+    python)   want="$BUILD_PKGS $PYTHON_PKGS" ;;
+    *) echo "usage: $0 [build|bench|fixtures|web|fuzz|valgrind|blender|python]" >&2; exit 2 ;;
 esac
 
 missing=""

@@ -2,6 +2,7 @@
 import ctypes as _c
 import ctypes.util as _cu
 import os as _os
+import sys as _sys
 
 _P, _I, _D, _F, _S = _c.c_void_p, _c.c_int, _c.c_double, _c.c_float, _c.c_char_p
 _PD, _PF, _PI = _c.POINTER(_c.c_double), _c.POINTER(_c.c_float), _c.POINTER(_c.c_int32)
@@ -96,41 +97,76 @@ _SIGS = {
 }
 
 _lib = None
+_path = None
+SONAME = "libpandas.so.0"
+ENV = "PANDASMESH_LIBRARY"
 
 
-def _candidates():
-    env = _os.environ.get("PANDASMESH_LIBRARY")
+def candidates():
+    """The paths tried, in order, to load libpandas (the first that loads and has every symbol
+    of include/pandas.h wins):
+
+    1. ``$PANDASMESH_LIBRARY`` when set (then nothing else is tried);
+    2. the package folder: ``pandasmesh/libpandas.so.0``, put there by ``pip install ./python``;
+    3. the build tree of the checkout this package sits in (``python/pandasmesh`` ->
+       ``build/libpandas.so``), for ``PYTHONPATH=python`` after ``make``;
+    4. the install prefixes: ``sys.prefix/lib`` (``make install PREFIX=$VIRTUAL_ENV``) and
+       ``/usr/local/lib`` (``make install``);
+    5. the dynamic loader: ``ctypes.util.find_library("pandas")`` (ldconfig's cache), then
+       ``libpandas.so.0`` by name (``LD_LIBRARY_PATH``, the system folders).
+    """
+    env = _os.environ.get(ENV)
     if env:
         return [env]
     here = _os.path.dirname(_os.path.abspath(__file__))
-    out = [_os.path.join(here, "..", "..", "build", "libpandas.so")]
+    out = [_os.path.join(here, SONAME),
+           _os.path.normpath(_os.path.join(here, "..", "..", "build", "libpandas.so"))]
+    for prefix in (_sys.prefix, "/usr/local"):
+        p = _os.path.join(prefix, "lib", SONAME)
+        if p not in out:
+            out.append(p)
     found = _cu.find_library("pandas")
-    out += [found] if found else []
-    return out + ["libpandas.so.0"]
+    return out + ([found] if found else []) + [SONAME]
+
+
+def _open(path):
+    lib = _c.CDLL(path)
+    for name, (res, args) in _SIGS.items():
+        f = getattr(lib, name)  # AttributeError: not a libpandas, or an older one
+        f.restype, f.argtypes = res, args
+    return lib
 
 
 def load():
-    global _lib
+    """The loaded library (ctypes.CDLL), loading it on first use from candidates()."""
+    global _lib, _path
     if _lib is not None:
         return _lib
     errors = []
-    for path in _candidates():
+    for path in candidates():
+        if _os.path.isabs(path) and not _os.path.exists(path):
+            errors.append("%s: no such file" % path)
+            continue
         try:
-            lib = _c.CDLL(path)
-            lib.pandas_version  # a libpandas, not another library of that name
+            lib = _open(path)
         except (OSError, AttributeError) as e:
             errors.append("%s: %s" % (path, e))
             continue
-        for name, (res, args) in _SIGS.items():
-            f = getattr(lib, name)
-            f.restype, f.argtypes = res, args
-        _lib = lib
+        _lib, _path = lib, path
         return lib
-    raise ImportError("pandasmesh: libpandas.so not found (set PANDASMESH_LIBRARY, build with "
-                      "`make`, or `make install`): " + "; ".join(errors))
+    raise ImportError("pandasmesh: no usable libpandas (set $%s to its path, `pip install "
+                      "./python` from a checkout, or `make install`); tried: %s"
+                      % (ENV, "; ".join(errors)))
+
+
+def path():
+    """The file the library was loaded from (as tried: a path or a bare soname)."""
+    load()
+    return _path
 
 
 def check(status):
+    """Raises PandasError with the library's message for a status < 0; returns the status."""
     if status != 0:
         raise PandasError(status, _lib.pandas_last_error().decode(errors="replace"))
     return status
