@@ -248,6 +248,7 @@ $(BUILD)/web/app.js: $(WEB_SRC) web/node_modules/.stamp
 # The page in a real browser (Debian's chromium, headless, driven by puppeteer-core) against a
 # real `pandas serve` on 127.0.0.1; the screenshot goes to BUILD/web-test/editor.png.
 test-web: $(BUILD)/pandas $(BUILD)/web/app.js
+	node web/test/posepicker.test.mjs
 	node web/test/editor.test.mjs $(BUILD)
 
 # ---- the Blender add-on (blender/pandas_addon, docs/blender.md) -------------------------------

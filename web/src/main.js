@@ -4,6 +4,7 @@
 // vertices it gets back.  API: docs/serve.md.  Test hook: window.__pandas (web/test/).
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+import { ALL, createPosePicker } from './posepicker.js';
 
 const $ = (id) => document.getElementById(id);
 const token = new URLSearchParams(location.search).get('token');
@@ -223,7 +224,7 @@ async function loadInfo() {
   st.info = await (await api('info')).json();
   const i = st.info;
   fillSelect($('source'), i.sources.concat(i.uploads));
-  fillSelect($('pose'), i.poses.concat(i.uploads));
+  posePicker.setPoses(i.poses.concat(i.uploads));
   fillSelect($('poseSource'), i.sources.concat(i.uploads), 1);
   fillSelect($('part'), i.parts.map((p) => ({ id: p, name: p })));
   const names = [...new Set(i.masks.map((m) => m.name))];
@@ -250,6 +251,7 @@ async function openSession(source) {
   const F = new Uint32Array(await (await api(`s/${sid}/faces`)).arrayBuffer());
   const src = st.info.sources.find((x) => x.id === source);
   st.subjectId = src && src.subject ? src.subject : (st.info.sources.find((x) => x.subject && x.name === info.source) || {}).subject;
+  posePicker.setSubject(st.subjectId || ALL);
   Object.assign(st, { sid, nv: info.nv, nf: info.nf, meanEdge: info.mean_edge, parts: info.parts, X, F,
     painted: new Uint8Array(info.nf), undo: [], codes: [], layers: [] });
   const me = st.meanEdge;
@@ -443,6 +445,8 @@ $('open').onclick = guard(async () => {
   await openSession(src);
 });
 $('encode').onclick = guard(() => encodePose());
+const posePicker = createPosePicker({ subject: $('poseSubject'), filter: $('poseFilter'), list: $('pose'),
+  count: $('poseCount'), onEncode: guard(() => encodePose()) });
 $('encodeAll').onclick = guard(encodeAll);
 for (const id of ['alpha', 'k', 'c', 'soft']) $(id).addEventListener('input', () => { showSliders(); changed(); });
 $('radius').addEventListener('input', showSliders);
@@ -490,6 +494,7 @@ window.__pandas = {
   idle: () => !st.inflight && !st.pending && st.shownVersion === st.version,
   openSession: (src) => openSession(src),
   encodePose: () => encodePose(),
+  posePicker: () => posePicker,
   exportMask: async () => Array.from(new Uint8Array(await exportMask())),
   commandLine: () => commandLine(),
   partFaces: async (part) => (await (await api(`s/${st.sid}/fill`, { method: 'POST', json: { part } })).json()).faces,

@@ -2,8 +2,10 @@
 // chromium, headless, driven by puppeteer-core; no browser download) against a real
 // `pandas serve` on 127.0.0.1 with a model trained briefly here on a tiny synthetic hand.
 //   node web/test/editor.test.mjs BUILD
-// Checks: the page loads and opens the default source; a pose encodes (job polled, page
-// responsive); a brush stroke by real pointer events paints exactly the faces whose centroid
+// Checks: the page loads and opens the default source; the pose picker starts on the source's
+// subject, its filter narrows the list and Enter in it encodes the pose (job polled, page
+// responsive); with 1532 poses of 30 subjects (the size of mh_hand_xl, set through the hook) it
+// groups by subject, filters by every word, clears on Escape and moves by the arrow keys; a brush stroke by real pointer events paints exactly the faces whose centroid
 // lies within the brush radius of the hit point; moving the alpha slider moves the painted region
 // and leaves the rest in place (vertex buffer read through window.__pandas); the exported mask
 // (.npy, int64 face indices) equals the painted faces; the command line names the mask and the
@@ -70,15 +72,69 @@ try {
   const st0 = await page.evaluate(() => ({ nv: __pandas.state.nv, nf: __pandas.state.nf, me: __pandas.state.meanEdge }));
   check(st0.nv > 100 && st0.nf > 100, `page opened the default source (${st0.nv} vertices, ${st0.nf} faces)`);
 
-  // encode a pose (index-flex: the index finger bends)
-  const poseId = await page.evaluate(() => {
-    const o = [...document.querySelectorAll('#pose option')].find((x) => x.textContent.includes('index-flex'));
-    return o ? o.value : null;
-  });
-  check(poseId !== null, 'the dataset poses are listed');
-  await page.select('#pose', poseId);
-  await page.click('#encode');
+  // encode a pose (index-flex: the index finger bends) from the keyboard: filter, Enter
+  const picker0 = await page.evaluate(() => ({
+    subject: document.getElementById('poseSubject').value, mine: __pandas.state.subjectId,
+    shown: [...document.querySelectorAll('#pose option')].map((o) => o.textContent),
+    all: __pandas.state.info.poses.filter((p) => p.subject === __pandas.state.subjectId).length,
+  }));
+  check(picker0.subject === picker0.mine && picker0.shown.length === picker0.all && picker0.all > 0,
+    `the pose picker starts on the source's subject ${picker0.mine} (${picker0.shown.length} poses listed)`);
+  await page.click('#poseFilter');
+  await page.keyboard.type('index-fl');
+  const filteredNames = await page.evaluate(() => [...document.querySelectorAll('#pose option')].map((o) => o.textContent));
+  const poseId = await page.evaluate(() => document.getElementById('pose').value);
+  check(filteredNames.length >= 1 && filteredNames.length < picker0.shown.length &&
+    filteredNames.every((n) => n.includes('index-fl')) && /^pose:/.test(poseId),
+    `typing "index-fl" in the filter leaves ${filteredNames.join(', ')} (selected ${poseId})`);
+  await page.keyboard.press('Enter');
   await page.waitForFunction(() => __pandas.state.codes.length === 1 && __pandas.idle(), { timeout: 60000 });
+  const enc = await page.evaluate(() => __pandas.state.codes[0].name);
+  check(enc.includes('index-flex'), `Enter in the filter encodes the selected pose (${enc})`);
+  await page.keyboard.press('Escape');
+  const cleared = await page.evaluate(() => document.getElementById('poseFilter').value === '' &&
+    document.querySelectorAll('#pose option').length);
+  check(cleared === picker0.shown.length, 'Escape clears the filter (the whole subject listed again)');
+
+  // the picker at the size of mh_hand_xl: 1532 poses of 30 subjects (ids never encoded)
+  const scale = await page.evaluate(() => {
+    const P = __pandas.posePicker(), real = __pandas.state.info.poses.concat(__pandas.state.info.uploads);
+    const many = [];
+    for (let s = 1; s <= 30; s++)
+      for (let k = 0; k < (s <= 2 ? 52 : 51); k++)
+        many.push({ id: `fake:${s}:${k}`, subject: 'h' + String(s).padStart(2, '0'),
+          name: `h${String(s).padStart(2, '0')}_${['fist', 'flat', 'fist-t050', 'claw'][k] || 'rnd' + String(k).padStart(3, '0')}` });
+    P.setPoses(many);
+    const subj = document.getElementById('poseSubject'), list = document.getElementById('pose');
+    const out = { subjects: subj.options.length, opts: list.options.length, groups: list.querySelectorAll('optgroup').length };
+    out.h12 = list.querySelector('optgroup[label="h12"]') ? list.querySelector('optgroup[label="h12"]').children.length : 0;
+    window.__realPoses = real;
+    return out;
+  });
+  check(scale.subjects === 31 && scale.opts === 1532 && scale.groups === 30 && scale.h12 === 51,
+    `1532 poses: a subject select of ${scale.subjects} entries (all + 30), the list in ${scale.groups} subject groups (h12: ${scale.h12})`);
+  await page.click('#poseFilter');
+  await page.keyboard.type('fist h12');
+  const f12 = await page.evaluate(() => ({
+    names: [...document.querySelectorAll('#pose option')].map((o) => o.textContent),
+    count: document.getElementById('poseCount').textContent, sel: document.getElementById('pose').value }));
+  check(f12.names.join() === 'h12_fist,h12_fist-t050' && f12.count === '2 of 1532 poses' && f12.sel === 'fake:12:0',
+    `filter "fist h12": ${f12.names.join(', ')} ("${f12.count}"), the first selected`);
+  await page.keyboard.press('ArrowDown');
+  const down = await page.evaluate(() => document.getElementById('pose').value);
+  check(down === 'fake:12:2', `ArrowDown in the filter selects the next match (${down})`);
+  await page.keyboard.press('Escape');
+  await page.select('#poseSubject', 'h05');
+  const h05 = await page.evaluate(() => ({ n: document.querySelectorAll('#pose option').length,
+    groups: document.querySelectorAll('#pose optgroup').length,
+    every: [...document.querySelectorAll('#pose option')].every((o) => o.textContent.startsWith('h05_')) }));
+  check(h05.n === 51 && h05.groups === 0 && h05.every, `subject h05 chosen: its ${h05.n} poses only, ungrouped`);
+  await page.click('#poseFilter');
+  await page.keyboard.type('nothing-like-this');
+  const none = await page.evaluate(() => [document.querySelectorAll('#pose option').length, document.getElementById('poseCount').textContent]);
+  check(none[0] === 0 && /none matches/.test(none[1]), `a filter matching nothing says so ("${none[1]}")`);
+  await page.keyboard.press('Escape');
+  await page.evaluate(() => { const P = __pandas.posePicker(); P.setPoses(window.__realPoses); P.setSubject(__pandas.state.subjectId); });
   // alpha 0 first: the view shows X, so the brush works on the source geometry
   await page.evaluate(() => { const a = document.getElementById('alpha'); a.value = '0'; a.dispatchEvent(new Event('input')); });
   await page.waitForFunction(() => __pandas.idle(), { timeout: 30000 });
