@@ -6,8 +6,11 @@
  * MASK is read with the editing commands' rules (`pandas partial --mask`).  For every alpha it
  * prints the mean displacement from the source inside and outside the mask and the decode time;
  * the last step is written to OUT.ply with the mask in colour (= `pandas partial --steps STEPS`).
- * Build: cc partial_loop.c $(pkg-config --cflags --libs pandas) -o partial_loop
+ * Build: cc -std=c11 partial_loop.c $(pkg-config --cflags --libs pandas) -o partial_loop
  */
+#ifndef _POSIX_C_SOURCE
+#define _POSIX_C_SOURCE 199309L   /* clock_gettime under -std=c11: this file says so itself */
+#endif
 #include <pandas.h>
 
 #include <math.h>
