@@ -148,6 +148,23 @@ PN_TEST(edit, cli_commands) {
     rc = run(t, a, out, sizeof out);
     CHECK(t, rc == 2 && strstr(out, "--endpoints kept"), "kept with a mask: usage error (%d):\n%s",
           rc, out);
+    /* a source with a duplicated face: the edit goes on, and says so on stderr (unless quiet) */
+    {
+        pn_mesh D;
+        CHECK_OK(t, pn_mesh_alloc(&D, X.nv, X.nf + 1, 0));
+        memcpy(D.V, X.V, 3 * sizeof *D.V * (size_t)X.nv);
+        memcpy(D.F, X.F, 3 * sizeof *D.F * (size_t)X.nf);
+        memcpy(D.F + 3 * X.nf, X.F, 3 * sizeof *D.F);
+        char dp[1200];
+        snprintf(dp, sizeof dp, "%s/xdup.ply", dir);
+        CHECK_OK(t, pn_mesh_write(&D, dp, NULL, NULL));
+        pn_mesh_free(&D);
+        snprintf(a, sizeof a, "%senv -u PANDAS_QUIET %s deform --model m.safetensors --source "
+                 "xdup.ply --cache cache --target y.ply --out dup.ply", base, getenv("PN_PANDAS"));
+        rc = run(t, a, out, sizeof out);
+        CHECK(t, rc == 0 && strstr(out, "warning: xdup.ply: 1 duplicate face"),
+              "duplicate face warned about (rc %d):\n%s", rc, out);
+    }
     /* partial --report */
     snprintf(a, sizeof a, "cd '%s' && %s partial %s --target y.ply --mask top.npy --report "
              "--reference y.ply --out p",

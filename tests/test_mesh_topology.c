@@ -155,3 +155,25 @@ PN_TEST(mesh, uv_ellipsoid_closed_sphere) {
     CHECK(t, vol > 0.85 * want && vol < want, "volume %.4f of %.4f (inscribed polytope)", vol, want);
     pn_mesh_free(&m);
 }
+
+/* The one-line warning the editing commands print: nothing for a clean icosphere; a duplicated
+ * face is named with the non-manifold edges it makes; an appended unused vertex is isolated. */
+PN_TEST(mesh, warning_text_names_what_it_sees) {
+    pn_mesh m, d;
+    char buf[320];
+    CHECK_OK(t, pn_icosphere(&m, 1, 1.0));
+    CHECK(t, pn_mesh_warning_text(&m, buf, sizeof buf) == 0 && buf[0] == 0, "clean: '%s'", buf);
+    CHECK_OK(t, pn_mesh_alloc(&d, m.nv + 1, m.nf + 1, 0));
+    memcpy(d.V, m.V, 3 * sizeof *d.V * (size_t)m.nv);
+    d.V[3 * m.nv] = 5; d.V[3 * m.nv + 1] = 0; d.V[3 * m.nv + 2] = 0;
+    memcpy(d.F, m.F, 3 * sizeof *d.F * (size_t)m.nf);
+    memcpy(d.F + 3 * m.nf, m.F, 3 * sizeof *d.F);
+    int k = pn_mesh_warning_text(&d, buf, sizeof buf);
+    CHECK(t, k == 3 && strstr(buf, "1 duplicate face") && strstr(buf, "3 non-manifold edges") &&
+          strstr(buf, "1 isolated vertex"), "%d kinds: '%s'", k, buf);
+    char small[12];
+    CHECK(t, pn_mesh_warning_text(&d, small, sizeof small) == 3 && strlen(small) < sizeof small,
+          "a short buffer is cut, not overrun: '%s'", small);
+    pn_mesh_free(&d);
+    pn_mesh_free(&m);
+}

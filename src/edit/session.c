@@ -6,6 +6,7 @@
 #include "model/model_io.h"
 
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 void pn_edit_session_free(pn_edit_session *s) {
@@ -33,6 +34,16 @@ pn_status pn_edit_session_open(pn_edit_session *s, const char *model_path, const
     return pn_edit_session_open_in(s, model_path, source_path, cache_dir, NULL);
 }
 
+/* Says on stderr what the mesh at path has that its user should know (duplicate faces,
+ * non-manifold edges, isolated vertices, zero-area faces, vertices far out), unless PANDAS_QUIET
+ * is set: the edit goes on (the operators tolerate them; an input they cannot take fails there
+ * with its own message). */
+static void mesh_warnings(const pn_mesh *m, const char *path) {
+    char buf[320];
+    if (getenv("PANDAS_QUIET") || pn_mesh_warning_text(m, buf, sizeof buf) <= 0) return;
+    fprintf(stderr, "pandas: warning: %s: %s (pandas info mesh %s)\n", path, buf, path);
+}
+
 pn_status pn_edit_session_open_in(pn_edit_session *s, const char *model_path,
                                   const char *source_path, const char *cache_dir,
                                   const pn_frame_opts *fo) {
@@ -49,6 +60,7 @@ pn_status pn_edit_session_open_in(pn_edit_session *s, const char *model_path,
     st = pn_model_frame_from_meta(&meta, model_path, &s->frame);
     pn_ckpt_meta_free(&meta);
     if (st == PN_OK && (st = pn_mesh_read(&s->X, source_path)) == PN_OK) {
+        mesh_warnings(&s->X, source_path);
         pn_frame_to_model(&s->X, &s->fo);
         if ((st = pn_model_frame_check(&s->frame, &s->X, source_path, &s->fo, 1)) != PN_OK)
             pn_mesh_free(&s->X);
@@ -79,6 +91,7 @@ pn_status pn_edit_session_code(pn_edit_session *s, const char *target_path, pn_r
     pn_operators op;
     pn_status st = pn_mesh_read(&Y, target_path);
     if (st != PN_OK) return st;
+    mesh_warnings(&Y, target_path);
     pn_frame_to_model(&Y, &s->fo);
     if ((st = pn_model_frame_check(&s->frame, &Y, target_path, &s->fo, 0)) != PN_OK) {
         pn_mesh_free(&Y);

@@ -99,6 +99,13 @@ typedef struct pn_mesh_topology {
  * validated mesh except for memory. */
 pn_status pn_mesh_topology_compute(pn_mesh_topology *t, const pn_mesh *m);
 
+/* One line naming what a consumer should know of m (buf, n bytes): "2 duplicate faces, 3
+ * non-manifold edges, 1 isolated vertex, 5 zero-area faces, 1 vertex far out" (only the
+ * non-zero counts of pn_mesh_topology_compute's n_duplicate_faces, n_nonmanifold_edges,
+ * n_unreferenced, n_degenerate, n_far_vertices).  Returns how many kinds were found (0: buf
+ * is ""), or -1 when the topology could not be computed (memory). */
+int pn_mesh_warning_text(const pn_mesh *m, char *buf, size_t n);
+
 /* Area of face f (half the norm of the cross product of two edges). */
 double pn_face_area_of(const pn_mesh *m, int f);
 /* c = (V[b] - V[a]) x (V[c] - V[a]) for face f = (a, b, c): its normal times twice its area; and,

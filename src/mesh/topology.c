@@ -14,6 +14,7 @@
 
 #include <math.h>
 #include <stdlib.h>
+#include <stdio.h>
 #include <string.h>
 
 typedef struct { uint64_t key; int face; int dir; } halfedge;   /* dir: +1 if a < b along face */
@@ -288,4 +289,28 @@ pn_status pn_mesh_topology_compute(pn_mesh_topology *t, const pn_mesh *m) {
     topo_ws_free(&w);
     if (s != PN_OK) memset(t, 0, sizeof *t);
     return s;
+}
+
+int pn_mesh_warning_text(const pn_mesh *m, char *buf, size_t n) {
+    pn_mesh_topology t;
+    if (n) buf[0] = 0;
+    if (pn_mesh_topology_compute(&t, m) != PN_OK) return -1;
+    const struct { int count; const char *one, *many; } k[] = {
+        {t.n_duplicate_faces, "duplicate face", "duplicate faces"},
+        {t.n_nonmanifold_edges, "non-manifold edge", "non-manifold edges"},
+        {t.n_unreferenced, "isolated vertex", "isolated vertices"},
+        {t.n_degenerate, "zero-area face", "zero-area faces"},
+        {t.n_far_vertices, "vertex far out (beyond 1e6 median edges)",
+         "vertices far out (beyond 1e6 median edges)"}};
+    int kinds = 0;
+    size_t used = 0;
+    for (size_t i = 0; i < sizeof k / sizeof k[0]; i++) {
+        if (!k[i].count) continue;
+        int w = snprintf(buf + used, used < n ? n - used : 0, "%s%d %s", kinds ? ", " : "",
+                         k[i].count, k[i].count == 1 ? k[i].one : k[i].many);
+        if (w > 0) used += (size_t)w;
+        if (used >= n) used = n ? n - 1 : 0;
+        kinds++;
+    }
+    return kinds;
 }
