@@ -12,7 +12,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 /* ---- fixtures ------------------------------------------------------------------------------ */
 
@@ -494,4 +496,22 @@ PN_TEST(data, importers_out_of_memory) {
             break;
     }
     CHECK(t, done && failures > 50, "%d injected failures, then success", failures);
+}
+
+/* A FIFO given as the DFAUST HDF5 file is refused before HDF5 opens it (which would wait for a
+ * writer forever): the read runs in a child killed after 10 s, so a hang fails the test. */
+PN_TEST(data, import_dfaust_fifo_refused) {
+    const char *fifo = pn_test_tmp_path(t, "reg.hdf5");
+    if (!CHECK(t, mkfifo(fifo, 0600) == 0, "mkfifo %s", fifo)) return;
+    pid_t pid = fork();
+    if (pid == 0) {
+        alarm(10);
+        pn_mesh m;
+        pn_status s = pn_dfaust_frame_read(&m, fifo, "50002_hips", 0);
+        _exit(s == PN_ERR_IO && strstr(pn_last_error(), "not a regular file (a FIFO)") ? 0 : 1);
+    }
+    int status = 0;
+    waitpid(pid, &status, 0);
+    CHECK(t, WIFEXITED(status) && WEXITSTATUS(status) == 0,
+          "FIFO: refused with a clear error, no hang (status %d)", status);
 }

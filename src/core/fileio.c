@@ -168,6 +168,14 @@ static const char *file_kind(mode_t m) {
          : S_ISCHR(m) ? "a character device" : S_ISBLK(m) ? "a block device" : "not a plain file";
 }
 
+pn_status pn_regular_file_check(const char *path) {
+    struct stat st;
+    if (stat(path, &st) != 0) return PN_FAIL(PN_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+    if (!S_ISREG(st.st_mode))
+        return PN_FAIL(PN_ERR_IO, "%s: not a regular file (%s)", path, file_kind(st.st_mode));
+    return PN_OK;
+}
+
 pn_status pn_read_file(const char *path, size_t max_bytes, unsigned char **data, size_t *size) {
     *data = NULL;
     *size = 0;

@@ -37,6 +37,9 @@ void pn_atomic_abort(pn_atomic_file *a);
 /* Reads a whole file into a new buffer (*data, *size; a NUL is appended after the last byte, not
  * counted in size).  Files over max_bytes are refused with PN_ERR_FORMAT.  Free with pn_free. */
 pn_status pn_read_file(const char *path, size_t max_bytes, unsigned char **data, size_t *size);
+/* PN_OK when path names a regular file (following links), else PN_ERR_IO "X: not a regular file
+ * (a FIFO)" / "X: cannot open: ...": for inputs a library opens itself (HDF5), before it does. */
+pn_status pn_regular_file_check(const char *path);
 
 /* Little-endian load/store of fixed-width values (alignment-free). */
 static inline uint32_t pn_le32(const unsigned char *p) {

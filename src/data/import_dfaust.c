@@ -6,6 +6,7 @@
  * T)), then `frames` of them at k * n / frames, k = 0..frames-1 (the paper: 20 of the first 100).
  */
 #include "data/import.h"
+#include "core/fileio.h"
 #include "mesh/mesh.h"
 
 #include <hdf5.h>
@@ -93,6 +94,7 @@ pn_status pn_dfaust_frame_read(pn_mesh *m, const char *h5path, const char *datas
     quiet_on(&q);
     pn_status s = PN_OK;
     hid_t ds = -1, fsp = -1, msp = -1;
+    if ((s = pn_regular_file_check(h5path)) != PN_OK) { quiet_off(&q); return s; }
     hid_t file = H5Fopen(h5path, H5F_ACC_RDONLY, H5P_DEFAULT);
     if (file < 0) { s = PN_FAIL(PN_ERR_IO, "%s: cannot open as HDF5", h5path); goto done; }
     int nv, T;
@@ -177,7 +179,8 @@ static pn_status set_item(pn_dataset_item *it, const char *path, const char *ds,
 static pn_status open_file(pn_dataset *d, const char *path, const pn_import_dfaust_options *o,
                            int *nv_seen) {
     name_list l = {0};
-    pn_status s = PN_OK;
+    pn_status s = pn_regular_file_check(path);   /* a FIFO would block H5Fopen */
+    if (s != PN_OK) return s;
     hid_t file = H5Fopen(path, H5F_ACC_RDONLY, H5P_DEFAULT);
     if (file < 0) return PN_FAIL(PN_ERR_IO, "%s: cannot open as HDF5", path);
     if (H5Literate(file, H5_INDEX_NAME, H5_ITER_INC, NULL, collect, &l) < 0) {
