@@ -4,7 +4,8 @@
 #                             h25,h26, held out (test) h27-h30
 #   models/body.safetensors   on ../shared/data/mh_body_xl: train b01-b04 + b07-b13, validate
 #                             b14, held out b15-b18
-# Each run is `pandas train --recipe default` (docs/model.md "Training recipe") for a fixed
+# Each run is `pandas train` with its model's recipe (RECIPE_HAND: `--recipe paper --zero-code
+# exact`, session 6; RECIPE_BODY: `--recipe default`, session 3; docs/model.md) for a fixed
 # number of steps, cut into segments of SEGMENT seconds with exact resumes (the cosine horizon
 # is the full --steps, so the segments change nothing in the result); after each segment the
 # current model is kept as OUT/NAME.stepN.safetensors, and at the end every snapshot is
@@ -16,8 +17,10 @@
 #   P               the pandas binary (build/pandas)
 #   PN_SHARED_DATA  the data folder (../shared/data)
 #   OUT             where the runs go (build/release); the best models are copied to models/
-#   STEPS_HAND, STEPS_BODY   step budgets (16000 / 12000: what was shipped, models/README.md)
-#   STEPS2_HAND     the hand run is then resumed to this many steps (24000; 0 = no second
+#   STEPS_HAND, STEPS_BODY   step budgets (19448 / 12000: what was shipped, models/README.md)
+#   RECIPE_HAND, RECIPE_BODY the recipe options of each (see above)
+#   STEPS2_HAND     the hand run is then resumed to this many steps (0: no second phase, as
+#                   shipped in session 6; session 3 used 24000; 0 = no second
 #                   phase) on THREADS2 threads (2): a warm restart of the cosine schedule
 #   SEGMENT         seconds per training segment (600)
 #   THREADS         threads per training (1; bit-identical losses need the same thread count)
@@ -29,9 +32,11 @@ MODELS=${MODELS:-models}
 P=${P:-build/pandas}
 D=${PN_SHARED_DATA:-../shared/data}
 OUT=${OUT:-build/release}
-STEPS_HAND=${STEPS_HAND:-18000}
+STEPS_HAND=${STEPS_HAND:-19448}
+RECIPE_HAND=${RECIPE_HAND:---recipe paper --zero-code exact}
+RECIPE_BODY=${RECIPE_BODY:---recipe default}
 STEPS_BODY=${STEPS_BODY:-12000}
-STEPS2_HAND=${STEPS2_HAND:-24000}
+STEPS2_HAND=${STEPS2_HAND:-0}
 THREADS2=${THREADS2:-2}
 SEGMENT=${SEGMENT:-600}
 THREADS=${THREADS:-1}
@@ -94,7 +99,8 @@ release() {
     hsub=$1 hposes=$2
     [ -d "$D/$set" ] || { echo "train-release: $D/$set: no such data folder" >&2; exit 1; }
     m="$OUT/$name.safetensors"
-    base="$P train --data $D/$set --out $m --recipe default --width $width \
+    if [ "$name" = hand ]; then recipe=$RECIPE_HAND; else recipe=$RECIPE_BODY; fi
+    base="$P train --data $D/$set --out $m $recipe --width $width \
 --train $train --val $val --test $test"
     if [ "${SKIP_TRAIN:-0}" != 1 ]; then
         rm -f "$m" "$m.state" "$m.log.jsonl" "$OUT/$name.best.safetensors" "$OUT/$name".step*.safetensors "$OUT/$name.curve.tsv"
