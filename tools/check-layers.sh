@@ -1,5 +1,5 @@
 #!/bin/sh
-# tools/check-layers.sh — fails when a module includes a module above it (DESIGN.md section 4:
+# tools/check-layers.sh — fails when a module includes a module above it (docs/design.md "The layers":
 # each folder depends only on the folders listed before it).  Run by `make test`.
 order="core mesh linalg geom nn model data synth edit render train api serve cli"
 cd "$(dirname "$0")/.." || exit 2

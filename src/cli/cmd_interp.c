@@ -1,7 +1,7 @@
 /* src/cli/cmd_interp.c — `pandas interp`, and through it `deform`, `partial` and `transfer`:
  * a path in the feature field Z_t = zA + alpha m_t (zB - zA), decoded on the source, written as one
  * binary PLY per step plus summary.json, or as one mesh file when --out names one and there is a
- * single step (edit/edit.h; reference-spec §7).
+ * single step (edit/edit.h; docs/design.md §7).
  */
 #include "cli/cli.h"
 #include "core/fileio.h"

@@ -1,6 +1,6 @@
 /* src/core/pn.h — status codes, last-error message, asserts and counted allocation.
  *
- * Every module includes this header.  Conventions (see docs/STYLE in shared docs, and README):
+ * Every module includes this header.  Conventions (docs/design.md "Style", and README):
  *   - data or environment can cause it  -> return a pn_status and record a message with PN_FAIL;
  *   - a programmer error (shape mismatch, NULL where forbidden) -> PN_ASSERT, always on
  *     (define PN_NO_ASSERT to compile asserts out; no build does so today).
@@ -120,7 +120,7 @@ double pn_now(void);
 uint64_t pn_hash64(uint64_t h, const void *data, size_t n);
 
 
-/* ---- network scalar type (DESIGN D9) --------------------------------------------------------- */
+/* ---- network scalar type (docs/design.md D9) --------------------------------------------------------- */
 /* The network computes in pn_real: float in the product, double in the gradient-check build
  * (compiled with -DPN_REAL_DOUBLE, see the Makefile's f64 objects).  Geometry is always double. */
 #ifndef PN_CORE_REAL_DEFINED

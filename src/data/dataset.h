@@ -2,7 +2,7 @@
  *
  * A dataset is a set of subjects; each subject has one neutral mesh X (its template) and targets
  * Y registered to it (same vertex count and face list).  Training pairs are (X, Y) of the same
- * subject (reference-spec §6.2).  Layouts read:
+ * subject (docs/design.md §6.2).  Layouts read:
  *   reference  DIR/templates/<subject>_<name>.ply + DIR/<targets_dir>/<subject>_<pose>.ply
  *              (+ optional DIR/dataset.json, the manifest, which then decides everything);
  *   flat       a templates folder + a flat folder of targets matched by subject key (MANO-style);

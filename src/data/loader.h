@@ -1,7 +1,7 @@
 /* src/data/loader.h — training pairs (template X, target Y) of one split, shuffled with a seed,
  * with the per-mesh operator bundles (geom/operators.h) from the on-disk cache.
  *
- * Pairs are (X of subject s, one target Y of s), reference-spec §6.2; there is no cross-subject
+ * Pairs are (X of subject s, one target Y of s), docs/design.md §6.2; there is no cross-subject
  * pairing.  Pair i (dataset order) = the i-th target of the split's subjects in subject order.
  * Epoch e visits every pair once, in the order of a Fisher-Yates shuffle seeded by (seed, e) —
  * the order of epoch e does not depend on the epochs before it, so resuming at epoch e is exact.

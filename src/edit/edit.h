@@ -1,5 +1,5 @@
 /* src/edit/edit.h — localized control: feature-field algebra and the editing operations
- * (deform, interpolate, partial, mix, transfer, statistics) on a cached source (reference-spec §7).
+ * (deform, interpolate, partial, mix, transfer, statistics) on a cached source (docs/design.md §7).
  *
  * For a source X with cached encodings f = F(X), zX = Enc_D(X) (pn_model_source), a target Y has
  * the code z = Enc_D(Y) - zX (r numbers).  A feature field is a per-face code Z (nf x r), decoded
@@ -12,7 +12,7 @@
  * Decoding modes:
  *   PN_EDIT_PLAIN     y^ = D(f, Z)                       (the paper's reconstruction)
  *   PN_EDIT_RESIDUAL  y^ = X + D(f, Z) - D(f, 0)         (a zero field returns X exactly)
- * then a translation anchor (DESIGN D4) per connected component: t minimises
+ * then a translation anchor (docs/design.md D4) per connected component: t minimises
  * sum_v w_v |y^_v + t - X_v|^2 with w_v = 1 - (largest mask value of v's faces) (the unmasked
  * region stays in place), or the centroid of X when w is NULL or sums to 0 on a component.
  * D(f, 0) is decoded once at pn_edit_init and reused, so a decode costs one decoder pass + one

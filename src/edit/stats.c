@@ -1,4 +1,4 @@
-/* src/edit/stats.c — mean and principal modes of a collection of codes (reference-spec §7).
+/* src/edit/stats.c — mean and principal modes of a collection of codes (docs/design.md §7).
  *
  * C = [z^j - z-bar] (n x r) = U S W^T (LAPACK dgesvd); mode k is row k of W^T with standard
  * deviation sigma_k = S_k / sqrt(n - 1).  Shapes: codes n x r row-major; modes k x r.

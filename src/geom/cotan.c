@@ -1,4 +1,4 @@
-/* src/geom/cotan.c — PSD cotangent Laplacian and lumped barycentric mass (reference-spec §2.4 b).
+/* src/geom/cotan.c — PSD cotangent Laplacian and lumped barycentric mass (docs/design.md §2.4 b).
  *
  * Corner k opposite edge (i, j): w = 1/2 cot(theta_k) = 1/2 (e_ki . e_kj)/|e_ki x e_kj|;
  * L_ii += w, L_jj += w, L_ij -= w, L_ji -= w.  m_i = (1/3) sum_{f ni i} A_f + eps mean.

@@ -9,7 +9,7 @@
  * (pn_face_is_degenerate) get zero rows (entries stored as 0) and 2A_f = 0, so nothing
  * downstream sees inf/NaN.
  * Jacobian of a vertex field U (nv x 3) on face f: J_f[i][j] = sum_{v in f} U[v][i] (grad phi_v)_j
- * (rows = output coordinates, as reference-spec §1); J_f = I on every face when U = V.
+ * (rows = output coordinates, as docs/design.md §1); J_f = I on every face when U = V.
  * Local basis: b1 = normalize(x_b - x_a), b3 = nh, b2 = b3 x b1 (right-handed, b1 x b2 = b3).
  * Restriction: J^R_f = J_f [b1 b2] (3 x 2).
  * Shape legend: nv, nf counts; J nf x 9 (row-major 3x3 per face); basis nf x 9 (rows b1, b2, b3);

@@ -1,4 +1,4 @@
-/* src/geom/frames.c — face areas/normals, vertex normals, tangent frames (reference-spec §2.2–2.3).
+/* src/geom/frames.c — face areas/normals, vertex normals, tangent frames (docs/design.md §2.2–2.3).
  *
  * c_f = (x1 - x0) x (x2 - x0); A_f = |c_f|/2; n_f = c_f/(|c_f| + 1e-6); n_v = normalised sum of the
  * unit normals c_f/|c_f|; frame rows bX, bY = n x bX, n.  Shape legend: V nv x 3, F nf x 3.

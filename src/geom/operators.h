@@ -1,6 +1,6 @@
 /* src/geom/operators.h — the per-mesh operator bundle and its on-disk cache.
  *
- * Everything the model needs from one mesh, built once (reference-spec §2, §5; DESIGN D1, D4, D8),
+ * Everything the model needs from one mesh, built once (docs/design.md §2, §5; docs/design.md D1, D4, D8),
  * all in double precision:
  *   face areas, face normals, vertex normals, tangent frames        (geom/frames.h)
  *   cotan Laplacian L (PSD weak form) and lumped mass               (geom/cotan.h)

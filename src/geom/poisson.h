@@ -1,5 +1,5 @@
 /* src/geom/poisson.h — the Poisson system (G^T M_F G) U = G^T M_F vec(J): vertices from per-face
- * Jacobians, with its adjoint for the backward pass (reference-spec §5.3–5.6, §5.8, DESIGN D4).
+ * Jacobians, with its adjoint for the backward pass (docs/design.md §5.3–5.6, §5.8, docs/design.md D4).
  *
  * Math.  M_F = diag(2A_f) repeated for the three coordinate blocks; A = G^T M_F G (= 2 x the cotan
  * Laplacian).  For a batch of Jacobian fields J (per face 3x3, rows = output coordinates) the
@@ -54,13 +54,13 @@ pn_status pn_poisson_solve(const pn_poisson *P, const double *J, double *U, int 
 /* dJ (B x nf x 9) += adjoint of pn_poisson_solve applied to dU (B x nv x 3).  Same errors. */
 pn_status pn_poisson_solve_adjoint(const pn_poisson *P, const double *dU, double *dJ, int B);
 
-/* Code-parity variants (reference-spec §5.7, DESIGN D3 "code-parity" mode): the same solve
+/* Code-parity variants (docs/design.md §5.7, docs/design.md D3 "code-parity" mode): the same solve
  * without the centring — U is 0 at each component's pinned vertex (vertex 0 for a connected
  * mesh: the reference's Phi_0 = 0) — and its exact adjoint (dJ += R^T A_r^{-1} P^T dU). */
 pn_status pn_poisson_solve_pinned(const pn_poisson *P, const double *J, double *U, int B);
 pn_status pn_poisson_solve_pinned_adjoint(const pn_poisson *P, const double *dU, double *dJ, int B);
 
-/* The translation anchor (DESIGN D4): V (nv x 3) += t_c on each connected component c, with
+/* The translation anchor (docs/design.md D4): V (nv x 3) += t_c on each connected component c, with
  * t_c = sum_v w_v (X_v - V_v) / sum_v w_v over the component's vertices, so that the weighted
  * mean displacement from X is zero; a component whose weights sum to 0 (w NULL: all weights 1)
  * takes the uniform weights (its centroid matches X's).  X: nv x 3; w: nv or NULL;

@@ -17,7 +17,7 @@
  *     of a connected mesh is positive); every other vector has its entry of largest |value|
  *     positive, ties (equal |value|) broken by the lowest vertex index.
  *
- * Failure policy (reference-spec §2.5): when the factorisation or ARPACK fails, sigma is moved
+ * Failure policy (docs/design.md §2.5): when the factorisation or ARPACK fails, sigma is moved
  * further below 0 — sigma_k = sigma_0 (1 + 10 + ... + 10^k), the reference's cumulative shifts —
  * for at most PN_EIGS_MAX_ATTEMPTS attempts in all; then PN_ERR_NUMERIC with the last cause
  * (ARPACK info code and its meaning, "not positive definite", non-converged count).  Results with

@@ -1,4 +1,4 @@
-/* src/model/metrics.h — evaluation metrics of the paper (reference-spec §8) on vertex sets.
+/* src/model/metrics.h — evaluation metrics of the paper (docs/design.md §8) on vertex sets.
  *
  * A: na x 3, B: nb x 3 (row-major double).  Euclidean distances; brute force O(na nb), which is
  * milliseconds at the sizes of the data sets (800–7000 vertices), parallel over points (OpenMP).

@@ -1,5 +1,5 @@
 /* src/model/model.h — the PaNDaS model: encoders, feature field, per-face decoder, Poisson solve,
- * losses, and the hand-written backward of all of it (reference-spec §4–§5, DESIGN §3).
+ * losses, and the hand-written backward of all of it (docs/design.md §4–§5 and "Decisions").
  *
  * Forward for a source X (template) and a target Y registered to it:
  *   f  = F(X)                 DiffusionNet "encoder", outputs at faces          nf x l
@@ -10,7 +10,7 @@
  *                             (last layer zero-initialised)                     nf x 9
  *                             (--decoder diffusionnet: a DiffusionNet on X from field averaged at
  *                             the vertices, outputs at faces; model/variants.h)
- *   J  = I + o                (J[f][3i+j], rows = output coordinates; DESIGN D3 "map")
+ *   J  = I + o                (J[f][3i+j], rows = output coordinates; docs/design.md D3 "map")
  *   U  = Poisson(J)           translation-free (centred per component, geom/poisson.h)  nv x 3
  *   Y^ = U + anchor           D4: + centroid of X for full deformations, or the translation that
  *                             best fits weighted vertices to X (partial edits)
@@ -89,10 +89,10 @@ typedef struct pn_model_config {
                                     * J = I; 0: J = I + D(f, z) (the paper) */
 } pn_model_config;
 
-/* The paper's configuration (DESIGN D2, D5, D6, D10). */
+/* The paper's configuration (docs/design.md D2, D5, D6, D10). */
 pn_model_config pn_model_config_default(void);
 /* The public reference code's configuration: xyz input, mean aggregation, per-coordinate MSE,
- * no normal loss (the Laplacian differs too, which we do not reproduce: reference-spec §0). */
+ * no normal loss (the Laplacian differs too, which we do not reproduce: docs/design.md §0). */
 pn_model_config pn_model_config_reference_code(void);
 /* Checks ranges; fails with PN_ERR_INVALID naming the field. */
 pn_status pn_model_config_check(const pn_model_config *c);
@@ -139,7 +139,7 @@ pn_status pn_model_mesh_init(pn_model_mesh *mm, const pn_model *M, const pn_mesh
 void pn_model_mesh_free(pn_model_mesh *mm);
 /* Registered target: flips the target's eigenvectors whose M_X-inner product with the source's
  * is negative (pn_nn_ops_align_signs), so the spectral code compares like with like
- * (reference-spec §4.3; the diffusion layers do not depend on the signs).  Does nothing when the
+ * (docs/design.md §4.3; the diffusion layers do not depend on the signs).  Does nothing when the
  * target is not registered to the source (pn_mesh_registered: another vertex count or another
  * face list; the bundle's own sign rule stands).  Returns the number of
  * flipped vectors. */

@@ -1,4 +1,4 @@
-/* src/nn/diffnet.h — the DiffusionNet block and network (reference-spec §3.4-3.5, §4.3).
+/* src/nn/diffnet.h — the DiffusionNet block and network (docs/design.md §3.4-3.5, §4.3).
  *
  * Block (x_in: nv x C):  x_d = Diffusion(x_in);  u = gradX x_d, v = gradY x_d;
  *   g = GradFeatures(u, v);  h = [x_in | x_d | g] (nv x 3C, in that order);
@@ -184,7 +184,7 @@ pn_status pn_diffnet_config_from_meta(pn_diffnet_config *cfg, const char *prefix
 /* "vertices", "faces", "global_mean", "spectral". */
 const char *pn_outputs_at_name(pn_outputs_at at);
 
-/* FLOPs of one forward (backward = 0) or one backward (backward = 1) by reference-spec §9.1's
+/* FLOPs of one forward (backward = 0) or one backward (backward = 1) by docs/design.md §9.1's
  * formulas, with grad_nnz = nnz(gradX) (= nnz(gradY)) on this mesh. */
 double pn_diffnet_flops(const pn_diffnet *net, int nv, int nf, int K, long grad_nnz, int backward);
 

@@ -64,7 +64,7 @@ pn_status pn_nn_ops_init(pn_nn_ops *o, int nv, int K, const double *evals, const
                          const int32_t *F, const double *farea);
 void pn_nn_ops_free(pn_nn_ops *o);
 
-/* Sign alignment for registered meshes (reference-spec §4.3): flips every eigenvector k of o
+/* Sign alignment for registered meshes (docs/design.md §4.3): flips every eigenvector k of o
  * (evecs and evecs_m) whose mass-weighted inner product with the same eigenvector of ref,
  * sum_v m_ref[v] Phi_o[v,k] Phi_ref[v,k], is negative, so that the spectral aggregation of a
  * pose Y and of its source X use consistently signed e^k.  Requires o->nv == ref->nv (same
