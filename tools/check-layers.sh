@@ -1,6 +1,6 @@
 #!/bin/sh
-# tools/check-layers.sh — fails when a module includes a module above it (docs/design.md "The layers":
-# each folder depends only on the folders listed before it).  Run by `make test`.
+# tools/check-layers.sh — fails when a module includes a module above it
+# (docs/design.md "The layers": each folder depends only on the folders listed before it).  Run by `make test`.
 order="core mesh linalg geom nn model data synth edit render train api serve cli"
 cd "$(dirname "$0")/.." || exit 2
 rank() { i=0; for d in $order; do [ "$d" = "$1" ] && { echo $i; return; }; i=$((i + 1)); done; echo -1; }

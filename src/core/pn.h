@@ -120,7 +120,7 @@ double pn_now(void);
 uint64_t pn_hash64(uint64_t h, const void *data, size_t n);
 
 
-/* ---- network scalar type (docs/design.md D9) --------------------------------------------------------- */
+/* ---- network scalar type (docs/design.md D9) ------------------------------------------ */
 /* The network computes in pn_real: float in the product, double in the gradient-check build
  * (compiled with -DPN_REAL_DOUBLE, see the Makefile's f64 objects).  Geometry is always double. */
 #ifndef PN_CORE_REAL_DEFINED

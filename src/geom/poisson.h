@@ -1,5 +1,5 @@
 /* src/geom/poisson.h — the Poisson system (G^T M_F G) U = G^T M_F vec(J): vertices from per-face
- * Jacobians, with its adjoint for the backward pass (docs/design.md §5.3–5.6, §5.8, docs/design.md D4).
+ * Jacobians, with its adjoint for the backward pass (docs/design.md §5.3–5.6, §5.8, D4).
  *
  * Math.  M_F = diag(2A_f) repeated for the three coordinate blocks; A = G^T M_F G (= 2 x the cotan
  * Laplacian).  For a batch of Jacobian fields J (per face 3x3, rows = output coordinates) the
@@ -54,7 +54,7 @@ pn_status pn_poisson_solve(const pn_poisson *P, const double *J, double *U, int 
 /* dJ (B x nf x 9) += adjoint of pn_poisson_solve applied to dU (B x nv x 3).  Same errors. */
 pn_status pn_poisson_solve_adjoint(const pn_poisson *P, const double *dU, double *dJ, int B);
 
-/* Code-parity variants (docs/design.md §5.7, docs/design.md D3 "code-parity" mode): the same solve
+/* Code-parity variants (docs/design.md §5.7, D3 "code-parity" mode): the same solve
  * without the centring — U is 0 at each component's pinned vertex (vertex 0 for a connected
  * mesh: the reference's Phi_0 = 0) — and its exact adjoint (dJ += R^T A_r^{-1} P^T dU). */
 pn_status pn_poisson_solve_pinned(const pn_poisson *P, const double *J, double *U, int B);

@@ -1,4 +1,4 @@
-/* src/train/train.h — training a PaNDaS model on a dataset (docs/design.md §6, docs/design.md D5, D7).
+/* src/train/train.h — training a PaNDaS model on a dataset (docs/design.md §6, D5, D7).
  *
  * The plan of epoch e is a list of steps, each a list of training pairs, and depends only on
  * (seed, e, batch composition):
