@@ -15,7 +15,7 @@ static const char description[] =
     "y^ = X measured the same way, and the Hausdorff distance (max of the two directed maxima of\n"
     "nearest-vertex distances, not squared) and Chamfer distance (sum of the two mean squared\n"
     "nearest-vertex distances) between the centred prediction and the centred target.\n"
-    "--model takes a path or a shipped model's name (hand, body, face: models/README.md).  The means are\n"
+    "--model takes a path or a shipped model's name (hand, body: models/README.md).  The means are\n"
     "also given per pose family, from the pose name: sequence (\"<base>-t<digits>\" frames), part\n"
     "(\"*-flex\", \"*only\"), random (\"rnd<digits>\"), public (every other name).\n";
 
@@ -76,7 +76,7 @@ int pn_cmd_eval(int argc, char **argv) {
     int split_i = 2, json = 0, decode_i = 0;
     const cli_option t[] = {
         {"--model", CLI_STR, &model, "FILE|NAME", "trained model (.safetensors), or a shipped model's name:\n"
-         "hand, body, face (models/README.md; $PANDAS_MODELS first)", .flags = CLI_REQ},
+         "hand, body (models/README.md; $PANDAS_MODELS first)", .flags = CLI_REQ},
         {"--data", CLI_STR, &data, "DIR", "dataset folder", .flags = CLI_REQ},
         {"--split", CLI_ENUM, &split_i, NULL, "the targets to reconstruct", .choices = "train|val|test|all"},
         {"--train", CLI_STR, &ids[0], "IDS", "comma-separated subject ids overriding the train split,\n"

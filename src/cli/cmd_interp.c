@@ -102,7 +102,7 @@ static int parse_args(interp_args *a, int argc, char **argv, int *rc) {
     cli_option o[40];
     int n = 0;
     o[n++] = (cli_option){"--model", CLI_STR, &a->model, "FILE|NAME", "trained model (.safetensors, `pandas train`), or a\n"
-        "shipped model's name: hand, body, face (models/README.md)", .flags = CLI_REQ};
+        "shipped model's name: hand, body (models/README.md)", .flags = CLI_REQ};
     o[n++] = (cli_option){"--source", CLI_STR, &a->source, "FILE",
         k == K_TRANSFER ? "identity A: the neutral mesh XA the result is decoded on"
                         : "source / neutral mesh X (PLY or OBJ) the model decodes on", .flags = CLI_REQ};

@@ -49,7 +49,7 @@ static int inputs_of(const mix_args *a, cli_input *in) {
 static int parse_args(mix_args *a, int argc, char **argv, int *rc) {
     const cli_option o[] = {
         {"--model", CLI_STR, &a->model, "FILE|NAME", "trained model (.safetensors), or a shipped model's name:\n"
-         "hand, body, face (models/README.md; $PANDAS_MODELS first)", .flags = CLI_REQ},
+         "hand, body (models/README.md; $PANDAS_MODELS first)", .flags = CLI_REQ},
         {"--source", CLI_STR, &a->source, "FILE", "source / neutral mesh X", .flags = CLI_REQ},
         {"--pose", CLI_LIST, &a->seq, "FILE", "a pose (repeatable, up to 64); the next --mask belongs to it",
          .flags = CLI_REQ},

@@ -33,7 +33,7 @@ static const char outputs[] =
 static int parse_args(stats_args *a, int argc, char **argv, int *rc) {
     const cli_option o[] = {
         {"--model", CLI_STR, &a->model, "FILE|NAME", "trained model (.safetensors), or a shipped model's name:\n"
-         "hand, body, face (models/README.md; $PANDAS_MODELS first)", .flags = CLI_REQ},
+         "hand, body (models/README.md; $PANDAS_MODELS first)", .flags = CLI_REQ},
         {"--source", CLI_STR, &a->source, "FILE", "source / neutral mesh X", .flags = CLI_REQ},
         {"POSE.ply...", CLI_LIST, &a->poses, NULL, "the poses (meshes the model can encode)",
          .flags = CLI_REQ},
