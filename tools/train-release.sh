@@ -5,7 +5,7 @@
 #   models/body.safetensors   on ../shared/data/mh_body_xl: train b01-b04 + b07-b13, validate
 #                             b14, held out b15-b18
 # Each run is `pandas train` with its model's recipe (RECIPE_HAND: `--recipe paper --zero-code
-# exact`, session 6; RECIPE_BODY: `--recipe default`, session 3; docs/model.md) for a fixed
+# exact`; RECIPE_BODY: the same; session 6; docs/model.md) for a fixed
 # number of steps, cut into segments of SEGMENT seconds with exact resumes (the cosine horizon
 # is the full --steps, so the segments change nothing in the result); after each segment the
 # current model is kept as OUT/NAME.stepN.safetensors, and at the end every snapshot is
@@ -17,7 +17,7 @@
 #   P               the pandas binary (build/pandas)
 #   PN_SHARED_DATA  the data folder (../shared/data)
 #   OUT             where the runs go (build/release); the best models are copied to models/
-#   STEPS_HAND, STEPS_BODY   step budgets (19448 / 12000: what was shipped, models/README.md)
+#   STEPS_HAND, STEPS_BODY   step budgets (19448 / 33279: what was shipped, models/README.md)
 #   RECIPE_HAND, RECIPE_BODY the recipe options of each (see above)
 #   STEPS2_HAND     the hand run is then resumed to this many steps (0: no second phase, as
 #                   shipped in session 6; session 3 used 24000; 0 = no second
@@ -34,8 +34,8 @@ D=${PN_SHARED_DATA:-../shared/data}
 OUT=${OUT:-build/release}
 STEPS_HAND=${STEPS_HAND:-19448}
 RECIPE_HAND=${RECIPE_HAND:---recipe paper --zero-code exact}
-RECIPE_BODY=${RECIPE_BODY:---recipe default}
-STEPS_BODY=${STEPS_BODY:-12000}
+RECIPE_BODY=${RECIPE_BODY:---recipe paper --zero-code exact}
+STEPS_BODY=${STEPS_BODY:-33279}
 STEPS2_HAND=${STEPS2_HAND:-0}
 THREADS2=${THREADS2:-2}
 SEGMENT=${SEGMENT:-600}
