@@ -115,6 +115,15 @@ PN_TEST(mesh, obj_corner_forms_negative_indices_polygons) {
     pn_mesh_free(&m);
 }
 
+/* The OBJ reader holds the invariants the PLY reader holds (pn_mesh_validate): a coordinate
+ * beyond +-PN_MESH_MAX_COORD is refused, naming the vertex (found by fuzz/fuzz_obj.c; its input
+ * is kept in fuzz/corpus/obj/regress-far-coordinate.obj). */
+PN_TEST(mesh, obj_far_coordinate_refused) {
+    pn_mesh m;
+    CHECK_FAILS(t, parse_str(&m, "far.obj", "v 888888888888888888888880 0 0\nv 1 0 0\nv 0 1 0\n"
+                                             "f 1 2 3\n"), PN_ERR_FORMAT, "far.obj: vertex 0");
+}
+
 PN_TEST(mesh, roundtrip_binary_ply_and_obj_exact) {
     pn_mesh m, r;
     CHECK_OK(t, pn_mesh_alloc(&m, 5, 3, 1));

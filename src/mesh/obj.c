@@ -188,6 +188,10 @@ pn_status pn_obj_parse(pn_mesh *m, const char *name, const unsigned char *data, 
     m->n_polygons = npoly;
     pn_free(V.p);
     pn_free(C.p);
+    V.p = C.p = NULL;
+    /* the invariants every consumer relies on, as the PLY reader checks them (coordinates
+     * within +-PN_MESH_MAX_COORD among them) */
+    if ((s = pn_mesh_validate(m, name)) != PN_OK) goto fail;
     return PN_OK;
 fail:
     pn_free(V.p);
