@@ -180,7 +180,7 @@ $(BUILD)/pandas: $(CLI_OBJ) $(BUILD)/libpandas.a
 
 # The command with the test hooks (PN_TEST_HOOKS) compiled in, for the tests only: the objects
 # listed in HOOK_SRC are rebuilt with the hooks and linked ahead of the library.
-HOOK_SRC := src/train/train.c
+HOOK_SRC := src/train/train.c src/train/train_state.c
 HOOK_OBJ := $(HOOK_SRC:%.c=$(BUILD)/obj-hooks/%.o)
 $(BUILD)/obj-hooks/%.o: %.c | $(DEPS_STAMP)
 	@mkdir -p $(dir $@)

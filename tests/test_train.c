@@ -16,65 +16,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-/* Pose k of a subject: bend the upper half around z by an angle, plus a bulge. */
-static void pose(const pn_mesh *X, pn_mesh *Y, double bend, double bulge) {
-    for (int v = 0; v < X->nv; v++) {
-        const double *p = X->V + 3 * v;
-        double w = p[1] > 0 ? p[1] : 0, a = bend * w;
-        Y->V[3 * v] = cos(a) * p[0] - sin(a) * p[1] + bulge * p[0] * w;
-        Y->V[3 * v + 1] = sin(a) * p[0] + cos(a) * p[1];
-        Y->V[3 * v + 2] = p[2] * (1 + bulge * w);
-    }
-}
-
-/* DIR/templates/s1_rest.ply, s2_rest.ply and 6 poses each under DIR/poses. */
-static bool write_set(pn_test_ctx *t, const char *dir) {
-    char path[2048];
-    snprintf(path, sizeof path, "%s/templates", dir);
-    CHECK_OK(t, pn_mkdir_p(path));
-    snprintf(path, sizeof path, "%s/poses", dir);
-    CHECK_OK(t, pn_mkdir_p(path));
-    for (int s = 1; s <= 2; s++) {
-        pn_mesh X, Y;
-        if (pn_uv_ellipsoid(&X, 12, 8, 0.5 + 0.1 * s, 1.0, 0.4, 0.3) != PN_OK) return false;
-        snprintf(path, sizeof path, "%s/templates/s%d_rest.ply", dir, s);
-        CHECK_OK(t, pn_mesh_write(&X, path, NULL, NULL));
-        CHECK_OK(t, pn_mesh_copy(&Y, &X));
-        for (int k = 0; k < 6; k++) {
-            pose(&X, &Y, 0.25 * (k - 2.5), 0.1 * (k % 3));
-            snprintf(path, sizeof path, "%s/poses/s%d_p%d.ply", dir, s, k);
-            CHECK_OK(t, pn_mesh_write(&Y, path, NULL, NULL));
-        }
-        pn_mesh_free(&X);
-        pn_mesh_free(&Y);
-    }
-    return true;
-}
-
-/* The test's operator cache and two model paths (a.safetensors, b.safetensors) in its folder. */
-static void cache_and_model_paths(pn_test_ctx *t, char cache[1700], char a[1700], char b[1700]) {
-    snprintf(cache, 1700, "%s", pn_test_tmp_path(t, "cache"));
-    snprintf(a, 1700, "%s", pn_test_tmp_path(t, "a.safetensors"));
-    snprintf(b, 1700, "%s", pn_test_tmp_path(t, "b.safetensors"));
-}
-
-static void small_options(pn_train_options *o, const char *dir, const char *out, const char *cache) {
-    pn_train_options_default(o);
-    o->data_dir = dir;
-    o->out = out;
-    o->cache_dir = cache;
-    o->model.width = 12;
-    o->model.n_block = 1;
-    o->model.k_eig = 12;
-    o->model.latent = 8;
-    o->model.dec_width = 16;
-    o->model.dec_layers = 2;
-    o->model.dropout = 0;
-    o->lr = 3e-3;
-    o->train_subjects = "s1,s2";
-    o->val_subjects = NULL;
-    o->val_every = 0;
-}
+#include "test_train_util.h"
 
 /* Mean eval-mode per-vertex MSE of model M over the poses of subject 1 of dir. */
 static double mean_mse(pn_test_ctx *t, const char *model_path, const char *dir) {
@@ -678,43 +620,3 @@ PN_TEST(train, ram_budget_respected_and_reported) {
           r.pairs_in_ram, r.n_pairs, r.bytes_in_ram, r.target_reads);
 }
 
-/* Identity pairs (--identity): with probability 1 every target is its template, so the
- * untrained model (J = I) has zero reconstruction loss and zero gradient; in-betweens
- * (--blend-rest): with probability 1 every target is (1-t) Y + t X, whose identity error is
- * (1-t)^2 that of Y (centring is linear), so the loss of the untrained model falls strictly
- * between 0 and the plain target's, and another step draws another t. */
-PN_TEST(train, identity_pairs_and_rest_blends) {
-    const char *dir = pn_test_tmp_path(t, "set");
-    char cache[1700], out[1700];
-    snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
-    snprintf(out, sizeof out, "%s", pn_test_tmp_path(t, "g.safetensors"));
-    if (!write_set(t, dir)) return;
-    pn_train_options o;
-    small_options(&o, dir, out, cache);
-    long np = 0;
-    pn_model_losses lp, li, lb, lb2;
-    CHECK_OK(t, pn_train_pairs_gradient(&o, NULL, 0, 0, NULL, &np, &lp));
-    if (!CHECK(t, np > 100, "parameters %ld", np)) return;
-    pn_real *g = pn_malloc_array((size_t)np, sizeof *g);
-    const int one[1] = {3};
-    CHECK_OK(t, pn_train_pairs_gradient(&o, one, 1, 5, g, NULL, &lp));
-    CHECK(t, lp.mse_vertex > 0, "a posed target has an error (%g)", lp.mse_vertex);
-    o.identity_prob = 1;
-    CHECK_OK(t, pn_train_pairs_gradient(&o, one, 1, 5, g, NULL, &li));
-    double gm = 0;
-    for (long k = 0; k < np; k++) gm = fmax(gm, fabs((double)g[k]));
-    CHECK(t, li.mse_vertex < 1e-20 * lp.mse_vertex && gm < 1e-6,
-          "identity pair: loss %g (plain %g), max |gradient| %g", li.mse_vertex, lp.mse_vertex, gm);
-    o.identity_prob = 0;
-    o.blend_rest_prob = 1;
-    CHECK_OK(t, pn_train_pairs_gradient(&o, one, 1, 5, g, NULL, &lb));
-    CHECK_OK(t, pn_train_pairs_gradient(&o, one, 1, 6, g, NULL, &lb2));
-    CHECK(t, lb.mse_vertex > 0 && lb.mse_vertex < lp.mse_vertex,
-          "in-between: loss %g, plain %g", lb.mse_vertex, lp.mse_vertex);
-    CHECK(t, lb2.mse_vertex != lb.mse_vertex, "steps 5 and 6 draw other t (%g, %g)",
-          lb.mse_vertex, lb2.mse_vertex);
-    o.blend_rest_prob = 2;
-    CHECK_FAILS(t, pn_train_pairs_gradient(&o, one, 1, 5, g, NULL, &lb), PN_ERR_INVALID,
-                "rest-blend probability");
-    pn_free(g);
-}

@@ -5,6 +5,7 @@
  * differentiates.  Derivations: docs/math.md, "PaNDaS model".
  */
 #include "model/model.h"
+#include "model/model_impl.h"
 #include "core/vec3.h"
 #include "model/variants.h"
 #include "nn/act.h"
@@ -20,8 +21,6 @@
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
-
-#define GN_EPS 1e-5
 
 pn_model_config pn_model_config_default(void) {
     pn_model_config c;
@@ -271,7 +270,7 @@ void pn_model_ws_free(pn_model_ws *ws) {
     memset(ws, 0, sizeof *ws);
 }
 
-static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_mesh *src) {
+pn_status pn_model_ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_mesh *src) {
     pn_status s;
     const pn_nn_ops *o = &src->nn;
     /* the source networks live through the whole step (the targets' passes run between their
@@ -337,178 +336,6 @@ static pn_status ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model_m
     return PN_OK;
 }
 
-/* ---- decoder -------------------------------------------------------------------------------- */
-
-/* The first layer splits over field = [f_t, Z_t]: lin0_t = (f_t W0f^T + b0) + Z_t W0z^T with
- * W0f = W0[:, :l], W0z = W0[:, l:].  P0 = f W0f^T + b0 depends on the source only (computed once
- * per step, or once per source for inference); a training target's code z is the same on every
- * face, so its part is one vector z W0z^T added to every row.  The decoder's backward is then
- * summed over the targets on the f side (dP0) and reduced to column sums on the z side. */
-
-/* P (nf x W1, written) = f W0f^T + b0. */
-static void decoder_first_source(const pn_model *M, const pn_real *f, int nf, pn_real *P) {
-    const pn_real *th = M->P.data;
-    const int l = M->cfg.latent, W1 = M->dims[1];
-    for (int t = 0; t < nf; t++) memcpy(P + (long)t * W1, th + M->dec_b[0], (size_t)W1 * sizeof *P);
-    pn_nn_gemm(0, 1, nf, W1, l, 1, f, l, th + M->dec_w[0], 2 * l, 1, P, W1);
-}
-
-/* zw (W1, written) = W0z z. */
-static void decoder_first_code(const pn_model *M, const pn_real *z, pn_real *zw) {
-    const pn_real *W0 = M->P.data + M->dec_w[0];
-    const int l = M->cfg.latent, W1 = M->dims[1];
-    for (int o = 0; o < W1; o++) {
-        double acc = 0;
-        for (int c = 0; c < l; c++) acc += (double)W0[(long)o * 2 * l + l + c] * z[c];
-        zw[o] = (pn_real)acc;
-    }
-}
-
-/* The decoder's scratch buffers (nf_cap x w each): owned, or the start of wsF's scratch (resolved
- * at every use: the scratch may have been regrown since ws_reserve). */
-static void decoder_buffers(const pn_model *M, pn_model_ws *ws, pn_real **a, pn_real **b,
-                            pn_real **c) {
-    if (ws->ga) {
-        *a = ws->ga; *b = ws->gb; *c = ws->gc;
-        return;
-    }
-    const long n = (long)ws->nf_cap * (M->cfg.dec_width > 9 ? M->cfg.dec_width : 9);
-    PN_ASSERT(ws->wsF.scratch && ws->wsF.scratch_cap >= 3 * n);
-    *a = ws->wsF.scratch; *b = *a + n; *c = *b + n;
-}
-
-/* J (n x 9, double) = I + o (o: n x 9, the decoder's output; rows of J = output coordinates). */
-static void jacobians_of_output(const pn_real *o, double *J, int n) {
-#pragma omp parallel for schedule(static) if (n > 8192)
-    for (long k = 0; k < 9L * n; k++) J[k] = (double)o[k] + ((k % 9) % 4 == 0 ? 1.0 : 0.0);
-}
-
-/* Given xhat[0] (n x W1) = lin0, or its source part when Z (n x l, the rows' codes) is not NULL
- * (lin0 = P0 + Z W0z^T, added here), or, when P0 (nf x W1) is not NULL too, neither: row q of
- * xhat[0] is then copied here from P0 row face[q] (face: n indices): the rest of the decoder,
- * J = I + D(field) (n x 9, double).  Hidden layers: fused GroupNorm + ReLU (xhat normalised in
- * place; the ReLU output, the next layer's input, is transient and rebuilt by the backward).
- * The rows are split into one
- * range per OpenMP thread, each range through all the layers on its thread (OpenBLAS runs one
- * thread inside a parallel region): one fork/join per decode instead of one per GEMM and per
- * GroupNorm pass.  (Ranges of at most 256 rows, several per thread, were slower: mh_body decode
- * 4.62 against 4.34 ms.)  Rows are independent, so the split changes no result beyond the GEMM's
- * own blocking. */
-static void decoder_forward(const pn_model *M, pn_model_ws *ws, int n, const pn_real *Z,
-                            const pn_real *P0, const int *face) {
-    const pn_real *th = M->P.data;
-    pn_real *ga, *gb, *gc;
-    decoder_buffers(M, ws, &ga, &gb, &gc);
-    pn_real *bufs[2] = {ga, gb};
-    const int G = M->cfg.dec_groups;
-    const int nth = pn_row_range_threads();
-    const int rows = ((n + nth - 1) / nth + 15) / 16 * 16;   /* a multiple of 16 rows a range */
-    const int ntile = n > 0 ? (n + rows - 1) / rows : 0;
-#pragma omp parallel for schedule(static) if (ntile > 1)
-    for (int q = 0; q < ntile; q++) {
-        const long r0 = (long)q * rows;
-        const int m = n - r0 < rows ? (int)(n - r0) : rows;
-        if (Z) {   /* lin0 = P0 + Z W0z^T (W0z = W0[:, l:]) */
-            const int l = M->cfg.latent, W1 = M->dims[1];
-            for (int k = 0; P0 && k < m; k++)   /* the rows' source part */
-                memcpy(ws->xhat[0] + (r0 + k) * W1, P0 + (long)face[r0 + k] * W1,
-                       (size_t)W1 * sizeof *P0);
-            pn_nn_gemm(0, 1, m, W1, l, 1, Z + r0 * l, l, th + M->dec_w[0] + l, 2 * l, 1,
-                       ws->xhat[0] + r0 * W1, W1);
-        }
-        for (int i = 0; i < M->n_lin - 1; i++) {
-            const int a = M->dims[i + 1], b = M->dims[i + 2];
-            pn_real *act = bufs[i & 1] + r0 * a, *xh = ws->xhat[i] + r0 * a;
-            pn_groupnorm_relu_forward(act, xh, ws->rstd[i] + r0 * G, xh, th + M->gn_w[i],
-                                      th + M->gn_b[i], NULL, 0, NULL, m, a, G, GN_EPS);
-            pn_real *out = i + 1 == M->n_lin - 1 ? ws->o9 + r0 * 9 : ws->xhat[i + 1] + r0 * b;
-            pn_linear_forward(out, act, th + M->dec_w[i + 1], th + M->dec_b[i + 1], m, a, b);
-        }
-        jacobians_of_output(ws->o9 + r0 * 9, ws->J + r0 * 9, m);
-    }
-}
-
-/* The DiffusionNet decoder (variants.h) on the source, for the field [f, Z] (Z: nf x l per face,
- * or z_per_face = 0: one code z on every face, or NULL: zero): J (nf x 9) = I + D(field).  Keeps
- * its activations in ws->wsDec for decoder_diffnet_backward.  rng: dropout stream (its dropout
- * is 0; NULL = eval). */
-static void decoder_diffnet_forward(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
-                                    const pn_real *f, const pn_real *Z, int z_per_face,
-                                    pn_rng *rng) {
-    const int l = M->cfg.latent;
-    pn_vertex_area_sums(src->mesh, src->op->face_area, ws->dec_vw);
-    pn_variant_decoder_input(src, ws->dec_vw, f, l, Z, z_per_face, l, ws->dec_x);
-    pn_diffnet_forward(&M->dec_net, M->P.data, &ws->wsDec, ws->dec_x, &src->nn, rng, ws->o9);
-    jacobians_of_output(ws->o9, ws->J, src->nn.nf);
-}
-
-/* From dJ (nf x 9) after decoder_diffnet_forward with one code z: accumulates the network's
- * gradients, df (nf x l, ws->df) += dL/df, and writes dz (l, ws->dz) = dL/dz. */
-static void decoder_diffnet_backward(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src) {
-    const int nv = src->nn.nv, nf = src->nn.nf, l = M->cfg.latent;
-    for (long k = 0; k < 9L * nf; k++) ws->dec_do[k] = (pn_real)ws->dJ[k];  /* J = I + o */
-    memset(ws->dec_dx, 0, (size_t)nv * 2 * l * sizeof *ws->dec_dx);
-    pn_diffnet_backward(&M->dec_net, M->P.data, M->P.grad, &ws->wsDec, ws->dec_do, &src->nn,
-                        ws->dec_dx);
-    memset(ws->dz, 0, (size_t)l * sizeof *ws->dz);
-    pn_variant_decoder_input_adjoint(src, ws->dec_vw, ws->dec_dx, l, l, ws->df, ws->dz);
-}
-
-/* From dJ (n x 9): accumulates the gradients of decoder layers 1 .. n_lin-1 and of the GroupNorms,
- * and returns d lin0 (n x W1, in a scratch buffer of ws) for the first layer's split backward. */
-static pn_real *decoder_backward(pn_model *M, pn_model_ws *ws, int n) {
-    const pn_real *th = M->P.data;
-    pn_real *g = M->P.grad;
-    pn_real *cur, *other, *act;
-    decoder_buffers(M, ws, &cur, &other, &act);
-    for (long k = 0; k < 9L * n; k++) cur[k] = (pn_real)ws->dJ[k];     /* J = I + o */
-    for (int i = M->n_lin - 1; i >= 1; i--) {
-        const int a = M->dims[i], b = M->dims[i + 1];
-        pn_groupnorm_relu_output(act, ws->xhat[i - 1], th + M->gn_w[i - 1], th + M->gn_b[i - 1],
-                                 NULL, 0, n, a);                        /* act_{i-1}, rebuilt */
-        pn_linear_backward(NULL, g + M->dec_w[i], g + M->dec_b[i], cur, act, NULL, n, a, b);
-        pn_nn_gemm(0, 0, n, a, b, 1, cur, b, th + M->dec_w[i], a, 0, other, a); /* d act */
-        pn_groupnorm_relu_backward(other, g + M->gn_w[i - 1], g + M->gn_b[i - 1], other,
-                                   ws->xhat[i - 1], ws->rstd[i - 1], th + M->gn_w[i - 1],
-                                   th + M->gn_b[i - 1], NULL, 0, n, a,
-                                   M->cfg.dec_groups);                  /* act = relu(GN(lin)) */
-        pn_real *t = cur; cur = other; other = t;
-    }
-    return cur;
-}
-
-/* Exchanges the decoder's activation buffers with the zero-code pass's (zero_exact models). */
-static void swap_zero_pass(const pn_model *M, pn_model_ws *ws) {
-    for (int i = 0; i < M->n_lin - 1; i++) {
-        pn_real *t = ws->xhat[i]; ws->xhat[i] = ws->xhat0[i]; ws->xhat0[i] = t;
-        t = ws->rstd[i]; ws->rstd[i] = ws->rstd0[i]; ws->rstd0[i] = t;
-    }
-}
-
-/* The zero-code pass of a step (zero_exact): o0 = D(f, 0) on every face from P0, with its
- * activations kept in xhat0/rstd0 for zero_pass_backward; dJ0 = 0. */
-static void zero_pass_forward(const pn_model *M, pn_model_ws *ws, int nf) {
-    swap_zero_pass(M, ws);
-    memcpy(ws->xhat[0], ws->P0, (size_t)nf * M->dims[1] * sizeof *ws->P0);
-    decoder_forward(M, ws, nf, NULL, NULL, NULL);
-    memcpy(ws->o0, ws->o9, 9L * nf * sizeof *ws->o0);
-    swap_zero_pass(M, ws);
-    memset(ws->dJ0, 0, 9L * nf * sizeof *ws->dJ0);
-}
-
-/* The zero-code pass's backward from dJ0: the decoder's gradients, and dP0 += d lin0 (the code
- * part of layer 0 has no gradient: z = 0). */
-static void zero_pass_backward(pn_model *M, pn_model_ws *ws, int nf) {
-    const int W1 = M->dims[1];
-    double *dJ = ws->dJ;
-    swap_zero_pass(M, ws);
-    ws->dJ = ws->dJ0;
-    const pn_real *dlin0 = decoder_backward(M, ws, nf);
-    ws->dJ = dJ;
-    swap_zero_pass(M, ws);
-    for (long k = 0; k < (long)nf * W1; k++) ws->dP0[k] += dlin0[k];
-}
-
 /* ---- losses --------------------------------------------------------------------------------- */
 
 /* Normal loss (1/nf) sum_t (1 - nY.nJ); adds weight * its gradient to dJ.  Returns the loss. */
@@ -555,7 +382,7 @@ static void centre_per_component(const pn_poisson *P, const double *Y, double *Y
             Yc[3 * v + k] = Y[3 * v + k] - acc[3 * P->comp[v] + k] / P->comp_size[P->comp[v]];
 }
 
-static int all_finite(const pn_real *x, long n) {
+int pn_model_all_finite(const pn_real *x, long n) {
     int bad = 0;
 #pragma omp parallel for simd schedule(static) reduction(| : bad) if (n > 65536)
     for (long i = 0; i < n; i++) bad |= !isfinite((double)x[i]);
@@ -565,7 +392,7 @@ static int all_finite(const pn_real *x, long n) {
 /* ---- training step -------------------------------------------------------------------------- */
 
 /* Whether F(X) and Enc_D(X) run side by side, one OpenMP thread each: learned features, a
- * scratch of Enc_D(X)'s own (ws_reserve: small meshes), two threads and not already inside a
+ * scratch of Enc_D(X)'s own (pn_model_ws_reserve: small meshes), two threads and not already inside a
  * parallel region.  Each network then runs on its thread alone (the GEMM library and the
  * loops inside a parallel region run one thread): no fork/join inside the networks. */
 static int source_pair_concurrent(const pn_model *M, const pn_model_ws *ws) {
@@ -582,7 +409,7 @@ pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh 
                               pn_rng *rng) {
     pn_status s;
     PN_ASSERT(B >= 1);
-    if ((s = ws_reserve(ws, M, src)) != PN_OK) return s;
+    if ((s = pn_model_ws_reserve(ws, M, src)) != PN_OK) return s;
     phase_mark(ws, -1);
     ws->eval_valid = 0;
     const int nf = src->nn.nf, l = M->cfg.latent;
@@ -612,9 +439,9 @@ pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh 
     if (M->cfg.decoder == PN_DECODER_DIFFUSIONNET) {   /* df summed over the targets */
         memset(ws->df, 0, (size_t)nf * l * sizeof *ws->df);
     } else {
-        decoder_first_source(M, ws->f, nf, ws->P0);              /* P0 = f W0f^T + b0 */
+        pn_model_decoder_first_source(M, ws->f, nf, ws->P0);              /* P0 = f W0f^T + b0 */
         memset(ws->dP0, 0, (size_t)nf * M->dims[1] * sizeof *ws->dP0);
-        if (M->cfg.zero_exact) zero_pass_forward(M, ws, nf);       /* o0 = D(f, 0) */
+        if (M->cfg.zero_exact) pn_model_zero_pass_forward(M, ws, nf);       /* o0 = D(f, 0) */
     }
     memset(ws->dzX, 0, (size_t)l * sizeof *ws->dzX);
     ws->src = src;
@@ -646,14 +473,14 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
     const int W1 = M->dims[1], dnet = M->cfg.decoder == PN_DECODER_DIFFUSIONNET;
     for (int c = 0; c < l; c++) ws->zY[c] -= ws->zX[c];                /* zY now holds z */
     if (dnet) {
-        decoder_diffnet_forward(M, ws, src, ws->f, ws->zY, 0, rng);    /* J = I + D(field) */
+        pn_model_decoder_diffnet_forward(M, ws, src, ws->f, ws->zY, 0, rng);    /* J = I + D(field) */
     } else {
-        decoder_first_code(M, ws->zY, ws->zw);                          /* zw = W0z z */
+        pn_model_decoder_first_code(M, ws->zY, ws->zw);                          /* zw = W0z z */
 #pragma omp parallel for schedule(static) if ((long)nf * W1 > 65536)
         for (int t = 0; t < nf; t++)                      /* lin0 = P0 + zw (field = [f_t, z]) */
             for (int o = 0; o < W1; o++)
                 ws->xhat[0][(long)t * W1 + o] = ws->P0[(long)t * W1 + o] + ws->zw[o];
-        decoder_forward(M, ws, nf, NULL, NULL, NULL);                   /* J = I + D(field) */
+        pn_model_decoder_forward(M, ws, nf, NULL, NULL, NULL);                   /* J = I + D(field) */
         if (M->cfg.zero_exact)                                   /* J = I + D(f, z) - D(f, 0) */
             for (long k = 0; k < 9L * nf; k++) ws->J[k] -= (double)ws->o0[k];
     }
@@ -695,11 +522,11 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
     }
     phase_mark(ws, PN_PHASE_ADJOINT);
     if (dnet) {
-        decoder_diffnet_backward(M, ws, src);                /* d decoder; df += (step_end), dz */
+        pn_model_decoder_diffnet_backward(M, ws, src);                /* d decoder; df += (step_end), dz */
     } else {
         if (M->cfg.zero_exact)   /* the zero-code pass's share: dJ0 -= dJ (step_end) */
             for (long k = 0; k < 9L * nf; k++) ws->dJ0[k] -= ws->dJ[k];
-        const pn_real *dlin0 = decoder_backward(M, ws, nf);                 /* d decoder */
+        const pn_real *dlin0 = pn_model_decoder_backward(M, ws, nf);                 /* d decoder */
         /* lin0 = P0 + 1 (W0z z)^T: dP0 += dlin0 (f side, summed over targets, see step_end);
          * cs = column sums; dW0z += cs z^T; dz = W0z^T cs */
         double *csd = ws->cs;
@@ -801,7 +628,7 @@ pn_status pn_model_step_end(pn_model *M, pn_model_ws *ws) {
     const int nf = src->nn.nf, l = M->cfg.latent, W1 = M->dims[1];
     phase_mark(ws, -1);
     if (M->cfg.decoder != PN_DECODER_DIFFUSIONNET) {   /* (DiffusionNet: df summed already) */
-        if (M->cfg.zero_exact) zero_pass_backward(M, ws, nf);   /* dP0 += its d lin0 */
+        if (M->cfg.zero_exact) pn_model_zero_pass_backward(M, ws, nf);   /* dP0 += its d lin0 */
         /* P0 = f W0f^T + b0 with dP0 = sum over the targets of d lin0 */
         pn_nn_gemm(1, 0, W1, l, nf, 1, ws->dP0, W1, ws->f, l, 1, g + M->dec_w[0], 2 * l); /* dW0f */
         pn_linear_backward(NULL, NULL, g + M->dec_b[0], ws->dP0, NULL, NULL, nf, l, W1);   /* db0 */
@@ -821,7 +648,7 @@ pn_status pn_model_step_end(pn_model *M, pn_model_ws *ws) {
             pn_diffnet_backward(&M->enc, th, g, &ws->wsF, ws->df, &src->nn, NULL);
     }
     ws->src = NULL;
-    const int finite = all_finite(g, M->P.total);
+    const int finite = pn_model_all_finite(g, M->P.total);
     phase_mark(ws, PN_PHASE_SOURCE_BWD);
     if (!finite) return PN_FAIL(PN_ERR_NUMERIC, "non-finite gradient");
     return PN_OK;
@@ -864,136 +691,3 @@ void pn_model_identity_losses(const pn_model *M, const pn_model_mesh *src,
     loss->rec = loss->total = M->cfg.loss == PN_LOSS_MSE_VERTEX ? loss->mse_vertex : loss->mse_coord;
 }
 
-/* ---- inference ------------------------------------------------------------------------------ */
-
-void pn_model_source_free(pn_model_source *s) {
-    if (!s) return;
-    pn_free(s->f);
-    pn_free(s->zX);
-    pn_free(s->J0);
-    pn_free(s->P0);
-    memset(s, 0, sizeof *s);
-}
-
-pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
-                                 pn_model_source *out) {
-    pn_status s;
-    memset(out, 0, sizeof *out);
-    if ((s = ws_reserve(ws, M, src)) != PN_OK) return s;
-    const int nf = src->nn.nf, l = M->cfg.latent;
-    out->nf = nf;
-    out->l = out->r = l;
-    out->f = pn_malloc_array((size_t)nf * l, sizeof *out->f);
-    out->zX = pn_malloc_array((size_t)l, sizeof *out->zX);
-    out->J0 = pn_malloc_array((size_t)nf * 9, sizeof *out->J0);
-    const int dnet = M->cfg.decoder == PN_DECODER_DIFFUSIONNET;
-    out->W = dnet ? 0 : M->dims[1];   /* the DiffusionNet decoder has no per-face first layer */
-    out->P0 = dnet ? NULL : pn_malloc_array((size_t)nf * out->W, sizeof *out->P0);
-    if (!out->f || !out->zX || !out->J0 || (!dnet && !out->P0)) {
-        pn_model_source_free(out);
-        return PN_ERR_NOMEM;
-    }
-    if (M->cfg.features == PN_FEATURES_GEOMETRY) pn_variant_geometry_features(src, out->f, l);
-    else pn_diffnet_forward(&M->enc, M->P.data, &ws->wsF, src->x, &src->nn, NULL, out->f);
-    pn_diffnet_forward(&M->enc_def, M->P.data, &ws->wsDX, src->x, &src->nn, NULL, out->zX);
-    if (!all_finite(out->f, (long)nf * l) || !all_finite(out->zX, l)) {
-        pn_model_source_free(out);
-        return PN_FAIL(PN_ERR_NUMERIC, "model: non-finite source encoding");
-    }
-    if (dnet) {
-        decoder_diffnet_forward(M, ws, src, out->f, NULL, 0, NULL);    /* J0 = I + D(f, 0) */
-    } else {
-        decoder_first_source(M, out->f, nf, out->P0);                  /* P0 = f W0f^T + b0 */
-        memcpy(ws->xhat[0], out->P0, (size_t)nf * out->W * sizeof *out->P0);
-        decoder_forward(M, ws, nf, NULL, NULL, NULL);                   /* J0 = I + D(f, 0) */
-    }
-    memcpy(out->J0, ws->J, 9L * nf * sizeof *out->J0);
-    return PN_OK;
-}
-
-pn_status pn_model_encode_code(pn_model *M, pn_model_ws *ws, const pn_model_source *s,
-                               const pn_model_mesh *tgt, pn_real *z) {
-    pn_status st = pn_diffnet_ws_reserve(&ws->wsDY, &M->enc_def, tgt->nn.nv, tgt->nn.nf,
-                                         tgt->nn.K);
-    if (st != PN_OK) return st;
-    pn_diffnet_forward(&M->enc_def, M->P.data, &ws->wsDY, tgt->x, &tgt->nn, NULL, z);
-    for (int c = 0; c < s->r; c++) z[c] -= s->zX[c];
-    if (!all_finite(z, s->r)) return PN_FAIL(PN_ERR_NUMERIC, "model: non-finite target code");
-    return PN_OK;
-}
-
-/* J (nf x 9) = the DiffusionNet decoder's Jacobians: not per-face, so it runs on every face (J0
- * when the whole code field is zero). */
-static void jacobians_diffnet(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
-                              const pn_model_source *s, const pn_real *Z, double *J) {
-    const int nf = src->nn.nf;
-    int nz = !s->J0;
-    for (long k = 0; k < (long)nf * s->l && !nz; k++) nz = Z[k] != 0;
-    if (nz) {
-        decoder_diffnet_forward(M, ws, src, s->f, Z, 1, NULL);
-        memcpy(J, ws->J, 9L * nf * sizeof *J);
-    } else {
-        memcpy(J, s->J0, 9L * nf * sizeof *J);
-    }
-}
-
-pn_status pn_model_field_jacobians(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
-                                   const pn_model_source *s, const pn_real *Z, double *J) {
-    pn_status st;
-    if ((st = ws_reserve(ws, M, src)) != PN_OK) return st;
-    const int nf = src->nn.nf, l = s->l;
-    PN_ASSERT(s->nf == nf);
-    if (M->cfg.decoder == PN_DECODER_DIFFUSIONNET) {
-        jacobians_diffnet(M, ws, src, s, Z, J);
-        return PN_OK;
-    }
-    /* the decoder on the faces with a non-zero code only (gathered in order), J0 elsewhere:
-     * lin0 = P0_t + Z_t W0z^T on those faces */
-    PN_ASSERT(s->P0 && s->W == M->dims[1]);
-    int *act = ws->active, na = 0;
-    for (int t = 0; t < nf; t++) {
-        const pn_real *z = Z + (long)t * l;
-        int nz = !s->J0;
-        for (int c = 0; c < l && !nz; c++) nz = z[c] != 0;
-        if (!nz) continue;
-        memcpy(ws->field + (long)na * l, z, (size_t)l * sizeof(pn_real));
-        act[na++] = t;   /* (its P0 row: copied by decoder_forward) */
-    }
-    if (M->cfg.zero_exact) {   /* J = I + D(f, Z) - D(f, 0): the identity where Z_t = 0 */
-        for (long k = 0; k < 9L * nf; k++) J[k] = (k % 9) % 4 == 0 ? 1.0 : 0.0;
-    } else if (s->J0) {
-        memcpy(J, s->J0, 9L * nf * sizeof *J);
-    }
-    if (na > 0) {
-        decoder_forward(M, ws, na, ws->field, s->P0, act);   /* lin0 = P0 + Z W0z^T, layers */
-        for (int q = 0; q < na; q++) memcpy(J + 9L * act[q], ws->J + 9L * q, 9 * sizeof *J);
-        if (M->cfg.zero_exact)   /* (J0 = I + D(f, 0) in double, as ws->J) */
-            for (int q = 0; q < na; q++)
-                for (int k = 0; k < 9; k++)
-                    J[9L * act[q] + k] -= s->J0[9L * act[q] + k] - ((k % 4) == 0 ? 1.0 : 0.0);
-    }
-    return PN_OK;
-}
-
-pn_status pn_model_vertices_from_jacobians(pn_model *M, pn_model_ws *ws,
-                                           const pn_model_mesh *src, const double *J,
-                                           const double *w, double *V) {
-    pn_status st;
-    if ((st = ws_reserve(ws, M, src)) != PN_OK) return st;
-    const int nv = src->nn.nv;
-    if ((st = pn_variant_solve(M, src, J, ws->U)) != PN_OK) return st;
-    memcpy(V, ws->U, 3L * nv * sizeof *V);
-    pn_poisson_anchor(&src->op->poisson, src->mesh->V, w, V, ws->cacc);   /* 8 ncomp <= 6 nv */
-    return PN_OK;
-}
-
-pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
-                          const pn_model_source *s, const pn_real *Z, const double *w, double *V,
-                          double *J_out) {
-    pn_status st;
-    if ((st = ws_reserve(ws, M, src)) != PN_OK) return st;
-    double *J = ws->Jfield;   /* the full field of Jacobians */
-    if ((st = pn_model_field_jacobians(M, ws, src, s, Z, J)) != PN_OK) return st;
-    if (J_out) memcpy(J_out, J, 9L * src->nn.nf * sizeof *J_out);
-    return pn_model_vertices_from_jacobians(M, ws, src, J, w, V);
-}
