@@ -156,14 +156,12 @@ class Subject:
 
 
 def evaluate(model, cfg, data, subjects, others, cache, masks_dir):
-    X0 = None
     res = {"self": [], "partial": [], "transfer": [], "interp": []}
     subj = {s: Subject(model, cfg, data, s, cache) for s in set(subjects) | set(others.values())}
     for s in subjects:
         S, O = subj[s], subj[others[s]]
         XV = S.X.vertices
         F = S.X.faces
-        X0 = XV
         # X -> X
         Vs = S.src.deform(S.src.code(S.X))
         res["self"].append({"subject": s, "mse": float(((Vs - XV) ** 2).sum(1).mean())})
@@ -231,7 +229,6 @@ def evaluate(model, cfg, data, subjects, others, cache, masks_dir):
                                       "model": centred_mse(Vi, Tv), "linear": centred_mse(lin, Tv),
                                       "keep": centred_mse(keep, Tv),
                                       "identity": centred_mse(XV, Tv)})
-    del X0
     return res
 
 
