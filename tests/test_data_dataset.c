@@ -315,3 +315,53 @@ PN_TEST(data, out_of_memory_paths) {
     }
     CHECK(t, done && failures > 20, "%d injected failures, then success", failures);
 }
+
+/* A scan takes the splits of DIR/meta.json's "split" when it has one ("validation" = "val");
+ * unrelated or non-JSON metadata leaves the generated splits; a wrong split is refused. */
+PN_TEST(data, meta_json_splits) {
+    const char *dir = pn_test_tmpdir(t);
+    put_mesh(t, dir, "templates/a_rest.ply", 2, 0);
+    put_mesh(t, dir, "templates/b_rest.ply", 2, 0);
+    put_mesh(t, dir, "templates/c_rest.ply", 2, 0);
+    put_mesh(t, dir, "templates/d_rest.ply", 2, 0);
+    put_mesh(t, dir, "poses/a_x.ply", 2, 1);
+    put_mesh(t, dir, "poses/b_x.ply", 2, 1);
+    put_mesh(t, dir, "poses/c_x.ply", 2, 1);
+    put_mesh(t, dir, "poses/d_x.ply", 2, 1);
+    pn_dataset d;
+    put_text(t, dir, "meta.json", "{\"split\": {\"train\": [\"b\", \"d\"], \"validation\": [\"a\"], "
+                                  "\"test\": [\"c\"]}, \"units\": \"m\"}");
+    CHECK_OK(t, pn_dataset_open(&d, dir, NULL));
+    CHECK(t, d.splits_from_meta && d.n_subjects == 4 && d.subjects[0].split == PN_SPLIT_VAL &&
+             d.subjects[1].split == PN_SPLIT_TRAIN && d.subjects[2].split == PN_SPLIT_TEST &&
+             d.subjects[3].split == PN_SPLIT_TRAIN, "meta.json splits");
+    pn_dataset_free(&d);
+    put_text(t, dir, "meta.json", "{\"split\": {\"test\": [\"a\"]}}");   /* the rest in no split */
+    CHECK_OK(t, pn_dataset_open(&d, dir, NULL));
+    CHECK(t, d.subjects[0].split == PN_SPLIT_TEST && d.subjects[1].split == PN_SPLIT_NONE,
+          "unlisted subjects are in no split");
+    pn_dataset_free(&d);
+    const char *generated[2] = {"not json at all", "{\"units\": \"m\"}"};
+    for (int i = 0; i < 2; i++) {
+        put_text(t, dir, "meta.json", generated[i]);
+        CHECK_OK(t, pn_dataset_open(&d, dir, NULL));
+        CHECK(t, !d.splits_from_meta && d.subjects[2].split == PN_SPLIT_VAL &&
+                 d.subjects[3].split == PN_SPLIT_TEST && d.subjects[0].split == PN_SPLIT_TRAIN,
+              "meta.json %d: generated splits", i);
+        pn_dataset_free(&d);
+    }
+    put_text(t, dir, "meta.json", "{\"split\": {\"train\": [\"a\", \"z\"]}}");
+    CHECK_FAILS(t, pn_dataset_open(&d, dir, NULL), PN_ERR_INVALID,
+                "meta.json: splits.train: subject \"z\" is not");
+    put_text(t, dir, "meta.json", "{\"split\": {\"train\": [\"a\"], \"test\": [\"a\"]}}");
+    CHECK_FAILS(t, pn_dataset_open(&d, dir, NULL), PN_ERR_INVALID, "is in splits train and test");
+    /* the face set's recommended split (../shared/data/README.md) */
+    const char *face = pn_test_shared_data(t, "ict_face_xl");
+    if (!face) return;
+    CHECK_OK(t, pn_dataset_open(&d, face, NULL));
+    int ns[4];
+    pn_dataset_counts(&d, ns, NULL);
+    CHECK(t, d.splits_from_meta && ns[0] == 22 && ns[1] == 2 && ns[2] == 4 && ns[3] == 0,
+          "ict_face_xl: %d / %d / %d (+%d)", ns[0], ns[1], ns[2], ns[3]);
+    pn_dataset_free(&d);
+}

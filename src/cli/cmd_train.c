@@ -172,6 +172,12 @@ int pn_cmd_train(int argc, char **argv) {
         {"--weight-decay", CLI_DBL, &o.weight_decay, "W", "(the reference code: 1e-4 with adamw)",
          .lo = 0, .hi = 10},
         {"--clip", CLI_DBL, &o.clip, "X", "clip the gradient norm at X (0 = off)", .lo = 0, .hi = 1e12},
+        {"--loss-scale", CLI_DBL, &o.loss_scale, "S",
+         "the optimiser sees S x the loss (the gradient x S,\n"
+         "before --clip): Adam's eps 1e-8 damps the steps of a set that moves\n"
+         "by millimetres; S ~ 1 / the identity MSE of the training pairs\n"
+         "(`pandas eval` prints it) puts the loss at O(1) (faces: 1e5)",
+         .lo = 1e-12, .hi = 1e12},
         {"--patience", CLI_INT, &o.patience, "N", "stop after N validations in a row without a new best\n"
          "(0 = never); the best model is MODEL.best.safetensors", .lo = 0, .hi = 1000000},
         CLI_HEADING("Augmentation (off by default; docs/model.md \"Training recipe\"):"),

@@ -17,8 +17,9 @@ static const char description[] =
     "\n"
     "DIR is the reference layout: DIR/templates/<subject>_<name>.ply and\n"
     "DIR/poses/<subject>_<pose>.ply (or expressions/ or targets/), described by DIR/dataset.json\n"
-    "when present (otherwise the manifest is generated: splits by subject, the last subject\n"
-    "test, the one before val; sequences from <base>-tNNN frames).  Subject key = file name up\n"
+    "when present (otherwise the manifest is generated: the splits of DIR/meta.json's \"split\"\n"
+    "when it has one, else by subject, the last subject test, the one before val; sequences\n"
+    "from <base>-tNNN frames).  Subject key = file name up\n"
     "to its first '_', matched exactly.\n";
 
 static const char notes[] =
@@ -28,7 +29,9 @@ static const char notes[] =
 static void print_text(const pn_dataset *d, const char *dir, const pn_dataset_report *r) {
     int ns[4], nt[4];
     pn_dataset_counts(d, ns, nt);
-    printf("%s  (%s)\n", dir, d->from_manifest ? "manifest dataset.json" : "no manifest: generated");
+    printf("%s  (%s)\n", dir, d->from_manifest ? "manifest dataset.json"
+           : d->splits_from_meta ? "no manifest: generated, splits from meta.json"
+                                 : "no manifest: generated");
     if (d->name || d->units)
         printf("  name       %s   units %s\n", d->name ? d->name : "-", d->units ? d->units : "-");
     if (d->targets_dir) printf("  folders    %s/ + %s/\n", d->templates_dir ? d->templates_dir : "templates", d->targets_dir);

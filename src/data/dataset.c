@@ -284,6 +284,7 @@ pn_status pn_dataset_open(pn_dataset *d, const char *dir, const pn_dataset_optio
     if (!pn_is_dir(pfull)) { s = PN_FAIL(PN_ERR_IO, "%s: not a folder", pfull); goto fail; }
     if (!(d->root = pn_strdup(dir))) { s = PN_ERR_NOMEM; goto fail; }
     PN_TRY(scan(d, tfull, pfull, tdir, pdir));
+    PN_TRY(pn_dataset_splits_from_meta(d, dir));
     PN_TRY(scan_masks(d, dir));
     return PN_OK;
 fail:

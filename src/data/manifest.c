@@ -6,10 +6,12 @@
  */
 #include "data/dataset.h"
 #include "core/fileio.h"
+#include "data/import.h"
 
 #include <cjson/cJSON.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 
 /* Stem of a path: base name without its last extension. */
 static char *stem_of(const char *path) {
@@ -91,6 +93,7 @@ static pn_status parse_splits(pn_dataset *d, const char *name, const cJSON *o) {
     if (!cJSON_IsObject(o)) return PN_FAIL(PN_ERR_FORMAT, "%s: \"splits\" must be an object", name);
     for (int sp = PN_SPLIT_TRAIN; sp <= PN_SPLIT_TEST; sp++) {
         const cJSON *a = cJSON_GetObjectItemCaseSensitive(o, pn_split_name((pn_split)sp));
+        if (!a && sp == PN_SPLIT_VAL) a = cJSON_GetObjectItemCaseSensitive(o, "validation");
         if (!a) continue;
         if (!cJSON_IsArray(a))
             return PN_FAIL(PN_ERR_FORMAT, "%s: splits.%s must be an array of subject ids", name,
@@ -259,6 +262,36 @@ pn_status pn_manifest_read(pn_dataset *d, const char *path) {
     if (s != PN_OK) return s;
     s = pn_manifest_parse(d, path, (const char *)data);
     pn_free(data);
+    return s;
+}
+
+pn_status pn_dataset_splits_from_meta(pn_dataset *d, const char *dir) {
+    char path[4096];
+    struct stat st;
+    pn_status s = pn_path_join(path, sizeof path, dir, "meta.json");
+    if (s != PN_OK) return s;
+    if (stat(path, &st) != 0 || !S_ISREG(st.st_mode) || (size_t)st.st_size > PN_MANIFEST_MAX_BYTES)
+        return PN_OK;
+    unsigned char *data;
+    size_t size;
+    if ((s = pn_read_file(path, PN_MANIFEST_MAX_BYTES, &data, &size)) != PN_OK) return s;
+    cJSON *root = cJSON_Parse((const char *)data);
+    pn_free(data);
+    const cJSON *o = root ? cJSON_GetObjectItemCaseSensitive(root, "split") : NULL;
+    if (!o) o = root ? cJSON_GetObjectItemCaseSensitive(root, "splits") : NULL;
+    if (o) {   /* not JSON, or no split: somebody else's metadata, the generated splits stand */
+        pn_split *keep = pn_malloc((size_t)d->n_subjects * sizeof *keep + 1);
+        if (!keep) { cJSON_Delete(root); return PN_ERR_NOMEM; }
+        for (int i = 0; i < d->n_subjects; i++) {
+            keep[i] = d->subjects[i].split;
+            d->subjects[i].split = PN_SPLIT_NONE;
+        }
+        s = parse_splits(d, path, o);
+        for (int i = 0; s != PN_OK && i < d->n_subjects; i++) d->subjects[i].split = keep[i];
+        if (s == PN_OK) d->splits_from_meta = 1;
+        pn_free(keep);
+    }
+    cJSON_Delete(root);
     return s;
 }
 

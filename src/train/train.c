@@ -94,6 +94,8 @@ static pn_status model_meta(trainer *T, pn_ckpt_meta *m, double loss, double val
         PN_TRY(pn_ckpt_meta_set(m, "train.batch_mix", o->batch_mix == PN_BATCH_MIXED ? "mixed"
                                                                                       : "subject"));
         PN_TRY(pn_ckpt_meta_set_double(m, "train.clip", o->clip));
+        if (o->loss_scale != 1.0)   /* absent when 1, so earlier checkpoints' bytes stand */
+            PN_TRY(pn_ckpt_meta_set_double(m, "train.loss_scale", o->loss_scale));
         PN_TRY(pn_ckpt_meta_set_double(m, "train.aug_rotate_deg", o->aug_rotate_deg));
         PN_TRY(pn_ckpt_meta_set_double(m, "train.aug_scale", o->aug_scale));
         PN_TRY(pn_ckpt_meta_set_double(m, "train.blend", o->blend_prob));
@@ -462,6 +464,7 @@ static pn_status train_step(trainer *T, int bi, pn_model_losses *l, double *elap
         l->total = v[0]; l->rec = v[1]; l->normal = v[2]; l->mse_vertex = v[3]; l->mse_coord = v[4];
         el = v[5];
     }
+    if (T->o->loss_scale != 1.0) pn_params_scale_grad(&T->M.P, T->o->loss_scale);
     T->grad_norm = T->o->clip > 0 ? pn_params_clip_grad_norm(&T->M.P, T->o->clip)
                                   : pn_params_grad_norm(&T->M.P);   /* before clipping */
     T->A.lr = pn_train_lr_at(T->o, T->st.step, T->total_steps);

@@ -60,6 +60,11 @@ typedef struct pn_train_options {
     int             adamw;             /* 0: Adam (paper), 1: AdamW (reference code) */
     double          weight_decay;      /* 0 (Adam) ; the reference code uses AdamW with 1e-4 */
     double          clip;              /* gradient-norm clipping (0 = off) */
+    double          loss_scale;        /* the optimiser sees s x the loss (1): Adam's eps (1e-8)
+                                        * is not negligible beside the gradients of a set that
+                                        * moves by millimetres (faces); s ~ 1 / the training
+                                        * pairs' identity MSE puts them at O(1).  --clip applies
+                                        * to the scaled gradient */
     /* the recipe (docs/model.md "Training recipe"); these defaults are the paper's settings */
     int             lr_schedule;       /* PN_LR_CONSTANT (paper), PN_LR_COSINE or PN_LR_STEP */
     long            warmup_steps;      /* linear warm-up from lr/warmup_steps to lr (0 = none) */

@@ -26,6 +26,7 @@ void pn_train_options_default(pn_train_options *o) {
     o->budget_bytes = (size_t)2 << 30;
     o->lr_min = 0.01;
     o->lr_gamma = 0.3;
+    o->loss_scale = 1.0;
 }
 
 pn_status pn_train_recipe_apply(pn_train_options *o, const char *name) {
@@ -44,6 +45,7 @@ pn_status pn_train_recipe_apply(pn_train_options *o, const char *name) {
     o->adamw = d.adamw;
     o->weight_decay = d.weight_decay;
     o->clip = d.clip;
+    o->loss_scale = d.loss_scale;
     o->lr_schedule = d.lr_schedule;
     o->warmup_steps = d.warmup_steps;
     o->lr_min = d.lr_min;
