@@ -92,6 +92,8 @@ pn_status pn_train_recipe_check(const pn_train_options *o) {
     if (!(o->blend_rest_prob >= 0 && o->blend_rest_prob <= 1))
         return PN_FAIL(PN_ERR_INVALID, "rest-blend probability %g must be in [0, 1]",
                        o->blend_rest_prob);
+    if (!(o->loss_scale > 0 && o->loss_scale < HUGE_VAL))
+        return PN_FAIL(PN_ERR_INVALID, "loss scale %g must be positive and finite", o->loss_scale);
     if (o->lr_schedule == PN_LR_STEP && o->lr_step_every <= 0)
         return PN_FAIL(PN_ERR_INVALID, "--schedule step needs --lr-step N (N >= 1)");
     if (!(o->lr_min >= 0 && o->lr_min <= 1))
