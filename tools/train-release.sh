@@ -4,21 +4,24 @@
 #                             h25,h26, held out (test) h27-h30
 #   models/body.safetensors   on ../shared/data/mh_body_xl: train b01-b04 + b07-b13, validate
 #                             b14, held out b15-b18
+#   models/face.safetensors   on ../shared/data/ict_face_xl: train f01-f04 + f07-f24, validate
+#                             f25,f26, held out f27-f30 (the set's recommended split)
 # Each run is `pandas train` with its model's recipe (RECIPE_HAND: `--recipe paper --zero-code
-# exact`; RECIPE_BODY: the same; session 6; docs/model.md) for a fixed
+# exact`; RECIPE_BODY: the same; session 6; RECIPE_FACE: that with `--loss-scale 1e5 --dropout 0`,
+# session 7; docs/model.md) for a fixed
 # number of steps, cut into segments of SEGMENT seconds with exact resumes (the cosine horizon
 # is the full --steps, so the segments change nothing in the result); after each segment the
 # current model is kept as OUT/NAME.stepN.safetensors, and at the end every snapshot is
 # evaluated on the held-out subjects: OUT/NAME.curve.tsv is the curve of held-out error against
 # training time (tools/train-curve.py draws the validation curve from the log).
 #
-# usage: tools/train-release.sh [hand|body|all]      (default all; `make models` runs it)
+# usage: tools/train-release.sh [hand|body|face|all]  (default all; `make models` runs it)
 # environment:
 #   P               the pandas binary (build/pandas)
 #   PN_SHARED_DATA  the data folder (../shared/data)
 #   OUT             where the runs go (build/release); the best models are copied to models/
-#   STEPS_HAND, STEPS_BODY   step budgets (19448 / 33279: what was shipped, models/README.md)
-#   RECIPE_HAND, RECIPE_BODY the recipe options of each (see above)
+#   STEPS_HAND, STEPS_BODY, STEPS_FACE   step budgets (what was shipped, models/README.md)
+#   RECIPE_HAND, RECIPE_BODY, RECIPE_FACE the recipe options of each (see above)
 #   STEPS2_HAND     the hand run is then resumed to this many steps (0: no second phase, as
 #                   shipped in session 6; session 3 used 24000; 0 = no second
 #                   phase) on THREADS2 threads (2): a warm restart of the cosine schedule
@@ -36,13 +39,15 @@ STEPS_HAND=${STEPS_HAND:-19448}
 RECIPE_HAND=${RECIPE_HAND:---recipe paper --zero-code exact}
 RECIPE_BODY=${RECIPE_BODY:---recipe paper --zero-code exact}
 STEPS_BODY=${STEPS_BODY:-33279}
+RECIPE_FACE=${RECIPE_FACE:---recipe paper --zero-code exact --loss-scale 1e5 --dropout 0}
+STEPS_FACE=${STEPS_FACE:-FACE_STEPS_TBD}
 STEPS2_HAND=${STEPS2_HAND:-0}
 THREADS2=${THREADS2:-2}
 SEGMENT=${SEGMENT:-600}
 THREADS=${THREADS:-1}
 NICE=${NICE:-0}
 WHAT=${1:-all}
-case "$WHAT" in hand|body|all) ;; *) echo "usage: tools/train-release.sh [hand|body|all]" >&2; exit 2 ;; esac
+case "$WHAT" in hand|body|face|all) ;; *) echo "usage: tools/train-release.sh [hand|body|face|all]" >&2; exit 2 ;; esac
 [ -x "$P" ] || { echo "train-release: $P: no pandas binary (make first)" >&2; exit 1; }
 mkdir -p "$OUT" "$MODELS"
 
@@ -99,7 +104,7 @@ release() {
     hsub=$1 hposes=$2
     [ -d "$D/$set" ] || { echo "train-release: $D/$set: no such data folder" >&2; exit 1; }
     m="$OUT/$name.safetensors"
-    if [ "$name" = hand ]; then recipe=$RECIPE_HAND; else recipe=$RECIPE_BODY; fi
+    case "$name" in hand) recipe=$RECIPE_HAND ;; face) recipe=$RECIPE_FACE ;; *) recipe=$RECIPE_BODY ;; esac
     base="$P train --data $D/$set --out $m $recipe --width $width \
 --train $train --val $val --test $test"
     if [ "${SKIP_TRAIN:-0}" != 1 ]; then
@@ -130,8 +135,12 @@ release() {
     # the model kept is the one with the best validation MSE (validation subjects only)
     cp "$OUT/$name.best.safetensors" "$MODELS/$name.safetensors"
     rm -f "$MODELS/${name}_template.ply"
-    cp "$D/$set/templates/${tsub}_rest.ply" "$MODELS/${name}_template.ply"
+    rest=rest; [ -f "$D/$set/templates/${tsub}_rest.ply" ] || rest=neutral   # faces: neutral
+    cp "$D/$set/templates/${tsub}_$rest.ply" "$MODELS/${name}_template.ply"
     chmod 644 "$MODELS/${name}_template.ply"
+    for l in "$D/$set"/LICENSE*; do   # a set's licence notice travels with its template
+        [ -f "$l" ] && cp "$l" "$MODELS/${name}_$(basename "$l")" && chmod 644 "$MODELS/${name}_$(basename "$l")"
+    done
     {   # every pose of the held-out subjects, with the means per pose family
         echo "# $name: held-out subjects $test ($set), model models/$name.safetensors"
         echo "# trained by: $(cat "$OUT/$name.command" 2>/dev/null) (commit $(cat "$OUT/$name.commit" 2>/dev/null))"
@@ -157,6 +166,10 @@ BTRAIN="b01,b02,b03,b04,$(ids b 7 13)"
 case "$WHAT" in
 hand|all) release hand mh_hand_xl "$HTRAIN" h25,h26 "$(ids h 27 30)" h01 "$STEPS_HAND" \
               "$STEPS2_HAND" 128 h27 'rnd00[0-4]' ;;
+esac
+case "$WHAT" in
+face|all) release face ict_face_xl "f01,f02,f03,f04,$(ids f 7 24)" f25,f26 "$(ids f 27 30)" f01 \
+              "$STEPS_FACE" 0 128 f27 'rnd00[0-4]' ;;
 esac
 case "$WHAT" in
 body|all) release body mh_body_xl "$BTRAIN" b14 "$(ids b 15 18)" b01 "$STEPS_BODY" 0 64 \
