@@ -198,8 +198,8 @@ static void gradient_check_config(pn_test_ctx *t, const pn_model_config *cfg) {
         /* the exact zero code's Jacobians move with z only: codes of order 10 (not the
          * initialisation's 1e-2), so that the gradient stands well above the round-off of the
          * loss's parameter-independent part in a central difference */
-        if (c.zero_exact && !strncmp(T->name, "encoder_def.last_lin.", 21))
-            for (long k = 0; k < T->numel; k++) x[k] *= 300;
+        if (c.zero_exact && !strncmp(T->name, "encoder_def.last_lin.", 21))   /* (a code gain */
+            for (long k = 0; k < T->numel; k++) x[k] *= 300 / c.code_scale;   /* keeps z ~ 10) */
         if (c.zero_exact && T->offset == M.dec_w[M.n_lin - 1])   /* the last layer: J - I ~ 0.1 */
             for (long k = 0; k < T->numel; k++) x[k] *= 10;
     }
@@ -311,6 +311,15 @@ PN_TEST_F64(model, gradient_check_displacement_decoder) {
 PN_TEST_F64(model, gradient_check_zero_exact) {
     pn_model_config c = tiny_config();
     c.zero_exact = 1;
+    c.normal_loss = 0.05;
+    gradient_check_config(t, &c);
+}
+/* The code gain z = g (Enc_D(Y) - Enc_D(X)): both encoder passes get g times the code's
+ * gradient (with the exact zero code, as the face recipe trains it). */
+PN_TEST_F64(model, gradient_check_code_scale) {
+    pn_model_config c = tiny_config();
+    c.zero_exact = 1;
+    c.code_scale = 7;
     c.normal_loss = 0.05;
     gradient_check_config(t, &c);
 }
@@ -612,21 +621,27 @@ PN_TEST(model, zero_exact_zero_code_returns_source) {
 
 /* The checkpoint key config.zero_exact: absent for the paper's model (its bytes unchanged),
  * "1" and read back for the exact zero code; refused with another decoder. */
-PN_TEST(model, zero_exact_config_round_trip) {
+PN_TEST(model, zero_exact_config_round_trip) {   /* and the code gain's key */
     pn_model_config c = tiny_config(), back;
     pn_ckpt_meta m;
     memset(&m, 0, sizeof m);
     CHECK_OK(t, pn_model_config_to_meta(&c, &m));
-    CHECK(t, pn_ckpt_meta_get(&m, "config.zero_exact") == NULL, "no key for the paper's model");
+    CHECK(t, pn_ckpt_meta_get(&m, "config.zero_exact") == NULL &&
+             pn_ckpt_meta_get(&m, "config.code_scale") == NULL, "no keys for the paper's model");
     pn_ckpt_meta_free(&m);
     memset(&m, 0, sizeof m);
     c.zero_exact = 1;
+    c.code_scale = 30;
     CHECK_OK(t, pn_model_config_to_meta(&c, &m));
     const char *v = pn_ckpt_meta_get(&m, "config.zero_exact");
     CHECK(t, v && !strcmp(v, "1"), "config.zero_exact = %s", v ? v : "(none)");
     CHECK_OK(t, pn_model_config_from_meta(&back, &m, "x.safetensors"));
-    CHECK(t, back.zero_exact == 1, "read back");
+    CHECK(t, back.zero_exact == 1 && back.code_scale == 30, "read back (code_scale %g)",
+          back.code_scale);
     pn_ckpt_meta_free(&m);
+    c.code_scale = 0;
+    CHECK_FAILS(t, pn_model_config_check(&c), PN_ERR_INVALID, "code_scale 0");
+    c.code_scale = 1;
     c.decoder = PN_DECODER_DIFFUSIONNET;
     CHECK_FAILS(t, pn_model_config_check(&c), PN_ERR_INVALID, "Jacobian decoder");
 }

@@ -237,6 +237,10 @@ int pn_cmd_train(int argc, char **argv) {
          .choices = "learned|exact"},
         {"--arap-loss", CLI_DBL, &m->arap_loss, "W", "weight of the ARAP term on the Jacobians (0 = off)",
          .lo = 0, .hi = 1e6},
+        {"--code-scale", CLI_DBL, &m->code_scale, "G", "the code is z = G (Enc_D(Y) - Enc_D(X)) (1: the paper);\n"
+         "for sets whose motions are millimetres (faces) the learned codes stay\n"
+         "10-100x smaller than on hands, and G > 1 gives them their size from the start",
+         .lo = 1e-6, .hi = 1e6},
         CLI_HEADING("Data and files:"),
         {"--train", CLI_STR, &o.train_subjects, "IDS", "comma-separated subject ids overriding the\n"
          "manifest's train split (e.g. --train h01,h02,h03 --test h04)", .flags = 0},

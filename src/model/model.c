@@ -38,6 +38,7 @@ pn_model_config pn_model_config_default(void) {
     c.dropout = 0.5;
     c.normal_loss = 1e-5;
     c.loss = PN_LOSS_MSE_VERTEX;
+    c.code_scale = 1.0;
     return c;
 }
 
@@ -99,6 +100,8 @@ pn_status pn_model_config_check(const pn_model_config *c) {
          c->arap_loss);
     NEED(c->decoder != PN_DECODER_DISPLACEMENTS || (c->normal_loss == 0 && c->arap_loss == 0),
          "model: the displacement decoder has no Jacobians: it needs normal-loss 0 and arap-loss 0");
+    NEED(c->code_scale > 0 && c->code_scale <= 1e6, "model: code_scale %g is not in (0, 1e6]",
+         c->code_scale);
     NEED(c->zero_exact == 0 || c->zero_exact == 1, "model: zero_exact %d is not 0 or 1",
          c->zero_exact);
     NEED(!c->zero_exact || c->decoder == PN_DECODER_JACOBIANS,
@@ -471,7 +474,9 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
     pn_diffnet_forward(&M->enc_def, th, &ws->wsDY, Y->x, &Y->nn, rng, ws->zY);      /* zY */
     phase_mark(ws, PN_PHASE_TARGET_ENC_FWD);
     const int W1 = M->dims[1], dnet = M->cfg.decoder == PN_DECODER_DIFFUSIONNET;
-    for (int c = 0; c < l; c++) ws->zY[c] -= ws->zX[c];                /* zY now holds z */
+    const pn_real zgain = (pn_real)M->cfg.code_scale;                   /* z = g (zY - zX) */
+    for (int c = 0; c < l; c++)
+        ws->zY[c] = zgain == 1 ? ws->zY[c] - ws->zX[c] : zgain * (ws->zY[c] - ws->zX[c]);
     if (dnet) {
         pn_model_decoder_diffnet_forward(M, ws, src, ws->f, ws->zY, 0, rng);    /* J = I + D(field) */
     } else {
@@ -564,7 +569,9 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
             ws->dz[c] = (pn_real)acc;                                       /* z is on every face */
         }
     }
-    for (int c = 0; c < l; c++) ws->dzX[c] -= ws->dz[c];               /* z = zY - zX */
+    if (zgain != 1)
+        for (int c = 0; c < l; c++) ws->dz[c] *= zgain;                 /* now d/d Enc_D(Y) */
+    for (int c = 0; c < l; c++) ws->dzX[c] -= ws->dz[c];               /* z = g (zY - zX) */
     phase_mark(ws, PN_PHASE_DECODER_BWD);
     pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDY, ws->dz, &Y->nn, NULL);
     phase_mark(ws, PN_PHASE_TARGET_ENC_BWD);

@@ -87,6 +87,11 @@ typedef struct pn_model_config {
                                     * only): the zero code is the identity by construction, so
                                     * X -> X returns X and unmasked faces of a partial edit keep
                                     * J = I; 0: J = I + D(f, z) (the paper) */
+    double         code_scale;     /* g: the code is z = g (Enc_D(Y) - Enc_D(X)) (1, the paper).
+                                    * On sets that move by millimetres (faces) the codes of a
+                                    * trained model are 10-100x smaller than on hands, and Adam
+                                    * must grow the encoder's weights step by step to reach
+                                    * them; g > 1 starts the code at a usable size */
 } pn_model_config;
 
 /* The paper's configuration (docs/design.md D2, D5, D6, D10). */

@@ -21,6 +21,7 @@ static const field fields[] = {
     FLD(dec_groups, F_INT),    FLD(dropout, F_DBL),     FLD(normal_loss, F_DBL),
     FLD(loss, F_LOSS),         OPT(features, F_FEAT),   OPT(decoder, F_DEC),
     OPT(arap_loss, F_DBL),     OPT(encoder, F_ENC),     OPT(zero_exact, F_INT),
+    OPT(code_scale, F_DBL),
 };
 #undef OPT
 #undef FLD
@@ -33,6 +34,7 @@ pn_status pn_model_config_to_meta(const pn_model_config *c, pn_ckpt_meta *meta) 
         /* a key newer than the paper's model is written only when it is not the default, so
          * that checkpoints of the paper's configuration keep their bytes */
         if (fields[i].off == offsetof(pn_model_config, zero_exact) && !c->zero_exact) continue;
+        if (fields[i].off == offsetof(pn_model_config, code_scale) && c->code_scale == 1) continue;
         switch (fields[i].type) {
         case F_INT: s = pn_ckpt_meta_set_int(meta, fields[i].key, *(const int *)p); break;
         case F_DBL: s = pn_ckpt_meta_set_double(meta, fields[i].key, *(const double *)p); break;
