@@ -94,6 +94,23 @@ int cli_out_replace_run(const char *cmd, const char *dir, const cli_input *in, i
 int cli_render_results(const char *path, const pn_mesh *X, const double *const *V, int n,
                        const char *const *captions, const double *mask);
 
+/* `--anchor SPEC` of deform and interp (src/cli/edit_common.c; docs/formats.md "Anchor vertex
+ * sets"): where a full deformation is placed.  SPEC: "centroid" (X's centroid, the default),
+ * "vertices:FILE" (a vertex set: .npy index list, 0/1 flags or weights per vertex, or a text index
+ * list) or "mask:FILE" (a face mask read as --mask is, with vertex weight = the largest value of
+ * the vertex's faces).  cli_anchor_parse gives the kind and *file (points into spec; NULL for
+ * centroid); CLI_ANCHOR_BAD for any other text (a usage error). */
+typedef enum cli_anchor_kind {
+    CLI_ANCHOR_BAD = -1, CLI_ANCHOR_CENTROID = 0, CLI_ANCHOR_VERTICES, CLI_ANCHOR_MASK
+} cli_anchor_kind;
+cli_anchor_kind cli_anchor_parse(const char *spec, const char **file);
+/* w (nv, caller-allocated, written) = the anchor weights of a vertices: or mask: spec on X
+ * (vertex, rule: the mask options, for mask: files); *n_fixed = vertices with w > 0.  Errors
+ * (PN_ERR_INVALID / FORMAT / IO) name the file: an index out of range or listed twice, a flag
+ * array of the wrong size, a weight outside [0, 1], a set that selects no vertex. */
+pn_status cli_anchor_weights(const char *spec, const pn_mesh *X, int vertex, pn_mask_rule rule,
+                             double *w, int *n_fixed);
+
 /* Writes root as indented JSON to path atomically, and prints "summary: PATH" unless quiet.
  * Returns 0, or 1 after printing the error. */
 struct cJSON;

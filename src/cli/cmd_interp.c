@@ -20,7 +20,7 @@ typedef enum { K_INTERP, K_PARTIAL, K_DEFORM, K_TRANSFER } kind;
 typedef struct interp_args {
     kind k;
     const char *cmd, *model, *source, *target, *from, *out, *mask, *cache, *pose_source;
-    const char *reference, *render;
+    const char *reference, *render, *anchor;
     int steps, colors, report, quiet, mode, frame, keep;
     cli_mask_opts mo;
     cli_frame_in fi;
@@ -28,10 +28,12 @@ typedef struct interp_args {
 
 static const char *const usage_of[] = {
     "interp --model M.safetensors --source X.ply --target Y.ply --out DIR\n"
-    "                     [--from Y1.ply] [--steps N] [--mask FILE [--soft W]] [options]",
+    "                     [--from Y1.ply] [--steps N] [--mask FILE [--soft W]]\n"
+    "                     [--anchor centroid|vertices:FILE|mask:FILE] [options]",
     "partial --model M.safetensors --source X.ply --target Y.ply --mask FILE\n"
     "                      --out DIR|FILE.ply [--from Y1.ply] [--steps N] [--soft W] [--report]",
-    "deform --model M.safetensors --source X.ply --target Y.ply --out DIR|FILE.ply [options]",
+    "deform --model M.safetensors --source X.ply --target Y.ply --out DIR|FILE.ply\n"
+    "                     [--anchor centroid|vertices:FILE|mask:FILE] [options]",
     "transfer --model M.safetensors --source XA.ply --pose-source XB.ply\n"
     "                       --target YB.ply --out DIR|FILE.ply [--mask FILE] [--steps N] [options]",
 };
@@ -82,7 +84,9 @@ static const char *const example_of[] = {
     "      --pose-source templates/h02_rest.ply --target poses/h02_fist.ply --out h01_fist.ply\n",
 };
 
-/* The input files of the run (in, up to 8); returns their count. */
+#define N_INPUTS 9
+
+/* The input files of the run (in, up to N_INPUTS); returns their count. */
 static int inputs_of(const interp_args *a, cli_input *in) {
     int n = 0;
     in[n++] = (cli_input){"--source", a->source};
@@ -93,6 +97,9 @@ static int inputs_of(const interp_args *a, cli_input *in) {
     in[n++] = (cli_input){"--reference", a->reference};
     in[n++] = (cli_input){"--model", a->model};
     in[n++] = (cli_input){"--render", a->render};
+    const char *af;
+    cli_anchor_parse(a->anchor, &af);
+    in[n++] = (cli_input){"--anchor", af};
     return n;
 }
 
@@ -140,6 +147,18 @@ static int parse_args(interp_args *a, int argc, char **argv, int *rc) {
             "(1-alpha)(A - D(zA)) + alpha (Y - D(zB)), so that alpha = 0 is the\n"
             "start (X or --from) and alpha = 1 is Y exactly (Y and --from registered\n"
             "to X; docs/edit.md \"Interpolation\")", .choices = "decoded|kept"};
+    if (k == K_DEFORM || k == K_INTERP)
+        o[n++] = (cli_option){"--anchor", CLI_STR, &a->anchor, "SPEC",
+            "where the result is placed (a translation per connected component;\n"
+            "the shape is unchanged): centroid = X's centroid (the paper's);\n"
+            "vertices:FILE = the vertices listed in FILE (.npy or text list of\n"
+            "vertex indices of X, or .npy 0/1 flags or weights per vertex) stay\n"
+            "where they are in X, in least squares (the wrist, the feet);\n"
+            "mask:FILE = the same for the vertices of a face mask's faces (read as\n"
+            "--mask, with --vertex-mask and --rule).  A component with none of\n"
+            "them keeps the centroid.  Not with --mask, whose path keeps the\n"
+            "unmasked region in place (docs/edit.md \"Anchor\")",
+            .def = "centroid"};
     if (k != K_DEFORM) {
         o[n++] = (cli_option){"--report", CLI_FLAG, &a->report, NULL,
             "locality report of the last step (needs --mask)", .set = 1};
@@ -161,13 +180,21 @@ static int parse_args(interp_args *a, int argc, char **argv, int *rc) {
     *rc = 2;
     if (a->report && !a->mask) return cli_usage_error(a->cmd, "--report needs --mask"), 0;
     if (a->mo.soft > 0 && !a->mask) return cli_usage_error(a->cmd, "--soft needs --mask"), 0;
+    const char *af;
+    const cli_anchor_kind ak = cli_anchor_parse(a->anchor, &af);
+    if (ak == CLI_ANCHOR_BAD)
+        return cli_usage_error(a->cmd, "--anchor %s: give centroid, vertices:FILE or mask:FILE",
+                               a->anchor), 0;
+    if (ak != CLI_ANCHOR_CENTROID && a->mask)
+        return cli_usage_error(a->cmd, "--anchor is for the full path: a masked path is anchored "
+                               "on the unmasked region"), 0;
     if (a->keep && a->mask)
         return cli_usage_error(a->cmd, "--endpoints kept is for the full path: a masked path "
                                "does not end at --target (use `pandas partial`)"), 0;
     if (cli_is_mesh_name(a->out) && a->steps > 1)
         return cli_usage_error(a->cmd, "--out %s: %d steps make a sequence: give a folder",
                                a->out, a->steps), 0;
-    cli_input in[8];
+    cli_input in[N_INPUTS];
     const int n_in = inputs_of(a, in);
     if ((*rc = cli_out_kind(a->cmd, a->out, 1)) != 0 ||
         (*rc = cli_out_not_input(a->cmd, a->out, in, n_in)) != 0)
@@ -304,6 +331,9 @@ typedef struct interp_run {
     pn_real *zA, *zB;
     double *m, *region, *V, *all;
     double *cA, *cB;   /* --endpoints kept: A - D(zA) and Y - D(zB) (nv x 3) */
+    double *aw;        /* --anchor vertices: / mask:: the anchor weights (nv), else NULL */
+    pn_real *Zw;       /* with aw: the field of a step (nf x r) */
+    int n_fixed;       /* with aw: vertices of weight > 0 */
     cJSON *root;
     double t_dec;
 } interp_run;
@@ -313,8 +343,20 @@ static void run_free(interp_run *r) {
     pn_free(r->zA); pn_free(r->zB); pn_free(r->m); pn_free(r->region); pn_free(r->V);
     pn_free(r->all);
     pn_free(r->cA); pn_free(r->cB);
+    pn_free(r->aw); pn_free(r->Zw);
     pn_edit_session_free(&r->B);
     pn_edit_session_free(&r->S);
+}
+
+/* V (nv x 3) = step alpha of the path zA -> zB (zA NULL: from X) restricted to the mask m (NULL:
+ * everywhere): pn_edit_partial, or, with --anchor vertices:/mask: (never with a mask), the same
+ * field decoded with the anchor weights r->aw. */
+static pn_status decode_step(interp_run *r, const pn_real *zA, const pn_real *zB, double alpha,
+                             const double *m, pn_edit_mode mode, double *V) {
+    if (!r->aw) return pn_edit_partial(&r->S.e, zA, zB, alpha, m, mode, V);
+    pn_edit *e = &r->S.e;
+    pn_edit_field_lerp(r->Zw, e->nf, e->r, zA, zB, alpha, NULL);
+    return pn_edit_decode(e, r->Zw, r->aw, mode, V);
 }
 
 /* *c (nv x 3, allocated) = the mesh at path (in the model's frame; registered to X: the same
@@ -340,7 +382,7 @@ static pn_status endpoint_error(interp_run *r, const char *path, const double *V
  * Y - D(zB). */
 static pn_status endpoint_corrections(interp_run *r, const interp_args *a) {
     const pn_edit_mode mode = (pn_edit_mode)a->mode;
-    TRY(pn_edit_partial(&r->S.e, a->from ? r->zA : NULL, r->zB, 0.0, NULL, mode, r->V));
+    TRY(decode_step(r, a->from ? r->zA : NULL, r->zB, 0.0, NULL, mode, r->V));
     if (a->from) {
         TRY(endpoint_error(r, a->from, r->V, &r->cA));
     } else {
@@ -348,7 +390,7 @@ static pn_status endpoint_corrections(interp_run *r, const interp_args *a) {
         if (!(r->cA = pn_malloc_array((size_t)n3, sizeof *r->cA))) return PN_ERR_NOMEM;
         for (long k = 0; k < n3; k++) r->cA[k] = r->S.X.V[k] - r->V[k];
     }
-    TRY(pn_edit_partial(&r->S.e, a->from ? r->zA : NULL, r->zB, 1.0, NULL, mode, r->V));
+    TRY(decode_step(r, a->from ? r->zA : NULL, r->zB, 1.0, NULL, mode, r->V));
     return endpoint_error(r, a->target, r->V, &r->cB);
 }
 
@@ -372,6 +414,14 @@ static pn_status run_prepare(interp_run *r, const interp_args *a) {
     if (!r->zA || !r->zB || !r->V || (a->mask && (!r->m || !r->region)) || !r->root ||
         (a->render && !r->all))
         return PN_FAIL(PN_ERR_NOMEM, "out of memory");
+    const char *af;
+    if (cli_anchor_parse(a->anchor, &af) != CLI_ANCHOR_CENTROID) {
+        r->aw = pn_malloc_array((size_t)S->X.nv, sizeof *r->aw);
+        r->Zw = pn_calloc((size_t)nf * (size_t)rr, sizeof *r->Zw);
+        if (!r->aw || !r->Zw) return PN_FAIL(PN_ERR_NOMEM, "out of memory");
+        TRY(cli_anchor_weights(a->anchor, &S->X, a->mo.vertex, (pn_mask_rule)a->mo.rule, r->aw,
+                               &r->n_fixed));
+    }
     if (a->mask) {
         TRY(pn_edit_session_mask(S, a->mask, a->mo.vertex, (pn_mask_rule)a->mo.rule, 0,
                                         r->region));
@@ -406,6 +456,10 @@ static void summary_header(interp_run *r, const interp_args *a) {
         cJSON_AddNumberToObject(root, "soft_width", a->mo.soft);
         cJSON_AddStringToObject(root, "frame", a->frame == PN_EDIT_FRAME_WORLD ? "world" : "parent");
     }
+    if (r->aw) {
+        cJSON_AddStringToObject(root, "anchor", a->anchor);
+        cJSON_AddNumberToObject(root, "anchor_vertices", r->n_fixed);
+    }
     cJSON_AddNumberToObject(root, "faces", nf);
     cJSON_AddNumberToObject(root, "vertices", r->S.X.nv);
     cJSON_AddNumberToObject(root, "encode_source_ms", 1e3 * r->S.e.t_encode);
@@ -422,8 +476,8 @@ static pn_status write_steps(interp_run *r, const interp_args *a, int to_file) {
         char path[4096];
         if (to_file) snprintf(path, sizeof path, "%s", a->out);
         else snprintf(path, sizeof path, "%s/%s_%03d.ply", a->out, a->cmd, s);
-        TRY(pn_edit_partial(&r->S.e, a->from ? r->zA : NULL, r->zB, alpha, r->m,
-                                   (pn_edit_mode)a->mode, r->V));
+        TRY(decode_step(r, a->from ? r->zA : NULL, r->zB, alpha, r->m, (pn_edit_mode)a->mode,
+                        r->V));
         if (r->cA)   /* --endpoints kept */
             for (long k = 0; k < n3; k++) r->V[k] += (1 - alpha) * r->cA[k] + alpha * r->cB[k];
         TRY(pn_edit_session_write(&r->S, r->V, a->colors ? r->m : NULL, path));
@@ -506,7 +560,7 @@ int pn_cmd_interp(int argc, char **argv) {
         rc = cli_fail();
         goto done;
     }
-    cli_input in[8];
+    cli_input in[N_INPUTS];
     if (!to_file && (rc = cli_out_replace_run(a.cmd, a.out, in, inputs_of(&a, in), a.quiet)) != 0)
         goto done;
     if (a.k == K_DEFORM) identity_note(&a, &r.S);
