@@ -15,6 +15,11 @@ static const char description[] =
     "y^ = X measured the same way, and the Hausdorff distance (max of the two directed maxima of\n"
     "nearest-vertex distances, not squared) and Chamfer distance (sum of the two mean squared\n"
     "nearest-vertex distances) between the centred prediction and the centred target.\n"
+    "Beside them, the error a user sees: the prediction placed as `pandas deform` places it (its\n"
+    "centroid at X's, per connected component: --anchor centroid) against the true pose in its own\n"
+    "position, nothing centred (\"placed\"; the identity's placed error is the raw (1/n) sum |x-y|^2).\n"
+    "It is the centred error plus the true pose's centroid offset from X, the same for the model\n"
+    "and the identity; --anchor vertices:FILE of deform/interp removes most of it.\n"
     "--model takes a path or a shipped model's name (hand, body: models/README.md).  The means are\n"
     "also given per pose family, from the pose name: sequence (\"<base>-t<digits>\" frames), part\n"
     "(\"*-flex\", \"*only\"), random (\"rnd<digits>\"), public (every other name).\n";
@@ -25,34 +30,39 @@ static const char outputs[] =
 static void print_report(const pn_eval_report *r, const char *model, pn_split split, int json) {
     if (json) printf("{\"model\": \"%s\", \"split\": \"%s\", \"targets\": [\n", model,
                      pn_split_name(split));
-    else printf("%-28s %-8s %14s %14s %10s %12s %12s\n", "target", "family", "MSE/vertex", "identity", "ratio",
-                "Hausdorff", "Chamfer");
+    else printf("%-28s %-8s %14s %14s %10s %12s %12s %14s %14s\n", "target", "family", "MSE/vertex",
+                "identity", "ratio", "Hausdorff", "Chamfer", "placed", "id. placed");
     for (int i = 0; i < r->n; i++) {
         const pn_eval_row *w = &r->rows[i];
         if (json) printf("%s  {\"name\": \"%s\", \"subject\": \"%s\", \"mse_vertex\": %.9g, "
                          "\"mse_coord\": %.9g, \"identity_mse_vertex\": %.9g, "
-                         "\"identity_mse_coord\": %.9g, \"hausdorff\": %.9g, \"chamfer\": %.9g}",
+                         "\"identity_mse_coord\": %.9g, \"hausdorff\": %.9g, \"chamfer\": %.9g, "
+                         "\"mse_vertex_placed\": %.9g, \"identity_mse_vertex_placed\": %.9g}",
                          i ? ",\n" : "", w->name, r->subject_ids[w->subject], w->mse_vertex,
                          w->mse_coord, w->identity_mse_vertex, w->identity_mse_coord, w->hausdorff,
-                         w->chamfer);
-        else printf("%-28s %-8s %14.6g %14.6g %10.3f %12.6g %12.6g\n", w->name,
+                         w->chamfer, w->mse_vertex_placed, w->identity_mse_vertex_placed);
+        else printf("%-28s %-8s %14.6g %14.6g %10.3f %12.6g %12.6g %14.6g %14.6g\n", w->name,
                     pn_pose_family_name((pn_pose_family)w->family), w->mse_vertex,
                     w->identity_mse_vertex, w->identity_mse_vertex > 0
-                        ? w->mse_vertex / w->identity_mse_vertex : NAN, w->hausdorff, w->chamfer);
+                        ? w->mse_vertex / w->identity_mse_vertex : NAN, w->hausdorff, w->chamfer,
+                    w->mse_vertex_placed, w->identity_mse_vertex_placed);
     }
     const pn_eval_row *m = &r->mean;
     if (json) {
         printf("\n], \"n\": %d, \"mse_vertex\": %.9g, \"mse_coord\": %.9g, "
                "\"identity_mse_vertex\": %.9g, \"identity_mse_coord\": %.9g, "
-               "\"hausdorff\": %.9g, \"chamfer\": %.9g, \"families\": {", r->n, m->mse_vertex,
+               "\"hausdorff\": %.9g, \"chamfer\": %.9g, \"mse_vertex_placed\": %.9g, "
+               "\"identity_mse_vertex_placed\": %.9g, \"families\": {", r->n, m->mse_vertex,
                m->mse_coord, m->identity_mse_vertex, m->identity_mse_coord, m->hausdorff,
-               m->chamfer);
+               m->chamfer, m->mse_vertex_placed, m->identity_mse_vertex_placed);
         for (int f = 0, k = 0; f < PN_FAMILY_COUNT; f++) {
             const pn_eval_row *q = &r->family_mean[f];
             if (!r->family_n[f]) continue;
-            printf("%s\"%s\": {\"n\": %d, \"mse_vertex\": %.9g, \"identity_mse_vertex\": %.9g}",
+            printf("%s\"%s\": {\"n\": %d, \"mse_vertex\": %.9g, \"identity_mse_vertex\": %.9g, "
+                   "\"mse_vertex_placed\": %.9g, \"identity_mse_vertex_placed\": %.9g}",
                    k++ ? ", " : "", pn_pose_family_name((pn_pose_family)f), r->family_n[f],
-                   q->mse_vertex, q->identity_mse_vertex);
+                   q->mse_vertex, q->identity_mse_vertex, q->mse_vertex_placed,
+                   q->identity_mse_vertex_placed);
         }
         printf("}}\n");
     } else if (r->n > 0) {
@@ -61,12 +71,18 @@ static void print_report(const pn_eval_report *r, const char *model, pn_split sp
                pn_split_name(split), r->n, m->mse_vertex, m->identity_mse_vertex,
                m->mse_vertex / m->identity_mse_vertex, m->mse_coord, m->identity_mse_coord,
                m->hausdorff, m->chamfer);
+        printf("placed as deform places it (X's centroid), against the true pose where it is: "
+               "per-vertex MSE %.6g (identity %.6g, ratio %.3f)\n", m->mse_vertex_placed,
+               m->identity_mse_vertex_placed, m->mse_vertex_placed / m->identity_mse_vertex_placed);
         for (int f = 0; f < PN_FAMILY_COUNT; f++)
             if (r->family_n[f])
-                printf("  %-8s %4d targets: per-vertex MSE %.6g (identity %.6g, ratio %.3f)\n",
+                printf("  %-8s %4d targets: per-vertex MSE %.6g (identity %.6g, ratio %.3f); "
+                       "placed %.6g (identity %.6g)\n",
                        pn_pose_family_name((pn_pose_family)f), r->family_n[f],
                        r->family_mean[f].mse_vertex, r->family_mean[f].identity_mse_vertex,
-                       r->family_mean[f].mse_vertex / r->family_mean[f].identity_mse_vertex);
+                       r->family_mean[f].mse_vertex / r->family_mean[f].identity_mse_vertex,
+                       r->family_mean[f].mse_vertex_placed,
+                       r->family_mean[f].identity_mse_vertex_placed);
     } else printf("\n%s split: no target selected\n", pn_split_name(split));
 }
 

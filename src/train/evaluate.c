@@ -74,6 +74,31 @@ static pn_status residual_offset(pn_model *M, pn_model_ws *ws, pn_model_mesh *mX
     return PN_OK;
 }
 
+/* The placed errors of a row (evaluate.h): U (nv x 3) the centred prediction, mX the source, Y
+ * the true pose.  PN_OK or PN_ERR_NOMEM. */
+static pn_status placed_errors(const pn_model_mesh *mX, const double *U, const pn_mesh *Y,
+                               pn_eval_row *row) {
+    const int nv = Y->nv;
+    const double *X = mX->mesh->V;
+    double *P = pn_malloc_array((size_t)nv * 3, sizeof *P);
+    double *acc = pn_malloc_array(8 * (size_t)mX->op->poisson.ncomp + 8, sizeof *acc);
+    pn_status s = P && acc ? PN_OK : PN_FAIL(PN_ERR_NOMEM, "out of memory");
+    if (s == PN_OK) {
+        double e = 0, ei = 0;
+        memcpy(P, U, (size_t)nv * 3 * sizeof *P);
+        pn_poisson_anchor(&mX->op->poisson, X, NULL, P, acc);   /* as pn_model_decode, w NULL */
+        for (long k = 0; k < 3L * nv; k++) {
+            e += (P[k] - Y->V[k]) * (P[k] - Y->V[k]);
+            ei += (X[k] - Y->V[k]) * (X[k] - Y->V[k]);
+        }
+        row->mse_vertex_placed = e / nv;
+        row->identity_mse_vertex_placed = ei / nv;
+    }
+    pn_free(P);
+    pn_free(acc);
+    return s;
+}
+
 /* Reconstructs one pair and fills its row (name excluded); R: the source's residual offset
  * (residual decoding) or NULL (plain). */
 static pn_status eval_pair(pn_model *M, pn_model_ws *ws, pn_model_mesh *mX, const pn_pair *p,
@@ -97,6 +122,7 @@ static pn_status eval_pair(pn_model *M, pn_model_ws *ws, pn_model_mesh *mX, cons
         }
         row->hausdorff = pn_hausdorff_distance(ws->U, nv, ws->Yc, nv);
         row->chamfer = pn_chamfer_distance(ws->U, nv, ws->Yc, nv);
+        s = placed_errors(mX, ws->U, p->Y, row);
         pn_model_identity_losses(M, mX, &mY, &li);
         row->mse_vertex = l.mse_vertex;
         row->mse_coord = l.mse_coord;
@@ -126,6 +152,8 @@ static int rows_mean(const pn_eval_report *r, int f, pn_eval_row *m) {
         m->identity_mse_coord += w->identity_mse_coord / n;
         m->hausdorff += w->hausdorff / n;
         m->chamfer += w->chamfer / n;
+        m->mse_vertex_placed += w->mse_vertex_placed / n;
+        m->identity_mse_vertex_placed += w->identity_mse_vertex_placed / n;
     }
     return n;
 }

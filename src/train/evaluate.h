@@ -9,7 +9,14 @@
  *   chamfer     sum of the two mean squared nearest-vertex distances
  * and the identity baseline y^ = X measured the same way (identity_mse_*).  With residual set,
  * y^ = X + D(f, z) - D(f, 0), all three centred per component (the decode of `deform
- * --residual`).
+ * --residual`).  Beside them, the errors a user sees (issue 26): the prediction placed as `pandas
+ * deform` places it (each component's centroid at X's: the default --anchor centroid) against
+ * the true pose in its own position, nothing centred:
+ *   mse_vertex_placed           (1/n) sum_i |y^_i + t_c(i) - y_i|^2, t_c = mean_c X - mean_c y^
+ *   identity_mse_vertex_placed  (1/n) sum_i |x_i - y_i|^2
+ * Since both y^ - mean y^ and y - mean y sum to zero on a component, mse_vertex_placed =
+ * mse_vertex + (1/n) sum_c n_c |mean_c X - mean_c Y|^2: the centroid offset of the true pose is
+ * added to the model and to the identity alike.
  *
  * Pose families (pn_pose_family, from the pose name = the target's name after "<subject>_"):
  *   sequence  ground-truth intermediate frames "<base>-t<digits>" (e.g. fist-t050), the frames
@@ -53,6 +60,7 @@ typedef struct pn_eval_row {
     int     family;             /* pn_pose_family of the pose name */
     double  mse_vertex, mse_coord, identity_mse_vertex, identity_mse_coord;
     double  hausdorff, chamfer;
+    double  mse_vertex_placed, identity_mse_vertex_placed;   /* placed as deform, see above */
 } pn_eval_row;
 
 typedef struct pn_eval_report {
