@@ -24,7 +24,9 @@ static const char description[] =
     "        <subject>_<sequence> (vertices x 3 x frames) + faces.  Frames are named\n"
     "        <subject>_<sequence>-fNNNN.\n"
     "flat    TEMPLATES = folder of <subject>_<name>.ply, TARGETS = flat folder of\n"
-    "        <subject>_<pose>.ply (MANO-style); names are kept.\n";
+    "        <subject>_<pose>.ply (MANO-style); names are kept.  --align procrustes turns and\n"
+    "        moves every target rigidly onto its template (rotation + translation, no scale: the\n"
+    "        least-squares fit over the vertices, never a reflection), as the paper aligns MANO.\n";
 
 static const char outputs[] =
     "  DIR/templates/<subject>_<name>.ply   one neutral mesh per subject (binary PLY)\n"
@@ -37,7 +39,7 @@ static const char outputs[] =
 
 typedef struct import_args {
     const char *out, *val, *test, *name, *units, *neutral;
-    int force;
+    int force, align;
     cli_list pos;   /* LAYOUT SRC [TARGETS] */
     pn_import_coma_options co;
     pn_import_dfaust_options dO;
@@ -47,6 +49,7 @@ typedef struct import_args {
 static int parse_args(import_args *a, const char *layout, int argc, char **argv, int *rc) {
     const int all = !*layout;   /* no layout yet (help): every layout's options */
     const int coma = all || !strcmp(layout, "coma"), dfaust = all || !strcmp(layout, "dfaust");
+    const int flat = all || !strcmp(layout, "flat");
     double frac = 0;
     cli_option o[24];
     int n = 0;
@@ -84,17 +87,27 @@ static int parse_args(import_args *a, const char *layout, int argc, char **argv,
         o[n++] = (cli_option){"--frames", CLI_INT, &a->dO.frames, "M",
             "keep M of them evenly spaced, frame k*N/M (0 = all)", .lo = 0, .hi = 1000000000};
     }
+    if (flat) {
+        if (all) o[n++] = (cli_option)CLI_HEADING("flat:");
+        o[n++] = (cli_option){"--align", CLI_ENUM, &a->align, NULL,
+            "none: the targets as they are; procrustes: each target turned and\n"
+            "moved rigidly onto its subject's template (rotation + translation,\n"
+            "no scale; least squares over the vertices, a proper rotation: a\n"
+            "mirrored target is not mirrored back); templates as they are",
+            .choices = "none|procrustes"};
+    }
     o[n++] = (cli_option){0};
     const cli_command c = {"import",
         "import coma   SRC --out DIR [--neutral EXPR[/FRAME]] [--every K] [--max-frames M]\n"
         "                            [--drop-components F]\n"
         "       pandas import dfaust SRC --out DIR [--first N] [--frames M] [--neutral SEQ[:FRAME]]\n"
-        "       pandas import flat   TEMPLATES TARGETS --out DIR\n"
+        "       pandas import flat   TEMPLATES TARGETS --out DIR [--align none|procrustes]\n"
         "   (all three also take [--val IDS] [--test IDS] [--name NAME] [--units U] [--force];\n"
         "    `pandas import LAYOUT --help` lists the options of that layout)",
         description, o, NULL, outputs,
         "  pandas import coma ~/COMA_data --out coma --drop-components 0.05 --max-frames 14\n"
-        "  pandas import dfaust ~/dfaust --out dfaust --test 50002,50004 --units m\n"};
+        "  pandas import dfaust ~/dfaust --out dfaust --test 50002,50004 --units m\n"
+        "  pandas import flat mano/templates mano/poses --out mano --align procrustes\n"};
     if (!cli_parse(&c, argc, argv, rc)) return 0;
     a->co.min_component_fraction = frac;
     a->co.neutral = a->dO.neutral = a->neutral;
@@ -193,7 +206,8 @@ int pn_cmd_import(int argc, char **argv) {
     rc = pn_dataset_override_splits(&d, lists, PN_SPLIT_TRAIN) != PN_OK ? cli_fail() : 0;
     if (!rc && A.name) { pn_free(d.name); d.name = pn_strdup(A.name); }
     if (!rc && A.units) { pn_free(d.units); d.units = pn_strdup(A.units); }
-    if (!rc && (s = pn_dataset_export(&d, A.out, "importing")) != PN_OK) rc = cli_fail();
+    pn_export_options eo = {.progress = "importing", .align = (pn_export_align)A.align};
+    if (!rc && (s = pn_dataset_export_with(&d, A.out, &eo)) != PN_OK) rc = cli_fail();
     if (!rc && entries > 0) rc = remove_stale(&d, A.out);
     if (!rc) {
         int ns[4], nt[4];
@@ -201,6 +215,10 @@ int pn_cmd_import(int argc, char **argv) {
         printf("%s: %d subjects, %d targets (train %d/%d, val %d/%d, test %d/%d subjects/targets), "
                "%d sequences -> %s/dataset.json\n", src, d.n_subjects, nt[0] + nt[1] + nt[2] + nt[3],
                ns[0], nt[0], ns[1], nt[1], ns[2], nt[2], d.n_sequences, A.out);
+        if (A.align == PN_EXPORT_ALIGN_PROCRUSTES)
+            printf("--align procrustes: %d targets aligned to their templates (largest rotation "
+                   "%.3g deg, largest translation %.4g)\n", eo.n_aligned, eo.max_angle_deg,
+                   eo.max_shift);
     }
     pn_dataset_free(&d);
     cli_list_free(&A.pos);

@@ -2,13 +2,17 @@
  * in-place view) written as the reference layout + dataset.json.
  *
  * out/templates/<item name>.ply, out/poses/<item name>.ply (binary PLY via pn_mesh_write), the
- * label/mask .npy files copied to the same relative paths, sequences re-pointed to the new files.
+ * label/mask .npy files copied to the same relative paths, sequences re-pointed to the new files;
+ * with PN_EXPORT_ALIGN_PROCRUSTES every target rigidly aligned to its template first
+ * (linalg/procrustes.h).
  */
 #include "data/import.h"
 #include "core/fileio.h"
 #include "core/progress.h"
+#include "linalg/procrustes.h"
 #include "mesh/mesh.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -53,10 +57,80 @@ static pn_status set_path(char **dst, const char *dir, const char *name) {
     return PN_OK;
 }
 
+/* With PN_EXPORT_ALIGN_PROCRUSTES: Y turned and moved onto X (rigidly, in place), the largest
+ * rotation angle and shift recorded in o. */
+static pn_status align_target(const pn_mesh *X, pn_mesh *Y, pn_export_options *o, const char *src) {
+    if (!o || o->align != PN_EXPORT_ALIGN_PROCRUSTES) return PN_OK;
+    double R[9], t[3];
+    pn_status s = pn_procrustes_fit(X->V, Y->V, Y->nv, R, t);
+    if (s != PN_OK) return pn_error_prefix("%s: ", src), s;
+    pn_procrustes_apply(R, t, Y->V, Y->nv, Y->V);
+    double c = 0.5 * (R[0] + R[4] + R[8] - 1);   /* cos of the rotation angle */
+    double angle = acos(c > 1 ? 1 : c < -1 ? -1 : c) * 180 / M_PI;
+    double shift = sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+    o->n_aligned++;
+    if (angle > o->max_angle_deg) o->max_angle_deg = angle;
+    if (shift > o->max_shift) o->max_shift = shift;
+    return PN_OK;
+}
+
+/* Writes subject i of d (its template, its targets checked and, with o->align, aligned to it, its
+ * labels) under out and fills os, its entry in the output dataset. */
+static pn_status export_subject(const pn_dataset *d, int i, const char *out, pn_export_options *o,
+                                pn_dataset_subject *os, pn_progress *bar, long *done) {
+    const pn_dataset_subject *in = &d->subjects[i];
+    char path[4096];
+    pn_status s;
+    os->split = in->split;
+    if (!(os->id = pn_strdup(in->id)) || !(os->tmpl.name = pn_strdup(in->tmpl.name)))
+        return PN_ERR_NOMEM;
+    if ((s = set_path(&os->tmpl.path, "templates", in->tmpl.name)) != PN_OK) return s;
+    os->targets = pn_calloc((size_t)(in->n_targets ? in->n_targets : 1), sizeof *os->targets);
+    if (!os->targets) return PN_ERR_NOMEM;
+    os->n_targets = in->n_targets;
+    pn_mesh X, Y;
+    if ((s = pn_dataset_item_read(d, &in->tmpl, &X)) != PN_OK) return s;
+    s = pn_path_join(path, sizeof path, out, os->tmpl.path);
+    if (s == PN_OK) s = pn_mesh_write(&X, path, NULL, NULL);
+    if (bar) pn_progress_update(bar, ++*done, NULL);
+    for (int k = 0; k < in->n_targets && s == PN_OK; k++) {
+        const pn_dataset_item *it = &in->targets[k];
+        if (!(os->targets[k].name = pn_strdup(it->name))) { s = PN_ERR_NOMEM; break; }
+        if ((s = set_path(&os->targets[k].path, "poses", it->name)) != PN_OK) break;
+        if ((s = pn_dataset_item_read(d, it, &Y)) != PN_OK) break;
+        char src[4096];
+        pn_dataset_item_path(d, it, src, sizeof src);
+        if (it->h5_dataset)
+            snprintf(src + strlen(src), sizeof src - strlen(src), ":%s[%d]", it->h5_dataset,
+                     it->h5_frame);
+        s = pn_mesh_same_connectivity(&X, &Y, src);
+        if (s == PN_OK) s = align_target(&X, &Y, o, src);
+        if (s == PN_OK) s = pn_path_join(path, sizeof path, out, os->targets[k].path);
+        if (s == PN_OK) s = pn_mesh_write(&Y, path, NULL, NULL);
+        pn_mesh_free(&Y);
+        if (bar) pn_progress_update(bar, ++*done, NULL);
+    }
+    pn_mesh_free(&X);
+    if (s != PN_OK) return s;
+    if (in->labels) {
+        if ((s = copy_rel(d, in->labels, out)) != PN_OK) return s;
+        if (!(os->labels = pn_strdup(in->labels))) return PN_ERR_NOMEM;
+    }
+    return PN_OK;
+}
+
 pn_status pn_dataset_export(const pn_dataset *d, const char *out, const char *progress) {
+    pn_export_options o = {0};
+    o.progress = progress;
+    return pn_dataset_export_with(d, out, &o);
+}
+
+pn_status pn_dataset_export_with(const pn_dataset *d, const char *out, pn_export_options *opt) {
+    const char *progress = opt ? opt->progress : NULL;
     pn_status s;
     char dir[4096], path[4096];
     pn_dataset o;
+    if (opt) opt->n_aligned = 0, opt->max_angle_deg = opt->max_shift = 0;
     memset(&o, 0, sizeof o);
     /* two items of one folder must not get one file name (importers replace '_' by '-', which
      * could merge "a_b" and "a-b") */
@@ -95,47 +169,8 @@ pn_status pn_dataset_export(const pn_dataset *d, const char *out, const char *pr
     for (int i = 0; i < d->n_subjects; i++) total += 1 + d->subjects[i].n_targets;
     pn_progress bar;
     if (progress) pn_progress_init(&bar, progress, total);
-    for (int i = 0; i < d->n_subjects; i++) {
-        const pn_dataset_subject *in = &d->subjects[i];
-        pn_dataset_subject *os = &o.subjects[i];
-        os->split = in->split;
-        if (!(os->id = pn_strdup(in->id)) || !(os->tmpl.name = pn_strdup(in->tmpl.name))) {
-            s = PN_ERR_NOMEM;
-            goto fail;
-        }
-        PN_TRY(set_path(&os->tmpl.path, "templates", in->tmpl.name));
-        os->targets = pn_calloc((size_t)(in->n_targets ? in->n_targets : 1), sizeof *os->targets);
-        if (!os->targets) { s = PN_ERR_NOMEM; goto fail; }
-        os->n_targets = in->n_targets;
-        pn_mesh X, Y;
-        PN_TRY(pn_dataset_item_read(d, &in->tmpl, &X));
-        s = pn_path_join(path, sizeof path, out, os->tmpl.path);
-        if (s == PN_OK) s = pn_mesh_write(&X, path, NULL, NULL);
-        if (s != PN_OK) { pn_mesh_free(&X); goto fail; }
-        if (progress) pn_progress_update(&bar, ++done, NULL);
-        for (int k = 0; k < in->n_targets && s == PN_OK; k++) {
-            const pn_dataset_item *it = &in->targets[k];
-            if (!(os->targets[k].name = pn_strdup(it->name))) { s = PN_ERR_NOMEM; break; }
-            if ((s = set_path(&os->targets[k].path, "poses", it->name)) != PN_OK) break;
-            if ((s = pn_dataset_item_read(d, it, &Y)) != PN_OK) break;
-            char src[4096];
-            pn_dataset_item_path(d, it, src, sizeof src);
-            if (it->h5_dataset)
-                snprintf(src + strlen(src), sizeof src - strlen(src), ":%s[%d]", it->h5_dataset,
-                         it->h5_frame);
-            s = pn_mesh_same_connectivity(&X, &Y, src);
-            if (s == PN_OK) s = pn_path_join(path, sizeof path, out, os->targets[k].path);
-            if (s == PN_OK) s = pn_mesh_write(&Y, path, NULL, NULL);
-            pn_mesh_free(&Y);
-            if (progress) pn_progress_update(&bar, ++done, NULL);
-        }
-        pn_mesh_free(&X);
-        if (s != PN_OK) goto fail;
-        if (in->labels) {
-            PN_TRY(copy_rel(d, in->labels, out));
-            if (!(os->labels = pn_strdup(in->labels))) { s = PN_ERR_NOMEM; goto fail; }
-        }
-    }
+    for (int i = 0; i < d->n_subjects; i++)
+        PN_TRY(export_subject(d, i, out, opt, &o.subjects[i], progress ? &bar : NULL, &done));
     if (progress) pn_progress_finish(&bar, NULL);
     for (int q = 0; q < d->n_sequences; q++) {
         const pn_dataset_sequence *in = &d->sequences[q];

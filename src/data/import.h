@@ -86,6 +86,21 @@ pn_status pn_dfaust_frame_read(pn_mesh *m, const char *h5path, const char *datas
  * of a progress bar (NULL = none).  Fails naming the file; files already written stay. */
 pn_status pn_dataset_export(const pn_dataset *d, const char *out, const char *progress);
 
+/* pn_dataset_export with options: align = PN_EXPORT_ALIGN_PROCRUSTES turns and moves every target
+ * rigidly onto its template before it is written (rotation + translation, no scale, the least
+ * squares fit over the vertices with a proper rotation: linalg/procrustes.h; the paper's MANO
+ * alignment); templates, labels and masks are written as they are.  On return (PN_OK or not)
+ * n_aligned, max_angle_deg and max_shift give the targets aligned, the largest rotation angle
+ * (degrees) and the largest translation (mesh units) applied.  o NULL = defaults. */
+typedef enum pn_export_align { PN_EXPORT_ALIGN_NONE = 0, PN_EXPORT_ALIGN_PROCRUSTES = 1 } pn_export_align;
+typedef struct pn_export_options {
+    const char     *progress;      /* label of a progress bar (NULL = none) */
+    pn_export_align align;
+    int             n_aligned;     /* out */
+    double          max_angle_deg, max_shift;   /* out */
+} pn_export_options;
+pn_status pn_dataset_export_with(const pn_dataset *d, const char *out, pn_export_options *o);
+
 /* ---- helpers shared by the data module ---------------------------------------------------- */
 
 /* buf = a "/" b (b alone when a is NULL/"" or b is absolute); PN_ERR_INVALID when too long. */
