@@ -5,7 +5,11 @@
  * frame; a target of another mesh is refused with a message. */
 #include "test_util.h"
 #include "edit/transplant.h"
+#include "core/npy.h"
 #include "geom/primitives.h"
+
+#include <stdio.h>
+#include <stdlib.h>
 
 #include <math.h>
 #include <string.h>
@@ -100,5 +104,68 @@ PN_TEST(edit, transplant_analytic_cases) {
     pn_free(V);
     pn_mesh_free(&Y);
     pn_operators_free(&op);
+    pn_mesh_free(&X);
+}
+
+/* `pandas transplant` end to end: the cap example above through files (PLY, a .npy face mask),
+ * then a target of another mesh (exit 1, the file named) and a missing --mask (exit 2). */
+PN_TEST(edit, transplant_command) {
+    if (!getenv("PN_PANDAS")) {
+        pn_test_skip(t, "PN_PANDAS not set (make test sets it)");
+        return;
+    }
+    pn_mesh X, Y, W;
+    CHECK_OK(t, pn_uv_ellipsoid(&X, 16, 14, 0.6, 1.0, 0.4, 0.3));
+    CHECK_OK(t, pn_uv_ellipsoid(&W, 12, 10, 0.6, 1.0, 0.4, 0.3));
+    CHECK_OK(t, pn_mesh_copy(&Y, &X));
+    const double c[3] = {0, 0.5, 0};
+    turn_above(&Y, 0.5, 0.4, c);
+    double *m = pn_malloc_array((size_t)X.nf, sizeof *m);
+    for (int f = 0; f < X.nf; f++) {
+        m[f] = 0;
+        for (int k = 0; k < 3; k++) m[f] = fmax(m[f], X.V[3L * X.F[3L * f + k] + 1] > 0.5 ? 1.0 : 0.0);
+    }
+    const char *dir = pn_test_tmpdir(t);
+    char px[1200], py[1200], pw[1200], pm[1200], line[8000], out[8192];
+    snprintf(px, sizeof px, "%s/x.ply", dir);
+    snprintf(py, sizeof py, "%s/y.ply", dir);
+    snprintf(pw, sizeof pw, "%s/w.ply", dir);
+    snprintf(pm, sizeof pm, "%s/cap.npy", dir);
+    CHECK_OK(t, pn_mesh_write(&X, px, NULL, NULL));
+    CHECK_OK(t, pn_mesh_write(&Y, py, NULL, NULL));
+    CHECK_OK(t, pn_mesh_write(&W, pw, NULL, NULL));
+    CHECK_OK(t, pn_npy_write(pm, PN_NPY_FLOAT64, m, 1, (int64_t[]){X.nf}));
+    snprintf(line, sizeof line, "cd '%s' && %s transplant --source x.ply --target y.ply --mask "
+             "cap.npy --reference y.ply --cache '' --out res/", dir, getenv("PN_PANDAS"));
+    int rc = pn_test_run(t, line, out, sizeof out);
+    CHECK(t, rc == 0 && strstr(out, "against the reference"), "transplant: exit %d\n%s", rc, out);
+    pn_mesh R;
+    char pr[1300];
+    snprintf(pr, sizeof pr, "%s/res/transplant.ply", dir);
+    if (CHECK(t, pn_mesh_read(&R, pr) == PN_OK, "read %s: %s", pr, pn_last_error())) {
+        double e = max_abs_diff(R.V, Y.V, 3L * X.nv);
+        CHECK(t, R.nv == X.nv && e < 1e-5, "the file equals Y to the precision of PLY (%.2e)", e);
+        pn_mesh_free(&R);
+    }
+    snprintf(pr, sizeof pr, "%s/res/summary.json", dir);
+    FILE *f = fopen(pr, "r");
+    CHECK(t, f != NULL, "summary.json written");
+    if (f) fclose(f);
+    snprintf(line, sizeof line, "cd '%s' && %s transplant --source x.ply --target w.ply --mask "
+             "cap.npy --cache '' --out bad.ply", dir, getenv("PN_PANDAS"));
+    rc = pn_test_run(t, line, out, sizeof out);
+    CHECK(t, rc == 1 && strstr(out, "w.ply") && strstr(out, "pose of the source mesh itself"),
+          "another mesh: exit %d\n%s", rc, out);
+    snprintf(pr, sizeof pr, "%s/bad.ply", dir);
+    f = fopen(pr, "r");
+    CHECK(t, f == NULL, "nothing written on an error");
+    if (f) fclose(f);
+    snprintf(line, sizeof line, "cd '%s' && %s transplant --source x.ply --target y.ply --out z.ply",
+             dir, getenv("PN_PANDAS"));
+    rc = pn_test_run(t, line, out, sizeof out);
+    CHECK(t, rc == 2 && strstr(out, "--mask"), "no --mask: exit %d\n%s", rc, out);
+    pn_free(m);
+    pn_mesh_free(&W);
+    pn_mesh_free(&Y);
     pn_mesh_free(&X);
 }
