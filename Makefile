@@ -204,6 +204,7 @@ $(BUILD)/pn_bench: $(BENCH_OBJ) $(BUILD)/libpandas.a
 test: $(BUILD)/pn_tests $(BUILD)/pn_tests_f64 $(BUILD)/pandas $(BUILD)/pandas-hooks \
       $(BUILD)/libpandas.so
 	sh tools/check-layers.sh
+	sh tools/long-functions.sh
 	PN_BUILD=$(BUILD) PN_SAN='$(SAN)' sh tests/run.sh $(BUILD) $(T)
 
 asan:

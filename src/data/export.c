@@ -53,13 +53,9 @@ static pn_status set_path(char **dst, const char *dir, const char *name) {
     return PN_OK;
 }
 
-pn_status pn_dataset_export(const pn_dataset *d, const char *out, const char *progress) {
-    pn_status s;
-    char dir[4096], path[4096];
-    pn_dataset o;
-    memset(&o, 0, sizeof o);
-    /* two items of one folder must not get one file name (importers replace '_' by '-', which
-     * could merge "a_b" and "a-b") */
+/* Two items of one folder must not get one file name (importers replace '_' by '-', which could
+ * merge "a_b" and "a-b"). */
+static pn_status check_file_names(const pn_dataset *d) {
     for (int i = 0; i < d->n_subjects; i++) {
         const pn_dataset_subject *sub = &d->subjects[i];
         for (int j = 0; j < i; j++)
@@ -72,6 +68,83 @@ pn_status pn_dataset_export(const pn_dataset *d, const char *out, const char *pr
                     return PN_FAIL(PN_ERR_INVALID, "%s and %s would both be written as poses/%s.ply",
                                    sub->targets[j].path, sub->targets[k].path, sub->targets[k].name);
     }
+    return PN_OK;
+}
+
+/* Subject `in` of d written under out (its template, its targets, its labels) and described in
+ * os (of the output dataset, freed with it); bar (may be NULL) advanced per mesh from *done. */
+static pn_status export_subject(const pn_dataset *d, const pn_dataset_subject *in,
+                                pn_dataset_subject *os, const char *out, pn_progress *bar,
+                                long *done) {
+    pn_status s;
+    char path[4096];
+    os->split = in->split;
+    if (!(os->id = pn_strdup(in->id)) || !(os->tmpl.name = pn_strdup(in->tmpl.name)))
+        return PN_ERR_NOMEM;
+    if ((s = set_path(&os->tmpl.path, "templates", in->tmpl.name)) != PN_OK) return s;
+    os->targets = pn_calloc((size_t)(in->n_targets ? in->n_targets : 1), sizeof *os->targets);
+    if (!os->targets) return PN_ERR_NOMEM;
+    os->n_targets = in->n_targets;
+    pn_mesh X, Y;
+    if ((s = pn_dataset_item_read(d, &in->tmpl, &X)) != PN_OK) return s;
+    s = pn_path_join(path, sizeof path, out, os->tmpl.path);
+    if (s == PN_OK) s = pn_mesh_write(&X, path, NULL, NULL);
+    if (s != PN_OK) { pn_mesh_free(&X); return s; }
+    if (bar) pn_progress_update(bar, ++*done, NULL);
+    for (int k = 0; k < in->n_targets && s == PN_OK; k++) {
+        const pn_dataset_item *it = &in->targets[k];
+        if (!(os->targets[k].name = pn_strdup(it->name))) { s = PN_ERR_NOMEM; break; }
+        if ((s = set_path(&os->targets[k].path, "poses", it->name)) != PN_OK) break;
+        if ((s = pn_dataset_item_read(d, it, &Y)) != PN_OK) break;
+        char src[4096];
+        pn_dataset_item_path(d, it, src, sizeof src);
+        if (it->h5_dataset)
+            snprintf(src + strlen(src), sizeof src - strlen(src), ":%s[%d]", it->h5_dataset,
+                     it->h5_frame);
+        s = pn_mesh_same_connectivity(&X, &Y, src);
+        if (s == PN_OK) s = pn_path_join(path, sizeof path, out, os->targets[k].path);
+        if (s == PN_OK) s = pn_mesh_write(&Y, path, NULL, NULL);
+        pn_mesh_free(&Y);
+        if (bar) pn_progress_update(bar, ++*done, NULL);
+    }
+    pn_mesh_free(&X);
+    if (s != PN_OK) return s;
+    if (in->labels) {
+        if ((s = copy_rel(d, in->labels, out)) != PN_OK) return s;
+        if (!(os->labels = pn_strdup(in->labels))) return PN_ERR_NOMEM;
+    }
+    return PN_OK;
+}
+
+/* o's sequences: d's, their frames re-pointed to o's files. */
+static pn_status export_sequences(const pn_dataset *d, pn_dataset *o) {
+    for (int q = 0; q < d->n_sequences; q++) {
+        const pn_dataset_sequence *in = &d->sequences[q];
+        pn_dataset_sequence *os = &o->sequences[q];
+        os->name = pn_strdup(in->name);
+        os->subject_id = pn_strdup(in->subject_id);
+        os->subject = in->subject;
+        os->frames = pn_calloc((size_t)(in->n_frames ? in->n_frames : 1), sizeof *os->frames);
+        if (!os->name || !os->subject_id || !os->frames) return PN_ERR_NOMEM;
+        os->n_frames = in->n_frames;
+        const pn_dataset_subject *sub = in->subject >= 0 ? &o->subjects[in->subject] : NULL;
+        for (int k = 0; k < in->n_frames; k++) {
+            const pn_dataset_frame *f = &in->frames[k];
+            const char *file = !sub || f->target == -2 ? f->file
+                             : f->target == -1 ? sub->tmpl.path : sub->targets[f->target].path;
+            os->frames[k] = (pn_dataset_frame){pn_strdup(file), f->t, f->target};
+            if (!os->frames[k].file) return PN_ERR_NOMEM;
+        }
+    }
+    return PN_OK;
+}
+
+pn_status pn_dataset_export(const pn_dataset *d, const char *out, const char *progress) {
+    pn_status s;
+    char dir[4096], path[4096];
+    pn_dataset o;
+    memset(&o, 0, sizeof o);
+    if ((s = check_file_names(d)) != PN_OK) return s;
     PN_TRY(pn_mkdir_p(out));
     PN_TRY(pn_path_join(dir, sizeof dir, out, "templates"));
     PN_TRY(pn_mkdir_p(dir));
@@ -95,66 +168,11 @@ pn_status pn_dataset_export(const pn_dataset *d, const char *out, const char *pr
     for (int i = 0; i < d->n_subjects; i++) total += 1 + d->subjects[i].n_targets;
     pn_progress bar;
     if (progress) pn_progress_init(&bar, progress, total);
-    for (int i = 0; i < d->n_subjects; i++) {
-        const pn_dataset_subject *in = &d->subjects[i];
-        pn_dataset_subject *os = &o.subjects[i];
-        os->split = in->split;
-        if (!(os->id = pn_strdup(in->id)) || !(os->tmpl.name = pn_strdup(in->tmpl.name))) {
-            s = PN_ERR_NOMEM;
-            goto fail;
-        }
-        PN_TRY(set_path(&os->tmpl.path, "templates", in->tmpl.name));
-        os->targets = pn_calloc((size_t)(in->n_targets ? in->n_targets : 1), sizeof *os->targets);
-        if (!os->targets) { s = PN_ERR_NOMEM; goto fail; }
-        os->n_targets = in->n_targets;
-        pn_mesh X, Y;
-        PN_TRY(pn_dataset_item_read(d, &in->tmpl, &X));
-        s = pn_path_join(path, sizeof path, out, os->tmpl.path);
-        if (s == PN_OK) s = pn_mesh_write(&X, path, NULL, NULL);
-        if (s != PN_OK) { pn_mesh_free(&X); goto fail; }
-        if (progress) pn_progress_update(&bar, ++done, NULL);
-        for (int k = 0; k < in->n_targets && s == PN_OK; k++) {
-            const pn_dataset_item *it = &in->targets[k];
-            if (!(os->targets[k].name = pn_strdup(it->name))) { s = PN_ERR_NOMEM; break; }
-            if ((s = set_path(&os->targets[k].path, "poses", it->name)) != PN_OK) break;
-            if ((s = pn_dataset_item_read(d, it, &Y)) != PN_OK) break;
-            char src[4096];
-            pn_dataset_item_path(d, it, src, sizeof src);
-            if (it->h5_dataset)
-                snprintf(src + strlen(src), sizeof src - strlen(src), ":%s[%d]", it->h5_dataset,
-                         it->h5_frame);
-            s = pn_mesh_same_connectivity(&X, &Y, src);
-            if (s == PN_OK) s = pn_path_join(path, sizeof path, out, os->targets[k].path);
-            if (s == PN_OK) s = pn_mesh_write(&Y, path, NULL, NULL);
-            pn_mesh_free(&Y);
-            if (progress) pn_progress_update(&bar, ++done, NULL);
-        }
-        pn_mesh_free(&X);
-        if (s != PN_OK) goto fail;
-        if (in->labels) {
-            PN_TRY(copy_rel(d, in->labels, out));
-            if (!(os->labels = pn_strdup(in->labels))) { s = PN_ERR_NOMEM; goto fail; }
-        }
-    }
+    for (int i = 0; i < d->n_subjects; i++)
+        PN_TRY(export_subject(d, &d->subjects[i], &o.subjects[i], out, progress ? &bar : NULL,
+                              &done));
     if (progress) pn_progress_finish(&bar, NULL);
-    for (int q = 0; q < d->n_sequences; q++) {
-        const pn_dataset_sequence *in = &d->sequences[q];
-        pn_dataset_sequence *os = &o.sequences[q];
-        os->name = pn_strdup(in->name);
-        os->subject_id = pn_strdup(in->subject_id);
-        os->subject = in->subject;
-        os->frames = pn_calloc((size_t)(in->n_frames ? in->n_frames : 1), sizeof *os->frames);
-        if (!os->name || !os->subject_id || !os->frames) { s = PN_ERR_NOMEM; goto fail; }
-        os->n_frames = in->n_frames;
-        const pn_dataset_subject *sub = in->subject >= 0 ? &o.subjects[in->subject] : NULL;
-        for (int k = 0; k < in->n_frames; k++) {
-            const pn_dataset_frame *f = &in->frames[k];
-            const char *file = !sub || f->target == -2 ? f->file
-                             : f->target == -1 ? sub->tmpl.path : sub->targets[f->target].path;
-            os->frames[k] = (pn_dataset_frame){pn_strdup(file), f->t, f->target};
-            if (!os->frames[k].file) { s = PN_ERR_NOMEM; goto fail; }
-        }
-    }
+    PN_TRY(export_sequences(d, &o));
     if (d->n_parts) {
         if (!(o.parts = pn_calloc((size_t)d->n_parts, sizeof *o.parts))) { s = PN_ERR_NOMEM; goto fail; }
         for (; o.n_parts < d->n_parts; o.n_parts++)

@@ -60,11 +60,94 @@ static pn_status vec_reserve(vec *v, long more) {
     return pn_reserve(&v->p, &v->cap, v->n + more, v->elem);
 }
 
+/* The values of a 'v x y z [w] [r g b]' line after its keyword ([p, le), line c->line): the vertex
+ * appended to V and its colour to C (black without one; *ncolor counts the lines with one). */
+static pn_status obj_vertex_line(const cursor *c, const char *p, const char *le, vec *V, vec *C,
+                                 long *ncolor) {
+    const char *name = c->name;
+    char tok[128];
+    double x[7];
+    int n = 0;
+    size_t len;
+    pn_status s;
+    while ((len = next_token(&p, le, tok, sizeof tok)) > 0) {
+        char *e;
+        if (n == 7)
+            return PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: too many values on a 'v' line", name,
+                           c->line);
+        errno = 0;
+        x[n] = strtod(tok, &e);
+        if (e == tok || *e || len >= sizeof tok)
+            return PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: '%s' is not a number", name, c->line,
+                           tok);
+        n++;
+    }
+    if (n < 3)
+        return PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: a 'v' line needs x y z (got %d value%s)",
+                       name, c->line, n, n == 1 ? "" : "s");
+    for (int k = 0; k < 3; k++)
+        if (!isfinite(x[k]))
+            return PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: vertex %ld: coordinate %c is %s", name,
+                           c->line, V->n, "xyz"[k], isnan(x[k]) ? "NaN" : "infinite");
+    if ((s = vec_reserve(V, 1)) != PN_OK || (s = vec_reserve(C, 1)) != PN_OK) return s;
+    memcpy((double *)V->p + 3 * V->n, x, 3 * sizeof(double));
+    double *col = (double *)C->p + 3 * C->n;
+    if (n >= 6) { memcpy(col, x + n - 3, 3 * sizeof(double)); (*ncolor)++; }
+    else col[0] = col[1] = col[2] = 0;
+    V->n++;
+    C->n++;
+    return PN_OK;
+}
+
+/* The corners of an 'f' line after its keyword ([p, le), line c->line; nv vertices read so far,
+ * nv_total in the file): its fan of triangles appended to F (*npoly counts the faces of more
+ * than 3 corners). */
+static pn_status obj_face_line(const cursor *c, const char *p, const char *le, long nv,
+                               long nv_total, vec *F, int *npoly) {
+    const char *name = c->name;
+    char tok[128];
+    int32_t idx[256];
+    int n = 0;
+    size_t len;
+    while ((len = next_token(&p, le, tok, sizeof tok)) > 0) {
+        if (n == 256)
+            return PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: face with over 256 corners", name,
+                           c->line);
+        char *e;
+        errno = 0;
+        long v = strtol(tok, &e, 10);
+        int ok = e != tok && (*e == 0 || *e == '/') && errno == 0 && len < sizeof tok;
+        for (const char *q = e; ok && *q; q++)   /* texture/normal part: digits, '-', '/' */
+            ok = (*q >= '0' && *q <= '9') || *q == '-' || *q == '/';
+        if (!ok)
+            return PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: bad face corner '%s'", name, c->line,
+                           tok);
+        long r = v > 0 ? v - 1 : nv + v;   /* negative: relative to vertices so far */
+        if (v == 0 || r < 0 || r >= nv_total)
+            return PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: vertex index %ld out of range (%ld "
+                           "vertices%s)", name, c->line, v, v < 0 ? nv : nv_total,
+                           v < 0 ? " so far" : " in the file");
+        idx[n++] = (int32_t)r;
+    }
+    if (n < 3)
+        return PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: face has %d corner(s); at least 3 needed",
+                       name, c->line, n);
+    if (n > 3) (*npoly)++;
+    if (F->n + n - 2 > INT_MAX)
+        return PN_FAIL(PN_ERR_FORMAT, "%s: over %d triangles", name, INT_MAX);
+    pn_status s = vec_reserve(F, n - 2);
+    if (s != PN_OK) return s;
+    for (int j = 1; j + 1 < n; j++) {
+        int32_t *t = (int32_t *)F->p + 3 * F->n++;
+        t[0] = idx[0]; t[1] = idx[j]; t[2] = idx[j + 1];
+    }
+    return PN_OK;
+}
+
 pn_status pn_obj_parse(pn_mesh *m, const char *name, const unsigned char *data, size_t size) {
     pn_status s = PN_OK;
     cursor c = {name, data, data + size, 0};
     const char *ls, *le;
-    char tok[128];
     memset(m, 0, sizeof *m);
 
     long nv_total = 0;   /* pass 1: count vertices */
@@ -81,96 +164,13 @@ pn_status pn_obj_parse(pn_mesh *m, const char *name, const unsigned char *data, 
     vec F = {NULL, 0, 0, 3 * sizeof(int32_t)};
     long ncolor = 0;
     int npoly = 0;
-    int32_t idx[256];
     c = (cursor){name, data, data + size, 0};
     while (next_line(&c, &ls, &le)) {
         while (ls < le && is_blank(*ls)) ls++;
-        if (keyword_is(ls, le, "v")) {
-            const char *p = ls + 1;
-            double x[7];
-            int n = 0;
-            size_t len;
-            while ((len = next_token(&p, le, tok, sizeof tok)) > 0) {
-                char *e;
-                if (n == 7) {
-                    s = PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: too many values on a 'v' line", name,
-                                c.line);
-                    goto fail;
-                }
-                errno = 0;
-                x[n] = strtod(tok, &e);
-                if (e == tok || *e || len >= sizeof tok) {
-                    s = PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: '%s' is not a number", name, c.line,
-                                tok);
-                    goto fail;
-                }
-                n++;
-            }
-            if (n < 3) {
-                s = PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: a 'v' line needs x y z (got %d value%s)",
-                            name, c.line, n, n == 1 ? "" : "s");
-                goto fail;
-            }
-            for (int k = 0; k < 3; k++)
-                if (!isfinite(x[k])) {
-                    s = PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: vertex %ld: coordinate %c is %s",
-                                name, c.line, V.n, "xyz"[k], isnan(x[k]) ? "NaN" : "infinite");
-                    goto fail;
-                }
-            PN_TRY(vec_reserve(&V, 1));
-            PN_TRY(vec_reserve(&C, 1));
-            memcpy((double *)V.p + 3 * V.n, x, 3 * sizeof(double));
-            double *col = (double *)C.p + 3 * C.n;
-            if (n >= 6) { memcpy(col, x + n - 3, 3 * sizeof(double)); ncolor++; }
-            else col[0] = col[1] = col[2] = 0;
-            V.n++;
-            C.n++;
-        } else if (keyword_is(ls, le, "f")) {
-            const char *p = ls + 1;
-            int n = 0;
-            size_t len;
-            while ((len = next_token(&p, le, tok, sizeof tok)) > 0) {
-                if (n == 256) {
-                    s = PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: face with over 256 corners", name,
-                                c.line);
-                    goto fail;
-                }
-                char *e;
-                errno = 0;
-                long v = strtol(tok, &e, 10);
-                int ok = e != tok && (*e == 0 || *e == '/') && errno == 0 && len < sizeof tok;
-                for (const char *q = e; ok && *q; q++)   /* texture/normal part: digits, '-', '/' */
-                    ok = (*q >= '0' && *q <= '9') || *q == '-' || *q == '/';
-                if (!ok) {
-                    s = PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: bad face corner '%s'", name, c.line,
-                                tok);
-                    goto fail;
-                }
-                long r = v > 0 ? v - 1 : V.n + v;   /* negative: relative to vertices so far */
-                if (v == 0 || r < 0 || r >= nv_total) {
-                    s = PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: vertex index %ld out of range (%ld "
-                                "vertices%s)", name, c.line, v, v < 0 ? V.n : nv_total,
-                                v < 0 ? " so far" : " in the file");
-                    goto fail;
-                }
-                idx[n++] = (int32_t)r;
-            }
-            if (n < 3) {
-                s = PN_FAIL(PN_ERR_FORMAT, "%s: line %ld: face has %d corner(s); at least 3 needed",
-                            name, c.line, n);
-                goto fail;
-            }
-            if (n > 3) npoly++;
-            if (F.n + n - 2 > INT_MAX) {
-                s = PN_FAIL(PN_ERR_FORMAT, "%s: over %d triangles", name, INT_MAX);
-                goto fail;
-            }
-            PN_TRY(vec_reserve(&F, n - 2));
-            for (int j = 1; j + 1 < n; j++) {
-                int32_t *t = (int32_t *)F.p + 3 * F.n++;
-                t[0] = idx[0]; t[1] = idx[j]; t[2] = idx[j + 1];
-            }
-        }
+        if (keyword_is(ls, le, "v"))
+            PN_TRY(obj_vertex_line(&c, ls + 1, le, &V, &C, &ncolor));
+        else if (keyword_is(ls, le, "f"))
+            PN_TRY(obj_face_line(&c, ls + 1, le, V.n, nv_total, &F, &npoly));
         /* everything else (#, vt, vn, g, o, s, usemtl, mtllib, l, p, ...) is skipped */
     }
     if (F.n == 0) { s = PN_FAIL(PN_ERR_FORMAT, "%s: no faces ('f' lines)", name); goto fail; }

@@ -79,6 +79,98 @@ static int next_line(const unsigned char **p, const unsigned char *end, char *bu
     return 1;
 }
 
+/* The rest of a 'format ascii|binary_little_endian|binary_big_endian 1.0' line (header line ln). */
+static pn_status header_format(const char *name, long ln, char **save, plyfmt *fmt) {
+    char *f = strtok_r(NULL, " \t", save), *v = strtok_r(NULL, " \t", save);
+    if (!f || !v)
+        return PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: incomplete 'format' line", name, ln);
+    if (!strcmp(f, "ascii")) *fmt = FMT_ASCII;
+    else if (!strcmp(f, "binary_little_endian")) *fmt = FMT_LE;
+    else if (!strcmp(f, "binary_big_endian")) *fmt = FMT_BE;
+    else
+        return PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: unknown PLY format '%s'", name, ln, f);
+    if (strcmp(v, "1.0") != 0)
+        return PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: unsupported PLY version '%s' "
+                       "(only 1.0)", name, ln, v);
+    return PN_OK;
+}
+
+/* The rest of an 'element NAME COUNT' line: the element appended to *el (*nel of them,
+ * reallocated; the caller frees them, also on failure). */
+static pn_status header_element(const char *name, long ln, char **save, element **el, int *nel) {
+    char *en = strtok_r(NULL, " \t", save), *cn = strtok_r(NULL, " \t", save);
+    char *cend = NULL;
+    long long cnt = cn ? strtoll(cn, &cend, 10) : -1;
+    if (!en || !cn || *cend || cnt < 0)
+        return PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: bad element line (expected "
+                       "'element NAME COUNT')", name, ln);
+    if (cnt > INT_MAX)
+        return PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: element '%s' has %lld entries, "
+                       "over the limit of %d", name, ln, en, cnt, INT_MAX);
+    element *ne = pn_realloc(*el, (size_t)(*nel + 1) * sizeof *ne);
+    if (!ne) return PN_ERR_NOMEM;
+    *el = ne;
+    element *e = &ne[*nel];
+    memset(e, 0, sizeof *e);
+    snprintf(e->name, sizeof e->name, "%s", en);
+    e->count = cnt;
+    e->is_vertex = !strcmp(en, "vertex");
+    e->is_face = !strcmp(en, "face");
+    (*nel)++;
+    return PN_OK;
+}
+
+/* The rest of a 'property TYPE NAME' or 'property list COUNT-TYPE VALUE-TYPE NAME' line: the
+ * property appended to e with its role (coordinates, colours, face indices). */
+static pn_status header_property(const char *name, long ln, char **save, element *e) {
+    prop pr;
+    memset(&pr, 0, sizeof pr);
+    char *t1 = strtok_r(NULL, " \t", save), *pname;
+    if (t1 && !strcmp(t1, "list")) {
+        char *ct = strtok_r(NULL, " \t", save), *vt = strtok_r(NULL, " \t", save);
+        pname = strtok_r(NULL, " \t", save);
+        pr.count_type = ct ? parse_type(ct) : T_NONE;
+        pr.type = vt ? parse_type(vt) : T_NONE;
+        if (!pname || pr.count_type == T_NONE || pr.type == T_NONE ||
+            !is_integer_type(pr.count_type))
+            return PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: bad list property (expected "
+                           "'property list COUNT-TYPE VALUE-TYPE NAME' with an integer count "
+                           "type)", name, ln);
+    } else {
+        pname = strtok_r(NULL, " \t", save);
+        pr.type = t1 ? parse_type(t1) : T_NONE;
+        if (!pname || pr.type == T_NONE)
+            return PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: bad property (unknown type "
+                           "'%s')", name, ln, t1 ? t1 : "");
+    }
+    snprintf(pr.name, sizeof pr.name, "%s", pname);
+    if (e->is_vertex && pr.count_type == T_NONE) {
+        const char *roles[] = {"x", "y", "z", "red", "green", "blue"};
+        for (int r = 0; r < 6; r++)
+            if (!strcmp(pname, roles[r])) pr.role = ROLE_X + r;
+        if (pr.role >= ROLE_R && !(pr.type == T_U8 || pr.type == T_F32 || pr.type == T_F64))
+            pr.role = ROLE_SKIP;   /* colours only as uchar or float */
+    }
+    if (e->is_face && pr.count_type != T_NONE &&
+        (!strcmp(pname, "vertex_indices") || !strcmp(pname, "vertex_index"))) {
+        if (!is_integer_type(pr.type))
+            return PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: face indices must have an "
+                           "integer type", name, ln);
+        pr.role = ROLE_INDICES;
+    }
+    for (int k = 0; k < e->nprops; k++)
+        if (pr.role != ROLE_SKIP && e->props[k].role == pr.role)
+            return PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: property '%s' given twice", name,
+                           ln, pname);
+    prop *np = pn_realloc(e->props, (size_t)(e->nprops + 1) * sizeof *np);
+    if (!np) return PN_ERR_NOMEM;
+    e->props = np;
+    e->props[e->nprops++] = pr;
+    return PN_OK;
+}
+
+/* The header: *fmt, the elements (*out, *nout of them; free_elements), the body's offset and
+ * the header's line count. */
 static pn_status parse_header(const char *name, const unsigned char *data, size_t size,
                               plyfmt *fmt, element **out, int *nout, size_t *body, long *lines) {
     const unsigned char *p = data, *end = data + size;
@@ -107,107 +199,17 @@ static pn_status parse_header(const char *name, const unsigned char *data, size_
         if (!tok || !strcmp(tok, "comment") || !strcmp(tok, "obj_info")) continue;
         if (!strcmp(tok, "end_header")) break;
         if (!strcmp(tok, "format")) {
-            char *f = strtok_r(NULL, " \t", &save), *v = strtok_r(NULL, " \t", &save);
-            if (!f || !v) {
-                s = PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: incomplete 'format' line", name, ln);
-                goto fail;
-            }
-            if (!strcmp(f, "ascii")) *fmt = FMT_ASCII;
-            else if (!strcmp(f, "binary_little_endian")) *fmt = FMT_LE;
-            else if (!strcmp(f, "binary_big_endian")) *fmt = FMT_BE;
-            else {
-                s = PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: unknown PLY format '%s'", name,
-                            ln, f);
-                goto fail;
-            }
-            if (strcmp(v, "1.0") != 0) {
-                s = PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: unsupported PLY version '%s' "
-                            "(only 1.0)", name, ln, v);
-                goto fail;
-            }
+            PN_TRY(header_format(name, ln, &save, fmt));
             have_format = 1;
         } else if (!strcmp(tok, "element")) {
-            char *en = strtok_r(NULL, " \t", &save), *cn = strtok_r(NULL, " \t", &save);
-            char *cend = NULL;
-            long long cnt = cn ? strtoll(cn, &cend, 10) : -1;
-            if (!en || !cn || *cend || cnt < 0) {
-                s = PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: bad element line (expected "
-                            "'element NAME COUNT')", name, ln);
-                goto fail;
-            }
-            if (cnt > INT_MAX) {
-                s = PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: element '%s' has %lld entries, "
-                            "over the limit of %d", name, ln, en, cnt, INT_MAX);
-                goto fail;
-            }
-            element *ne = pn_realloc(el, (size_t)(nel + 1) * sizeof *el);
-            if (!ne) { s = PN_ERR_NOMEM; goto fail; }
-            el = ne;
-            memset(&el[nel], 0, sizeof el[nel]);
-            snprintf(el[nel].name, sizeof el[nel].name, "%s", en);
-            el[nel].count = cnt;
-            el[nel].is_vertex = !strcmp(en, "vertex");
-            el[nel].is_face = !strcmp(en, "face");
-            nel++;
+            PN_TRY(header_element(name, ln, &save, &el, &nel));
         } else if (!strcmp(tok, "property")) {
             if (nel == 0) {
                 s = PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: property before any element",
                             name, ln);
                 goto fail;
             }
-            prop pr;
-            memset(&pr, 0, sizeof pr);
-            char *t1 = strtok_r(NULL, " \t", &save), *pname;
-            if (t1 && !strcmp(t1, "list")) {
-                char *ct = strtok_r(NULL, " \t", &save), *vt = strtok_r(NULL, " \t", &save);
-                pname = strtok_r(NULL, " \t", &save);
-                pr.count_type = ct ? parse_type(ct) : T_NONE;
-                pr.type = vt ? parse_type(vt) : T_NONE;
-                if (!pname || pr.count_type == T_NONE || pr.type == T_NONE ||
-                    !is_integer_type(pr.count_type)) {
-                    s = PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: bad list property (expected "
-                                "'property list COUNT-TYPE VALUE-TYPE NAME' with an integer count "
-                                "type)", name, ln);
-                    goto fail;
-                }
-            } else {
-                pname = strtok_r(NULL, " \t", &save);
-                pr.type = t1 ? parse_type(t1) : T_NONE;
-                if (!pname || pr.type == T_NONE) {
-                    s = PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: bad property (unknown type "
-                                "'%s')", name, ln, t1 ? t1 : "");
-                    goto fail;
-                }
-            }
-            snprintf(pr.name, sizeof pr.name, "%s", pname);
-            element *e = &el[nel - 1];
-            if (e->is_vertex && pr.count_type == T_NONE) {
-                const char *roles[] = {"x", "y", "z", "red", "green", "blue"};
-                for (int r = 0; r < 6; r++)
-                    if (!strcmp(pname, roles[r])) pr.role = ROLE_X + r;
-                if (pr.role >= ROLE_R && !(pr.type == T_U8 || pr.type == T_F32 ||
-                                           pr.type == T_F64))
-                    pr.role = ROLE_SKIP;   /* colours only as uchar or float */
-            }
-            if (e->is_face && pr.count_type != T_NONE &&
-                (!strcmp(pname, "vertex_indices") || !strcmp(pname, "vertex_index"))) {
-                if (!is_integer_type(pr.type)) {
-                    s = PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: face indices must have an "
-                                "integer type", name, ln);
-                    goto fail;
-                }
-                pr.role = ROLE_INDICES;
-            }
-            for (int k = 0; k < e->nprops; k++)
-                if (pr.role != ROLE_SKIP && e->props[k].role == pr.role) {
-                    s = PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: property '%s' given twice",
-                                name, ln, pname);
-                    goto fail;
-                }
-            prop *np = pn_realloc(e->props, (size_t)(e->nprops + 1) * sizeof *np);
-            if (!np) { s = PN_ERR_NOMEM; goto fail; }
-            e->props = np;
-            e->props[e->nprops++] = pr;
+            PN_TRY(header_property(name, ln, &save, &el[nel - 1]));
         } else {
             s = PN_FAIL(PN_ERR_FORMAT, "%s: header line %ld: unknown keyword '%s'", name, ln, tok);
             goto fail;
