@@ -1,5 +1,6 @@
 /* tests/test_model.c — the PaNDaS model: identity at initialisation, eigenvector sign alignment,
- * the whole-model gradient check (double build), zero loss for Y = X. */
+ * the whole-model gradient check (double build), zero loss for Y = X, the diffusion-time bound
+ * kept by the model (decoding only reads it). */
 #include "test_util.h"
 #include "core/rng.h"
 #include "geom/operators.h"
@@ -629,4 +630,91 @@ PN_TEST(model, zero_exact_config_round_trip) {
     pn_ckpt_meta_free(&m);
     c.decoder = PN_DECODER_DIFFUSIONNET;
     CHECK_FAILS(t, pn_model_config_check(&c), PN_ERR_INVALID, "Jacobian decoder");
+}
+
+/* Sets every learned diffusion time of M (all networks) to v; returns how many there are and,
+ * in *n_dec, how many of them are the DiffusionNet decoder's. */
+static long set_diffusion_times(pn_model *M, pn_real v, long *n_dec) {
+    long n = 0;
+    *n_dec = 0;
+    for (int i = 0; i < M->P.n; i++) {
+        const pn_param_tensor *T = &M->P.t[i];
+        if (!strstr(T->name, "diffusion_time")) continue;
+        for (long k = 0; k < T->numel; k++) M->P.data[T->offset + k] = v;
+        n += T->numel;
+        if (!strncmp(T->name, "decoder.", 8)) *n_dec += T->numel;
+    }
+    return n;
+}
+
+/* Times below 1e-8 in M: every diffusion_time value v < (pn_real)1e-8. */
+static long times_below_bound(const pn_model *M) {
+    long n = 0;
+    for (int i = 0; i < M->P.n; i++) {
+        const pn_param_tensor *T = &M->P.t[i];
+        if (strstr(T->name, "diffusion_time"))
+            for (long k = 0; k < T->numel; k++) n += M->P.data[T->offset + k] < (pn_real)1e-8;
+    }
+    return n;
+}
+
+/* The diffusion-time bound t >= 1e-8 is the model's (pn_model_clamp_diffusion_times): applied
+ * on init and on load to every network, the DiffusionNet decoder's included; coding and
+ * decoding read the parameters without writing them, and use a time below the bound as 1e-8. */
+PN_TEST(model, diffusion_times_bound_kept_by_the_model) {
+    pn_model_config c = tiny_config();
+    c.decoder = PN_DECODER_DIFFUSIONNET;
+    pn_model M, L;
+    CHECK_OK(t, pn_model_init(&M, &c, 7));   /* initialised at 0 (the reference), projected */
+    CHECK(t, times_below_bound(&M) == 0, "init: %ld times below 1e-8", times_below_bound(&M));
+    randomise_decoder(&M, 3);
+    long n_dec, n = set_diffusion_times(&M, -0.25, &n_dec);
+    CHECK(t, n > 0 && n_dec > 0, "%ld times, %ld of them the decoder's", n, n_dec);
+    pn_model_clamp_diffusion_times(&M);
+    CHECK(t, times_below_bound(&M) == 0, "clamp: %ld times below 1e-8", times_below_bound(&M));
+    /* a file with times below the bound loads projected */
+    set_diffusion_times(&M, -0.25, &n_dec);
+    pn_ckpt_meta meta;
+    memset(&meta, 0, sizeof meta);
+    CHECK_OK(t, pn_model_config_to_meta(&c, &meta));
+    const char *path = pn_test_tmp_path(t, "times.safetensors");
+    CHECK_OK(t, pn_model_save(&M, path, &meta));
+    pn_ckpt_meta_free(&meta);
+    CHECK_OK(t, pn_model_load(&L, path, NULL));
+    CHECK(t, times_below_bound(&L) == 0, "load: %ld times below 1e-8", times_below_bound(&L));
+    /* decoding M (times -0.25, not projected) writes nothing and equals decoding L (1e-8) */
+    fixture fx;
+    CHECK_OK(t, fixture_init(&fx, &M, 2, 8));
+    const size_t bytes = (size_t)M.P.total * sizeof *M.P.data;
+    pn_real *before = pn_malloc(bytes);
+    memcpy(before, M.P.data, bytes);
+    pn_model_ws wm = {0}, wl = {0};
+    pn_model_source sm, sl;
+    const int nf = fx.X.nf, nv = fx.X.nv, r = c.latent;
+    pn_real *zm = pn_malloc_array((size_t)r, sizeof *zm);
+    pn_real *zl = pn_malloc_array((size_t)r, sizeof *zl);
+    pn_real *Z = pn_calloc((size_t)nf * r, sizeof *Z);
+    double *Vm = pn_malloc_array((size_t)nv * 3, sizeof *Vm);
+    double *Vl = pn_malloc_array((size_t)nv * 3, sizeof *Vl);
+    CHECK_OK(t, pn_model_encode_source(&M, &wm, &fx.mX, &sm));
+    CHECK_OK(t, pn_model_encode_code(&M, &wm, &sm, &fx.mY[1], zm));
+    for (int f = 0; f < nf; f++) memcpy(Z + (long)f * r, zm, (size_t)r * sizeof *zm);
+    CHECK_OK(t, pn_model_decode(&M, &wm, &fx.mX, &sm, Z, NULL, Vm, NULL));
+    CHECK(t, !memcmp(before, M.P.data, bytes), "coding and decoding wrote the parameters");
+    CHECK_OK(t, pn_model_encode_source(&L, &wl, &fx.mX, &sl));
+    CHECK_OK(t, pn_model_encode_code(&L, &wl, &sl, &fx.mY[1], zl));
+    CHECK(t, !memcmp(zm, zl, (size_t)r * sizeof *zm), "the codes differ");
+    CHECK_OK(t, pn_model_decode(&L, &wl, &fx.mX, &sl, Z, NULL, Vl, NULL));
+    CHECK(t, !memcmp(Vm, Vl, (size_t)nv * 3 * sizeof *Vm), "the decodes differ");
+    double moved = 0;
+    for (long k = 0; k < 3L * nv; k++) moved = fmax(moved, fabs(Vm[k] - fx.X.V[k]));
+    CHECK(t, moved > 1e-6, "the decode moved the source (max %g): the decoder is in play", moved);
+    pn_free(before); pn_free(zm); pn_free(zl); pn_free(Z); pn_free(Vm); pn_free(Vl);
+    pn_model_source_free(&sm);
+    pn_model_source_free(&sl);
+    pn_model_ws_free(&wm);
+    pn_model_ws_free(&wl);
+    fixture_free(&fx);
+    pn_model_free(&L);
+    pn_model_free(&M);
 }

@@ -46,7 +46,7 @@ static void run_net(pn_test_ctx *t, const char *tag, const char *mode) {
     pn_params P = {0};
     pn_diffnet net;
     pn_diffnet_ws ws = {0};
-    pn_real *x = NULL, *out = NULL, *dout = NULL, *dx = NULL;
+    pn_real *x = NULL, *out = NULL, *dout = NULL, *dx = NULL, *theta0 = NULL;
     char nm[300];
     if (!pn_ref_ops(t, &r, &ops)) goto done;
     snprintf(nm, sizeof nm, "%s/config", tag);
@@ -66,7 +66,7 @@ static void run_net(pn_test_ctx *t, const char *tag, const char *mode) {
     CHECK_OK(t, pn_diffnet_init(&net, &c, &P, ""));
     CHECK_OK(t, pn_params_alloc(&P));
     if (!pn_ref_params(t, &r, tag, &P)) goto done;
-    int below = 0; /* times the in-place clamp will change */
+    int below = 0; /* times the reference's in-place clamp changes (ours reads them as 1e-8) */
     for (int b = 0; b < c.n_block; b++)
         for (int k = 0; k < c.C_width; k++) below += P.data[net.blk[b].t + k] < (pn_real)1e-8;
     if (strcmp(tag, "B") == 0) CHECK(t, below >= 2, "fixture B should hold times below 1e-8");
@@ -77,6 +77,10 @@ static void run_net(pn_test_ctx *t, const char *tag, const char *mode) {
     dout = pn_malloc_array((size_t)no, sizeof *dout);
     dx = pn_calloc((size_t)xa->n, sizeof *dx);
     for (long i = 0; i < xa->n; i++) x[i] = (pn_real)xa->f[i];
+    const size_t bytes = (size_t)P.total * sizeof *P.data;
+    theta0 = pn_malloc(bytes);
+    if (!theta0) goto done;
+    memcpy(theta0, P.data, bytes);
     pn_diffnet_forward(&net, P.data, &ws, x, &ops, NULL, out);
     snprintf(nm, sizeof nm, "%s/%s/out", tag, mode);
     const pn_ref_array *o = pn_ref_get(t, &r, nm);
@@ -97,11 +101,11 @@ static void run_net(pn_test_ctx *t, const char *tag, const char *mode) {
         if (g && CHECK(t, g->n == P.t[i].numel, "%s size", nm))
             cmp(t, P.t[i].name, P.grad + P.t[i].offset, g);
     }
-    /* the reference clamps the diffusion times in place; so must we */
-    for (int b = 0; b < c.n_block; b++)
-        for (int k = 0; k < c.C_width; k++)
-            CHECK(t, P.data[net.blk[b].t + k] >= (pn_real)1e-8, "time %d/%d not clamped", b, k);
+    /* the reference clamps the diffusion times in place; ours reads them as max(t, 1e-8) and
+     * writes nothing (the model keeps the bound: model.h pn_model_clamp_diffusion_times) */
+    CHECK(t, !memcmp(theta0, P.data, bytes), "the forward and backward wrote the parameters");
 done:
+    pn_free(theta0);
     pn_free(x);
     pn_free(out);
     pn_free(dout);

@@ -1,4 +1,7 @@
-/* src/model/model.c — PaNDaS forward, losses and hand-written backward (see model.h).
+/* src/model/model.c — the PaNDaS model's set-up (parameters, the diffusion-time projection,
+ * prepared meshes, the workspace), its training forward, losses and hand-written backward
+ * (model.h; the configuration: model_config.c, the decoder: model_decoder.c, inference:
+ * model_decode.c).
  *
  * Shape legend: nv, nf of the source; l = r = latent; W decoder width; B targets.
  * The backward of pn_model_step is the forward read in reverse; each line names what it
@@ -9,6 +12,7 @@
 #include "core/vec3.h"
 #include "model/variants.h"
 #include "nn/act.h"
+#include "nn/diffusion.h"
 #include "nn/gemm.h"
 #include "nn/groupnorm.h"
 #include "nn/linear.h"
@@ -21,34 +25,6 @@
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
-
-pn_model_config pn_model_config_default(void) {
-    pn_model_config c;
-    memset(&c, 0, sizeof c);
-    c.input_normals = 1;
-    c.width = 128;
-    c.n_block = 4;
-    c.k_eig = 64;
-    c.latent = 64;
-    c.aggregation = PN_AGG_SPECTRAL;
-    c.spectral_s = 4;
-    c.dec_width = 128;
-    c.dec_layers = 4;
-    c.dec_groups = 4;
-    c.dropout = 0.5;
-    c.normal_loss = 1e-5;
-    c.loss = PN_LOSS_MSE_VERTEX;
-    return c;
-}
-
-pn_model_config pn_model_config_reference_code(void) {
-    pn_model_config c = pn_model_config_default();
-    c.input_normals = 0;
-    c.aggregation = PN_AGG_MEAN;
-    c.normal_loss = 0;
-    c.loss = PN_LOSS_MSE_COORD;
-    return c;
-}
 
 const char *const pn_model_phase_names[PN_MODEL_NPHASE] = {
     "source encoders forward", "Enc_D(Y) forward", "decoder forward", "Poisson solve + losses",
@@ -66,47 +42,6 @@ static void phase_mark(pn_model_ws *ws, int i) {
 
 /* Faces per partial column sum of layer 0's gradient (target_pass). */
 #define CS_ROWS 256
-
-pn_status pn_model_config_check(const pn_model_config *c) {
-#define NEED(cond, ...) if (!(cond)) return PN_FAIL(PN_ERR_INVALID, __VA_ARGS__)
-    NEED(c->width >= 1 && c->width <= 4096, "model: width %d not in [1, 4096]", c->width);
-    NEED(c->n_block >= 1 && c->n_block <= PN_DIFFNET_MAX_BLOCKS, "model: blocks %d not in [1, %d]",
-         c->n_block, PN_DIFFNET_MAX_BLOCKS);
-    NEED(c->latent >= 1 && c->latent <= 4096, "model: latent %d not in [1, 4096]", c->latent);
-    NEED(c->k_eig >= 1, "model: k-eig %d must be >= 1", c->k_eig);
-    NEED(c->aggregation == PN_AGG_SPECTRAL || c->aggregation == PN_AGG_MEAN,
-         "model: unknown aggregation %d", (int)c->aggregation);
-    NEED(c->aggregation != PN_AGG_SPECTRAL || (c->spectral_s >= 1 && c->spectral_s <= c->k_eig),
-         "model: spectral s %d not in [1, k-eig = %d]", c->spectral_s, c->k_eig);
-    NEED(c->dec_layers >= 1 && c->dec_layers < PN_MODEL_MAX_DEC, "model: decoder layers %d not in "
-         "[1, %d]", c->dec_layers, PN_MODEL_MAX_DEC - 1);
-    NEED(c->dec_groups >= 1 && c->dec_width % c->dec_groups == 0, "model: decoder width %d is not "
-         "a multiple of its %d GroupNorm groups", c->dec_width, c->dec_groups);
-    NEED(c->dropout >= 0 && c->dropout < 1, "model: dropout %g not in [0, 1)", c->dropout);
-    NEED(c->normal_loss >= 0 && isfinite(c->normal_loss), "model: normal-loss weight %g must be "
-         ">= 0", c->normal_loss);
-    NEED(c->loss == PN_LOSS_MSE_VERTEX || c->loss == PN_LOSS_MSE_COORD, "model: unknown loss %d",
-         (int)c->loss);
-    NEED(c->features == PN_FEATURES_LEARNED || c->features == PN_FEATURES_GEOMETRY,
-         "model: unknown features %d", (int)c->features);
-    NEED(c->features != PN_FEATURES_GEOMETRY || c->latent >= PN_GEOMETRY_FEATURES,
-         "model: geometry features need latent >= %d (got %d)", PN_GEOMETRY_FEATURES, c->latent);
-    NEED(c->decoder == PN_DECODER_JACOBIANS || c->decoder == PN_DECODER_DISPLACEMENTS ||
-         c->decoder == PN_DECODER_DIFFUSIONNET, "model: unknown decoder %d", (int)c->decoder);
-    NEED(c->encoder == PN_ENCODER_DIFFUSIONNET || c->encoder == PN_ENCODER_MLP,
-         "model: unknown encoder %d", (int)c->encoder);
-    NEED(c->arap_loss >= 0 && isfinite(c->arap_loss), "model: ARAP-term weight %g must be >= 0",
-         c->arap_loss);
-    NEED(c->decoder != PN_DECODER_DISPLACEMENTS || (c->normal_loss == 0 && c->arap_loss == 0),
-         "model: the displacement decoder has no Jacobians: it needs normal-loss 0 and arap-loss 0");
-    NEED(c->zero_exact == 0 || c->zero_exact == 1, "model: zero_exact %d is not 0 or 1",
-         c->zero_exact);
-    NEED(!c->zero_exact || c->decoder == PN_DECODER_JACOBIANS,
-         "model: the exact zero code needs the per-face Jacobian decoder (not %s)",
-         pn_decoder_name(c->decoder));
-#undef NEED
-    return PN_OK;
-}
 
 static pn_status add_tensor(pn_params *P, const char *name, int d0, int d1, pn_param_init init,
                             int fan_in, long *off) {
@@ -183,10 +118,18 @@ pn_status pn_model_init_at_most(pn_model *M, const pn_model_config *cfg, uint64_
         memset(M->P.data + d->last_w, 0, (size_t)d->cfg.C_out * d->cfg.C_width * sizeof *M->P.data);
         memset(M->P.data + d->last_b, 0, (size_t)d->cfg.C_out * sizeof *M->P.data);
     }
+    pn_model_clamp_diffusion_times(M);
     return PN_OK;
 fail:
     pn_model_free(M);
     return s;
+}
+
+void pn_model_clamp_diffusion_times(pn_model *M) {
+    const pn_diffnet *nets[3] = {&M->enc, &M->enc_def, &M->dec_net};   /* unused ones: 0 blocks */
+    for (int k = 0; k < 3; k++)
+        for (int b = 0; b < nets[k]->cfg.n_block; b++)
+            pn_diffusion_clamp_times(M->P.data + nets[k]->blk[b].t, nets[k]->cfg.C_width);
 }
 
 void pn_model_free(pn_model *M) {
@@ -609,7 +552,7 @@ pn_status pn_model_eval(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
         ws->done = 0;
     } else {
         if ((s = pn_model_step_begin(M, ws, src, 1, NULL)) != PN_OK) return s;
-        /* begin cleared the cache; the clamp of the diffusion times has run, so copy after it */
+        /* begin cleared the cache: the parameters and the source these encodings come from */
         ws->eval_valid =
             keep_copy(&ws->eval_theta, &ws->eval_ntheta, M->P.data, M->P.total) &&
             keep_copy(&ws->eval_x, &ws->eval_nx, src->x, (long)src->nn.nv * src->C_in) &&

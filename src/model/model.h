@@ -123,6 +123,14 @@ pn_status pn_model_init_at_most(pn_model *M, const pn_model_config *cfg, uint64_
                                 long max_params);
 void pn_model_free(pn_model *M);
 
+/* The constraint t >= 1e-8 on the learned diffusion times (nn/diffusion.h), the model's to keep:
+ * projects the times of every network (F, Enc_D and the DiffusionNet decoder's) onto it, in
+ * place.  pn_model_init and pn_model_load (model_io.h) apply it; whoever changes the parameters
+ * (an optimiser step, a rank's copy of another's parameters) calls it after.  The forward passes
+ * read max(t, 1e-8) without writing, so encoding and decoding only read the model (several
+ * threads may decode with one model at once). */
+void pn_model_clamp_diffusion_times(pn_model *M);
+
 /* A mesh prepared for the network: its operators in pn_real and its input features. */
 typedef struct pn_model_mesh {
     const pn_mesh      *mesh;   /* borrowed */
@@ -259,11 +267,11 @@ typedef struct pn_model_source {
     pn_real *P0;    /* nf x W: the decoder's first layer on f, f W0[:, :l]^T + b0 (cached);
                        NULL with W = 0 for the DiffusionNet decoder */
 } pn_model_source;
-pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+pn_status pn_model_encode_source(const pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                                  pn_model_source *out);
 void pn_model_source_free(pn_model_source *s);
 /* z (r, written) = Enc_D(tgt) - zX: the code of a target (any connectivity). */
-pn_status pn_model_encode_code(pn_model *M, pn_model_ws *ws, const pn_model_source *s,
+pn_status pn_model_encode_code(const pn_model *M, pn_model_ws *ws, const pn_model_source *s,
                                const pn_model_mesh *tgt, pn_real *z);
 /* Decodes the feature field [f_t, Z_t] (Z: nf x r, per-face codes) on the source (the decoder
  * only on faces with a non-zero Z_t; J0 on the others; the DiffusionNet decoder, which is not
@@ -272,16 +280,16 @@ pn_status pn_model_encode_code(pn_model *M, pn_model_ws *ws, const pn_model_sour
  * minimises sum_v w_v |U_v + t - X_v|^2: w = NULL gives the centroid of X (full deformation),
  * a vertex weight (e.g. 1 outside an edited region) keeps that region in place.  J_out (nf x 9,
  * may be NULL) receives the Jacobians. */
-pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+pn_status pn_model_decode(const pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                           const pn_model_source *s, const pn_real *Z, const double *w, double *V,
                           double *J_out);
 /* The two halves of pn_model_decode, for callers that edit the Jacobians before the solve
  * (edit/frame.h):
  * J (nf x 9, written, the caller's; not ws->Jfield) = the decoder's Jacobians of the field Z. */
-pn_status pn_model_field_jacobians(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+pn_status pn_model_field_jacobians(const pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                                    const pn_model_source *s, const pn_real *Z, double *J);
 /* V (nv x 3, written) = Poisson(J) + the anchor translation of w (as pn_model_decode). */
-pn_status pn_model_vertices_from_jacobians(pn_model *M, pn_model_ws *ws,
+pn_status pn_model_vertices_from_jacobians(const pn_model *M, pn_model_ws *ws,
                                            const pn_model_mesh *src, const double *J,
                                            const double *w, double *V);
 

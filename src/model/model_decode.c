@@ -28,7 +28,7 @@ void pn_model_source_free(pn_model_source *s) {
     memset(s, 0, sizeof *s);
 }
 
-pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+pn_status pn_model_encode_source(const pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                                  pn_model_source *out) {
     pn_status s;
     memset(out, 0, sizeof *out);
@@ -64,7 +64,7 @@ pn_status pn_model_encode_source(pn_model *M, pn_model_ws *ws, const pn_model_me
     return PN_OK;
 }
 
-pn_status pn_model_encode_code(pn_model *M, pn_model_ws *ws, const pn_model_source *s,
+pn_status pn_model_encode_code(const pn_model *M, pn_model_ws *ws, const pn_model_source *s,
                                const pn_model_mesh *tgt, pn_real *z) {
     pn_status st = pn_diffnet_ws_reserve(&ws->wsDY, &M->enc_def, tgt->nn.nv, tgt->nn.nf,
                                          tgt->nn.K);
@@ -77,7 +77,7 @@ pn_status pn_model_encode_code(pn_model *M, pn_model_ws *ws, const pn_model_sour
 
 /* J (nf x 9) = the DiffusionNet decoder's Jacobians: not per-face, so it runs on every face (J0
  * when the whole code field is zero). */
-static void jacobians_diffnet(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+static void jacobians_diffnet(const pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                               const pn_model_source *s, const pn_real *Z, double *J) {
     const int nf = src->nn.nf;
     int nz = !s->J0;
@@ -90,7 +90,7 @@ static void jacobians_diffnet(pn_model *M, pn_model_ws *ws, const pn_model_mesh 
     }
 }
 
-pn_status pn_model_field_jacobians(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+pn_status pn_model_field_jacobians(const pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                                    const pn_model_source *s, const pn_real *Z, double *J) {
     pn_status st;
     if ((st = pn_model_ws_reserve(ws, M, src)) != PN_OK) return st;
@@ -128,7 +128,7 @@ pn_status pn_model_field_jacobians(pn_model *M, pn_model_ws *ws, const pn_model_
     return PN_OK;
 }
 
-pn_status pn_model_vertices_from_jacobians(pn_model *M, pn_model_ws *ws,
+pn_status pn_model_vertices_from_jacobians(const pn_model *M, pn_model_ws *ws,
                                            const pn_model_mesh *src, const double *J,
                                            const double *w, double *V) {
     pn_status st;
@@ -140,7 +140,7 @@ pn_status pn_model_vertices_from_jacobians(pn_model *M, pn_model_ws *ws,
     return PN_OK;
 }
 
-pn_status pn_model_decode(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+pn_status pn_model_decode(const pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                           const pn_model_source *s, const pn_real *Z, const double *w, double *V,
                           double *J_out) {
     pn_status st;

@@ -116,9 +116,9 @@ void pn_model_decoder_forward(const pn_model *M, pn_model_ws *ws, int n, const p
  * or z_per_face = 0: one code z on every face, or NULL: zero): J (nf x 9) = I + D(field).  Keeps
  * its activations in ws->wsDec for pn_model_decoder_diffnet_backward.  rng: dropout stream (its dropout
  * is 0; NULL = eval). */
-void pn_model_decoder_diffnet_forward(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
-                                    const pn_real *f, const pn_real *Z, int z_per_face,
-                                    pn_rng *rng) {
+void pn_model_decoder_diffnet_forward(const pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+                                      const pn_real *f, const pn_real *Z, int z_per_face,
+                                      pn_rng *rng) {
     const int l = M->cfg.latent;
     pn_vertex_area_sums(src->mesh, src->op->face_area, ws->dec_vw);
     pn_variant_decoder_input(src, ws->dec_vw, f, l, Z, z_per_face, l, ws->dec_x);

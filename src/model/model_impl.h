@@ -21,7 +21,7 @@ void pn_model_decoder_first_code(const pn_model *M, const pn_real *z, pn_real *z
 void pn_model_decoder_forward(const pn_model *M, pn_model_ws *ws, int n, const pn_real *Z,
                               const pn_real *P0, const int *face);
 /* The DiffusionNet decoder (variants.h) on the field [f, Z]: ws->J = I + D(field). */
-void pn_model_decoder_diffnet_forward(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
+void pn_model_decoder_diffnet_forward(const pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
                                       const pn_real *f, const pn_real *Z, int z_per_face,
                                       pn_rng *rng);
 /* Its backward from ws->dJ: network gradients, ws->df +=, ws->dz =. */

@@ -188,6 +188,7 @@ pn_status pn_model_load(pn_model *M, const char *name, pn_ckpt_meta *meta_out) {
             goto done;
         }
     }
+    pn_model_clamp_diffusion_times(M);   /* a file may hold times below the bound (model.h) */
 done:
     if (s == PN_OK && meta_out) *meta_out = meta;
     else pn_ckpt_meta_free(&meta);

@@ -16,7 +16,8 @@ pn_status pn_model_config_to_meta(const pn_model_config *c, pn_ckpt_meta *meta);
 /* Reads the config.* keys (every one required; unknown values fail naming the key). */
 pn_status pn_model_config_from_meta(pn_model_config *c, const pn_ckpt_meta *meta,
                                     const char *path);
-/* Builds *M from path's metadata and loads its tensors.  meta_out (may be NULL) receives the whole
+/* Builds *M from path's metadata and loads its tensors, the diffusion times projected onto
+ * t >= 1e-8 (pn_model_clamp_diffusion_times).  meta_out (may be NULL) receives the whole
  * metadata (free with pn_ckpt_meta_free).  Errors name the file and the key or tensor. */
 pn_status pn_model_load(pn_model *M, const char *path, pn_ckpt_meta *meta_out);
 

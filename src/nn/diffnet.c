@@ -489,8 +489,8 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
 
 /* ---- network -------------------------------------------------------------------------------- */
 
-void pn_diffnet_forward(const pn_diffnet *net, pn_real *theta, pn_diffnet_ws *ws, const pn_real *x,
-                        const pn_nn_ops *ops, pn_rng *rng, pn_real *out) {
+void pn_diffnet_forward(const pn_diffnet *net, const pn_real *theta, pn_diffnet_ws *ws,
+                        const pn_real *x, const pn_nn_ops *ops, pn_rng *rng, pn_real *out) {
     const pn_diffnet_config *cf = &net->cfg;
     const int nv = ops->nv, nf = ops->nf, C = cf->C_width, Co = cf->C_out, N = cf->n_block;
     const long vc = (long)nv * C;
@@ -500,7 +500,6 @@ void pn_diffnet_forward(const pn_diffnet *net, pn_real *theta, pn_diffnet_ws *ws
     ws->nf = nf;
     ws->K = ops->K;
     ws->x_in = x;
-    for (int b = 0; b < N; b++) pn_diffusion_clamp_times(theta + net->blk[b].t, C);
 
     pn_linear_forward(ws->X, x, theta + net->first_w, theta + net->first_b, nv, cf->C_in, C);
     pn_real *scratch = ws_scratch(ws, pn_diffnet_scratch_size(C, nv, ops->K));

@@ -160,12 +160,13 @@ void pn_diffnet_block_backward(pn_real *dx_in, pn_real *dtheta, const pn_real *d
                                const pn_real *theta, const pn_diffnet_block_layout *L,
                                const pn_nn_ops *ops, int C, pn_real *scratch);
 
-/* Whole network.  theta: the params data; the diffusion times in it are clamped in place at
- * >= 1e-8 first (as the reference does at every forward).  x: nv x C_in.  out: see
+/* Whole network.  theta: the params data, only read: the diffusion times in it are used as
+ * max(t, 1e-8) (the reference clamps them in place at every forward; here the owner of the
+ * parameters projects them, model.h pn_model_clamp_diffusion_times).  x: nv x C_in.  out: see
  * pn_diffnet_out_size.  ws reserved for (ops->nv, ops->nf, ops->K) (asserted).  Faces
  * (ops->F) are needed for faces/spectral outputs, ops->farea and K >= s for spectral (asserted). */
-void pn_diffnet_forward(const pn_diffnet *net, pn_real *theta, pn_diffnet_ws *ws, const pn_real *x,
-                        const pn_nn_ops *ops, pn_rng *rng, pn_real *out);
+void pn_diffnet_forward(const pn_diffnet *net, const pn_real *theta, pn_diffnet_ws *ws,
+                        const pn_real *x, const pn_nn_ops *ops, pn_rng *rng, pn_real *out);
 /* Accumulates the gradients of all tensors of the network into dtheta (mirrors theta) and, when
  * dx != NULL, into dx (nv x C_in).  dout: like out.  Uses the activations the last forward left
  * in ws (same ops). */

@@ -6,6 +6,7 @@
  * Backward (docs/math.md "Spectral diffusion"): dS' = Phi^T dy,  dx += diag(m) Phi (E . dS'),
  *   dt_c += sum_k dS'_kc * (-lambda_k) * S'_kc   (E = exp(-lambda t); the gradient flows to t as
  *   to the clamped value, which is what the reference's in-place clamp amounts to).
+ * The forward and the backward read t as max(t, 1e-8) and never write it.
  * Shape legend: nv vertices, K eigenpairs, C channels.
  */
 #ifndef PN_NN_DIFFUSION_H
@@ -15,8 +16,9 @@
 
 #define PN_DIFFUSION_TIME_MIN 1e-8
 
-/* Overwrites t[c] with max(t[c], 1e-8), the reference's in-place projection (call before each
- * forward when the times are trained; pn_diffnet_forward does it). */
+/* Overwrites t[c] with max(t[c], 1e-8), the reference's in-place projection.  The forward and
+ * backward below only read t (as max(t, 1e-8)); the owner of the parameters applies this after
+ * it changes them (model.h pn_model_clamp_diffusion_times: on init, load, each optimiser step). */
 void pn_diffusion_clamp_times(pn_real *t, int C);
 
 /* y: nv x C (overwritten, must not alias x).  spec: 2 x K x C saved for backward (S then S').

@@ -10,7 +10,6 @@
 #include "model/frame.h"
 #include "model/model_io.h"
 #include "nn/adam.h"
-#include "nn/diffusion.h"
 #include "train/dist.h"
 
 #include <math.h>
@@ -175,17 +174,6 @@ static void trainer_free(trainer *T) {
     if (T->log) fclose(T->log);
 }
 
-/* The forward passes clamp the diffusion times in place (nn/diffusion.h, as the reference does);
- * a rank whose share of a step or of the validation is empty runs no forward, so every rank
- * applies that projection itself — at the start and after each Adam step — and the replicas stay
- * identical (the clamps inside the forwards then change nothing). */
-static void clamp_diffusion_times(pn_model *M) {
-    const pn_diffnet *nets[2] = {&M->enc, &M->enc_def};
-    for (int k = 0; k < 2; k++)
-        for (int b = 0; b < nets[k]->cfg.n_block; b++)
-            pn_diffusion_clamp_times(M->P.data + nets[k]->blk[b].t, nets[k]->cfg.C_width);
-}
-
 /* Every rank starts from rank 0's parameters, Adam moments and training state (after --resume,
  * rank 0's state file), so the replicas are identical even if their builds initialised
  * differently. */
@@ -196,7 +184,7 @@ static pn_status share_replica(trainer *T) {
     TRY_RET(pn_dist_bcast(T->A.v, bytes, 0));
     TRY_RET(pn_dist_bcast(&T->A.t, sizeof T->A.t, 0));
     TRY_RET(pn_dist_bcast(&T->st, sizeof T->st, 0));
-    clamp_diffusion_times(&T->M);
+    pn_model_clamp_diffusion_times(&T->M);   /* every rank: the replicas stay identical */
     return PN_OK;
 }
 
@@ -466,7 +454,7 @@ static pn_status train_step(trainer *T, int bi, pn_model_losses *l, double *elap
                                   : pn_params_grad_norm(&T->M.P);   /* before clipping */
     T->A.lr = pn_train_lr_at(T->o, T->st.step, T->total_steps);
     pn_adam_step(&T->A, T->M.P.data, T->M.P.grad);
-    clamp_diffusion_times(&T->M);
+    pn_model_clamp_diffusion_times(&T->M);   /* every rank: the replicas stay identical */
     if (T->size == 1) el = pn_now() - T->t0;
     *elapsed = el;
     return PN_OK;
