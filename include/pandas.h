@@ -47,8 +47,13 @@
  *     A source borrows its model (free sources first); a field borrows its source.
  *   - Threads.  A handle may be used by one thread at a time.  Different sources may be used from
  *     different threads at once, even on one shared model (after pandas_model_open, coding and
- *     decoding only read the model).  The library never changes thread counts by itself: see
- *     pandas_set_threads.
+ *     decoding only read the model).  The OpenMP and OpenBLAS thread counts are the caller's:
+ *     the library sets them only through pandas_set_threads, with one scoped exception: while it
+ *     computes a mesh's eigenpairs with ARPACK (a source or an operator bundle on a mesh of
+ *     more than 400 vertices that is not in the cache), OpenBLAS runs one thread and gets its
+ *     previous count back after (ARPACK's many small products ran up to 10x slower threaded).
+ *     The count is process-wide: BLAS calls of other threads meanwhile run with one thread too
+ *     (slower, still correct).
  */
 #ifndef PANDAS_H
 #define PANDAS_H
@@ -86,7 +91,8 @@ const char *pandas_status_string(pandas_status s);
 const char *pandas_last_error(void);
 
 /* Sets the OpenMP and OpenBLAS thread counts of the whole process to n (n <= 0: unchanged).
- * Call it once, before the work, from one thread. */
+ * Call it once, before the work, from one thread.  The library never calls it by itself (see
+ * "Threads" above for its one scoped change during an eigensolve). */
 void pandas_set_threads(int n);
 
 /* ==== meshes ================================================================================= */

@@ -13,10 +13,8 @@
 #include "core/fileio.h"
 #include "core/progress.h"
 
-#include <cblas.h>
 #include <dirent.h>
 #include <errno.h>
-#include <omp.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
@@ -226,8 +224,7 @@ int pn_cmd_prepare(int argc, char **argv) {
     if (threads > L.n) threads = L.n > 0 ? L.n : 1;
     /* One BLAS thread per process: ARPACK's matrix-vector products are too small to gain from
      * threads, and on a busy machine OpenBLAS threads waiting for each other cost 10x. */
-    openblas_set_num_threads(1);
-    omp_set_num_threads(1);
+    pn_set_threads(1);
 
     const double t0 = pn_now();
     int counts[3] = {0, 0, 0};

@@ -5,8 +5,6 @@
 #include "geom/operators.h"
 #include "mesh/mesh.h"
 
-#include <cblas.h>
-#include <omp.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -125,8 +123,7 @@ int pn_info_ops(int argc, char **argv) {
             return cli_fail();
     }
     /* one BLAS thread: ARPACK's small products lose (up to 10x on a busy machine) with more */
-    openblas_set_num_threads(1);
-    omp_set_num_threads(1);
+    pn_set_threads(1);
     pn_mesh m;
     if (pn_mesh_read(&m, mesh_path) != PN_OK) return cli_fail();
     pn_operators op;

@@ -76,10 +76,17 @@ PN_NORETURN void pn_abort_at(const char *file, int line, const char *fmt, ...) P
 
 /* ---- threads -------------------------------------------------------------------------------- */
 
-/* Sets the OpenMP and OpenBLAS thread counts of the whole process to n (n <= 0: leaves them as
- * they are).  The library never calls it by itself: the command line (--threads) or an
- * embedding program does, once, before the work. */
+/* Thread counts are changed in src/core/threads.c only, through these two functions.
+ *
+ * Sets the OpenMP and OpenBLAS thread counts of the whole process to n (n <= 0: leaves them as
+ * they are).  The library never calls it by itself: the command line (--threads, or one thread
+ * where only ARPACK runs) or an embedding program does (pandas_set_threads), once, before the
+ * work. */
 void pn_set_threads(int n);
+/* Sets OpenBLAS's thread count to n (n >= 1; no call when it is n already) and returns the count
+ * it had.  The library's one scoped change, documented in include/pandas.h "Threads": an ARPACK
+ * eigensolve runs with one BLAS thread and restores the count after (linalg/eigs.h). */
+int pn_set_blas_threads(int n);
 /* Threads a loop over row ranges should plan for: omp_get_max_threads() outside a parallel
  * region, 1 inside one (a nested region runs one thread: one range, the whole rows). */
 int pn_row_range_threads(void);

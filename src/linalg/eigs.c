@@ -259,9 +259,9 @@ static pn_status eigs_arpack_once(pn_eigs *E, const pn_csr *L, const double *mas
     int ido = 0, info = 1; /* info = 1: use resid as the starting vector */
     int n_op = 0;
     pthread_mutex_lock(&arpack_lock);
-    /* ARPACK's reorthogonalisation is many small dgemv calls: one BLAS thread (restored below) */
-    const int blas_threads = openblas_get_num_threads();
-    if (blas_threads > 1) openblas_set_num_threads(1);
+    /* ARPACK's reorthogonalisation is many small dgemv calls: one BLAS thread, the previous
+     * count restored below (the library's one scoped thread-count change: core/pn.h) */
+    const int blas_threads = pn_set_blas_threads(1);
     for (;;) {
         dsaupd_c(&ido, "I", n, "LM", K, PN_EIGS_TOL, resid, ncv, V, n, iparam, ipntr, workd, workl,
                  lworkl, &info);
@@ -270,7 +270,7 @@ static pn_status eigs_arpack_once(pn_eigs *E, const pn_csr *L, const double *mas
         double *y = workd + ipntr[1] - 1;
         for (int i = 0; i < n; i++) y[i] = sq[i] * x[i]; /* y = M^{1/2} x */
         if ((s = pn_chol_solve(&ch, y, 1)) != PN_OK) {   /* y = A^{-1} y */
-            if (blas_threads > 1) openblas_set_num_threads(blas_threads);
+            pn_set_blas_threads(blas_threads);
             pthread_mutex_unlock(&arpack_lock);
             goto done;
         }
@@ -278,7 +278,7 @@ static pn_status eigs_arpack_once(pn_eigs *E, const pn_csr *L, const double *mas
         n_op++;
     }
     if (info < 0 || info == 1 || info == 3) {
-        if (blas_threads > 1) openblas_set_num_threads(blas_threads);
+        pn_set_blas_threads(blas_threads);
         pthread_mutex_unlock(&arpack_lock);
         s = PN_FAIL(PN_ERR_NUMERIC,
                     "ARPACK dsaupd: info %d (%s) after %d iterations, %d of %d converged", info,
@@ -289,7 +289,7 @@ static pn_status eigs_arpack_once(pn_eigs *E, const pn_csr *L, const double *mas
     int nconv = iparam[4];
     dseupd_c(1, "A", select, d, Z, n, 0.0, "I", n, "LM", K, PN_EIGS_TOL, resid, ncv, V, n, iparam,
              ipntr, workd, workl, lworkl, &info);
-    if (blas_threads > 1) openblas_set_num_threads(blas_threads);
+    pn_set_blas_threads(blas_threads);
     pthread_mutex_unlock(&arpack_lock);
     if (info != 0 || nconv < K) {
         s = PN_FAIL(PN_ERR_NUMERIC, "ARPACK dseupd: info %d (%s), %d of %d eigenpairs converged",

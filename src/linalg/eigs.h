@@ -27,9 +27,9 @@
  * Threads: ARPACK is not reentrant; concurrent calls are serialised by a process-wide lock.
  * Its reorthogonalisation is many small dgemv calls, which a multi-threaded OpenBLAS on a busy
  * machine ran up to 10x slower (800 vertices, K = 64: 1.2 s instead of 0.1 s), so the ARPACK
- * run sets OpenBLAS to one thread (openblas_set_num_threads) and restores the previous count
- * after it — a process-wide setting: BLAS calls made by other threads meanwhile run with one
- * thread too (slower, still correct).
+ * run sets OpenBLAS to one thread (pn_set_blas_threads, core/pn.h) and restores the previous
+ * count after it — a process-wide setting: BLAS calls made by other threads meanwhile run with
+ * one thread too (slower, still correct).  include/pandas.h "Threads" documents it.
  */
 #ifndef PN_LINALG_EIGS_H
 #define PN_LINALG_EIGS_H
