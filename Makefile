@@ -114,7 +114,8 @@ $(BUILD)/objpic/%.o: %.c | $(DEPS_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -fPIC -c $< -o $@
 
-$(BUILD)/obj/src/train/dist.o $(BUILD)/obj64/src/train/dist.o $(BUILD)/objpic/src/train/dist.o: CPPFLAGS += $(MPI_CFLAGS)
+$(BUILD)/obj/src/train/dist.o $(BUILD)/obj64/src/train/dist.o $(BUILD)/objpic/src/train/dist.o \
+    $(BUILD)/obj-hooks/src/train/dist.o $(BUILD)/obj64-hooks/src/train/dist.o: CPPFLAGS += $(MPI_CFLAGS)
 
 # `--model NAME` finds models/NAME.safetensors of this source tree (src/model/model_io.h)
 $(BUILD)/obj/src/model/model_io.o $(BUILD)/obj64/src/model/model_io.o $(BUILD)/objpic/src/model/model_io.o: \
@@ -178,22 +179,32 @@ examples:
 $(BUILD)/pandas: $(CLI_OBJ) $(BUILD)/libpandas.a
 	$(CC) $(LDFLAGS) -o $@ $(CLI_OBJ) $(BUILD)/libpandas.a $(LDLIBS)
 
-# The command with the test hooks (PN_TEST_HOOKS) compiled in, for the tests only: the objects
-# listed in HOOK_SRC are rebuilt with the hooks and linked ahead of the library.
-HOOK_SRC := src/train/train.c src/train/train_state.c
+# The test hooks: code under #ifdef PN_TEST_HOOKS in the files of HOOK_SRC (and nowhere else in
+# src/; tools/check-owners.sh), the one mechanism.  Those files are compiled again with
+# -DPN_TEST_HOOKS and linked ahead of the library into the test programs only: the suites
+# (pn_tests, pn_tests_f64; the atomic-file layer's fault injection) and the command
+# `pandas-hooks` (a kill in the middle of a state write, a rank killed in an all-reduce).  The
+# product (libpandas.a, libpandas.so, `pandas`) has no hook.
+HOOK_SRC := src/core/fileio.c src/train/train_state.c src/train/dist.c
 HOOK_OBJ := $(HOOK_SRC:%.c=$(BUILD)/obj-hooks/%.o)
+HOOK64_OBJ := $(HOOK_SRC:%.c=$(BUILD)/obj64-hooks/%.o)
 $(BUILD)/obj-hooks/%.o: %.c | $(DEPS_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) -DPN_TEST_HOOKS $(CFLAGS) -c $< -o $@
+$(BUILD)/obj64-hooks/%.o: %.c | $(DEPS_STAMP)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) -DPN_REAL_DOUBLE -DPN_TEST_HOOKS $(CFLAGS) -c $< -o $@
+# the tests see the hooks' declarations (core/fileio.h)
+$(TEST_OBJ) $(TEST64_OBJ): CPPFLAGS += -DPN_TEST_HOOKS
 
 $(BUILD)/pandas-hooks: $(CLI_OBJ) $(HOOK_OBJ) $(BUILD)/libpandas.a
 	$(CC) $(LDFLAGS) -o $@ $(CLI_OBJ) $(HOOK_OBJ) $(BUILD)/libpandas.a $(LDLIBS)
 
-$(BUILD)/pn_tests: $(TEST_OBJ) $(BUILD)/libpandas.a
-	$(CC) $(LDFLAGS) -o $@ $(TEST_OBJ) $(BUILD)/libpandas.a $(LDLIBS)
+$(BUILD)/pn_tests: $(TEST_OBJ) $(HOOK_OBJ) $(BUILD)/libpandas.a
+	$(CC) $(LDFLAGS) -o $@ $(TEST_OBJ) $(HOOK_OBJ) $(BUILD)/libpandas.a $(LDLIBS)
 
-$(BUILD)/pn_tests_f64: $(TEST64_OBJ) $(BUILD)/libpandas64.a
-	$(CC) $(LDFLAGS) -o $@ $(TEST64_OBJ) $(BUILD)/libpandas64.a $(LDLIBS)
+$(BUILD)/pn_tests_f64: $(TEST64_OBJ) $(HOOK64_OBJ) $(BUILD)/libpandas64.a
+	$(CC) $(LDFLAGS) -o $@ $(TEST64_OBJ) $(HOOK64_OBJ) $(BUILD)/libpandas64.a $(LDLIBS)
 
 $(BUILD)/pn_bench: $(BENCH_OBJ) $(BUILD)/libpandas.a
 	$(CC) $(LDFLAGS) -o $@ $(BENCH_OBJ) $(BUILD)/libpandas.a $(LDLIBS)
@@ -205,6 +216,7 @@ test: $(BUILD)/pn_tests $(BUILD)/pn_tests_f64 $(BUILD)/pandas $(BUILD)/pandas-ho
       $(BUILD)/libpandas.so
 	sh tools/check-layers.sh
 	sh tools/long-functions.sh
+	sh tools/check-owners.sh
 	PN_BUILD=$(BUILD) PN_SAN='$(SAN)' sh tests/run.sh $(BUILD) $(T)
 
 asan:
@@ -361,6 +373,6 @@ valgrind:
 clean:
 	rm -rf build
 
--include $(wildcard $(HOOK_OBJ:.o=.d) $(LIB_OBJ:.o=.d) $(LIB64_OBJ:.o=.d) $(LIBPIC_OBJ:.o=.d) \
+-include $(wildcard $(HOOK_OBJ:.o=.d) $(HOOK64_OBJ:.o=.d) $(LIB_OBJ:.o=.d) $(LIB64_OBJ:.o=.d) $(LIBPIC_OBJ:.o=.d) \
              $(CLI_OBJ:.o=.d) $(TEST_OBJ:.o=.d) \
              $(TEST64_OBJ:.o=.d) $(BENCH_OBJ:.o=.d) $(FUZZ_LIB_OBJ:.o=.d))

@@ -65,6 +65,9 @@
 extern "C" {
 #endif
 
+/* The version: the one place it is written (the library's PN_VERSION_STRING, the Makefile's
+ * soname and pandas.pc, and the Python package read it here); keep the four in agreement
+ * (tests/test_api.c checks them). */
 #define PANDAS_VERSION_MAJOR 0
 #define PANDAS_VERSION_MINOR 1
 #define PANDAS_VERSION_PATCH 0

@@ -264,6 +264,12 @@ PN_TEST(api, handles) {
           pandas_last_error());
     CHECK(t, !strcmp(pandas_version(), PANDAS_VERSION_STRING) &&
              !strcmp(pandas_status_string(PANDAS_ERR_FORMAT), "format error"), "version/status");
+    char ver[64];   /* the one version: its numbers, its string, the library's name for it */
+    snprintf(ver, sizeof ver, "%d.%d.%d", PANDAS_VERSION_MAJOR, PANDAS_VERSION_MINOR,
+             PANDAS_VERSION_PATCH);
+    CHECK(t, !strcmp(ver, PANDAS_VERSION_STRING) && !strcmp(PN_VERSION_STRING, PANDAS_VERSION_STRING),
+          "version %s, string %s, PN_VERSION_STRING %s", ver, PANDAS_VERSION_STRING,
+          PN_VERSION_STRING);
 }
 
 /* ---- installed: examples and Python -------------------------------------------------------- */

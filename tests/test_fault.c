@@ -1,7 +1,7 @@
 /* tests/test_fault.c — fault injection in the atomic-file layer (src/core/fileio.h).
  *
- * This file defines pn_test_io_fault, the hook the library declares weak: only the test program
- * has it.  For every kind of file the project writes (PLY, OBJ, safetensors checkpoint, operator
+ * This file sets pn_test_io_fault, the hook of the atomic-file layer that only the test programs'
+ * build of the library has (PN_TEST_HOOKS, Makefile HOOK_SRC).  For every kind of file the project writes (PLY, OBJ, safetensors checkpoint, operator
  * cache, .npy mask, PNG, GIF, dataset.json, and the training state through pn_train), each write
  * call of the writer, its fsync and its rename are made to fail in turn (ENOSPC or EIO): the
  * writer must fail with PN_ERR_IO and a message naming the file, the previous file must stay
@@ -39,11 +39,15 @@ static struct {
     int err;            /* errno to fail with */
 } F = {NULL, {0, 0, 0}, -1, 0, 0};
 
-int pn_test_io_fault(pn_io_op op, const char *path) {
+static int io_fault(pn_io_op op, const char *path) {
     if (F.target && strcmp(path, F.target) != 0) return 0;
     long k = __atomic_add_fetch(&F.count[op], 1, __ATOMIC_RELAXED);   /* writers in threads (serve) */
     return (int)op == F.fail_op && k == F.fail_at ? F.err : 0;
 }
+
+/* Installed before main, as for the whole test program: it counts every operation (and fails
+ * none until armed). */
+__attribute__((constructor)) static void install_io_fault(void) { pn_test_io_fault = io_fault; }
 
 static void fault_reset(const char *target) {
     memset(F.count, 0, sizeof F.count);

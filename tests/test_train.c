@@ -319,6 +319,8 @@ PN_TEST(train, mpi_two_ranks_equal_one_process_and_resume) {
     const char *mpirun = mpirun_prefix(t, 0), *mpirun_leaks = mpirun_prefix(t, 1);
     if (!mpirun) return;
     const char *pandas = getenv("PN_PANDAS");
+    const char *hooks = getenv("PN_PANDAS_HOOKS");   /* the command with the kill hook */
+    if (!hooks) { pn_test_skip(t, "PN_PANDAS_HOOKS not set (make test sets it)"); return; }
     const char *dir = pn_test_tmp_path(t, "set");
     char cache[1700], a[1700], b[1700], c[1700], cmd[8192], out[16384];
     snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
@@ -351,7 +353,7 @@ PN_TEST(train, mpi_two_ranks_equal_one_process_and_resume) {
 
     /* rank 1 dies in step 6 (its 6th gradient all-reduce) */
     snprintf(cmd, sizeof cmd, "PANDAS_TEST_KILL_RANK=1:6 %s -np 2 %s train --data %s --out %s "
-             "--cache %s " MPI_COMMON " --batch 2 --steps 8 --checkpoint-steps 1", mpirun, pandas,
+             "--cache %s " MPI_COMMON " --batch 2 --steps 8 --checkpoint-steps 1", mpirun, hooks,
              dir, c, cache);
     rc = pn_test_run(t, cmd, out, sizeof out);
     CHECK(t, rc != 0 && rc != 124, "a killed rank ends the job (status %d, 124 = timeout)", rc);

@@ -2,8 +2,8 @@
  * lock files.
  *
  * The temporary is written through a stdio stream over our own write(2) loop (fopencookie), so
- * that every write the OS sees goes through one function, which the test program can make fail
- * (pn_test_io_fault, see fileio.h). */
+ * that every write the OS sees goes through one function, which the test programs can make fail
+ * (pn_test_io_fault, see fileio.h; compiled in with PN_TEST_HOOKS only). */
 #define _GNU_SOURCE /* fopencookie */
 #include "core/fileio.h"
 
@@ -18,13 +18,16 @@
 #include <sys/types.h>
 #include <unistd.h>
 
-/* Weak: only a test program defines it; in the product the address is NULL and no fault is ever
- * injected. */
-extern int pn_test_io_fault(pn_io_op op, const char *path) __attribute__((weak));
+#ifdef PN_TEST_HOOKS
+/* Test hook (the test programs' build only, Makefile HOOK_SRC): set by tests/test_fault.c. */
+int (*pn_test_io_fault)(pn_io_op op, const char *path);
 
 static int injected(pn_io_op op, const char *path) {
     return pn_test_io_fault ? pn_test_io_fault(op, path) : 0;
 }
+#else
+static int injected(pn_io_op op, const char *path) { return 0; }   /* the product: never */
+#endif
 
 typedef struct io_cookie {
     int fd;

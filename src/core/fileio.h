@@ -59,14 +59,16 @@ static inline void pn_put_le64(unsigned char *p, uint64_t v) {
 /* Creates a directory and its parents (mkdir -p); existing directories are fine. */
 pn_status pn_mkdir_p(const char *path);
 
-/* Fault injection, for the test program only.  The atomic-file layer asks
- *     int pn_test_io_fault(pn_io_op op, const char *path)
+/* Fault injection, a test hook: compiled in with PN_TEST_HOOKS only (the test programs' build of
+ * the files in the Makefile's HOOK_SRC; the product has none).  The atomic-file layer then asks
+ *     pn_test_io_fault(op, path)   (when the test program has set it)
  * before each write(2) of a temporary, before its fsync and before the rename (path = the final
- * path); a non-zero return is taken as that call failing with that errno (ENOSPC, EIO).  The
- * library declares it weak and never defines it: only a program that defines it (tests/
- * test_fault.c) injects anything; in the product the check is a NULL test. */
+ * path); a non-zero return is taken as that call failing with that errno (ENOSPC, EIO)
+ * (tests/test_fault.c). */
 typedef enum pn_io_op { PN_IO_WRITE = 0, PN_IO_FSYNC = 1, PN_IO_RENAME = 2 } pn_io_op;
-int pn_test_io_fault(pn_io_op op, const char *path);
+#ifdef PN_TEST_HOOKS
+extern int (*pn_test_io_fault)(pn_io_op op, const char *path);
+#endif
 
 /* Lock files.  pn_lock_acquire takes an exclusive advisory lock (flock) on "<path>.lock",
  * creating it (and writing the holder's pid into it, for messages).  The lock belongs to the

@@ -23,7 +23,10 @@
 #define PN_NORETURN
 #endif
 
-#define PN_VERSION_STRING "0.1.0"
+/* The version has one literal, PANDAS_VERSION_STRING of the public header (which the Makefile,
+ * the shared library's soname and the Python package read too); the library's name for it: */
+#include "pandas.h"
+#define PN_VERSION_STRING PANDAS_VERSION_STRING
 
 /* The source revision of this build (`git describe --always --dirty` when built from a git
  * checkout with the Makefile, else "unknown"); recorded in checkpoints and experiment reports. */

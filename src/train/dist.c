@@ -103,14 +103,18 @@ void pn_dist_abort(int code) {
 
 pn_status pn_dist_allreduce_sum_real(pn_real *x, long n) {
     if (!g_active || g_size == 1) return PN_OK;
-    const char *kill = getenv("PANDAS_TEST_KILL_RANK");
     g_ar_calls++;
+#ifdef PN_TEST_HOOKS
+    /* Test hook, compiled only into the test build's `pandas-hooks` (tests/test_train.c):
+     * PANDAS_TEST_KILL_RANK=R:N kills rank R on entering its N-th gradient all-reduce. */
+    const char *kill = getenv("PANDAS_TEST_KILL_RANK");
     if (kill) {
         int r = -1;
         long at = -1;
         if (sscanf(kill, "%d:%ld", &r, &at) == 2 && r == g_rank && at == g_ar_calls)
             raise(SIGKILL);
     }
+#endif
     double t = pn_now();
     MPI_Datatype type = sizeof(pn_real) == sizeof(double) ? MPI_DOUBLE : MPI_FLOAT;
     for (long off = 0; off < n; off += CHUNK) {
