@@ -2,6 +2,8 @@
 #include "test_util.h"
 #include "core/fileio.h"
 #include "core/rng.h"
+#include "geom/primitives.h"
+#include "mesh/mesh.h"
 #include "linalg/sparse.h"
 
 #include <math.h>
@@ -25,6 +27,34 @@ PN_TEST(core, error_message_and_prefix) {
     pn_error_prefix("%s", big);   /* longer than the buffer: truncated, still terminated */
     CHECK(t, strlen(pn_last_error()) < 2048 && pn_last_error()[0] == 'x', "long prefix truncated");
     CHECK(t, strcmp(pn_status_str(PN_ERR_NUMERIC), "numerical failure") == 0, "status names");
+}
+
+/* A parameter named with PN_PARAM: the message reads it plainly; the marked message keeps it for
+ * a front end (through prefixes too), and the command line prints it as its flag. */
+PN_TEST(core, error_names_parameters) {
+    PN_FAIL(PN_ERR_INVALID, PN_PARAM("loss_scale") " %g must be > 0 (see " PN_PARAM("lr") ")", -1.0);
+    pn_error_prefix(PN_PARAM("resume") ": %s: ", "m.state");
+    CHECK(t, !strcmp(pn_last_error(), "resume: m.state: loss_scale -1 must be > 0 (see lr)"),
+          "plain '%s'", pn_last_error());
+    CHECK(t, !strcmp(pn_last_error_marked(),
+                     "\036resume\037: m.state: \036loss_scale\037 -1 must be > 0 (see \036lr\037)"),
+          "marked '%s'", pn_last_error_marked());
+    pn_error_clear();
+    CHECK(t, !pn_last_error()[0] && !pn_last_error_marked()[0], "cleared");
+    if (!getenv("PN_PANDAS")) return;
+    /* the library's message through the command's cli_fail: pn_model_resolve names "model" */
+    pn_mesh m;
+    const char *src = pn_test_tmp_path(t, "src.ply");
+    CHECK_OK(t, pn_icosphere(&m, 1, 1.0));
+    CHECK_OK(t, pn_mesh_write(&m, src, NULL, NULL));
+    pn_mesh_free(&m);
+    char cmd[4200], out[4096];
+    snprintf(cmd, sizeof cmd, "%s serve --model no-such-model-name --source %s --port 0 2>&1",
+             getenv("PN_PANDAS"), src);
+    int rc = pn_test_run(t, cmd, out, sizeof out);
+    CHECK(t, rc == 1 && strstr(out, "pandas: --model no-such-model-name: no such file") &&
+             !strchr(out, '\036') && !strchr(out, '\037'),
+          "the flag, no marks (rc %d):\n%s", rc, out);
 }
 
 PN_TEST(core, alloc_counts_and_injection) {

@@ -368,7 +368,7 @@ PN_TEST(train, mpi_two_ranks_equal_one_process_and_resume) {
              " --batch 2 --steps 10 --resume", mpirun, pandas, dir, c, cache);
     rc = pn_test_run(t, cmd, out, sizeof out);
     CHECK(t, rc != 0 && rc != 124 && strstr(out, "global batch of 4") &&
-                 strstr(out, "3 rank(s) x --batch 2 = 6"),
+                 strstr(out, "3 rank(s) x ") && strstr(out, "batch 2 = 6"),   /* --batch: cli */
           "3 ranks x 2 refused, naming the global batch (status %d):\n%s", rc, out);
     snprintf(cmd, sizeof cmd, "%s train --data %s --out %s --cache %s " MPI_COMMON
              " --batch 4 --steps 10 --resume", pandas, dir, c, cache);

@@ -21,8 +21,14 @@
 #include "cli/info.def"
 #undef PN_INFO
 
-/* Prints "pandas: <last error>" (and its source location when PANDAS_DEBUG is set); returns 1. */
+/* Prints "pandas: <last error>" (and its source location when PANDAS_DEBUG is set); returns 1.
+ * The message as cli_error_message gives it. */
 int cli_fail(void);
+/* The last error with the parameters it names (PN_PARAM, core/pn.h) spelled as this command's
+ * flags: "lr" -> "--lr", "loss_scale" -> "--loss-scale", and the few whose flag is named
+ * otherwise ("data_dir" -> "--data", ...: main.c); "" if none.  Valid until the next call on
+ * this thread. */
+const char *cli_error_message(void);
 /* Prints the one line "pandas <cmd>: <message> (try 'pandas <cmd> --help')"; returns 2. */
 int cli_usage_error(const char *cmd, const char *fmt, ...) PN_PRINTF(2, 3);
 

@@ -79,8 +79,44 @@ int main(int argc, char **argv) {
 
 /* ---- helpers ---------------------------------------------------------------------------- */
 
+/* The library parameters whose flag is not "--" + the name with '-' for '_'. */
+static const struct { const char *param, *flag; } param_flags[] = {
+    {"data_dir", "--data"},         {"source_path", "--source"}, {"targets_dir", "--targets"},
+    {"test_ids", "--test"},         {"train_ids", "--train"},    {"mem_budget", "--max-memory"},
+    {"idle_s", "--idle"},           {"aug_rotate_deg", "--aug-rotate"},
+    {"blend_prob", "--blend"},
+};
+
+const char *cli_error_message(void) {
+    static _Thread_local char out[4096];
+    const char *m = pn_last_error_marked();
+    size_t n = 0;
+    while (*m && n + 1 < sizeof out) {
+        const char *end = *m == '\036' ? strchr(m + 1, '\037') : NULL;
+        if (!end) {   /* plain text (a stray mark is dropped) */
+            if (*m != '\036' && *m != '\037') out[n++] = *m;
+            m++;
+            continue;
+        }
+        char name[64], flag[80];
+        snprintf(name, sizeof name, "%.*s", (int)(end - m - 1), m + 1);
+        snprintf(flag, sizeof flag, "--%s", name);
+        for (char *c = flag; *c; c++)
+            if (*c == '_') *c = '-';
+        for (size_t i = 0; i < sizeof param_flags / sizeof param_flags[0]; i++)
+            if (!strcmp(name, param_flags[i].param))
+                snprintf(flag, sizeof flag, "%s", param_flags[i].flag);
+        n += (size_t)snprintf(out + n, sizeof out - n, "%s", flag);
+        if (n >= sizeof out) n = sizeof out - 1;
+        m = end + 1;
+    }
+    out[n] = 0;
+    return out;
+}
+
 int cli_fail(void) {
-    fprintf(stderr, "pandas: %s\n", pn_last_error()[0] ? pn_last_error() : "failed");
+    const char *msg = cli_error_message();
+    fprintf(stderr, "pandas: %s\n", msg[0] ? msg : "failed");
     if (getenv("PANDAS_DEBUG")) fprintf(stderr, "  (recorded at %s)\n", pn_last_error_where());
     return 1;
 }

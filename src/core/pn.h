@@ -59,6 +59,15 @@ const char *pn_last_error_where(void);
 pn_status pn_fail_at(const char *file, int line, pn_status s, const char *fmt, ...) PN_PRINTF(4, 5);
 #define PN_FAIL(s, ...) pn_fail_at(__FILE__, __LINE__, (s), __VA_ARGS__)
 
+/* Messages speak of parameters, not of command-line flags: a parameter (an options field, e.g.
+ * "lr", "loss_scale", "resume") is named with PN_PARAM in the format,
+ *     PN_FAIL(PN_ERR_INVALID, PN_PARAM("lr") " %g must be > 0", lr)
+ * pn_last_error() reads "lr 0 must be > 0"; pn_last_error_marked() keeps the marks (the control
+ * characters RS and US around the name) for a front end that spells its parameters otherwise:
+ * the command line prints "--lr 0 must be > 0" (cli/main.c, cli_error_message). */
+#define PN_PARAM(name) "\036" name "\037"
+const char *pn_last_error_marked(void);
+
 /* Prepends formatted text to the current last-error message (adds context as a failure travels
  * up: the reader says "face 12: index 907 out of range", the caller prefixes "mesh.ply: "). */
 void pn_error_prefix(const char *fmt, ...) PN_PRINTF(1, 2);

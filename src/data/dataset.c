@@ -277,7 +277,7 @@ pn_status pn_dataset_open(pn_dataset *d, const char *dir, const pn_dataset_optio
     }
     if (!pdir) {
         s = PN_FAIL(PN_ERR_INVALID, "%s: no targets folder (poses/, expressions/ or targets/; name "
-                    "another with --targets or in dataset.json)", dir);
+                    "another with " PN_PARAM("targets_dir") " or in dataset.json)", dir);
         goto fail;
     }
     PN_TRY(pn_path_join(pfull, sizeof pfull, dir, pdir));

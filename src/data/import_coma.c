@@ -138,8 +138,8 @@ static pn_status open_subject(pn_dataset *d, const char *src, const char *subj,
                     if (!strcmp(st, want_f)) break;
                 }
                 if (k == nfr) {
-                    s = PN_FAIL(PN_ERR_INVALID, "%s: no frame \"%s\" for the neutral mesh (--neutral "
-                                "%s)", edir, want_f, o->neutral);
+                    s = PN_FAIL(PN_ERR_INVALID, "%s: no frame \"%s\" for the neutral mesh ("
+                                PN_PARAM("neutral") " %s)", edir, want_f, o->neutral);
                     goto fail;
                 }
             }
@@ -165,7 +165,8 @@ static pn_status open_subject(pn_dataset *d, const char *src, const char *subj,
         nfr = 0;
     }
     if (!found) {
-        s = PN_FAIL(PN_ERR_INVALID, "%s: no expression \"%s\" for the neutral mesh (--neutral %s)",
+        s = PN_FAIL(PN_ERR_INVALID, "%s: no expression \"%s\" for the neutral mesh ("
+                    PN_PARAM("neutral") " %s)",
                     sdir, want_e, o->neutral);
         goto fail;
     }

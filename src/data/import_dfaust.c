@@ -302,7 +302,8 @@ pn_status pn_import_dfaust_open(pn_dataset *d, const char *src, const pn_import_
     for (int i = 0; i < d->n_subjects; i++)
         if (!d->subjects[i].tmpl.path) {
             s = PN_FAIL(PN_ERR_INVALID, "%s: subject %s has no sequence \"%s\" for the neutral mesh "
-                        "(--neutral)", src, d->subjects[i].id, o->neutral ? o->neutral : "");
+                        "(" PN_PARAM("neutral") ")", src, d->subjects[i].id,
+                        o->neutral ? o->neutral : "");
             goto fail;
         }
     /* subjects sorted by id; sequences point at subjects by index, so re-point them */

@@ -177,15 +177,17 @@ pn_status pn_model_frame_check(const pn_model_frame *f, const pn_mesh *m, const 
         int same_topology = f->nv && m->nv == f->nv && m->nf == f->nf;
         if (unit && !strcmp(u, "m"))
             return PN_FAIL(PN_ERR_INVALID, "%s: bounding-box diagonal %.4g, %.0fx that of %s: it "
-                           "looks to be in %s; give --units %s to convert (or --force)", path, d,
+                           "looks to be in %s; give " PN_PARAM("units") " %s to convert (or "
+                           PN_PARAM("force") ")", path, d,
                            r, what, unit, unit);
         if (same_topology)
             return PN_FAIL(PN_ERR_INVALID, "%s: bounding-box diagonal %.4g, %.3gx that of %s: "
-                           "another scale (--units mm|cm|m converts; --force uses it as is)",
+                           "another scale (" PN_PARAM("units") " mm|cm|m converts; "
+                           PN_PARAM("force") " uses it as is)",
                            path, d, r, what);
         return PN_FAIL(PN_ERR_INVALID, "%s: bounding-box diagonal %.4g (%d vertices), %.3gx that "
-                       "of %s: another kind of shape than the model was trained on (--force "
-                       "uses it anyway)", path, d, m->nv, r, what);
+                       "of %s: another kind of shape than the model was trained on ("
+                       PN_PARAM("force") " uses it anyway)", path, d, m->nv, r, what);
     }
     if (!source || d <= 0) return PN_OK;
     double d0 = 0, dz = 0;
@@ -199,8 +201,9 @@ pn_status pn_model_frame_check(const pn_model_frame *f, const pn_mesh *m, const 
     dz = sqrt(dz);
     if (d0 > 0.15 && dz < 0.5 * d0)
         return PN_FAIL(PN_ERR_INVALID, "%s: extents x/y/z %.2f/%.2f/%.2f of its diagonal, those "
-                       "of %s are %.2f/%.2f/%.2f with %c up: it looks %c up; give --up %c to "
-                       "convert (or --force)", path, e[0] / d, e[1] / d, e[2] / d, what,
+                       "of %s are %.2f/%.2f/%.2f with %c up: it looks %c up; give " PN_PARAM("up")
+                       " %c to convert (or " PN_PARAM("force") ")", path, e[0] / d, e[1] / d,
+                       e[2] / d, what,
                        f->extent[0], f->extent[1], f->extent[2], f->up, f->up == 'y' ? 'Z' : 'Y',
                        f->up == 'y' ? 'z' : 'y');
     return PN_OK;

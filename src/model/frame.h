@@ -54,10 +54,11 @@ void pn_frame_to_model(pn_mesh *m, const pn_frame_opts *o);
 void pn_frame_to_input(double *V, int nv, const pn_frame_opts *o);
 
 /* Checks mesh m (already converted) read from path against f: a bounding-box diagonal more
- * than 3x off the model's (PN_ERR_INVALID: "... looks to be in mm: give --units mm", or
+ * than 3x off the model's (PN_ERR_INVALID: "... looks to be in mm; give units mm", or
  * "another kind of shape" when no unit explains it), and, when source, per-axis proportions
- * that match the model's with Y and Z swapped ("looks Z up: give --up z").  PN_OK when f is
- * unknown or o->force. */
+ * that match the model's with Y and Z swapped ("looks Z up; give up z").  The parameters are
+ * PN_PARAM-marked (the command line prints --units, --up, --force).  PN_OK when f is unknown or
+ * o->force. */
 pn_status pn_model_frame_check(const pn_model_frame *f, const pn_mesh *m, const char *path,
                                const pn_frame_opts *o, int source);
 

@@ -149,7 +149,7 @@ pn_status pn_model_resolve(const char *name, char *buf, size_t n) {
         if (k < 0 || (size_t)k >= n) return PN_FAIL(PN_ERR_INVALID, "%s: path too long", dirs[i]);
         if (file_exists(buf)) return PN_OK;
     }
-    return PN_FAIL(PN_ERR_IO, "--model %s: no such file, and no shipped model %s%s in "
+    return PN_FAIL(PN_ERR_IO, PN_PARAM("model") " %s: no such file, and no shipped model %s%s in "
                    "$PANDAS_MODELS (%s), %s or %s", name, name, ext, env && *env ? env : "unset",
                    PN_MODELS_DIR, dirs[2] ? dirs[2] : "(no source tree)");
 }

@@ -179,7 +179,8 @@ pn_status pn_server_listen(pn_server *s) {
         sa = (struct sockaddr *)&a6;
         flags |= MHD_USE_IPv6;
     } else {
-        return PN_FAIL(PN_ERR_INVALID, "serve: --host '%s' is not a numeric IPv4 or IPv6 address",
+        return PN_FAIL(PN_ERR_INVALID, "serve: " PN_PARAM("host") " '%s' is not a numeric IPv4 or "
+                       "IPv6 address",
                        s->host);
     }
     if (s->cfg.port < 0 || s->cfg.port > 65535)

@@ -177,7 +177,8 @@ pn_status pn_server_open(pn_server **out, const pn_serve_config *cfg) {
     }
     if (st == PN_OK && !s->source_path) {
         if (!s->have_data || s->data.n_subjects == 0)
-            st = PN_FAIL(PN_ERR_INVALID, "serve: no source mesh (give --source or --data)");
+            st = PN_FAIL(PN_ERR_INVALID, "serve: no source mesh (give " PN_PARAM("source_path")
+                         " or " PN_PARAM("data_dir") ")");
         else {
             char p[4096];
             if ((st = item_path(s, &s->data.subjects[0].tmpl, p, sizeof p)) == PN_OK) {
@@ -420,7 +421,7 @@ static void route_upload(pn_server *s, const char *name, const unsigned char *bo
     pn_status st = pn_mesh_parse(&m, nm, body, len);
     if (st == PN_OK && (m.nv > s->cfg.max_vertices || m.nf > s->cfg.max_faces)) {
         srv_error(r, 413, "%s: %d vertices and %d faces: the limit is %d vertices and %d faces "
-                  "(--max-vertices, --max-faces)", nm, m.nv, m.nf, s->cfg.max_vertices,
+                  "(the server's max_vertices, max_faces)", nm, m.nv, m.nf, s->cfg.max_vertices,
                   s->cfg.max_faces);
         pn_mesh_free(&m);
         return;

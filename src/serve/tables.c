@@ -110,7 +110,7 @@ int srv_session_insert(pn_server *s, srv_session *ss) {
     if (slot < 0 && (slot = lru_idle_slot(s, NULL)) >= 0) {
         evict = s->sessions[slot];
         snprintf(why, sizeof why, "session %s was closed: the server holds %d sessions at most "
-                 "(--max-sessions) and this one was the least recently used", evict->id,
+                 "(max_sessions) and this one was the least recently used", evict->id,
                  s->cfg.max_sessions);
         remove_slot(s, slot, why);
     }
@@ -130,7 +130,8 @@ pn_status srv_budget_reserve(pn_server *s, size_t bytes, const srv_session *keep
     const size_t budget = s->cfg.mem_budget;
     if (bytes > budget)
         return PN_FAIL(PN_ERR_INVALID, "about %zu MiB needed, over the memory budget of %zu MiB "
-                       "(--max-memory): use a smaller mesh", bytes >> 20, budget >> 20);
+                       "(" PN_PARAM("mem_budget") "): use a smaller mesh", bytes >> 20,
+                       budget >> 20);
     srv_session *evicted[64];
     int n_ev = 0, ok;
     char why[200];
@@ -140,7 +141,7 @@ pn_status srv_budget_reserve(pn_server *s, size_t bytes, const srv_session *keep
         if (i < 0) break;
         srv_session *o = s->sessions[i];
         snprintf(why, sizeof why, "session %s was closed to keep the sessions within the memory "
-                 "budget of %zu MiB (--max-memory); the least recently used goes first",
+                 "budget of %zu MiB (mem_budget); the least recently used goes first",
                  o->id, budget >> 20);
         remove_slot(s, i, why);
         s->session_bytes -= o->bytes;
@@ -220,7 +221,7 @@ void srv_sweep(pn_server *s, double now) {
     for (int i = 0; i < s->cfg.max_sessions && n < 64; i++) {
         srv_session *o = s->sessions[i];
         if (!o || o->refs > 0 || now - o->last_used <= s->cfg.idle_s) continue;
-        snprintf(why, sizeof why, "session %s was closed after %.0f s unused (--idle): open the "
+        snprintf(why, sizeof why, "session %s was closed after %.0f s unused (idle_s): open the "
                  "source again", o->id, s->cfg.idle_s);
         remove_slot(s, i, why);
         gone[n++] = o;

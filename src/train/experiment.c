@@ -299,8 +299,8 @@ pn_status pn_experiment_run(const pn_experiment_options *o) {
     PN_TRY(pn_dataset_override_splits(&d, lists, PN_SPLIT_NONE));
     PN_TRY(pn_exp_items_collect(&d, &it));
     if (it.n_rec == 0) {
-        s = PN_FAIL(PN_ERR_INVALID, "experiment: %s: no test subject (give --test IDS or a test split)",
-                    o->data_dir);
+        s = PN_FAIL(PN_ERR_INVALID, "experiment: %s: no test subject (give " PN_PARAM("test_ids")
+                    " or a test split)", o->data_dir);
         goto fail;
     }
     char path[4096];

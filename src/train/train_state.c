@@ -77,7 +77,7 @@ pn_status pn_train_state_read(const char *path, train_state *st, pn_model *M, pn
     size_t n;
     pn_status s = pn_read_file(path, (size_t)1 << 36, &d, &n);
     if (s != PN_OK) {
-        pn_error_prefix("--resume: ");
+        pn_error_prefix(PN_PARAM("resume") ": ");
         return s;
     }
     s = pn_train_state_parse(st, M, A, seed, gbatch, ranks, path, d, n);
@@ -118,15 +118,16 @@ pn_status pn_train_state_parse(pn_train_state *st, pn_model *M, pn_adam *A, uint
         goto done;
     }
     if (head[2] != seed) {
-        s = PN_FAIL(PN_ERR_INVALID, "%s: trained with --seed %llu, resumed with %llu", path,
-                    (unsigned long long)head[2], (unsigned long long)seed);
+        s = PN_FAIL(PN_ERR_INVALID, "%s: trained with " PN_PARAM("seed") " %llu, resumed with %llu",
+                    path, (unsigned long long)head[2], (unsigned long long)seed);
         goto done;
     }
     if (gbatch > 0 && head[8] != 0 && head[8] != (uint64_t)gbatch) {
         s = PN_FAIL(PN_ERR_INVALID, "%s: trained with a global batch of %llu targets per step (%llu "
-                    "rank(s) x --batch %llu); this run has %d rank(s) x --batch %d = %d: the position "
-                    "in the epoch counts global batches, so resume with ranks x --batch = %llu (any "
-                    "number of ranks that divides it)", path, (unsigned long long)head[8],
+                    "rank(s) x " PN_PARAM("batch") " %llu); this run has %d rank(s) x "
+                    PN_PARAM("batch") " %d = %d: the position in the epoch counts global batches, "
+                    "so resume with ranks x " PN_PARAM("batch") " = %llu (any number of ranks that "
+                    "divides it)", path, (unsigned long long)head[8],
                     (unsigned long long)head[9],
                     (unsigned long long)(head[9] ? head[8] / head[9] : head[8]), ranks,
                     gbatch / ranks, gbatch, (unsigned long long)head[8]);
