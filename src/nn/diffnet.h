@@ -86,7 +86,7 @@ long pn_diffnet_out_size(const pn_diffnet *net, int nv, int nf);
  * spectral coefficients (x_d = Phi S' is one nv x K x C product, u and v two sparse products, g
  * an element-wise tanh) — the same values, bit for bit.  The block input x_in is the network's
  * X[b]; h = [x_in | x_d | g] is never formed: the first MiniMLP layer runs as three products
- * with the column blocks of its weight (docs/model.md "`make bench` after session 5"). */
+ * with the column blocks of its weight (docs/perf-log.md "`make bench` after session 5"). */
 typedef struct pn_diffnet_block_cache {
     pn_real *spec;          /* 2 x K x C: S = (m Phi)^T x, S' = exp(-lambda t) S */
     pn_real *bre, *bim;     /* nv x C each, or NULL (pn_diffnet_ws.rebuild_b: rebuilt) */

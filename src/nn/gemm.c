@@ -2,7 +2,7 @@
  *
  * C = alpha op(A) op(B) + beta C (row-major).  Shapes: see gemm.h.  beta = 0 overwrites C
  * without reading it (NaNs in an uninitialised C do not propagate), as BLAS specifies.
- * float: oneDNN's dnnl_sgemm (docs/model.md "Which GEMM library": 1.6-2.2x OpenBLAS's SGEMM on
+ * float: oneDNN's dnnl_sgemm (docs/perf-log.md "Which GEMM library": 1.6-2.2x OpenBLAS's SGEMM on
  * this model's shapes at 2 threads, same AVX-512 ISA; tools/gemm-libs.sh).  oneDNN picks its ISA
  * from the CPU (OPENBLAS_CORETYPE does not apply to it; ONEDNN_MAX_CPU_ISA does) and runs one
  * thread inside an OpenMP parallel region, as OpenBLAS does.  double (the finite-difference test

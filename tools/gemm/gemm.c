@@ -1,7 +1,7 @@
 /* tools/gemm/gemm.c — SGEMM on the shapes of a PaNDaS training step (hand: nv 800, nf 1574,
  * C 128, K 128; body: nv 2000, nf 3996) through cblas (OpenBLAS or BLIS, chosen by the link) or
  * oneDNN's dnnl_sgemm (-DUSE_DNNL).  Prints the median time and GFLOP/s of 9 batches of 50 calls
- * per shape, and the shapes of stacking a step's 8 targets.  Built and run by tools/gemm-libs.sh (docs/model.md "Which GEMM library"). */
+ * per shape, and the shapes of stacking a step's 8 targets.  Built and run by tools/gemm-libs.sh (docs/perf-log.md "Which GEMM library"). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
