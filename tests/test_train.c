@@ -319,6 +319,8 @@ PN_TEST(train, mpi_two_ranks_equal_one_process_and_resume) {
     const char *mpirun = mpirun_prefix(t, 0), *mpirun_leaks = mpirun_prefix(t, 1);
     if (!mpirun) return;
     const char *pandas = getenv("PN_PANDAS");
+    const char *hooks = getenv("PN_PANDAS_HOOKS");   /* the command with the kill hook */
+    if (!hooks) { pn_test_skip(t, "PN_PANDAS_HOOKS not set (make test sets it)"); return; }
     const char *dir = pn_test_tmp_path(t, "set");
     char cache[1700], a[1700], b[1700], c[1700], cmd[8192], out[16384];
     snprintf(cache, sizeof cache, "%s", pn_test_tmp_path(t, "cache"));
@@ -351,7 +353,7 @@ PN_TEST(train, mpi_two_ranks_equal_one_process_and_resume) {
 
     /* rank 1 dies in step 6 (its 6th gradient all-reduce) */
     snprintf(cmd, sizeof cmd, "PANDAS_TEST_KILL_RANK=1:6 %s -np 2 %s train --data %s --out %s "
-             "--cache %s " MPI_COMMON " --batch 2 --steps 8 --checkpoint-steps 1", mpirun, pandas,
+             "--cache %s " MPI_COMMON " --batch 2 --steps 8 --checkpoint-steps 1", mpirun, hooks,
              dir, c, cache);
     rc = pn_test_run(t, cmd, out, sizeof out);
     CHECK(t, rc != 0 && rc != 124, "a killed rank ends the job (status %d, 124 = timeout)", rc);
@@ -366,7 +368,7 @@ PN_TEST(train, mpi_two_ranks_equal_one_process_and_resume) {
              " --batch 2 --steps 10 --resume", mpirun, pandas, dir, c, cache);
     rc = pn_test_run(t, cmd, out, sizeof out);
     CHECK(t, rc != 0 && rc != 124 && strstr(out, "global batch of 4") &&
-                 strstr(out, "3 rank(s) x --batch 2 = 6"),
+                 strstr(out, "3 rank(s) x ") && strstr(out, "batch 2 = 6"),   /* --batch: cli */
           "3 ranks x 2 refused, naming the global batch (status %d):\n%s", rc, out);
     snprintf(cmd, sizeof cmd, "%s train --data %s --out %s --cache %s " MPI_COMMON
              " --batch 4 --steps 10 --resume", pandas, dir, c, cache);
@@ -589,7 +591,7 @@ PN_TEST(train, patience_stops_and_keeps_the_best) {
     CHECK(t, r.stopped_early && r.epochs < 40, "stopped early after %ld epochs", r.epochs);
     CHECK(t, access(best, F_OK) == 0, "best model kept");
     o.val_every = 0;
-    CHECK_FAILS(t, pn_train(&o, &r), PN_ERR_INVALID, "--patience needs validation");
+    CHECK_FAILS(t, pn_train(&o, &r), PN_ERR_INVALID, "patience needs validation");
 }
 
 /* The training loader's RAM budget is respected and reported: budget 0 keeps no target and

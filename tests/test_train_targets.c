@@ -45,7 +45,7 @@ PN_TEST(train, identity_pairs_and_rest_blends) {
           lb.mse_vertex, lb2.mse_vertex);
     o.blend_rest_prob = 2;
     CHECK_FAILS(t, pn_train_pairs_gradient(&o, one, 1, 5, g, NULL, &lb), PN_ERR_INVALID,
-                "rest-blend probability");
+                "blend_rest (a probability) 2 must be in [0, 1]");
     pn_free(g);
 }
 
@@ -104,5 +104,5 @@ PN_TEST(train, loss_scale_scales_the_gradient_only) {
           "a scale of 1 is not recorded (earlier checkpoints' bytes stand)");
     pn_free(hdr);
     o.loss_scale = 0;
-    CHECK_FAILS(t, pn_train(&o, &r), PN_ERR_INVALID, "loss scale 0 must be positive");
+    CHECK_FAILS(t, pn_train(&o, &r), PN_ERR_INVALID, "loss_scale 0 must be positive");
 }

@@ -23,7 +23,10 @@
 #define PN_NORETURN
 #endif
 
-#define PN_VERSION_STRING "0.1.0"
+/* The version has one literal, PANDAS_VERSION_STRING of the public header (which the Makefile,
+ * the shared library's soname and the Python package read too); the library's name for it: */
+#include "pandas.h"
+#define PN_VERSION_STRING PANDAS_VERSION_STRING
 
 /* The source revision of this build (`git describe --always --dirty` when built from a git
  * checkout with the Makefile, else "unknown"); recorded in checkpoints and experiment reports. */
@@ -56,6 +59,15 @@ const char *pn_last_error_where(void);
 pn_status pn_fail_at(const char *file, int line, pn_status s, const char *fmt, ...) PN_PRINTF(4, 5);
 #define PN_FAIL(s, ...) pn_fail_at(__FILE__, __LINE__, (s), __VA_ARGS__)
 
+/* Messages speak of parameters, not of command-line flags: a parameter (an options field, e.g.
+ * "lr", "loss_scale", "resume") is named with PN_PARAM in the format,
+ *     PN_FAIL(PN_ERR_INVALID, PN_PARAM("lr") " %g must be > 0", lr)
+ * pn_last_error() reads "lr 0 must be > 0"; pn_last_error_marked() keeps the marks (the control
+ * characters RS and US around the name) for a front end that spells its parameters otherwise:
+ * the command line prints "--lr 0 must be > 0" (cli/main.c, cli_error_message). */
+#define PN_PARAM(name) "\036" name "\037"
+const char *pn_last_error_marked(void);
+
 /* Prepends formatted text to the current last-error message (adds context as a failure travels
  * up: the reader says "face 12: index 907 out of range", the caller prefixes "mesh.ply: "). */
 void pn_error_prefix(const char *fmt, ...) PN_PRINTF(1, 2);
@@ -76,10 +88,17 @@ PN_NORETURN void pn_abort_at(const char *file, int line, const char *fmt, ...) P
 
 /* ---- threads -------------------------------------------------------------------------------- */
 
-/* Sets the OpenMP and OpenBLAS thread counts of the whole process to n (n <= 0: leaves them as
- * they are).  The library never calls it by itself: the command line (--threads) or an
- * embedding program does, once, before the work. */
+/* Thread counts are changed in src/core/threads.c only, through these two functions.
+ *
+ * Sets the OpenMP and OpenBLAS thread counts of the whole process to n (n <= 0: leaves them as
+ * they are).  The library never calls it by itself: the command line (--threads, or one thread
+ * where only ARPACK runs) or an embedding program does (pandas_set_threads), once, before the
+ * work. */
 void pn_set_threads(int n);
+/* Sets OpenBLAS's thread count to n (n >= 1; no call when it is n already) and returns the count
+ * it had.  The library's one scoped change, documented in include/pandas.h "Threads": an ARPACK
+ * eigensolve runs with one BLAS thread and restores the count after (linalg/eigs.h). */
+int pn_set_blas_threads(int n);
 /* Threads a loop over row ranges should plan for: omp_get_max_threads() outside a parallel
  * region, 1 inside one (a nested region runs one thread: one range, the whole rows). */
 int pn_row_range_threads(void);

@@ -1,4 +1,7 @@
-/* src/model/model.c — PaNDaS forward, losses and hand-written backward (see model.h).
+/* src/model/model.c — the PaNDaS model's set-up (parameters, the diffusion-time projection,
+ * prepared meshes, the workspace), its training forward, losses and hand-written backward
+ * (model.h; the configuration: model_config.c, the decoder: model_decoder.c, inference:
+ * model_decode.c).
  *
  * Shape legend: nv, nf of the source; l = r = latent; W decoder width; B targets.
  * The backward of pn_model_step is the forward read in reverse; each line names what it
@@ -9,6 +12,7 @@
 #include "core/vec3.h"
 #include "model/variants.h"
 #include "nn/act.h"
+#include "nn/diffusion.h"
 #include "nn/gemm.h"
 #include "nn/groupnorm.h"
 #include "nn/linear.h"
@@ -21,35 +25,6 @@
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
-
-pn_model_config pn_model_config_default(void) {
-    pn_model_config c;
-    memset(&c, 0, sizeof c);
-    c.input_normals = 1;
-    c.width = 128;
-    c.n_block = 4;
-    c.k_eig = 64;
-    c.latent = 64;
-    c.aggregation = PN_AGG_SPECTRAL;
-    c.spectral_s = 4;
-    c.dec_width = 128;
-    c.dec_layers = 4;
-    c.dec_groups = 4;
-    c.dropout = 0.5;
-    c.normal_loss = 1e-5;
-    c.loss = PN_LOSS_MSE_VERTEX;
-    c.code_scale = 1.0;
-    return c;
-}
-
-pn_model_config pn_model_config_reference_code(void) {
-    pn_model_config c = pn_model_config_default();
-    c.input_normals = 0;
-    c.aggregation = PN_AGG_MEAN;
-    c.normal_loss = 0;
-    c.loss = PN_LOSS_MSE_COORD;
-    return c;
-}
 
 const char *const pn_model_phase_names[PN_MODEL_NPHASE] = {
     "source encoders forward", "Enc_D(Y) forward", "decoder forward", "Poisson solve + losses",
@@ -67,49 +42,6 @@ static void phase_mark(pn_model_ws *ws, int i) {
 
 /* Faces per partial column sum of layer 0's gradient (target_pass). */
 #define CS_ROWS 256
-
-pn_status pn_model_config_check(const pn_model_config *c) {
-#define NEED(cond, ...) if (!(cond)) return PN_FAIL(PN_ERR_INVALID, __VA_ARGS__)
-    NEED(c->width >= 1 && c->width <= 4096, "model: width %d not in [1, 4096]", c->width);
-    NEED(c->n_block >= 1 && c->n_block <= PN_DIFFNET_MAX_BLOCKS, "model: blocks %d not in [1, %d]",
-         c->n_block, PN_DIFFNET_MAX_BLOCKS);
-    NEED(c->latent >= 1 && c->latent <= 4096, "model: latent %d not in [1, 4096]", c->latent);
-    NEED(c->k_eig >= 1, "model: k-eig %d must be >= 1", c->k_eig);
-    NEED(c->aggregation == PN_AGG_SPECTRAL || c->aggregation == PN_AGG_MEAN,
-         "model: unknown aggregation %d", (int)c->aggregation);
-    NEED(c->aggregation != PN_AGG_SPECTRAL || (c->spectral_s >= 1 && c->spectral_s <= c->k_eig),
-         "model: spectral s %d not in [1, k-eig = %d]", c->spectral_s, c->k_eig);
-    NEED(c->dec_layers >= 1 && c->dec_layers < PN_MODEL_MAX_DEC, "model: decoder layers %d not in "
-         "[1, %d]", c->dec_layers, PN_MODEL_MAX_DEC - 1);
-    NEED(c->dec_groups >= 1 && c->dec_width % c->dec_groups == 0, "model: decoder width %d is not "
-         "a multiple of its %d GroupNorm groups", c->dec_width, c->dec_groups);
-    NEED(c->dropout >= 0 && c->dropout < 1, "model: dropout %g not in [0, 1)", c->dropout);
-    NEED(c->normal_loss >= 0 && isfinite(c->normal_loss), "model: normal-loss weight %g must be "
-         ">= 0", c->normal_loss);
-    NEED(c->loss == PN_LOSS_MSE_VERTEX || c->loss == PN_LOSS_MSE_COORD, "model: unknown loss %d",
-         (int)c->loss);
-    NEED(c->features == PN_FEATURES_LEARNED || c->features == PN_FEATURES_GEOMETRY,
-         "model: unknown features %d", (int)c->features);
-    NEED(c->features != PN_FEATURES_GEOMETRY || c->latent >= PN_GEOMETRY_FEATURES,
-         "model: geometry features need latent >= %d (got %d)", PN_GEOMETRY_FEATURES, c->latent);
-    NEED(c->decoder == PN_DECODER_JACOBIANS || c->decoder == PN_DECODER_DISPLACEMENTS ||
-         c->decoder == PN_DECODER_DIFFUSIONNET, "model: unknown decoder %d", (int)c->decoder);
-    NEED(c->encoder == PN_ENCODER_DIFFUSIONNET || c->encoder == PN_ENCODER_MLP,
-         "model: unknown encoder %d", (int)c->encoder);
-    NEED(c->arap_loss >= 0 && isfinite(c->arap_loss), "model: ARAP-term weight %g must be >= 0",
-         c->arap_loss);
-    NEED(c->decoder != PN_DECODER_DISPLACEMENTS || (c->normal_loss == 0 && c->arap_loss == 0),
-         "model: the displacement decoder has no Jacobians: it needs normal-loss 0 and arap-loss 0");
-    NEED(c->code_scale > 0 && c->code_scale <= 1e6, "model: code_scale %g is not in (0, 1e6]",
-         c->code_scale);
-    NEED(c->zero_exact == 0 || c->zero_exact == 1, "model: zero_exact %d is not 0 or 1",
-         c->zero_exact);
-    NEED(!c->zero_exact || c->decoder == PN_DECODER_JACOBIANS,
-         "model: the exact zero code needs the per-face Jacobian decoder (not %s)",
-         pn_decoder_name(c->decoder));
-#undef NEED
-    return PN_OK;
-}
 
 static pn_status add_tensor(pn_params *P, const char *name, int d0, int d1, pn_param_init init,
                             int fan_in, long *off) {
@@ -186,10 +118,18 @@ pn_status pn_model_init_at_most(pn_model *M, const pn_model_config *cfg, uint64_
         memset(M->P.data + d->last_w, 0, (size_t)d->cfg.C_out * d->cfg.C_width * sizeof *M->P.data);
         memset(M->P.data + d->last_b, 0, (size_t)d->cfg.C_out * sizeof *M->P.data);
     }
+    pn_model_clamp_diffusion_times(M);
     return PN_OK;
 fail:
     pn_model_free(M);
     return s;
+}
+
+void pn_model_clamp_diffusion_times(pn_model *M) {
+    const pn_diffnet *nets[3] = {&M->enc, &M->enc_def, &M->dec_net};   /* unused ones: 0 blocks */
+    for (int k = 0; k < 3; k++)
+        for (int b = 0; b < nets[k]->cfg.n_block; b++)
+            pn_diffusion_clamp_times(M->P.data + nets[k]->blk[b].t, nets[k]->cfg.C_width);
 }
 
 void pn_model_free(pn_model *M) {
@@ -454,6 +394,11 @@ pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh 
     return PN_OK;
 }
 
+/* z = g (zY - zX) in place of zY (g = the model's code gain; g = 1 subtracts only). */
+static void code_from_encodings(pn_real *zY, const pn_real *zX, int l, double g) {
+    for (int c = 0; c < l; c++) zY[c] = g == 1 ? zY[c] - zX[c] : (pn_real)g * (zY[c] - zX[c]);
+}
+
 /* Forward of one target and its losses; with backward = 1 also its backward (see step_target). */
 static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *Y, pn_rng *rng,
                              pn_model_losses *loss, int backward) {
@@ -474,9 +419,7 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
     pn_diffnet_forward(&M->enc_def, th, &ws->wsDY, Y->x, &Y->nn, rng, ws->zY);      /* zY */
     phase_mark(ws, PN_PHASE_TARGET_ENC_FWD);
     const int W1 = M->dims[1], dnet = M->cfg.decoder == PN_DECODER_DIFFUSIONNET;
-    const pn_real zgain = (pn_real)M->cfg.code_scale;                   /* z = g (zY - zX) */
-    for (int c = 0; c < l; c++)
-        ws->zY[c] = zgain == 1 ? ws->zY[c] - ws->zX[c] : zgain * (ws->zY[c] - ws->zX[c]);
+    code_from_encodings(ws->zY, ws->zX, l, M->cfg.code_scale);         /* zY now holds z */
     if (dnet) {
         pn_model_decoder_diffnet_forward(M, ws, src, ws->f, ws->zY, 0, rng);    /* J = I + D(field) */
     } else {
@@ -569,8 +512,7 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
             ws->dz[c] = (pn_real)acc;                                       /* z is on every face */
         }
     }
-    if (zgain != 1)
-        for (int c = 0; c < l; c++) ws->dz[c] *= zgain;                 /* now d/d Enc_D(Y) */
+    for (int c = 0; c < l; c++) ws->dz[c] *= (pn_real)M->cfg.code_scale;   /* now d/d Enc_D(Y) */
     for (int c = 0; c < l; c++) ws->dzX[c] -= ws->dz[c];               /* z = g (zY - zX) */
     phase_mark(ws, PN_PHASE_DECODER_BWD);
     pn_diffnet_backward(&M->enc_def, th, g, &ws->wsDY, ws->dz, &Y->nn, NULL);
@@ -616,7 +558,7 @@ pn_status pn_model_eval(pn_model *M, pn_model_ws *ws, const pn_model_mesh *src,
         ws->done = 0;
     } else {
         if ((s = pn_model_step_begin(M, ws, src, 1, NULL)) != PN_OK) return s;
-        /* begin cleared the cache; the clamp of the diffusion times has run, so copy after it */
+        /* begin cleared the cache: the parameters and the source these encodings come from */
         ws->eval_valid =
             keep_copy(&ws->eval_theta, &ws->eval_ntheta, M->P.data, M->P.total) &&
             keep_copy(&ws->eval_x, &ws->eval_nx, src->x, (long)src->nn.nv * src->C_in) &&

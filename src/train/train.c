@@ -10,7 +10,6 @@
 #include "model/frame.h"
 #include "model/model_io.h"
 #include "nn/adam.h"
-#include "nn/diffusion.h"
 #include "train/dist.h"
 
 #include <math.h>
@@ -177,17 +176,6 @@ static void trainer_free(trainer *T) {
     if (T->log) fclose(T->log);
 }
 
-/* The forward passes clamp the diffusion times in place (nn/diffusion.h, as the reference does);
- * a rank whose share of a step or of the validation is empty runs no forward, so every rank
- * applies that projection itself — at the start and after each Adam step — and the replicas stay
- * identical (the clamps inside the forwards then change nothing). */
-static void clamp_diffusion_times(pn_model *M) {
-    const pn_diffnet *nets[2] = {&M->enc, &M->enc_def};
-    for (int k = 0; k < 2; k++)
-        for (int b = 0; b < nets[k]->cfg.n_block; b++)
-            pn_diffusion_clamp_times(M->P.data + nets[k]->blk[b].t, nets[k]->cfg.C_width);
-}
-
 /* Every rank starts from rank 0's parameters, Adam moments and training state (after --resume,
  * rank 0's state file), so the replicas are identical even if their builds initialised
  * differently. */
@@ -198,7 +186,7 @@ static pn_status share_replica(trainer *T) {
     TRY_RET(pn_dist_bcast(T->A.v, bytes, 0));
     TRY_RET(pn_dist_bcast(&T->A.t, sizeof T->A.t, 0));
     TRY_RET(pn_dist_bcast(&T->st, sizeof T->st, 0));
-    clamp_diffusion_times(&T->M);
+    pn_model_clamp_diffusion_times(&T->M);   /* every rank: the replicas stay identical */
     return PN_OK;
 }
 
@@ -230,11 +218,11 @@ static pn_status trainer_init(trainer *T, const pn_train_options *o) {
     T->st.best_val = NAN;
     T->rank = pn_dist_rank();
     T->size = pn_dist_size();
-    if (o->batch < 1) return PN_FAIL(PN_ERR_INVALID, "--batch %d must be >= 1", o->batch);
+    if (o->batch < 1) return PN_FAIL(PN_ERR_INVALID, PN_PARAM("batch") " %d must be >= 1", o->batch);
     if ((long)o->batch * T->size > 1L << 30)
-        return PN_FAIL(PN_ERR_INVALID, "--batch %d x %d ranks is too large", o->batch, T->size);
+        return PN_FAIL(PN_ERR_INVALID, PN_PARAM("batch") " %d x %d ranks is too large", o->batch, T->size);
     T->Bg = o->batch * T->size;
-    if (!(o->lr > 0)) return PN_FAIL(PN_ERR_INVALID, "--lr %g must be > 0", o->lr);
+    if (!(o->lr > 0)) return PN_FAIL(PN_ERR_INVALID, PN_PARAM("lr") " %g must be > 0", o->lr);
     TRY_RET(pn_train_recipe_check(o));
     PN_TRY(derived_path(T->state_path, sizeof T->state_path, o->out, ".state", 0));
     PN_TRY(derived_path(T->best_path, sizeof T->best_path, o->out, ".best.safetensors", 1));
@@ -274,7 +262,7 @@ static pn_status trainer_init(trainer *T, const pn_train_options *o) {
         if (pn_dist_bcast(&ok, sizeof ok, 0) != PN_OK) ok = 0;
         if (!ok) {
             if (T->rank != 0)
-                s = PN_FAIL(PN_ERR_INVALID, "--resume: rank 0 could not read %s (its message says "
+                s = PN_FAIL(PN_ERR_INVALID, PN_PARAM("resume") ": rank 0 could not read %s (its message says "
                             "why)", T->state_path);
             goto fail;
         }
@@ -469,7 +457,7 @@ static pn_status train_step(trainer *T, int bi, pn_model_losses *l, double *elap
                                   : pn_params_grad_norm(&T->M.P);   /* before clipping */
     T->A.lr = pn_train_lr_at(T->o, T->st.step, T->total_steps);
     pn_adam_step(&T->A, T->M.P.data, T->M.P.grad);
-    clamp_diffusion_times(&T->M);
+    pn_model_clamp_diffusion_times(&T->M);   /* every rank: the replicas stay identical */
     if (T->size == 1) el = pn_now() - T->t0;
     *elapsed = el;
     return PN_OK;

@@ -38,7 +38,7 @@ pn_status pn_train_recipe_apply(pn_train_options *o, const char *name) {
         d.warmup_steps = 200;
         d.clip = 1.0;
     } else if (strcmp(name, "paper")) {
-        return PN_FAIL(PN_ERR_INVALID, "--recipe: '%s' is not default or paper", name);
+        return PN_FAIL(PN_ERR_INVALID, PN_PARAM("recipe") ": '%s' is not default or paper", name);
     }
     o->lr = d.lr;
     o->batch = d.batch;
@@ -79,25 +79,25 @@ double pn_train_lr_at(const pn_train_options *o, long step, long total) {
 /* The recipe options' ranges (the CLI checks them too; the library's callers may not). */
 pn_status pn_train_recipe_check(const pn_train_options *o) {
     if (o->patience > 0 && o->val_every <= 0)
-        return PN_FAIL(PN_ERR_INVALID, "--patience needs validation (--val-every >= 1)");
+        return PN_FAIL(PN_ERR_INVALID, PN_PARAM("patience") " needs validation (" PN_PARAM("val_every") " >= 1)");
     if (!(o->aug_scale >= 0 && o->aug_scale < 0.5))
-        return PN_FAIL(PN_ERR_INVALID, "--aug-scale %g must be in [0, 0.5)", o->aug_scale);
+        return PN_FAIL(PN_ERR_INVALID, PN_PARAM("aug_scale") " %g must be in [0, 0.5)", o->aug_scale);
     if (!(o->aug_rotate_deg >= 0 && o->aug_rotate_deg <= 180))
-        return PN_FAIL(PN_ERR_INVALID, "--aug-rotate %g must be in [0, 180]", o->aug_rotate_deg);
+        return PN_FAIL(PN_ERR_INVALID, PN_PARAM("aug_rotate_deg") " %g must be in [0, 180]", o->aug_rotate_deg);
     if (!(o->blend_prob >= 0 && o->blend_prob <= 1))
-        return PN_FAIL(PN_ERR_INVALID, "--blend %g must be in [0, 1]", o->blend_prob);
+        return PN_FAIL(PN_ERR_INVALID, PN_PARAM("blend_prob") " %g must be in [0, 1]", o->blend_prob);
     if (!(o->identity_prob >= 0 && o->identity_prob <= 1))
-        return PN_FAIL(PN_ERR_INVALID, "identity probability %g must be in [0, 1]",
+        return PN_FAIL(PN_ERR_INVALID, PN_PARAM("identity") " (a probability) %g must be in [0, 1]",
                        o->identity_prob);
     if (!(o->blend_rest_prob >= 0 && o->blend_rest_prob <= 1))
-        return PN_FAIL(PN_ERR_INVALID, "rest-blend probability %g must be in [0, 1]",
+        return PN_FAIL(PN_ERR_INVALID, PN_PARAM("blend_rest") " (a probability) %g must be in [0, 1]",
                        o->blend_rest_prob);
     if (!(o->loss_scale > 0 && o->loss_scale < HUGE_VAL))
-        return PN_FAIL(PN_ERR_INVALID, "loss scale %g must be positive and finite", o->loss_scale);
+        return PN_FAIL(PN_ERR_INVALID, PN_PARAM("loss_scale") " %g must be positive and finite", o->loss_scale);
     if (o->lr_schedule == PN_LR_STEP && o->lr_step_every <= 0)
-        return PN_FAIL(PN_ERR_INVALID, "--schedule step needs --lr-step N (N >= 1)");
+        return PN_FAIL(PN_ERR_INVALID, PN_PARAM("schedule") " step needs " PN_PARAM("lr_step") " N (N >= 1)");
     if (!(o->lr_min >= 0 && o->lr_min <= 1))
-        return PN_FAIL(PN_ERR_INVALID, "--lr-min %g must be in [0, 1]", o->lr_min);
+        return PN_FAIL(PN_ERR_INVALID, PN_PARAM("lr_min") " %g must be in [0, 1]", o->lr_min);
     return PN_OK;
 }
 
