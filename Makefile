@@ -6,8 +6,11 @@
 #   make tsan       the server's tests and a short concurrent load under ThreadSanitizer
 #   make bench      benchmarks, with the PyTorch reference measured in the same run
 #   make demo       the main job on the embedded synthetic data
+#   make native     the same build for this machine's CPU only (-march=native) in BUILD/native
 #   make install PREFIX=/usr/local   libpandas.a, libpandas.so (versioned soname), pandas.h,
-#                   pandas.pc (pkg-config) and the command; `make uninstall PREFIX=...` removes them
+#                   pandas.pc (pkg-config), the command, the shipped models and the editor page
+#                   (when `make web` built it) under PREFIX/share/pandas; `make uninstall` removes
+#                   them
 #   make examples   the programs of examples/ built against the installed header and pkg-config
 #   make web        the editor page of `pandas serve` (npm ci + esbuild -> BUILD/web); needs npm
 #   make test-web   the page in headless Debian chromium against the real server (needs npm)
@@ -25,9 +28,16 @@
 # by tools/setup-deps.sh (only when missing).
 
 BUILD   ?= build
+.DEFAULT_GOAL := all
 CC      ?= cc
 OPT     ?= -O2
-MARCH   ?= -march=native
+# MARCH: the target CPU.  Empty (the default) compiles for the architecture's baseline (x86-64:
+# SSE2), so that the library and the command run on every CPU of it, an installed copy included.
+# The fast paths are chosen at run time: oneDNN and OpenBLAS pick their kernels for the CPU, and
+# the library's own vectorised loops marked PN_SIMD_CLONES (src/core/simd.h) carry AVX2 and
+# AVX-512 variants that the loader picks.  `make native` builds BUILD/native with -march=native
+# (this machine only; `make install BUILD=build/native MARCH=-march=native` installs that build).
+MARCH   ?=
 MULTIARCH := $(shell $(CC) -print-multiarch 2>/dev/null || echo x86_64-linux-gnu)
 
 WARN    = -Wall -Wextra -Wpedantic -Wshadow -Wstrict-prototypes -Wno-unused-parameter
@@ -36,7 +46,9 @@ WARN   += -Werror
 endif
 CPPFLAGS = -Iinclude -Isrc -Itests -I/usr/include/suitesparse -I/usr/include/hdf5/serial \
            -D_XOPEN_SOURCE=700 -MMD -MP -I$(BUILD)/gen
-CFLAGS  = -std=c11 $(OPT) -g $(MARCH) -fopenmp $(WARN) $(SAN)
+# -ffile-prefix-map: the debug information names the sources relative to the checkout (no build
+# path in what is installed).
+CFLAGS  = -std=c11 $(OPT) -g $(MARCH) -fopenmp $(WARN) $(SAN) -ffile-prefix-map=$(CURDIR)=.
 # OpenBLAS: the OpenMP build (Debian libopenblas0-openmp), whatever the system's alternatives
 # point to.  Its threads are the same libgomp pool as the library's own OpenMP loops (the
 # pthread build keeps a second pool spinning in sched_yield, and the two fought over the cores;
@@ -78,6 +90,17 @@ BENCH_OBJ := $(BENCH_SRC:%.c=$(BUILD)/obj/%.o)
 
 DEPS_STAMP := $(BUILD)/.deps-ok
 
+# The flags that change the code (compiler, OPT, MARCH, SAN), recorded in BUILD/gen/flags:
+# rewritten only when they change, and a prerequisite of every object, so that another MARCH,
+# OPT or SAN in the same BUILD rebuilds everything (never a mix of -march=native and baseline
+# objects).  The library reports them (pn_build_flags, `pandas --version`).
+BUILD_FLAGS := $(strip $(CC) $(OPT) $(MARCH) $(SAN))
+FLAGS_STAMP := $(BUILD)/gen/flags
+$(FLAGS_STAMP): FORCE
+	@mkdir -p $(dir $@)
+	@printf '%s\n' '$(BUILD_FLAGS)' > $@.tmp; \
+	if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv $@.tmp $@; fi
+
 # Shared library: libpandas.so.$(SOVERSION) (soname) -> libpandas.so.$(VERSION); libpandas.so
 # is the link-time name.  The version follows PANDAS_VERSION_* in include/pandas.h.
 VERSION   := $(shell sed -n 's/^\#define PANDAS_VERSION_STRING "\(.*\)"/\1/p' include/pandas.h)
@@ -91,7 +114,7 @@ PCDIR   ?= $(LIBDIR)/pkgconfig
 PC_LIBS_PRIVATE := -fopenmp $(LDFLAGS:-fopenmp=) $(LDLIBS)
 
 .PHONY: all test test-readme test-python asan tsan bench demo models clean FORCE deps fixtures install uninstall shared examples web test-web \
-        blender-addon test-blender \
+        blender-addon test-blender native \
         fuzz fuzz-ci fuzz-build fuzz-corpus valgrind
 all: $(BUILD)/pandas $(BUILD)/libpandas.a $(BUILD)/libpandas.so
 shared: $(BUILD)/libpandas.so
@@ -102,23 +125,30 @@ $(DEPS_STAMP): tools/setup-deps.sh
 	@sh tools/setup-deps.sh build
 	@touch $@
 
-$(BUILD)/obj/%.o: %.c | $(DEPS_STAMP)
+$(BUILD)/obj/%.o: %.c $(FLAGS_STAMP) | $(DEPS_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
 
-$(BUILD)/obj64/%.o: %.c | $(DEPS_STAMP)
+$(BUILD)/obj64/%.o: %.c $(FLAGS_STAMP) | $(DEPS_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) -DPN_REAL_DOUBLE $(CFLAGS) -c $< -o $@
 
-$(BUILD)/objpic/%.o: %.c | $(DEPS_STAMP)
+$(BUILD)/objpic/%.o: %.c $(FLAGS_STAMP) | $(DEPS_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -fPIC -c $< -o $@
 
 $(BUILD)/obj/src/train/dist.o $(BUILD)/obj64/src/train/dist.o $(BUILD)/objpic/src/train/dist.o: CPPFLAGS += $(MPI_CFLAGS)
 
-# `--model NAME` finds models/NAME.safetensors of this source tree (src/model/model_io.h)
+# `--model NAME` finds models/NAME.safetensors of this source tree (src/model/model_io.h).  The
+# installed library and command are linked with their own copy of that object instead (below):
+# it searches PREFIX/share/pandas/models and names no build path.
 $(BUILD)/obj/src/model/model_io.o $(BUILD)/obj64/src/model/model_io.o $(BUILD)/objpic/src/model/model_io.o: \
     CPPFLAGS += -DPN_SOURCE_DIR='"$(CURDIR)"'
+
+# The build flags as the library reports them (src/core/buildinfo.c).
+$(BUILD)/obj/src/core/buildinfo.o $(BUILD)/obj64/src/core/buildinfo.o \
+    $(BUILD)/objpic/src/core/buildinfo.o: \
+    CPPFLAGS += -DPN_BUILD_FLAGS='"$(BUILD_FLAGS)"'
 
 # The source revision (src/core/revision.c): rewritten only when `git describe` changes.
 $(BUILD)/gen/git_rev.h: FORCE
@@ -151,23 +181,83 @@ $(BUILD)/pandas.pc: Makefile include/pandas.h
 	    'Version: $(VERSION)' 'Libs: -L$${libdir} -lpandas' \
 	    'Libs.private: $(PC_LIBS_PRIVATE)' 'Cflags: -I$${includedir}' > $@
 
-# Installs into $(DESTDIR)$(PREFIX).  pandas.pc is regenerated for each PREFIX.
-install: $(BUILD)/libpandas.a $(BUILD)/libpandas.so $(BUILD)/pandas
+# ---- install -------------------------------------------------------------------------------
+# Installs into $(DESTDIR)$(PREFIX).  pandas.pc is regenerated for each PREFIX.  The shipped
+# models (models/: the .safetensors, their templates, the held-out numbers and models/README.md
+# with their licence) go to MODELSDIR, the editor page that `make web` built (WEB_BUILD) to
+# WEBDIR, where an installed `pandas serve` finds it (<binary>/../share/pandas/web).
+#
+# The installed library and command are linked from the build's objects, but for one:
+# src/model/model_io.c compiled again for the prefix (BUILD/inst; PN_MODELS_DIR = MODELSDIR and
+# no PN_SOURCE_DIR), so that `--model hand` finds MODELSDIR/hand.safetensors ($PANDAS_MODELS
+# first) and nothing installed names the build folder.  BUILD/inst/prefix records MODELSDIR: a
+# new PREFIX recompiles that object only.
+DATADIR   ?= $(PREFIX)/share/pandas
+MODELSDIR ?= $(DATADIR)/models
+WEBDIR    ?= $(DATADIR)/web
+WEB_BUILD ?= $(BUILD)/web
+MODEL_FILES := $(sort $(wildcard models/*.safetensors models/*.ply models/*.txt models/*.tsv)) \
+               models/README.md
+INST := $(BUILD)/inst
+INST_LIB_OBJ := $(filter-out $(BUILD)/obj/src/model/model_io.o,$(LIB_OBJ)) \
+                $(INST)/obj/src/model/model_io.o
+INST_PIC_OBJ := $(filter-out $(BUILD)/objpic/src/model/model_io.o,$(LIBPIC_OBJ)) \
+                $(INST)/objpic/src/model/model_io.o
+
+$(INST)/prefix: FORCE
+	@mkdir -p $(dir $@)
+	@printf '%s\n' '$(MODELSDIR)' > $@.tmp; \
+	if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv $@.tmp $@; fi
+$(INST)/obj/src/model/model_io.o: src/model/model_io.c $(INST)/prefix $(FLAGS_STAMP) | $(DEPS_STAMP)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) -DPN_MODELS_DIR='"$(MODELSDIR)"' $(CFLAGS) -c $< -o $@
+$(INST)/objpic/src/model/model_io.o: src/model/model_io.c $(INST)/prefix $(FLAGS_STAMP) | $(DEPS_STAMP)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) -DPN_MODELS_DIR='"$(MODELSDIR)"' $(CFLAGS) -fPIC -c $< -o $@
+$(INST)/libpandas.a: $(INST_LIB_OBJ)
+	@rm -f $@
+	ar rcs $@ $^
+$(INST)/libpandas.so.$(VERSION): $(INST_PIC_OBJ) src/api/libpandas.map
+	$(CC) -shared -Wl,-soname,$(SONAME) -Wl,--version-script=src/api/libpandas.map $(LDFLAGS) -o $@ \
+	    $(INST_PIC_OBJ) $(LDLIBS)
+$(INST)/pandas: $(CLI_OBJ) $(INST)/libpandas.a
+	$(CC) $(LDFLAGS) -o $@ $(CLI_OBJ) $(INST)/libpandas.a $(LDLIBS)
+
+install: $(INST)/libpandas.a $(INST)/libpandas.so.$(VERSION) $(INST)/pandas
 	@rm -f $(BUILD)/pandas.pc
 	$(MAKE) --no-print-directory BUILD=$(BUILD) PREFIX=$(PREFIX) $(BUILD)/pandas.pc
-	install -d $(DESTDIR)$(LIBDIR) $(DESTDIR)$(INCDIR) $(DESTDIR)$(BINDIR) $(DESTDIR)$(PCDIR)
-	install -m 644 $(BUILD)/libpandas.a $(DESTDIR)$(LIBDIR)/libpandas.a
-	install -m 755 $(BUILD)/libpandas.so.$(VERSION) $(DESTDIR)$(LIBDIR)/libpandas.so.$(VERSION)
+	install -d $(DESTDIR)$(LIBDIR) $(DESTDIR)$(INCDIR) $(DESTDIR)$(BINDIR) $(DESTDIR)$(PCDIR) \
+	    $(DESTDIR)$(MODELSDIR)
+	install -m 644 $(INST)/libpandas.a $(DESTDIR)$(LIBDIR)/libpandas.a
+	install -m 755 $(INST)/libpandas.so.$(VERSION) $(DESTDIR)$(LIBDIR)/libpandas.so.$(VERSION)
 	ln -sf libpandas.so.$(VERSION) $(DESTDIR)$(LIBDIR)/$(SONAME)
 	ln -sf libpandas.so.$(VERSION) $(DESTDIR)$(LIBDIR)/libpandas.so
 	install -m 644 include/pandas.h $(DESTDIR)$(INCDIR)/pandas.h
 	install -m 644 $(BUILD)/pandas.pc $(DESTDIR)$(PCDIR)/pandas.pc
-	install -m 755 $(BUILD)/pandas $(DESTDIR)$(BINDIR)/pandas
+	install -m 755 $(INST)/pandas $(DESTDIR)$(BINDIR)/pandas
+	install -m 644 $(MODEL_FILES) $(DESTDIR)$(MODELSDIR)/
+	@if [ -f $(WEB_BUILD)/index.html ] && [ -f $(WEB_BUILD)/app.js ]; then \
+	    echo "install -m 644 $(WEB_BUILD)/index.html $(WEB_BUILD)/app.js $(DESTDIR)$(WEBDIR)/"; \
+	    install -d $(DESTDIR)$(WEBDIR) && \
+	    install -m 644 $(WEB_BUILD)/index.html $(WEB_BUILD)/app.js $(DESTDIR)$(WEBDIR)/; \
+	else \
+	    echo "make install: the editor page is not built ($(WEB_BUILD) has no index.html and"; \
+	    echo "  app.js): an installed \`pandas serve\` shows a page that says so.  Run \`make web\`"; \
+	    echo "  (needs npm), then \`make install\` again."; \
+	fi
 
 uninstall:
 	rm -f $(DESTDIR)$(LIBDIR)/libpandas.a $(DESTDIR)$(LIBDIR)/libpandas.so \
 	    $(DESTDIR)$(LIBDIR)/$(SONAME) $(DESTDIR)$(LIBDIR)/libpandas.so.$(VERSION) \
-	    $(DESTDIR)$(INCDIR)/pandas.h $(DESTDIR)$(PCDIR)/pandas.pc $(DESTDIR)$(BINDIR)/pandas
+	    $(DESTDIR)$(INCDIR)/pandas.h $(DESTDIR)$(PCDIR)/pandas.pc $(DESTDIR)$(BINDIR)/pandas \
+	    $(addprefix $(DESTDIR)$(MODELSDIR)/,$(notdir $(MODEL_FILES))) \
+	    $(DESTDIR)$(WEBDIR)/index.html $(DESTDIR)$(WEBDIR)/app.js
+	@for d in $(DESTDIR)$(MODELSDIR) $(DESTDIR)$(WEBDIR) $(DESTDIR)$(DATADIR); do \
+	    rmdir "$$d" 2>/dev/null || true; done
+
+# This machine's CPU only (-march=native), in its own folder: BUILD/native/pandas and libraries.
+native:
+	$(MAKE) --no-print-directory BUILD=$(BUILD)/native MARCH=-march=native all
 
 # examples/*.c compiled against an installed copy only (EXAMPLES_PREFIX, default PREFIX), with
 # the flags of `pkg-config --cflags --libs pandas`; the suite does the same in a temp prefix.
@@ -182,7 +272,7 @@ $(BUILD)/pandas: $(CLI_OBJ) $(BUILD)/libpandas.a
 # listed in HOOK_SRC are rebuilt with the hooks and linked ahead of the library.
 HOOK_SRC := src/train/train.c src/train/train_state.c
 HOOK_OBJ := $(HOOK_SRC:%.c=$(BUILD)/obj-hooks/%.o)
-$(BUILD)/obj-hooks/%.o: %.c | $(DEPS_STAMP)
+$(BUILD)/obj-hooks/%.o: %.c $(FLAGS_STAMP) | $(DEPS_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) -DPN_TEST_HOOKS $(CFLAGS) -c $< -o $@
 
@@ -198,13 +288,18 @@ $(BUILD)/pn_tests_f64: $(TEST64_OBJ) $(BUILD)/libpandas64.a
 $(BUILD)/pn_bench: $(BENCH_OBJ) $(BUILD)/libpandas.a
 	$(CC) $(LDFLAGS) -o $@ $(BENCH_OBJ) $(BUILD)/libpandas.a $(LDLIBS)
 
+# The variables that select the objects' flags, for the `make install` the tests and
+# tools/test-python.sh run in this BUILD (other values would rebuild every object).
+PN_MAKEVARS = CC='$(CC)' OPT='$(OPT)' MARCH='$(MARCH)' SAN='$(SAN)'
+
 # The suite: float build (all tests but the gradient checks), then the double build (gradient
 # checks only); tests/run.sh prints the combined "N passed, N failed" last.  T="prefix ..."
 # selects tests by name prefix.
 test: $(BUILD)/pn_tests $(BUILD)/pn_tests_f64 $(BUILD)/pandas $(BUILD)/pandas-hooks \
       $(BUILD)/libpandas.so
 	sh tools/check-layers.sh
-	PN_BUILD=$(BUILD) PN_SAN='$(SAN)' sh tests/run.sh $(BUILD) $(T)
+	PN_BUILD=$(BUILD) PN_SAN='$(SAN)' PN_MARCH='$(MARCH)' PN_MAKEVARS="$(PN_MAKEVARS)" \
+	    sh tests/run.sh $(BUILD) $(T)
 
 asan:
 	ASAN_OPTIONS=$${ASAN_OPTIONS:-detect_leaks=1} $(MAKE) BUILD=build/asan OPT=-O1 \
@@ -234,7 +329,7 @@ test-readme: $(BUILD)/pandas
 
 # The Python package as a user installs it (docs/python.md; about 20 s; CI runs it).
 test-python: $(BUILD)/pandas $(BUILD)/libpandas.a $(BUILD)/libpandas.so
-	sh tools/test-python.sh $(BUILD)
+	PN_MAKEVARS="$(PN_MAKEVARS)" sh tools/test-python.sh $(BUILD)
 
 # Retrains the shipped models (models/README.md): hand then body, 1 thread each (about 1.5 h
 # each on 2 cores); `make models WHAT=hand` and `make models WHAT=body` in two shells train both
@@ -320,6 +415,7 @@ $(FUZZ_BUILD)/obj/%.o: %.c | $(FUZZ_STAMP)
 	$(FUZZ_CC) $(CPPFLAGS) $(FUZZ_CFLAGS) -fsanitize=fuzzer-no-link -c $< -o $@
 
 $(FUZZ_BUILD)/obj/src/train/dist.o: CPPFLAGS += $(MPI_CFLAGS)
+$(FUZZ_BUILD)/obj/src/core/buildinfo.o: CPPFLAGS += -DPN_BUILD_FLAGS='"$(FUZZ_CC) -O1 (fuzzing)"'
 
 $(FUZZ_BUILD)/libpandas.a: $(FUZZ_LIB_OBJ)
 	@rm -f $@
@@ -348,8 +444,9 @@ fuzz-ci: $(FUZZ_BIN)
 # ---- valgrind (docs/reliability.md) ----------------------------------------------------------
 # A representative part of the suite (the file readers and writers, the atomic-file layer under
 # injected faults, masks, images, the operator bundle, checkpoints, one training and its resume)
-# under valgrind memcheck, in its own build without -march=native (valgrind does not know
-# AVX-512).  Children (the `pandas` command the CLI tests run) are traced too.
+# under valgrind memcheck, in its own build for the baseline CPU (valgrind does not know AVX-512;
+# the PN_SIMD_CLONES loops see valgrind's CPU, which has no AVX-512 either).  Children (the
+# `pandas` command the CLI tests run) are traced too.
 VALGRIND_TESTS ?= core/ mesh/ data/npy data/manifest fault/ ckpt/ edit_mask/ render/png \
                   render/gif_roundtrip geom/operators_cache linalg/ train/resume_is_exact
 valgrind:
@@ -360,6 +457,7 @@ valgrind:
 clean:
 	rm -rf build
 
--include $(wildcard $(HOOK_OBJ:.o=.d) $(LIB_OBJ:.o=.d) $(LIB64_OBJ:.o=.d) $(LIBPIC_OBJ:.o=.d) \
+-include $(wildcard $(HOOK_OBJ:.o=.d) $(LIB_OBJ:.o=.d) $(INST)/obj/src/model/model_io.d \
+             $(INST)/objpic/src/model/model_io.d $(LIB64_OBJ:.o=.d) $(LIBPIC_OBJ:.o=.d) \
              $(CLI_OBJ:.o=.d) $(TEST_OBJ:.o=.d) \
              $(TEST64_OBJ:.o=.d) $(BENCH_OBJ:.o=.d) $(FUZZ_LIB_OBJ:.o=.d))

@@ -6,7 +6,8 @@
  * MASK is read with the editing commands' rules (`pandas partial --mask`).  For every alpha it
  * prints the mean displacement from the source inside and outside the mask and the decode time;
  * the last step is written to OUT.ply with the mask in colour (= `pandas partial --steps STEPS`).
- * Build: cc -std=c11 partial_loop.c $(pkg-config --cflags --libs pandas) -o partial_loop
+ * Build: cc -std=c11 partial_loop.c $(pkg-config --cflags --libs pandas) -lm -o partial_loop
+ * (-lm: this program calls sqrt itself; the library brings its own dependencies)
  */
 #ifndef _POSIX_C_SOURCE
 #define _POSIX_C_SOURCE 199309L   /* clock_gettime under -std=c11: this file says so itself */

@@ -296,8 +296,9 @@ PN_TEST(api, examples) {
     if (!write_fixture(t, dir) || !cli_partial(t, dir, out, sizeof out)) return;
     const char *san = getenv("PN_SAN") ? getenv("PN_SAN") : "";
     snprintf(a, sizeof a, "env -u MAKEFLAGS -u MFLAGS -u MAKELEVEL make -s --no-print-directory "
-             "install BUILD='%s' PREFIX='%s/prefix' >/dev/null && sh examples/build.sh "
-             "'%s/prefix' '%s/bin' -Werror %s", getenv("PN_BUILD"), dir, dir, dir, san);
+             "install BUILD='%s' PREFIX='%s/prefix' %s >/dev/null && sh examples/build.sh "
+             "'%s/prefix' '%s/bin' -Werror %s", getenv("PN_BUILD"), dir,
+             getenv("PN_MAKEVARS") ? getenv("PN_MAKEVARS") : "", dir, dir, san);
     int rc = pn_test_run(t, a, out, sizeof out);
     if (!CHECK(t, rc == 0 && strstr(out, "built"), "install + build examples (rc %d):\n%s", rc,
                out)) return;

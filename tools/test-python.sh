@@ -95,7 +95,8 @@ PANDASMESH_NO_BUILD=1 "$T/venv2/bin/python" -m pip install --no-build-isolation 
     "$ROOT/python" > "$T/pip2.log" 2>&1 || { cat "$T/pip2.log"; fail "pip install (no build)"; }
 "$T/venv2/bin/python" -c "import pandasmesh" > /dev/null 2>&1 && [ ! -e /usr/local/lib/libpandas.so.0 ] &&
     fail "a package without a library imported with nothing installed"
-make -s -C "$ROOT" BUILD="$BUILD" PREFIX="$T/venv2" install > "$T/install.log" 2>&1 ||
+eval "make -s -C \"\$ROOT\" BUILD=\"\$BUILD\" PREFIX=\"\$T/venv2\" ${PN_MAKEVARS:-} install" \
+    > "$T/install.log" 2>&1 ||
     { cat "$T/install.log"; fail "make install"; }
 got=$("$T/venv2/bin/python" -c "import pandasmesh as pm; print(pm.library_path())")
 [ "$got" = "$T/venv2/lib/libpandas.so.0" ] || fail "venv2 loaded $got, not the prefix's library"

@@ -36,20 +36,29 @@ static int is_loopback(const char *h) {
     return !strcmp(h, "127.0.0.1") || !strncmp(h, "127.", 4) || !strcmp(h, "::1");
 }
 
-/* The assets folder when none is given: $PANDAS_WEB_ASSETS, else <dir of the binary>/web when it
- * holds index.html; NULL (a placeholder page) otherwise. */
+/* buf (holding a folder) when buf/index.html is readable, else NULL. */
+static const char *page_folder(const char *buf) {
+    char probe[4200];
+    snprintf(probe, sizeof probe, "%s/index.html", buf);
+    return access(probe, R_OK) == 0 ? buf : NULL;
+}
+
+/* The assets folder when none is given: $PANDAS_WEB_ASSETS, else the first of <dir of the
+ * binary>/web (a build tree: `make web` writes BUILD/web beside BUILD/pandas) and <dir of the
+ * binary>/../share/pandas/web (an install: `make install` copies the page there) that holds
+ * index.html; NULL (a placeholder page) otherwise. */
 static const char *default_assets(char *buf, size_t n) {
     const char *e = getenv("PANDAS_WEB_ASSETS");
     if (e && *e) return e;
-    ssize_t k = readlink("/proc/self/exe", buf, n - 16);
+    ssize_t k = readlink("/proc/self/exe", buf, n - 32);
     if (k <= 0) return NULL;
     buf[k] = 0;
     char *slash = strrchr(buf, '/');
     if (!slash) return NULL;
     strcpy(slash + 1, "web");
-    char probe[4200];
-    snprintf(probe, sizeof probe, "%s/index.html", buf);
-    return access(probe, R_OK) == 0 ? buf : NULL;
+    if (page_folder(buf)) return buf;
+    strcpy(slash + 1, "../share/pandas/web");
+    return page_folder(buf);
 }
 
 int pn_cmd_serve(int argc, char **argv) {
@@ -81,7 +90,9 @@ int pn_cmd_serve(int argc, char **argv) {
         {"--token", CLI_FLAG, &token, NULL, "the token (the default; kept for old scripts)", .set = 1,
          .flags = CLI_HIDDEN},
         {"--assets", CLI_STR, &c.assets_dir, "DIR", "the page (index.html, app.js; `make web` builds\n"
-         "BUILD/web)", .def = "$PANDAS_WEB_ASSETS, else the folder web/ beside the pandas binary"},
+         "BUILD/web, `make install` copies it to PREFIX/share/pandas/web)",
+         .def = "$PANDAS_WEB_ASSETS, else web/ beside the pandas binary, else\n"
+         "../share/pandas/web from it"},
         {"--cache", CLI_STR, &c.cache_dir, "DIR", "operator cache (\"\" = none)",
          .def = "$PANDAS_CACHE or ~/.cache/pandas/ops"},
         {"--max-sessions", CLI_INT, &c.max_sessions, "N", "editing sessions at once (each is one browser tab)",
@@ -125,8 +136,9 @@ int pn_cmd_serve(int argc, char **argv) {
     char abuf[4096];
     if (!c.assets_dir) c.assets_dir = default_assets(abuf, sizeof abuf);
     if (!c.assets_dir)
-        fprintf(stderr, "pandas serve: warning: no editor page found (run `make web`, or give "
-                        "--assets DIR): serving a placeholder page and the API\n");
+        fprintf(stderr, "pandas serve: warning: no editor page found: serving a placeholder page "
+                        "and the API.  In the source tree run `make web` (needs npm), then "
+                        "`make install` again (or give --assets BUILD/web)\n");
     if (!is_loopback(c.host))
         fprintf(stderr, "pandas serve: warning: listening on %s, reachable from other machines; "
                         "every request needs the token in the URL below\n", c.host);

@@ -1,6 +1,7 @@
 /* src/cli/main.c — `pandas <command> [options]`: dispatch, help, version, shared helpers. */
 #include "cli/cli.h"
 #include "core/fileio.h"
+#include "core/simd.h"
 
 #include <cjson/cJSON.h>
 
@@ -54,7 +55,8 @@ int main(int argc, char **argv) {
     const char *c = argv[1];
     if (cli_is_help(c)) { usage(stdout); return 0; }
     if (!strcmp(c, "--version") || !strcmp(c, "version")) {
-        printf("pandas %s\n", PN_VERSION_STRING);
+        printf("pandas %s (revision %s)\nbuild: %s; vectorised loops: %s\n", PN_VERSION_STRING,
+               pn_git_revision(), pn_build_flags(), pn_simd_variant());
         return 0;
     }
     if (!strcmp(c, "help")) {

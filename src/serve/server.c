@@ -99,10 +99,14 @@ static pn_status item_path(const pn_server *s, const pn_dataset_item *it, char *
 static pn_status load_assets(pn_server *s) {
     static const char placeholder[] =
         "<!doctype html><meta charset=utf-8><title>pandas serve</title>"
-        "<p>The editor page is not built. Run <code>make web</code> in the source tree and start "
-        "<code>pandas serve</code> with <code>--assets build/web</code> (see docs/serve.md). "
+        "<p>The editor page is not installed: this <code>pandas</code> found no "
+        "<code>index.html</code> and <code>app.js</code>.  To get it, in the source tree run "
+        "<code>make web</code> (needs npm), then <code>make install</code> again (the page goes "
+        "to <code>PREFIX/share/pandas/web</code>); or start <code>pandas serve</code> with "
+        "<code>--assets build/web</code> (docs/serve.md). "
         "The API answers under <code>/api/</code>.</p>";
-    static const char no_js[] = "/* the editor page is not built: make web */\n";
+    static const char no_js[] =
+        "/* the editor page is not installed: make web, then make install */\n";
     if (!s->assets_dir) {
         s->index_html = (unsigned char *)pn_strdup(placeholder);
         s->app_js = (unsigned char *)pn_strdup(no_js);
