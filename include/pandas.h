@@ -67,6 +67,29 @@ extern "C" {
 
 /* The version of the library actually linked ("0.1.0"). */
 const char *pandas_version(void);
+/* How the linked library was built, one line: "pandas 0.1.0 (revision R); build: cc -O2;
+ * vectorised loops: avx512f" -- its compile flags as the Makefile recorded them (no -march: the
+ * portable baseline build; -march=native: `make native`) and the variant its multi-versioned
+ * loops run on this CPU ("avx512f", "avx2", "baseline"; "native" / "single": one version).
+ * Static; never NULL. */
+const char *pandas_build_info(void);
+
+/* One row of pandas_abi_layout: a member of a public struct, or (member NULL) the struct's
+ * size. */
+typedef struct pandas_abi_row {
+    const char *type;     /* "pandas_train_options"; NULL ends the table */
+    const char *member;   /* "lr"; NULL on the row that gives the struct's size */
+    size_t      offset;   /* offsetof(type, member); sizeof(type) on the size row */
+    size_t      size;     /* sizeof the member; 0 on the size row */
+} pandas_abi_row;
+
+/* The layout of every struct of this header (pandas_render_options, pandas_train_options,
+ * pandas_train_result, pandas_eval_result) as the linked library was compiled: for each, its
+ * members in declaration order, then its size; a static table ended by a row with type NULL.
+ * A binding that mirrors these structs (python/pandasmesh, with ctypes) compares its own
+ * offsets and sizes with it when it loads the library, so that a library and a binding of
+ * different versions fail at import instead of corrupting memory.  Never NULL. */
+const pandas_abi_row *pandas_abi_layout(void);
 
 /* ==== status and errors ====================================================================== */
 

@@ -266,6 +266,52 @@ PN_TEST(api, handles) {
              !strcmp(pandas_status_string(PANDAS_ERR_FORMAT), "format error"), "version/status");
 }
 
+/* ---- the layout table and the build line ------------------------------------------------- */
+
+/* Each struct's rows: members in increasing offsets, not overlapping, with gaps that padding
+ * explains (smaller than the next member's alignment: a member missing from the table leaves a
+ * bigger one), then the size row equal to sizeof; the four structs of pandas.h, once each. */
+PN_TEST(api, abi_layout) {
+    const pandas_abi_row *r = pandas_abi_layout();
+    const char *names[] = {"pandas_render_options", "pandas_train_options", "pandas_train_result",
+                           "pandas_eval_result"};
+    const size_t sizes[] = {sizeof(pandas_render_options), sizeof(pandas_train_options),
+                            sizeof(pandas_train_result), sizeof(pandas_eval_result)};
+    int seen[4] = {0}, rows = 0;
+    while (r->type && rows < 1000) {
+        const char *type = r->type;
+        size_t end = 0, align_max = 1;
+        for (; r->type && !strcmp(r->type, type) && r->member; r++, rows++) {
+            size_t align = r->size >= 8 ? 8 : r->size;
+            CHECK(t, r->size > 0 && r->offset >= end && r->offset - end < align,
+                  "%s.%s at %zu (%zu bytes) after a member ending at %zu", type, r->member,
+                  r->offset, r->size, end);
+            end = r->offset + r->size;
+            if (align > align_max) align_max = align;
+        }
+        if (!CHECK(t, r->type && !strcmp(r->type, type) && !r->member, "%s has no size row",
+                   type)) return;
+        int k = -1;
+        for (int i = 0; i < 4; i++) if (!strcmp(type, names[i])) k = i;
+        if (CHECK(t, k >= 0 && !seen[k], "unknown or repeated struct %s", type)) {
+            seen[k] = 1;
+            CHECK(t, r->offset == sizes[k] && r->offset >= end && r->offset - end < align_max,
+                  "%s: size row %zu, sizeof %zu, members end at %zu", type, r->offset, sizes[k],
+                  end);
+        }
+        r++;
+        rows++;
+    }
+    for (int i = 0; i < 4; i++) CHECK(t, seen[i], "%s is not in the table", names[i]);
+    r = pandas_abi_layout();
+    while (r->type && !(r->member && !strcmp(r->member, "lr"))) r++;
+    CHECK(t, r->type && r->offset == offsetof(pandas_train_options, lr) &&
+             r->size == sizeof(double), "pandas_train_options.lr");
+    const char *b = pandas_build_info();
+    CHECK(t, strstr(b, PANDAS_VERSION_STRING) && strstr(b, "build: ") && strstr(b, "loops: "),
+          "pandas_build_info: %s", b);
+}
+
 /* ---- installed: examples and Python -------------------------------------------------------- */
 
 /* Builds the shell prefix "cd DIR && " into buf; false (skipped) when the suite's variables are

@@ -6,7 +6,9 @@
 # Debian's python3-numpy), `pip install --no-build-isolation --no-index ./python` (offline; the
 # build runs `make shared` and ships the library in the package), then, from a folder outside the
 # checkout: the import loads the package's own library; every public class, method and property
-# has a docstring; a bad $PANDASMESH_LIBRARY is an ImportError naming it; docs/python.md's
+# has a docstring; a bad $PANDASMESH_LIBRARY is an ImportError naming it; a ctypes mirror of a
+# public struct that differs from the library's layout (pandas_abi_layout; monkeypatched here)
+# is refused at load, naming the member; docs/python.md's
 # example (its ```python blocks of "## Example", in order) runs and its PLY holds a local edit;
 # a second venv with PANDASMESH_NO_BUILD=1 finds the library of `make install PREFIX=<venv>`;
 # `make demo` builds the shared library.  Missing Debian packages: tools/setup-deps.sh python.
@@ -65,6 +67,39 @@ if PANDASMESH_LIBRARY="$T/nowhere.so" "$T/venv/bin/python" -c "import pandasmesh
 fi
 grep -q "ImportError: pandasmesh: .*nowhere.so: no such file" "$T/bad.log" ||
     { cat "$T/bad.log"; fail "the ImportError does not name the file"; }
+
+echo "test-python: a struct mirror that differs from the library's layout"
+"$T/venv/bin/python" - <<'PYEOF' || fail "the struct layout check"
+import ctypes as c, os
+import pandasmesh as pm
+from pandasmesh import _lib as L
+lib = L.load()
+assert L.layout_differences(lib) == [], L.layout_differences(lib)
+assert "build: " in pm.build_info(), pm.build_info()
+good, path = L.TrainOptions, pm.library_path()
+class Bad(c.Structure):   # lr declared as a float, as a package of another version might
+    _fields_ = [(n, c.c_float if n == "lr" else t) for n, t in good._fields_]
+want = ("pandas_train_options.lr: offset %d, 8 bytes in the library; offset %d, 4 bytes here"
+        % (good.lr.offset, good.lr.offset))
+L.TrainOptions, L._lib = Bad, None
+try:   # every candidate refused: the ImportError says why (unless another library matches)
+    L.load()
+    assert L.path() != path, "the package's library loaded with a wrong pandas_train_options"
+except L.LayoutError:
+    raise AssertionError("a LayoutError without $PANDASMESH_LIBRARY")
+except ImportError as e:
+    assert want in str(e), str(e)
+L._lib = None
+os.environ[L.ENV] = path
+try:   # the one library named: a LayoutError listing the differences
+    L.load()
+    raise AssertionError("the library loaded with a wrong pandas_train_options")
+except L.LayoutError as e:
+    assert want in str(e) and want in e.differences and "pandas_train_options: " in str(e), str(e)
+L.TrainOptions, L._lib = good, None
+assert L.load() is not None and L.path() == path
+print("test-python: ok: a wrong mirror is refused at load:", want)
+PYEOF
 
 echo "test-python: docs/python.md's example"
 awk '/^## / {s = ($0 ~ /^## Example/)} s && /^```python/ {c = 1; next}

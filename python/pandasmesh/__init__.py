@@ -34,7 +34,8 @@ __version__ = "0.1.0"
 
 __all__ = ["PandasError", "Mesh", "Model", "Source", "Field", "Stats", "RESIDUAL", "PLAIN",
            "FRAME_PARENT", "FRAME_WORLD",
-           "RULE_ANY", "RULE_ALL", "RULE_MAJORITY", "train", "version", "set_threads", "library_path"]
+           "RULE_ANY", "RULE_ALL", "RULE_MAJORITY", "train", "version", "build_info", "set_threads",
+           "library_path"]
 
 RESIDUAL, PLAIN = 0, 1
 # masked parts turned with their surroundings (default), or the paper's per-face Jacobians
@@ -51,6 +52,12 @@ _check = _lib.check
 def version():
     """The loaded library's version string, e.g. "0.1.0" (pandas_version)."""
     return _L.pandas_version().decode()
+
+
+def build_info():
+    """How the loaded library was built, one line (pandas_build_info): version, revision, compile
+    flags (no -march: the portable build) and the SIMD variant its vectorised loops run here."""
+    return _L.pandas_build_info().decode()
 
 
 def set_threads(n):

@@ -39,9 +39,74 @@ class EvalResult(_c.Structure):
                 ("identity_mse_coord", _D), ("hausdorff", _D), ("chamfer", _D)]
 
 
+class AbiRow(_c.Structure):
+    """One row of the library's layout table (include/pandas.h pandas_abi_layout)."""
+    _fields_ = [("type", _S), ("member", _S), ("offset", _c.c_size_t), ("size", _c.c_size_t)]
+
+
+# The public structs this package mirrors: C name -> the name of its ctypes class in this module
+# (looked up when the library is checked, so that a replaced class is what gets compared).
+MIRRORS = {"pandas_render_options": "RenderOptions", "pandas_train_options": "TrainOptions",
+           "pandas_train_result": "TrainResult", "pandas_eval_result": "EvalResult"}
+
+
+class LayoutError(ImportError):
+    """The library's struct layouts differ from this package's mirrors (ctypes classes): the
+    package and the library are of different versions or builds.  .differences lists them."""
+
+    def __init__(self, path, differences):
+        ImportError.__init__(self, "%s: the struct layouts differ from pandasmesh's (a library and "
+                             "a package of different versions; reinstall both from one "
+                             "checkout): %s" % (path, "; ".join(differences)))
+        self.differences = differences
+
+
+def library_layout(lib):
+    """The library's table as {struct: {"size": bytes, "members": {name: (offset, size)}}}."""
+    rows, out = lib.pandas_abi_layout(), {}
+    i = 0
+    while rows[i].type is not None:
+        r = rows[i]
+        t = out.setdefault(r.type.decode(), {"size": None, "members": {}})
+        if r.member is None:
+            t["size"] = r.offset
+        else:
+            t["members"][r.member.decode()] = (r.offset, r.size)
+        i += 1
+    return out
+
+
+def layout_differences(lib):
+    """Every difference between the library's table and this module's MIRRORS classes, as
+    readable strings ("pandas_train_options.lr: offset 24, 8 bytes in the library; offset 24,
+    4 bytes here"); [] when they agree."""
+    table, diffs = library_layout(lib), []
+    this = _sys.modules[__name__]
+    for cname, pyname in sorted(MIRRORS.items()):
+        cls = getattr(this, pyname)
+        t = table.get(cname)
+        if t is None:
+            diffs.append("%s: not in the library's table" % cname)
+            continue
+        if t["size"] != _c.sizeof(cls):
+            diffs.append("%s: %s bytes in the library, %d here"
+                         % (cname, t["size"], _c.sizeof(cls)))
+        here = {name: (getattr(cls, name).offset, getattr(cls, name).size)
+                for name, _ in cls._fields_}
+        for name in sorted(set(t["members"]) | set(here)):
+            a, b = t["members"].get(name), here.get(name)
+            if a != b:
+                diffs.append("%s.%s: %s in the library; %s here" % (
+                    cname, name, "offset %d, %d bytes" % a if a else "absent",
+                    "offset %d, %d bytes" % b if b else "absent"))
+    return diffs
+
+
 # name: (restype, argtypes); restype _I for the pandas_status functions
 _SIGS = {
     "pandas_version": (_S, []),
+    "pandas_abi_layout": (_c.POINTER(AbiRow), []),
+    "pandas_build_info": (_S, []),
     "pandas_status_string": (_S, [_I]),
     "pandas_last_error": (_S, []),
     "pandas_set_threads": (None, [_I]),
@@ -134,11 +199,17 @@ def _open(path):
     for name, (res, args) in _SIGS.items():
         f = getattr(lib, name)  # AttributeError: not a libpandas, or an older one
         f.restype, f.argtypes = res, args
+    diffs = layout_differences(lib)
+    if diffs:
+        raise LayoutError(path, diffs)
     return lib
 
 
 def load():
-    """The loaded library (ctypes.CDLL), loading it on first use from candidates()."""
+    """The loaded library (ctypes.CDLL), loading it on first use from candidates(): the first
+    that loads, has every function of _SIGS and the struct layouts of this package's mirrors
+    (layout_differences: a library of another version is skipped, and with every candidate
+    refused the ImportError lists why, a LayoutError when $PANDASMESH_LIBRARY names one)."""
     global _lib, _path
     if _lib is not None:
         return _lib
@@ -149,6 +220,11 @@ def load():
             continue
         try:
             lib = _open(path)
+        except LayoutError as e:
+            if _os.environ.get(ENV):
+                raise
+            errors.append(str(e))
+            continue
         except (OSError, AttributeError) as e:
             errors.append("%s: %s" % (path, e))
             continue
