@@ -41,18 +41,8 @@ struct pandas_source {
 
 struct pandas_field {
     const pandas_source *S;          /* borrowed */
-    int     nf, nv, r;
-    float  *Z;                       /* nf x r */
-    double *w;                       /* nv anchor weights */
-    int     anchored;                /* 0: centroid anchor (w unused) */
+    pn_edit_field f;                 /* the field and its masked-part rules (edit/edit.h) */
     int     frame;                   /* pandas_frame */
-    int     n_parts;                 /* regions of the last masked builder (0: none) */
-    int     cap_parts;
-    double *part_mask;               /* n_parts x nf (rows of unmasked regions unused) */
-    float  *part_code;               /* n_parts x r: each region's code */
-    int    *part_has_mask;           /* n_parts: 0 = the region is the whole mesh */
-    double *taken;                   /* nf: the sum of a mix's masks */
-    int     is_mix;
 };
 
 struct pandas_stats {

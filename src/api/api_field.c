@@ -1,6 +1,7 @@
 /* src/api/api_field.c — feature fields, decoding and statistics of codes (include/pandas.h).
- * The builders call the same kernels as pn_edit_partial / pn_edit_mix (edit/edit.h), so a field
- * built here decodes to the same bytes as the editing commands. */
+ * A pandas_field is the edit layer's field (pn_edit_field, edit/edit.h) on a source: the same
+ * builders and decode as pn_edit_partial / pn_edit_mix, so a field built here decodes to the same
+ * bytes as the editing commands and the server. */
 #include "api/api.h"
 
 #include <math.h>
@@ -13,14 +14,10 @@ pandas_status pandas_field_new(const pandas_source *S, pandas_field **out) {
     pandas_field *F = pn_calloc(1, sizeof *F);
     if (!F) return PANDAS_ERR_NOMEM;
     F->S = S;
-    F->nf = S->X.nf;
-    F->nv = S->X.nv;
-    F->r = S->e.r;
-    F->Z = pn_calloc((size_t)F->nf * (size_t)F->r, sizeof *F->Z);
-    F->w = pn_calloc((size_t)F->nv, sizeof *F->w);
-    if (!F->Z || !F->w) {
-        pandas_field_free(F);
-        return PANDAS_ERR_NOMEM;
+    pn_status s = pn_edit_field_init(&F->f, S->X.nv, S->X.nf, S->e.r);
+    if (s != PN_OK) {
+        pn_free(F);
+        return api_status(s);
     }
     *out = F;
     return PANDAS_OK;
@@ -28,106 +25,45 @@ pandas_status pandas_field_new(const pandas_source *S, pandas_field **out) {
 
 void pandas_field_free(pandas_field *F) {
     if (!F) return;
-    pn_free(F->Z);
-    pn_free(F->w);
-    pn_free(F->part_mask);
-    pn_free(F->part_code);
-    pn_free(F->part_has_mask);
-    pn_free(F->taken);
+    pn_edit_field_free(&F->f);
     pn_free(F);
 }
 
-float *pandas_field_data(pandas_field *F) { return F ? F->Z : NULL; }
+float *pandas_field_data(pandas_field *F) { return F ? F->f.Z : NULL; }
 
 void pandas_field_set_anchor(pandas_field *F, const double *w) {
-    if (!F) return;
-    F->anchored = w != NULL;
-    if (w) memcpy(F->w, w, sizeof *F->w * (size_t)F->nv);
+    if (F) pn_edit_field_set_anchor(&F->f, w);
 }
 
 void pandas_field_set_frame(pandas_field *F, pandas_frame frame) {
     if (F) F->frame = frame == PANDAS_FRAME_WORLD ? PANDAS_FRAME_WORLD : PANDAS_FRAME_PARENT;
 }
 
-/* Room for n regions; 0 (and no regions recorded) when out of memory: the field then decodes in
- * the world frame, which pandas_decode reports. */
-static int reserve_parts(pandas_field *F, int n) {
-    F->n_parts = 0;
-    if (n <= F->cap_parts) return 1;
-    pn_free(F->part_mask);
-    pn_free(F->part_code);
-    pn_free(F->part_has_mask);
-    F->cap_parts = 0;
-    F->part_mask = pn_malloc_array((size_t)n * (size_t)F->nf, sizeof *F->part_mask);
-    F->part_code = pn_malloc_array((size_t)n * (size_t)F->r, sizeof *F->part_code);
-    F->part_has_mask = pn_malloc_array((size_t)n, sizeof *F->part_has_mask);
-    if (!F->taken) F->taken = pn_malloc_array((size_t)F->nf, sizeof *F->taken);
-    if (!F->part_mask || !F->part_code || !F->part_has_mask || !F->taken) return 0;
-    F->cap_parts = n;
-    return 1;
-}
-
-/* Records region j: mask m (NULL = everywhere) with code z. */
-static void record_part(pandas_field *F, int j, const double *m, const float *z) {
-    F->part_has_mask[j] = m != NULL;
-    if (m) memcpy(F->part_mask + (long)j * F->nf, m, sizeof *m * (size_t)F->nf);
-    memcpy(F->part_code + (long)j * F->r, z, sizeof *z * (size_t)F->r);
-}
-
-/* The anchor of a set of masks: the region none of them covers (edit/edit.h). */
-static void anchor_masks(pandas_field *F, const double *const *masks, int n) {
-    F->anchored = pn_edit_anchor_weights(&F->S->X, masks, n, F->w);
-}
-
+/* The builders are the edit layer's (edit/field.c); out of memory for the masked regions leaves
+ * the field without parts, decoded in the world frame. */
 void pandas_field_deform(pandas_field *F, const float *z) {
-    if (!F || !z) return;
-    pn_edit_field_lerp(F->Z, F->nf, F->r, NULL, z, 1.0, NULL);
-    F->anchored = 0;
-    F->n_parts = 0;
+    if (F && z) pn_edit_field_deform(&F->f, z);
 }
 
 void pandas_field_partial(pandas_field *F, const float *zA, const float *zB, double alpha,
                           const double *mask) {
-    if (!F || !zB) return;
-    pn_edit_field_lerp(F->Z, F->nf, F->r, zA, zB, alpha, mask);
-    F->n_parts = 0;
-    F->is_mix = 0;
-    if (!mask) {
-        F->anchored = 0;
-        return;
-    }
-    anchor_masks(F, &mask, 1);
-    if (!reserve_parts(F, 1)) return;
-    record_part(F, 0, mask, zB);
-    pn_edit_field_lerp(F->part_code, 1, F->r, zA, zB, alpha, NULL);   /* zA + alpha (zB - zA) */
-    F->n_parts = 1;
+    if (F && zB) (void)pn_edit_field_partial(&F->f, &F->S->X, zA, zB, alpha, mask);
 }
 
 void pandas_field_mix(pandas_field *F, int n, const float *const *codes,
                       const double *const *masks) {
     if (!F || n < 0 || (n > 0 && (!codes || !masks))) return;
-    memset(F->Z, 0, sizeof *F->Z * (size_t)F->nf * (size_t)F->r);
-    for (int j = 0; j < n; j++) pn_edit_field_add(F->Z, F->nf, F->r, codes[j], 1.0, masks[j]);
-    anchor_masks(F, masks, n);
-    F->is_mix = 1;
-    if (n == 0 || !reserve_parts(F, n)) return;
-    for (int j = 0; j < n; j++) record_part(F, j, masks[j], codes[j]);
-    for (int t = 0; t < F->nf; t++) {
-        double sum = 0;
-        for (int j = 0; j < n; j++) sum += masks[j] ? masks[j][t] : 1.0;
-        F->taken[t] = sum;
-    }
-    F->n_parts = n;
+    (void)pn_edit_field_mix(&F->f, &F->S->X, n, codes, masks);
 }
 
 pandas_status pandas_field_transfer(pandas_field *F, pandas_source *B, const pandas_mesh *Y,
                                     double alpha, const double *mask) {
     API_NEED(F, "pandas_field_transfer");
     API_NEED(B, "pandas_field_transfer");
-    if (B->e.r != F->r)
+    if (B->e.r != F->f.r)
         return api_status(PN_FAIL(PN_ERR_INVALID, "pandas_field_transfer: the pose's source has "
-                                  "codes of %d, this field %d (different models)", B->e.r, F->r));
-    float *z = pn_malloc_array((size_t)F->r, sizeof *z);
+                                  "codes of %d, this field %d (different models)", B->e.r, F->f.r));
+    float *z = pn_malloc_array((size_t)F->f.r, sizeof *z);
     if (!z) return PANDAS_ERR_NOMEM;
     pandas_status s = pandas_code(B, Y, z);
     if (s == PANDAS_OK) pandas_field_partial(F, NULL, z, alpha, mask);
@@ -144,35 +80,17 @@ pandas_status pandas_decode(pandas_source *S, const pandas_field *F, pandas_deco
     API_NEED(V, "pandas_decode");
     if (F->S != S)
         return api_status(PN_FAIL(PN_ERR_INVALID, "pandas_decode: the field was made for another "
-                                  "source (%d faces; this source has %d)", F->nf, S->X.nf));
+                                  "source (%d faces; this source has %d)", F->f.nf, S->X.nf));
     if (mode != PANDAS_RESIDUAL && mode != PANDAS_PLAIN)
         return api_status(PN_FAIL(PN_ERR_INVALID, "pandas_decode: unknown mode %d", (int)mode));
-    for (long i = 0; i < (long)F->nf * F->r; i++)
-        if (!isfinite(F->Z[i]))
+    for (long i = 0; i < (long)F->f.nf * F->f.r; i++)
+        if (!isfinite(F->f.Z[i]))
             return api_status(PN_FAIL(PN_ERR_NUMERIC, "pandas_decode: face %ld has a non-finite "
-                                      "code value", i / F->r));
-    pn_edit_mode m = mode == PANDAS_PLAIN ? PN_EDIT_PLAIN : PN_EDIT_RESIDUAL;
-    const double *w = F->anchored ? F->w : NULL;
-    if (F->frame == PANDAS_FRAME_WORLD || F->n_parts == 0)
-        return api_status(pn_edit_decode(&S->e, F->Z, w, m, V));
-    enum { ON_STACK = 16 };
-    const double *ms_stack[ON_STACK];
-    const pn_real *zs_stack[ON_STACK];
-    const double **ms = F->n_parts <= ON_STACK ? ms_stack : pn_malloc_array((size_t)F->n_parts, sizeof *ms);
-    const pn_real **zs = F->n_parts <= ON_STACK ? zs_stack : pn_malloc_array((size_t)F->n_parts, sizeof *zs);
-    pn_status st = PN_ERR_NOMEM;
-    if (ms && zs) {
-        for (int j = 0; j < F->n_parts; j++) {
-            ms[j] = F->part_has_mask[j] ? F->part_mask + (long)j * F->nf : NULL;
-            zs[j] = F->part_code + (long)j * F->r;
-        }
-        S->e.frame = PN_EDIT_FRAME_PARENT;
-        st = pn_edit_decode_parts(&S->e, F->Z, F->n_parts, ms, zs, F->is_mix ? F->taken : NULL,
-                                  w, m, V);
-    }
-    if (ms != ms_stack) pn_free(ms);
-    if (zs != zs_stack) pn_free(zs);
-    return api_status(st);
+                                      "code value", i / F->f.r));
+    return api_status(pn_edit_field_decode(&S->e, &F->f, F->frame == PANDAS_FRAME_WORLD ?
+                                           PN_EDIT_FRAME_WORLD : PN_EDIT_FRAME_PARENT,
+                                           mode == PANDAS_PLAIN ? PN_EDIT_PLAIN : PN_EDIT_RESIDUAL,
+                                           V));
 }
 
 /* ---- statistics --------------------------------------------------------------------------- */

@@ -70,12 +70,7 @@ pn_status api_operators(const pandas_model *M, const pn_mesh *m, int poisson, pn
     char buf[API_CACHE_MAX];
     const char *dir;
     pn_status s = api_cache_dir(M, buf, sizeof buf, &dir);
-    if (s != PN_OK) return s;
-    pn_operators_opts oo;
-    pn_operators_opts_default(&oo);
-    oo.K = M->M.cfg.k_eig;
-    oo.poisson = poisson;
-    return pn_operators_load_or_build(op, m, &oo, dir, NULL);
+    return s != PN_OK ? s : pn_edit_operators(&M->M, m, poisson, dir, op);
 }
 
 /* ---- sources ------------------------------------------------------------------------------ */

@@ -4,7 +4,6 @@
 #include "cli/cli.h"
 #include "core/fileio.h"
 #include "data/dataset.h"
-#include "core/npy.h"
 #include "edit/mask.h"
 #include "edit/session.h"
 
@@ -124,52 +123,25 @@ static int parse_reals(const char *cmd, const char *opt, const char *s, double *
     return 1;
 }
 
-/* Faces of part `name` or named mask `name` of the dataset, for mesh X. */
+/* Faces of part `name` or named mask `name` of the dataset's subject (NULL = the first), for
+ * mesh X (pn_mask_from_dataset); the dataset's own errors name the folder. */
 static pn_status dataset_mask(const char *dir, const char *subject, const char *name, int part,
                               const pn_mesh *X, double *m) {
     pn_dataset d;
     pn_status s = pn_dataset_open(&d, dir, NULL);
     if (s != PN_OK) return s;
-    int si = -1;
+    int si = -1, file_error = 0;
     for (int i = 0; i < d.n_subjects && si < 0; i++)
         if (!subject || !strcmp(d.subjects[i].id, subject)) si = i;
-    char path[4096];
     if (si < 0) {
         s = PN_FAIL(PN_ERR_INVALID, "%s: no subject '%s'", dir, subject ? subject : "(any)");
-    } else if (part) {
-        int value = -1;
-        for (int i = 0; i < d.n_parts; i++)
-            if (!strcmp(d.parts[i], name)) value = i;
-        if (value < 0) s = PN_FAIL(PN_ERR_INVALID, "%s: no part named '%s'", dir, name);
-        else if (!d.subjects[si].labels)
-            s = PN_FAIL(PN_ERR_INVALID, "%s: subject %s has no part labels", dir, d.subjects[si].id);
-        else {
-            snprintf(path, sizeof path, "%s%s%s", d.root, d.root[0] ? "/" : "", d.subjects[si].labels);
-            pn_npy a;
-            if ((s = pn_npy_read_int32(&a, path)) == PN_OK) {
-                if (a.n != X->nf)
-                    s = PN_FAIL(PN_ERR_INVALID, "%s: %lld labels, the mesh has %d faces", path,
-                                (long long)a.n, X->nf);
-                else pn_mask_from_labels(a.data, X->nf, value, m);
-                pn_npy_free(&a);
-            }
-        }
-    } else {
-        int mi = -1;
-        for (int i = 0; i < d.n_masks && mi < 0; i++)
-            if (!strcmp(d.masks[i].name, name) && !strcmp(d.masks[i].subject_id, d.subjects[si].id))
-                mi = i;
-        if (mi < 0) s = PN_FAIL(PN_ERR_INVALID, "%s: no mask '%s' for subject %s", dir, name,
-                                d.subjects[si].id);
-        else {
-            snprintf(path, sizeof path, "%s%s%s", d.root, d.root[0] ? "/" : "", d.masks[mi].file);
-            s = pn_mask_read(path, X, 0, PN_MASK_MAJORITY, NULL, 0, m);
-        }
+    } else if ((s = pn_mask_from_dataset(&d, si, name, part, X, m, &file_error)) != PN_OK &&
+               !file_error) {
+        pn_error_prefix("%s: ", dir);
     }
     pn_dataset_free(&d);
     return s;
 }
-
 
 /* One selection item into sel (nf); 0, 2 after a usage error, or 1 after the error is recorded
  * (the caller prints it). */

@@ -1,4 +1,5 @@
-/* src/edit/edit.c — the editing context (cached source encodings, D(f, 0)) and the operations.
+/* src/edit/edit.c — the editing context (cached source encodings, D(f, 0)), decoding (the masked
+ * parts in their frame) and the operations over the context's field (edit/field.c).
  *
  * Residual decoding: V = X + (D(f,Z) - D(f,0)) + t with t the anchor translation of edit.h; since
  * the anchor is a translation per component, D(f,Z) and D(f,0) may each carry any anchor: the
@@ -15,16 +16,13 @@ void pn_edit_free(pn_edit *e) {
     pn_model_ws_free(&e->ws);
     pn_model_source_free(&e->src);
     pn_free(e->V0);
-    pn_free(e->Z);
-    pn_free(e->w);
+    pn_edit_field_free(&e->field);
     pn_free(e->D);
     pn_free(e->acc);
     pn_free(e->area);
     pn_free(e->J);
     pn_free(e->Jfull);
-    pn_free(e->taken);
     pn_free(e->Zb);
-    pn_free(e->zpart);
     memset(e, 0, sizeof *e);
 }
 
@@ -70,23 +68,20 @@ pn_status pn_edit_init(pn_edit *e, pn_model *M, const pn_mesh *X, const pn_opera
     e->t_encode = pn_now() - t0;
     e->V0 = pn_malloc_array((size_t)e->nv * 3, sizeof *e->V0);
     e->D = pn_malloc_array((size_t)e->nv * 3, sizeof *e->D);
-    e->w = pn_malloc_array((size_t)e->nv, sizeof *e->w);
-    e->Z = pn_calloc((size_t)e->nf * (size_t)e->r, sizeof *e->Z);
+    PN_TRY(pn_edit_field_init(&e->field, e->nv, e->nf, e->r));
     e->acc = pn_malloc_array(8 * (size_t)op->poisson.ncomp, sizeof *e->acc);
     e->frame = PN_EDIT_FRAME_PARENT;
     e->area = pn_malloc_array((size_t)e->nf, sizeof *e->area);
     e->J = pn_malloc_array((size_t)e->nf * 9, sizeof *e->J);
     e->Jfull = pn_malloc_array((size_t)e->nf * 9, sizeof *e->Jfull);
-    e->taken = pn_malloc_array((size_t)e->nf, sizeof *e->taken);
     e->Zb = pn_calloc((size_t)e->nf * (size_t)e->r, sizeof *e->Zb);
-    e->zpart = pn_calloc((size_t)e->r, sizeof *e->zpart);
-    if (!e->V0 || !e->D || !e->w || !e->Z || !e->acc || !e->area || !e->J || !e->Jfull ||
-        !e->taken || !e->Zb || !e->zpart) {
+    if (!e->V0 || !e->D || !e->acc || !e->area || !e->J || !e->Jfull || !e->Zb) {
         s = PN_ERR_NOMEM;
         goto fail;
     }
     face_areas(X, e->area);
-    PN_TRY(pn_model_decode(M, &e->ws, &e->mm, &e->src, e->Z, NULL, e->V0, NULL));
+    /* the field is zero until a builder writes it: D(f, 0) */
+    PN_TRY(pn_model_decode(M, &e->ws, &e->mm, &e->src, e->field.Z, NULL, e->V0, NULL));
     return PN_OK;
 fail:
     pn_edit_free(e);
@@ -163,12 +158,13 @@ done:
     return s;
 }
 
-pn_status pn_edit_decode_parts(pn_edit *e, const pn_real *Z, int n, const double *const *masks,
-                               const pn_real *const *codes, const double *taken, const double *w,
-                               pn_edit_mode mode, double *V) {
+pn_status pn_edit_decode_parts(pn_edit *e, pn_edit_frame frame, const pn_real *Z, int n,
+                               const double *const *masks, const pn_real *const *codes,
+                               const double *taken, const double *w, pn_edit_mode mode,
+                               double *V) {
     int any = 0;
     for (int j = 0; j < n; j++) any |= masks[j] != NULL;
-    if (e->frame == PN_EDIT_FRAME_WORLD || !any) return pn_edit_decode(e, Z, w, mode, V);
+    if (frame == PN_EDIT_FRAME_WORLD || !any) return pn_edit_decode(e, Z, w, mode, V);
     pn_status s;
     double t0 = pn_now();
     if ((s = pn_model_field_jacobians(e->M, &e->ws, &e->mm, &e->src, Z, e->J)) != PN_OK)
@@ -186,67 +182,19 @@ pn_status pn_edit_decode_parts(pn_edit *e, const pn_real *Z, int n, const double
     return s;
 }
 
-void pn_edit_field_lerp(pn_real *Z, int nf, int r, const pn_real *zA, const pn_real *zB,
-                        double alpha, const double *m) {
-    for (int t = 0; t < nf; t++) {
-        double a = alpha * (m ? m[t] : 1.0);
-        pn_real *row = Z + (long)t * r;
-        for (int k = 0; k < r; k++) {
-            double za = zA ? (double)zA[k] : 0.0;
-            row[k] = (pn_real)(a == 0 ? za : a == 1 ? (double)zB[k] : za + a * ((double)zB[k] - za));
-        }
-    }
-}
-
-void pn_edit_field_add(pn_real *Z, int nf, int r, const pn_real *z, double c, const double *m) {
-    for (int t = 0; t < nf; t++) {
-        double a = c * (m ? m[t] : 1.0);
-        if (a == 0) continue;
-        pn_real *row = Z + (long)t * r;
-        for (int k = 0; k < r; k++) row[k] = (pn_real)((double)row[k] + a * (double)z[k]);
-    }
-}
-
-int pn_edit_anchor_weights(const pn_mesh *X, const double *const *masks, int n_masks, double *w) {
-    for (int v = 0; v < X->nv; v++) w[v] = 1.0;
-    for (int t = 0; t < X->nf; t++) {
-        double s = 0;
-        for (int j = 0; j < n_masks; j++) s += masks[j] ? masks[j][t] : 1.0;
-        double wt = 1.0 - (s > 1 ? 1 : s < 0 ? 0 : s);
-        for (int c = 0; c < 3; c++) {
-            int v = X->F[3 * t + c];
-            if (wt < w[v]) w[v] = wt;
-        }
-    }
-    for (int v = 0; v < X->nv; v++)
-        if (w[v] > 0) return 1;
-    return 0;
-}
-
 pn_status pn_edit_deform(pn_edit *e, const pn_real *z, pn_edit_mode mode, double *V) {
-    pn_edit_field_lerp(e->Z, e->nf, e->r, NULL, z, 1.0, NULL);
-    return pn_edit_decode(e, e->Z, NULL, mode, V);
+    pn_edit_field_deform(&e->field, z);
+    return pn_edit_field_decode(e, &e->field, e->frame, mode, V);
 }
 
 pn_status pn_edit_partial(pn_edit *e, const pn_real *zA, const pn_real *zB, double alpha,
                           const double *m, pn_edit_mode mode, double *V) {
-    pn_edit_field_lerp(e->Z, e->nf, e->r, zA, zB, alpha, m);
-    int any = m ? pn_edit_anchor_weights(e->X, &m, 1, e->w) : 0;
-    if (!m) return pn_edit_decode(e, e->Z, NULL, mode, V);
-    pn_edit_field_lerp(e->zpart, 1, e->r, zA, zB, alpha, NULL);   /* the part's code */
-    const pn_real *codes[1] = {e->zpart};
-    return pn_edit_decode_parts(e, e->Z, 1, &m, codes, NULL, any ? e->w : NULL, mode, V);
+    pn_status s = pn_edit_field_partial(&e->field, e->X, zA, zB, alpha, m);
+    return s != PN_OK ? s : pn_edit_field_decode(e, &e->field, e->frame, mode, V);
 }
 
 pn_status pn_edit_mix(pn_edit *e, int n, const pn_real *const *codes, const double *const *masks,
                       pn_edit_mode mode, double *V) {
-    memset(e->Z, 0, (size_t)e->nf * (size_t)e->r * sizeof *e->Z);
-    for (int j = 0; j < n; j++) pn_edit_field_add(e->Z, e->nf, e->r, codes[j], 1.0, masks[j]);
-    int any = pn_edit_anchor_weights(e->X, masks, n, e->w);
-    for (int t = 0; t < e->nf; t++) {
-        double sum = 0;
-        for (int j = 0; j < n; j++) sum += masks[j] ? masks[j][t] : 1.0;
-        e->taken[t] = sum;
-    }
-    return pn_edit_decode_parts(e, e->Z, n, masks, codes, e->taken, any ? e->w : NULL, mode, V);
+    pn_status s = pn_edit_field_mix(&e->field, e->X, n, codes, masks);
+    return s != PN_OK ? s : pn_edit_field_decode(e, &e->field, e->frame, mode, V);
 }

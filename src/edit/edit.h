@@ -32,6 +32,27 @@
 
 typedef enum pn_edit_mode { PN_EDIT_RESIDUAL = 0, PN_EDIT_PLAIN = 1 } pn_edit_mode;
 
+/* The field of an edit: what one decode reads.  The per-face field Z, the anchor weights that keep
+ * the unedited region in place, and the masked parts (each region's mask and code, and for a mix
+ * the faces the masks take) that the parent frame turns (edit/frame.h).  The builders
+ * pn_edit_field_deform / _partial / _mix are where these rules live: pn_edit_deform, _partial
+ * and _mix (the commands, the server) and the API's pandas_field build with them, and
+ * pn_edit_field_decode decodes.  Ownership: the field owns its arrays (pn_edit_field_free,
+ * idempotent, accepts a zeroed struct); the builders copy the masks and codes they are given. */
+typedef struct pn_edit_field {
+    int      nv, nf, r;
+    pn_real *Z;              /* nf x r */
+    double  *w;              /* nv anchor weights, used when anchored */
+    int      anchored;       /* 0: the centroid anchor (w unused) */
+    int      n_parts;        /* regions of the last masked builder (0: none) */
+    int      cap_parts;
+    double  *part_mask;      /* cap_parts x nf: each region's mask (unused rows: unmasked) */
+    pn_real *part_code;      /* cap_parts x r: each region's code */
+    int     *part_has_mask;  /* cap_parts: 0 = the region is the whole mesh */
+    double  *taken;          /* nf: the sum of a mix's masks (used when is_mix) */
+    int      is_mix;
+} pn_edit_field;
+
 typedef struct pn_edit {
     pn_model           *M;     /* borrowed */
     const pn_mesh      *X;     /* borrowed source mesh */
@@ -40,8 +61,7 @@ typedef struct pn_edit {
     pn_model_ws         ws;
     pn_model_source     src;   /* f, zX */
     double             *V0;    /* nv x 3: D(f, 0), centroid-anchored */
-    pn_real            *Z;     /* nf x r scratch field */
-    double             *w;     /* nv anchor weights scratch */
+    pn_edit_field       field; /* what pn_edit_deform / _partial / _mix build and decode */
     double             *D;     /* nv x 3 scratch */
     double             *acc;   /* 8 x components scratch (anchor sums) */
     pn_edit_frame       frame; /* masked parts: PN_EDIT_FRAME_PARENT (default, set by init) or
@@ -49,9 +69,7 @@ typedef struct pn_edit {
     double             *area;  /* nf face areas of X */
     double             *J;     /* nf x 9 scratch: the field's Jacobians */
     double             *Jfull; /* nf x 9 scratch: a part's full-deformation Jacobians */
-    double             *taken; /* nf scratch: the sum of a mix's masks */
     pn_real            *Zb;    /* nf x r scratch: a part's code on its band */
-    pn_real            *zpart; /* r scratch: a partial edit's code */
     int                 nv, nf, r;
     double              t_encode, t_decode;  /* seconds of the last source encoding / decode */
 } pn_edit;
@@ -79,11 +97,38 @@ pn_status pn_edit_decode(pn_edit *e, const pn_real *Z, const double *w, pn_edit_
 
 /* Decodes Z like pn_edit_decode, with each masked part of the n regions (mask masks[j], nf, NULL
  * = everywhere, which has no parts; code codes[j], r: what a full deformation by that region
- * would use) turned into its parent frame (edit/frame.h) when e->frame is PN_EDIT_FRAME_PARENT;
- * bands avoid the faces where taken (nf, NULL = masks[j]) is non-zero.  With e->frame WORLD, or no
- * masked part, this is pn_edit_decode exactly. */
-pn_status pn_edit_decode_parts(pn_edit *e, const pn_real *Z, int n, const double *const *masks,
-                               const pn_real *const *codes, const double *taken, const double *w,
+ * would use) turned into its parent frame (edit/frame.h) when frame is PN_EDIT_FRAME_PARENT;
+ * bands avoid the faces where taken (nf, NULL = masks[j]) is non-zero.  With frame WORLD, or no
+ * masked part, this is pn_edit_decode exactly.  (What pn_edit_field_decode calls.) */
+pn_status pn_edit_decode_parts(pn_edit *e, pn_edit_frame frame, const pn_real *Z, int n,
+                               const double *const *masks, const pn_real *const *codes,
+                               const double *taken, const double *w, pn_edit_mode mode,
+                               double *V);
+
+/* ---- the field of an edit (edit/field.c) --------------------------------------------------- */
+
+/* A zero field (decodes to X in residual mode) for a source of nv vertices, nf faces and codes
+ * of r, with the centroid anchor and no parts.  PN_ERR_NOMEM. */
+pn_status pn_edit_field_init(pn_edit_field *f, int nv, int nf, int r);
+void pn_edit_field_free(pn_edit_field *f);
+/* The caller's anchor weights w (nv, copied; NULL = the centroid anchor). */
+void pn_edit_field_set_anchor(pn_edit_field *f, const double *w);
+/* Full deformation: Z_t = z, the centroid anchor, no parts. */
+void pn_edit_field_deform(pn_edit_field *f, const pn_real *z);
+/* Interpolation zA -> zB at alpha restricted by the face mask m of X (NULL = the whole mesh: no
+ * parts, the centroid anchor): Z_t = zA + alpha m_t (zB - zA), anchored on the unmasked region,
+ * one part (m, code zA + alpha (zB - zA)).  zA NULL = 0.  PN_ERR_NOMEM leaves the field without
+ * parts (it decodes in the world frame). */
+pn_status pn_edit_field_partial(pn_edit_field *f, const pn_mesh *X, const pn_real *zA,
+                                const pn_real *zB, double alpha, const double *m);
+/* Mix: Z_t = sum_j masks[j]_t codes[j] (a NULL mask = everywhere), anchored on the region no mask
+ * covers, one part per region (its mask and code), the faces taken = the sum of the masks (the
+ * parts' bands avoid them).  PN_ERR_NOMEM as pn_edit_field_partial. */
+pn_status pn_edit_field_mix(pn_edit_field *f, const pn_mesh *X, int n,
+                            const pn_real *const *codes, const double *const *masks);
+/* Decodes f on e (the same source: nv, nf, r, else PN_ERR_INVALID) in mode, its masked parts in
+ * frame (pn_edit_decode_parts), into V (nv x 3). */
+pn_status pn_edit_field_decode(pn_edit *e, const pn_edit_field *f, pn_edit_frame frame,
                                pn_edit_mode mode, double *V);
 
 /* ---- feature-field algebra (kernels; shapes as the legend) --------------------------------- */
@@ -100,6 +145,8 @@ int pn_edit_anchor_weights(const pn_mesh *X, const double *const *masks, int n_m
 
 /* ---- operations (V: nv x 3 written) --------------------------------------------------------- */
 
+/* Each builds e->field with the builder of the same name and decodes it (pn_edit_field_decode)
+ * with the masked parts in e->frame. */
 /* Full deformation: Z_t = z, centroid anchor. */
 pn_status pn_edit_deform(pn_edit *e, const pn_real *z, pn_edit_mode mode, double *V);
 /* Interpolation zA -> zB at alpha (zA NULL = from X), restricted by the face mask m (NULL = the

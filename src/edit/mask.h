@@ -1,7 +1,7 @@
 /* src/edit/mask.h — face masks of every kind: files (.npy index lists, 0/1 or float per face,
  * per-vertex arrays, text index lists, PLY vertex colours), geometric selections (sphere,
- * geodesic disc), dataset parts and named masks, set operations, and soft masks smoothed across
- * the border by heat diffusion.
+ * geodesic disc), dataset parts and named masks (named_masks.c), set operations, and soft masks
+ * smoothed across the border by heat diffusion.
  *
  * A mask is nf doubles in [0, 1] (1 = edited).  Binary masks hold 0 and 1 only.
  * Vertex -> face rule (PN_MASK_ANY / ALL / MAJORITY): a face is selected when any / all / at least
@@ -65,6 +65,18 @@ pn_status pn_mask_geodesic_disc(const pn_mesh *X, int v0, double radius, pn_mask
                                 double *m);
 /* Faces whose label equals value (labels nf). */
 void pn_mask_from_labels(const int32_t *labels, int nf, int value, double *m);
+
+struct pn_dataset;
+/* A mask the dataset d names for its subject (index into d->subjects), for mesh X (that subject's
+ * template, or a mesh of its connectivity) into m (nf, caller-allocated): part = 1, the faces of
+ * part `name` (d->parts) in the subject's label file; part = 0, the named mask `name` of that
+ * subject (the manifest's, or masks/ scanned), read by pn_mask_read with the majority rule.  The
+ * one lookup of `pandas mask --part/--named` and of the editor's fills (src/serve).  Errors:
+ * PN_ERR_INVALID "no part named 'x'", "subject s01 has no part labels", "no mask 'x' for subject
+ * s01" (the dataset has no such mask: *file_error = 0), or the failure of reading the file it
+ * names (*file_error = 1, the message names the file).  file_error may be NULL. */
+pn_status pn_mask_from_dataset(const struct pn_dataset *d, int subject, const char *name, int part,
+                               const pn_mesh *X, double *m, int *file_error);
 
 /* Set operations, elementwise: union = max(a, b); difference = min(a, 1 - b);
  * intersection = min(a, b); complement = 1 - a.  out may alias a or b. */

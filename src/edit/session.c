@@ -20,13 +20,18 @@ void pn_edit_session_free(pn_edit_session *s) {
     memset(s, 0, sizeof *s);
 }
 
-pn_status pn_edit_session_operators(const pn_edit_session *s, const pn_mesh *m, int poisson,
-                                    pn_operators *op) {
+pn_status pn_edit_operators(const pn_model *M, const pn_mesh *m, int poisson,
+                            const char *cache_dir, pn_operators *op) {
     pn_operators_opts oo;
     pn_operators_opts_default(&oo);
-    oo.K = s->M.cfg.k_eig;
+    oo.K = M->cfg.k_eig;
     oo.poisson = poisson;
-    return pn_operators_load_or_build(op, m, &oo, s->cache[0] ? s->cache : NULL, NULL);
+    return pn_operators_load_or_build(op, m, &oo, cache_dir, NULL);
+}
+
+pn_status pn_edit_session_operators(const pn_edit_session *s, const pn_mesh *m, int poisson,
+                                    pn_operators *op) {
+    return pn_edit_operators(&s->M, m, poisson, s->cache[0] ? s->cache : NULL, op);
 }
 
 pn_status pn_edit_session_open(pn_edit_session *s, const char *model_path, const char *source_path,

@@ -40,8 +40,13 @@ pn_status pn_edit_session_open_in(pn_edit_session *s, const char *model_path,
                                   const pn_frame_opts *fo);
 void pn_edit_session_free(pn_edit_session *s);
 
-/* Operators of mesh m for this session's model (K = k_eig; with the Poisson system when poisson)
- * through the session's cache.  Free with pn_operators_free.  Reads s only (thread-safe). */
+/* Operators of mesh m for model M (K = M's k_eig; with the Poisson system when poisson) through
+ * the cache folder cache_dir (NULL = none): what a source (poisson = 1) and a target (0) need,
+ * the one rule of the sessions below and of the API's sources and codes.  Free with
+ * pn_operators_free. */
+pn_status pn_edit_operators(const pn_model *M, const pn_mesh *m, int poisson,
+                            const char *cache_dir, pn_operators *op);
+/* pn_edit_operators with this session's model and cache.  Reads s only (thread-safe). */
 pn_status pn_edit_session_operators(const pn_edit_session *s, const pn_mesh *m, int poisson,
                                     pn_operators *op);
 

@@ -8,7 +8,6 @@
  * -> 400 with the reason.  Soft masks are cached per session (key: the mask and the width).
  */
 #include "serve/serve_impl.h"
-#include "core/npy.h"
 
 #include <cjson/cJSON.h>
 
@@ -463,43 +462,14 @@ static void fill(pn_server *s, srv_session *ss, const cJSON *o, pn_serve_respons
         srv_error(r, 400, "fill: the source is not a template of the dataset (no parts)");
         return;
     }
-    const pn_dataset *d = &s->data;
-    const pn_dataset_subject *sb = &d->subjects[ss->subject];
     const pn_mesh *X = &ss->S.X;
     double *m = pn_calloc((size_t)X->nf, sizeof *m);
     if (!m) { srv_error(r, 500, "out of memory"); return; }
-    char path[4096];
-    pn_status st = PN_OK;
-    int bad = 0;
-    if (part) {
-        int value = -1;
-        for (int i = 0; i < d->n_parts; i++)
-            if (!strcmp(d->parts[i], part)) value = i;
-        if (value < 0) { srv_error(r, 400, "fill: no part named '%.60s'", part); bad = 1; }
-        else if (!sb->labels) { srv_error(r, 400, "fill: subject %s has no part labels", sb->id); bad = 1; }
-        else {
-            snprintf(path, sizeof path, "%s%s%s", d->root, d->root[0] ? "/" : "", sb->labels);
-            pn_npy a;
-            if ((st = pn_npy_read_int32(&a, path)) == PN_OK) {
-                if (a.n != X->nf)
-                    st = PN_FAIL(PN_ERR_INVALID, "%s: %lld labels, the source has %d faces", path,
-                                 (long long)a.n, X->nf);
-                else pn_mask_from_labels(a.data, X->nf, value, m);
-                pn_npy_free(&a);
-            }
-        }
+    int file_error = 0;   /* the dataset names no such mask: 400; its file fails: 500 */
+    if (pn_mask_from_dataset(&s->data, ss->subject, part ? part : named, part != NULL, X, m,
+                             &file_error) != PN_OK) {
+        srv_error(r, file_error ? 500 : 400, "fill: %s", pn_last_error());
     } else {
-        int mi = -1;
-        for (int i = 0; i < d->n_masks && mi < 0; i++)
-            if (!strcmp(d->masks[i].name, named) && !strcmp(d->masks[i].subject_id, sb->id)) mi = i;
-        if (mi < 0) { srv_error(r, 400, "fill: no mask '%.60s' for subject %s", named, sb->id); bad = 1; }
-        else {
-            snprintf(path, sizeof path, "%s%s%s", d->root, d->root[0] ? "/" : "", d->masks[mi].file);
-            st = pn_mask_read(path, X, 0, PN_MASK_MAJORITY, NULL, 0, m);
-        }
-    }
-    if (!bad && st != PN_OK) { srv_error(r, 500, "fill: %s", pn_last_error()); bad = 1; }
-    if (!bad) {
         cJSON *out = cJSON_CreateObject(), *faces = cJSON_AddArrayToObject(out, "faces");
         int n = 0;
         for (int t = 0; t < X->nf; t++)
