@@ -6,7 +6,7 @@
 # CFLAGS and an rpath to the installed library (so that the programs run without
 # LD_LIBRARY_PATH).  An example without such a line is an error.
 set -eu
-prefix=$1 out=$2
+prefix=$(cd "$1" && pwd) out=$2
 shift 2
 export PKG_CONFIG_PATH="$prefix/lib/pkgconfig"
 libdir="$(pkg-config --variable=libdir pandas)"
