@@ -5,17 +5,19 @@
 #   models/body.safetensors   on ../shared/data/mh_body_xl: train b01-b04 + b07-b13, validate
 #                             b14, held out b15-b18
 #   models/face.safetensors   on ../shared/data/ict_face_xl: train f01-f04 + f07-f24, validate
-#                             f25,f26, held out f27-f30 (the set's recommended split)
+#                             f25,f26, held out f27-f30 (the set's recommended split) — only when
+#                             asked for (`face`): the face model is not shipped yet (session 7:
+#                             0.27x identity on f27-f30, below issue 25's goals)
 # Each run is `pandas train` with its model's recipe (RECIPE_HAND: `--recipe paper --zero-code
-# exact`; RECIPE_BODY: the same; session 6; RECIPE_FACE: that with `--loss-scale 1e5 --dropout 0`,
-# session 7; docs/model.md) for a fixed
+# exact`; RECIPE_BODY: the same; session 6; RECIPE_FACE: that with `--loss-scale 1e5 --dropout 0
+# --code-scale 60`, session 7, docs/experiments/faces_session7.md; docs/model.md) for a fixed
 # number of steps, cut into segments of SEGMENT seconds with exact resumes (the cosine horizon
 # is the full --steps, so the segments change nothing in the result); after each segment the
 # current model is kept as OUT/NAME.stepN.safetensors, and at the end every snapshot is
 # evaluated on the held-out subjects: OUT/NAME.curve.tsv is the curve of held-out error against
 # training time (tools/train-curve.py draws the validation curve from the log).
 #
-# usage: tools/train-release.sh [hand|body|face|all]  (default all; `make models` runs it)
+# usage: tools/train-release.sh [hand|body|face|all]  (default all = hand + body; `make models`)
 # environment:
 #   P               the pandas binary (build/pandas)
 #   PN_SHARED_DATA  the data folder (../shared/data)
@@ -39,8 +41,8 @@ STEPS_HAND=${STEPS_HAND:-19448}
 RECIPE_HAND=${RECIPE_HAND:---recipe paper --zero-code exact}
 RECIPE_BODY=${RECIPE_BODY:---recipe paper --zero-code exact}
 STEPS_BODY=${STEPS_BODY:-33279}
-RECIPE_FACE=${RECIPE_FACE:---recipe paper --zero-code exact --loss-scale 1e5 --dropout 0}
-STEPS_FACE=${STEPS_FACE:-FACE_STEPS_TBD}
+RECIPE_FACE=${RECIPE_FACE:---recipe paper --zero-code exact --loss-scale 1e5 --dropout 0 --code-scale 60}
+STEPS_FACE=${STEPS_FACE:-5065}
 STEPS2_HAND=${STEPS2_HAND:-0}
 THREADS2=${THREADS2:-2}
 SEGMENT=${SEGMENT:-600}
@@ -168,7 +170,7 @@ hand|all) release hand mh_hand_xl "$HTRAIN" h25,h26 "$(ids h 27 30)" h01 "$STEPS
               "$STEPS2_HAND" 128 h27 'rnd00[0-4]' ;;
 esac
 case "$WHAT" in
-face|all) release face ict_face_xl "f01,f02,f03,f04,$(ids f 7 24)" f25,f26 "$(ids f 27 30)" f01 \
+face) release face ict_face_xl "f01,f02,f03,f04,$(ids f 7 24)" f25,f26 "$(ids f 27 30)" f01 \
               "$STEPS_FACE" 0 128 f27 'rnd00[0-4]' ;;
 esac
 case "$WHAT" in
