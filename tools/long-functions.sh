@@ -8,7 +8,7 @@
 # ALLOWED: functions over the limit in files that are being rewritten by their owners at the
 # time of issue 24's consolidation; listed as "allowed", they do not fail the check.  Each entry
 # is "FILE:FUNCTION"; remove it when the function is split.
-ALLOWED="src/edit/locality.c:pn_edit_locality_compute src/cli/cmd_train.c:pn_cmd_train"
+ALLOWED=""
 limit=${1:-120}
 file_limit=${2:-700}
 cd "$(dirname "$0")/.." || exit 2

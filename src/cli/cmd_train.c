@@ -123,143 +123,165 @@ static int apply_config(pn_train_options *o, int argc, char **argv) {
     return 1;
 }
 
+/* The command line's values that are not pn_train_options fields as such (enums read as int,
+ * sizes in MB, the flags of the command only). */
+typedef struct train_cli_vars {
+    int config, agg, loss, features, encoder, decoder, recipe, schedule, mix, threads, force;
+    long seed, budget;
+} train_cli_vars;
+
+/* The first half of `pandas train`'s option table into t from n; returns the new count. */
+static int train_options_first(cli_option *t, int n, pn_train_options *o, train_cli_vars *v) {
+    pn_model_config *m = &o->model;
+    (void)m;
+    t[n++] = (cli_option){"--data", CLI_STR, &o->data_dir, "DIR", "dataset folder", .flags = CLI_REQ};
+    t[n++] = (cli_option){"--out", CLI_STR, &o->out, "MODEL", "model file (.safetensors); see Outputs", .flags = CLI_REQ};
+    t[n++] = (cli_option)CLI_HEADING("Stopping (the first reached):");
+    t[n++] = (cli_option){"--epochs", CLI_LONG, &o->epochs, "N", "epochs in all (a resumed run counts the epochs done)",
+             .lo = 1, .hi = 100000000, .def = "100 when no --steps/--time"};
+    t[n++] = (cli_option){"--steps", CLI_LONG, &o->steps, "N", "steps in all", .lo = 1, .hi = 1000000000, .def = "no limit"};
+    t[n++] = (cli_option){"--time", CLI_DBL, &o->time_limit, "S", "seconds of this run", .lo = 0.001, .hi = 1e9, .def = "no limit"};
+    t[n++] = (cli_option)CLI_HEADING("Optimisation (--recipe first; the others refine it):");
+    t[n++] = (cli_option){"--recipe", CLI_ENUM, &v->recipe, NULL, "default (the default): lr 3e-4, 200 warm-up\n"
+             "steps, cosine decay to 1 %, --batch 1, --clip 1 (the measured\n"
+             "best on held-out people, docs/model.md); paper: Adam, lr 1e-4\n"
+             "constant, --batch 1, no clipping", .choices = "default|paper", .flags = CLI_NODEF};
+    t[n++] = (cli_option){"--lr", CLI_DBL, &o->lr, "X", "peak learning rate", .lo = 1e-12, .hi = 10};
+    t[n++] = (cli_option){"--schedule", CLI_ENUM, &v->schedule, NULL, "learning rate after the warm-up: constant;\n"
+             "cosine decay to --lr-min x --lr over --steps (or --epochs x\n"
+             "steps per epoch; with --time alone there is no horizon and\n"
+             "the lr stays at --lr); or x --lr-gamma every --lr-step steps",
+             .choices = "constant|cosine|step"};
+    t[n++] = (cli_option){"--warmup", CLI_LONG, &o->warmup_steps, "N", "linear warm-up over the first N steps (0 = none)",
+             .lo = 0, .hi = 1000000000};
+    t[n++] = (cli_option){"--lr-min", CLI_DBL, &o->lr_min, "F", "cosine: the final lr as a fraction of --lr", .lo = 0, .hi = 1};
+    t[n++] = (cli_option){"--lr-step", CLI_LONG, &o->lr_step_every, "N", "step schedule: decay every N steps", .lo = 1,
+             .hi = 1000000000, .def = "none; needed by --schedule step"};
+    t[n++] = (cli_option){"--lr-gamma", CLI_DBL, &o->lr_gamma, "G", "step schedule: decay factor", .lo = 1e-6, .hi = 1};
+    t[n++] = (cli_option){"--batch", CLI_INT, &o->batch, "B", "targets per step, per rank under MPI", .lo = 1, .hi = 4096};
+    t[n++] = (cli_option){"--batch-mix", CLI_ENUM, &v->mix, NULL, "subject: a step's targets are of one subject\n"
+             "(the paper); mixed: all pairs shuffled together (one\n"
+             "template encoding per subject in a step)",
+             .choices = "subject|mixed"};
+    t[n++] = (cli_option){"--optimizer", CLI_ENUM, &o->adamw, NULL, "adam (the paper) or adamw (the reference code)",
+             .choices = "adam|adamw"};
+    t[n++] = (cli_option){"--weight-decay", CLI_DBL, &o->weight_decay, "W", "(the reference code: 1e-4 with adamw)",
+             .lo = 0, .hi = 10};
+    t[n++] = (cli_option){"--clip", CLI_DBL, &o->clip, "X", "clip the gradient norm at X (0 = off)", .lo = 0, .hi = 1e12};
+    t[n++] = (cli_option){"--loss-scale", CLI_DBL, &o->loss_scale, "S",
+             "the optimiser sees S x the loss (the gradient x S,\n"
+             "before --clip): Adam's eps 1e-8 damps the steps of a set that moves\n"
+             "by millimetres; S ~ 1 / the identity MSE of the training pairs\n"
+             "(`pandas eval` prints it) puts the loss at O(1) (faces: 1e5)",
+             .lo = 1e-12, .hi = 1e12};
+    t[n++] = (cli_option){"--patience", CLI_INT, &o->patience, "N", "stop after N validations in a row without a new best\n"
+             "(0 = never); the best model is MODEL.best.safetensors", .lo = 0, .hi = 1000000};
+    t[n++] = (cli_option)CLI_HEADING("Augmentation (off by default; docs/model.md \"Training recipe\"):");
+    t[n++] = (cli_option){"--aug-rotate", CLI_DBL, &o->aug_rotate_deg, "DEG", "rotate the encoder inputs of a\n"
+             "step's template and targets together by up to DEG degrees\n"
+             "about a random axis", .lo = 0, .hi = 180};
+    t[n++] = (cli_option){"--aug-scale", CLI_DBL, &o->aug_scale, "A", "and scale them by a factor in [1-A, 1+A]",
+             .lo = 0, .hi = 0.49};
+    t[n++] = (cli_option){"--blend", CLI_DBL, &o->blend_prob, "P", "with probability P a target becomes\n"
+             "(1-t) Y_a + t Y_b, b another pose of its subject, t ~ U(0,1)\n"
+             "(one eigensolve per blended target)",
+             .lo = 0, .hi = 1};
+    t[n++] = (cli_option){"--identity", CLI_DBL, &o->identity_prob, "P", "with probability P a target is replaced\n"
+             "by its subject's template (Y = X, code 0): the zero code learns\n"
+             "to return X, as deform of X into itself should", .lo = 0, .hi = 1};
+    t[n++] = (cli_option){"--blend-rest", CLI_DBL, &o->blend_rest_prob, "P", "with probability P a target becomes\n"
+             "(1-t) Y + t X, X its template, t ~ U(0,1): small motions and\n"
+             "in-between frames (one eigensolve per such target)", .lo = 0, .hi = 1};
+    t[n++] = (cli_option){"--seed", CLI_LONG, &v->seed, "S", "initialisation, batch order and dropout", .lo = 0, .hi = 2147483647};
+    t[n++] = (cli_option){"--threads", CLI_INT, &v->threads, "T", "OpenMP/OpenBLAS threads (per rank under MPI)", .lo = 1,
+             .hi = 1024, .def = "OMP_NUM_THREADS, else the CPUs over the node's ranks"};
+    t[n++] = (cli_option)CLI_HEADING("Model (recorded in the checkpoint; --resume needs the same):");
+    t[n++] = (cli_option){"--config", CLI_ENUM, &v->config, NULL, "start from the paper's settings or the public code's (xyz\n"
+             "input, mean aggregation, per-coordinate MSE, no normal loss, AdamW)",
+             .choices = "paper|reference-code", .def = "paper"};
+    return n;
+}
+
+/* The second half of the table. */
+static int train_options_second(cli_option *t, int n, pn_train_options *o, train_cli_vars *v) {
+    pn_model_config *m = &o->model;
+    (void)m;
+    t[n++] = (cli_option){"--width", CLI_INT, &m->width, "C", "DiffusionNet width", .lo = 1, .hi = 4096};
+    t[n++] = (cli_option){"--blocks", CLI_INT, &m->n_block, "N", "DiffusionNet blocks", .lo = 1, .hi = 16};
+    t[n++] = (cli_option){"--k-eig", CLI_INT, &m->k_eig, "K", "eigenpairs per mesh", .lo = 1, .hi = 4096};
+    t[n++] = (cli_option){"--latent", CLI_INT, &m->latent, "L", "l = r", .lo = 1, .hi = 4096};
+    t[n++] = (cli_option){"--aggregation", CLI_ENUM, &v->agg, NULL, "global code: the paper's spectral projection on the\n"
+             "first --spectral-s eigenvectors, or the mass-weighted mean", .choices = "spectral|mean"};
+    t[n++] = (cli_option){"--spectral-s", CLI_INT, &m->spectral_s, "S", "eigenvectors of the spectral aggregation",
+             .lo = 1, .hi = 4096};
+    t[n++] = (cli_option){"--input", CLI_ENUM, &m->input_normals, NULL, "encoder input", .choices = "xyz|xyz+normals"};
+    t[n++] = (cli_option){"--normal-loss", CLI_DBL, &m->normal_loss, "W", "weight of the normal loss (0 = off)", .lo = 0, .hi = 1e6};
+    t[n++] = (cli_option){"--loss", CLI_ENUM, &v->loss, NULL, "reconstruction loss: per-vertex (paper) or per-coordinate",
+             .choices = "mse-vertex|mse-coord"};
+    t[n++] = (cli_option){"--decoder-width", CLI_INT, &m->dec_width, "W", "decoder hidden width", .lo = 1, .hi = 4096};
+    t[n++] = (cli_option){"--decoder-layers", CLI_INT, &m->dec_layers, "N", "decoder hidden layers", .lo = 1, .hi = 7};
+    t[n++] = (cli_option){"--decoder-groups", CLI_INT, &m->dec_groups, "G", "GroupNorm groups", .lo = 1, .hi = 4096};
+    t[n++] = (cli_option){"--dropout", CLI_DBL, &m->dropout, "P", "DiffusionNet MiniMLP dropout", .lo = 0, .hi = 0.99};
+    t[n++] = (cli_option)CLI_HEADING("Ablation variants (docs/model.md \"Variants\"):");
+    t[n++] = (cli_option){"--features", CLI_ENUM, &v->features, NULL, "decoder's per-face input: the learned feature field\n"
+             "F(X) (paper) or fixed face centroid, normal and area of X (the global-code NJF-style\n"
+             "baseline; latent >= 7)", .choices = "learned|geometry"};
+    t[n++] = (cli_option){"--encoder", CLI_ENUM, &v->encoder, NULL, "encoders F and Enc_D: DiffusionNet (paper), or the same\n"
+             "network without diffusion and gradient features (per-vertex MLP)",
+             .choices = "diffusionnet|mlp"};
+    t[n++] = (cli_option){"--decoder", CLI_ENUM, &v->decoder, NULL, "Jacobians + Poisson solve (paper), or each face's corner\n"
+             "displacements averaged at the vertices (sets --normal-loss 0 unless given),\n"
+             "or Jacobians from a DiffusionNet on X + Poisson (its width and blocks:\n"
+             "--decoder-width, --decoder-layers)",
+             .choices = "jacobians|displacements|diffusionnet"};
+    t[n++] = (cli_option){"--zero-code", CLI_ENUM, &m->zero_exact, NULL, "learned: J = I + D(f, z) (the paper); exact:\n"
+             "J = I + D(f, z) - D(f, 0), so the zero code is the identity by\n"
+             "construction (X -> X returns X; the Jacobian decoder only)",
+             .choices = "learned|exact"};
+    t[n++] = (cli_option){"--arap-loss", CLI_DBL, &m->arap_loss, "W", "weight of the ARAP term on the Jacobians (0 = off)",
+             .lo = 0, .hi = 1e6};
+    t[n++] = (cli_option){"--code-scale", CLI_DBL, &m->code_scale, "G", "the code is z = G (Enc_D(Y) - Enc_D(X)) (1: the paper);\n"
+             "for sets whose motions are millimetres (faces) the learned codes stay\n"
+             "10-100x smaller than on hands, and G > 1 gives them their size from the start",
+             .lo = 1e-6, .hi = 1e6};
+    t[n++] = (cli_option)CLI_HEADING("Data and files:");
+    t[n++] = (cli_option){"--train", CLI_STR, &o->train_subjects, "IDS", "comma-separated subject ids overriding the\n"
+             "manifest's train split (e.g. --train h01,h02,h03 --test h04)", .flags = 0};
+    t[n++] = (cli_option){"--val", CLI_STR, &o->val_subjects, "IDS", "the same for the val split", .flags = 0};
+    t[n++] = (cli_option){"--test", CLI_STR, &o->test_subjects, "IDS", "the same for the test split", .flags = 0};
+    t[n++] = (cli_option){"--val-every", CLI_INT, &o->val_every, "N", "validate every N epochs (0 = never); the best model\n"
+             "is kept as MODEL.best.safetensors", .lo = 0, .hi = 1000000};
+    t[n++] = (cli_option){"--checkpoint-every", CLI_INT, &o->checkpoint_epochs, "N", "write MODEL and MODEL.state every N epochs",
+             .lo = 0, .hi = 1000000};
+    t[n++] = (cli_option){"--checkpoint-steps", CLI_LONG, &o->checkpoint_steps, "N", "and every N steps (0 = off)",
+             .lo = 0, .hi = 1000000000};
+    t[n++] = (cli_option){"--resume", CLI_FLAG, &o->resume, NULL, "continue exactly from MODEL.state (same options)", .set = 1};
+    t[n++] = (cli_option){"--force", CLI_FLAG, &v->force, NULL, "replace an existing MODEL (without it, and without\n"
+             "--resume, an existing MODEL is refused)", .set = 1};
+    t[n++] = (cli_option){"--cache", CLI_STR, &o->cache_dir, "DIR", "operator cache (\"\" = none)",
+             .def = "$PANDAS_CACHE, $XDG_CACHE_HOME/pandas/ops or ~/.cache/pandas/ops"};
+    t[n++] = (cli_option){"--budget", CLI_LONG, &v->budget, "MB", "RAM for target meshes and operators; the rest is re-read",
+             .lo = 0, .hi = 1099511627776.0};
+    return n;
+}
+
 int pn_cmd_train(int argc, char **argv) {
     pn_train_options o;
     pn_train_options_default(&o);
     if (!apply_config(&o, argc, argv)) return 2;
     pn_model_config *m = &o.model;
-    int config = 0, agg = (int)m->aggregation, loss = (int)m->loss;
-    int features = (int)m->features, encoder = (int)m->encoder, decoder = (int)m->decoder;
-    int recipe = 0, schedule = o.lr_schedule, mix = o.batch_mix;
-    long seed = (long)o.seed, budget = (long)(o.budget_bytes >> 20);
-    int threads = 0;   /* 0: leave OpenMP/OpenBLAS as they are */
-    int force = 0;
+    train_cli_vars v = {.agg = (int)m->aggregation, .loss = (int)m->loss,
+                        .features = (int)m->features, .encoder = (int)m->encoder,
+                        .decoder = (int)m->decoder, .schedule = o.lr_schedule, .mix = o.batch_mix,
+                        .seed = (long)o.seed, .budget = (long)(o.budget_bytes >> 20),
+                        .threads = 0 /* 0: leave OpenMP/OpenBLAS as they are */};
     if (!cli_peek(argc, argv, "--epochs") && !cli_peek(argc, argv, "--steps") &&
         !cli_peek(argc, argv, "--time"))
         o.epochs = 100;
-    const cli_option t[] = {
-        {"--data", CLI_STR, &o.data_dir, "DIR", "dataset folder", .flags = CLI_REQ},
-        {"--out", CLI_STR, &o.out, "MODEL", "model file (.safetensors); see Outputs", .flags = CLI_REQ},
-        CLI_HEADING("Stopping (the first reached):"),
-        {"--epochs", CLI_LONG, &o.epochs, "N", "epochs in all (a resumed run counts the epochs done)",
-         .lo = 1, .hi = 100000000, .def = "100 when no --steps/--time"},
-        {"--steps", CLI_LONG, &o.steps, "N", "steps in all", .lo = 1, .hi = 1000000000, .def = "no limit"},
-        {"--time", CLI_DBL, &o.time_limit, "S", "seconds of this run", .lo = 0.001, .hi = 1e9, .def = "no limit"},
-        CLI_HEADING("Optimisation (--recipe first; the others refine it):"),
-        {"--recipe", CLI_ENUM, &recipe, NULL, "default (the default): lr 3e-4, 200 warm-up\n"
-         "steps, cosine decay to 1 %, --batch 1, --clip 1 (the measured\n"
-         "best on held-out people, docs/model.md); paper: Adam, lr 1e-4\n"
-         "constant, --batch 1, no clipping", .choices = "default|paper", .flags = CLI_NODEF},
-        {"--lr", CLI_DBL, &o.lr, "X", "peak learning rate", .lo = 1e-12, .hi = 10},
-        {"--schedule", CLI_ENUM, &schedule, NULL, "learning rate after the warm-up: constant;\n"
-         "cosine decay to --lr-min x --lr over --steps (or --epochs x\n"
-         "steps per epoch; with --time alone there is no horizon and\n"
-         "the lr stays at --lr); or x --lr-gamma every --lr-step steps",
-         .choices = "constant|cosine|step"},
-        {"--warmup", CLI_LONG, &o.warmup_steps, "N", "linear warm-up over the first N steps (0 = none)",
-         .lo = 0, .hi = 1000000000},
-        {"--lr-min", CLI_DBL, &o.lr_min, "F", "cosine: the final lr as a fraction of --lr", .lo = 0, .hi = 1},
-        {"--lr-step", CLI_LONG, &o.lr_step_every, "N", "step schedule: decay every N steps", .lo = 1,
-         .hi = 1000000000, .def = "none; needed by --schedule step"},
-        {"--lr-gamma", CLI_DBL, &o.lr_gamma, "G", "step schedule: decay factor", .lo = 1e-6, .hi = 1},
-        {"--batch", CLI_INT, &o.batch, "B", "targets per step, per rank under MPI", .lo = 1, .hi = 4096},
-        {"--batch-mix", CLI_ENUM, &mix, NULL, "subject: a step's targets are of one subject\n"
-         "(the paper); mixed: all pairs shuffled together (one\n"
-         "template encoding per subject in a step)",
-         .choices = "subject|mixed"},
-        {"--optimizer", CLI_ENUM, &o.adamw, NULL, "adam (the paper) or adamw (the reference code)",
-         .choices = "adam|adamw"},
-        {"--weight-decay", CLI_DBL, &o.weight_decay, "W", "(the reference code: 1e-4 with adamw)",
-         .lo = 0, .hi = 10},
-        {"--clip", CLI_DBL, &o.clip, "X", "clip the gradient norm at X (0 = off)", .lo = 0, .hi = 1e12},
-        {"--loss-scale", CLI_DBL, &o.loss_scale, "S",
-         "the optimiser sees S x the loss (the gradient x S,\n"
-         "before --clip): Adam's eps 1e-8 damps the steps of a set that moves\n"
-         "by millimetres; S ~ 1 / the identity MSE of the training pairs\n"
-         "(`pandas eval` prints it) puts the loss at O(1) (faces: 1e5)",
-         .lo = 1e-12, .hi = 1e12},
-        {"--patience", CLI_INT, &o.patience, "N", "stop after N validations in a row without a new best\n"
-         "(0 = never); the best model is MODEL.best.safetensors", .lo = 0, .hi = 1000000},
-        CLI_HEADING("Augmentation (off by default; docs/model.md \"Training recipe\"):"),
-        {"--aug-rotate", CLI_DBL, &o.aug_rotate_deg, "DEG", "rotate the encoder inputs of a\n"
-         "step's template and targets together by up to DEG degrees\n"
-         "about a random axis", .lo = 0, .hi = 180},
-        {"--aug-scale", CLI_DBL, &o.aug_scale, "A", "and scale them by a factor in [1-A, 1+A]",
-         .lo = 0, .hi = 0.49},
-        {"--blend", CLI_DBL, &o.blend_prob, "P", "with probability P a target becomes\n"
-         "(1-t) Y_a + t Y_b, b another pose of its subject, t ~ U(0,1)\n"
-         "(one eigensolve per blended target)",
-         .lo = 0, .hi = 1},
-        {"--identity", CLI_DBL, &o.identity_prob, "P", "with probability P a target is replaced\n"
-         "by its subject's template (Y = X, code 0): the zero code learns\n"
-         "to return X, as deform of X into itself should", .lo = 0, .hi = 1},
-        {"--blend-rest", CLI_DBL, &o.blend_rest_prob, "P", "with probability P a target becomes\n"
-         "(1-t) Y + t X, X its template, t ~ U(0,1): small motions and\n"
-         "in-between frames (one eigensolve per such target)", .lo = 0, .hi = 1},
-        {"--seed", CLI_LONG, &seed, "S", "initialisation, batch order and dropout", .lo = 0, .hi = 2147483647},
-        {"--threads", CLI_INT, &threads, "T", "OpenMP/OpenBLAS threads (per rank under MPI)", .lo = 1,
-         .hi = 1024, .def = "OMP_NUM_THREADS, else the CPUs over the node's ranks"},
-        CLI_HEADING("Model (recorded in the checkpoint; --resume needs the same):"),
-        {"--config", CLI_ENUM, &config, NULL, "start from the paper's settings or the public code's (xyz\n"
-         "input, mean aggregation, per-coordinate MSE, no normal loss, AdamW)",
-         .choices = "paper|reference-code", .def = "paper"},
-        {"--width", CLI_INT, &m->width, "C", "DiffusionNet width", .lo = 1, .hi = 4096},
-        {"--blocks", CLI_INT, &m->n_block, "N", "DiffusionNet blocks", .lo = 1, .hi = 16},
-        {"--k-eig", CLI_INT, &m->k_eig, "K", "eigenpairs per mesh", .lo = 1, .hi = 4096},
-        {"--latent", CLI_INT, &m->latent, "L", "l = r", .lo = 1, .hi = 4096},
-        {"--aggregation", CLI_ENUM, &agg, NULL, "global code: the paper's spectral projection on the\n"
-         "first --spectral-s eigenvectors, or the mass-weighted mean", .choices = "spectral|mean"},
-        {"--spectral-s", CLI_INT, &m->spectral_s, "S", "eigenvectors of the spectral aggregation",
-         .lo = 1, .hi = 4096},
-        {"--input", CLI_ENUM, &m->input_normals, NULL, "encoder input", .choices = "xyz|xyz+normals"},
-        {"--normal-loss", CLI_DBL, &m->normal_loss, "W", "weight of the normal loss (0 = off)", .lo = 0, .hi = 1e6},
-        {"--loss", CLI_ENUM, &loss, NULL, "reconstruction loss: per-vertex (paper) or per-coordinate",
-         .choices = "mse-vertex|mse-coord"},
-        {"--decoder-width", CLI_INT, &m->dec_width, "W", "decoder hidden width", .lo = 1, .hi = 4096},
-        {"--decoder-layers", CLI_INT, &m->dec_layers, "N", "decoder hidden layers", .lo = 1, .hi = 7},
-        {"--decoder-groups", CLI_INT, &m->dec_groups, "G", "GroupNorm groups", .lo = 1, .hi = 4096},
-        {"--dropout", CLI_DBL, &m->dropout, "P", "DiffusionNet MiniMLP dropout", .lo = 0, .hi = 0.99},
-        CLI_HEADING("Ablation variants (docs/model.md \"Variants\"):"),
-        {"--features", CLI_ENUM, &features, NULL, "decoder's per-face input: the learned feature field\n"
-         "F(X) (paper) or fixed face centroid, normal and area of X (the global-code NJF-style\n"
-         "baseline; latent >= 7)", .choices = "learned|geometry"},
-        {"--encoder", CLI_ENUM, &encoder, NULL, "encoders F and Enc_D: DiffusionNet (paper), or the same\n"
-         "network without diffusion and gradient features (per-vertex MLP)",
-         .choices = "diffusionnet|mlp"},
-        {"--decoder", CLI_ENUM, &decoder, NULL, "Jacobians + Poisson solve (paper), or each face's corner\n"
-         "displacements averaged at the vertices (sets --normal-loss 0 unless given),\n"
-         "or Jacobians from a DiffusionNet on X + Poisson (its width and blocks:\n"
-         "--decoder-width, --decoder-layers)",
-         .choices = "jacobians|displacements|diffusionnet"},
-        {"--zero-code", CLI_ENUM, &m->zero_exact, NULL, "learned: J = I + D(f, z) (the paper); exact:\n"
-         "J = I + D(f, z) - D(f, 0), so the zero code is the identity by\n"
-         "construction (X -> X returns X; the Jacobian decoder only)",
-         .choices = "learned|exact"},
-        {"--arap-loss", CLI_DBL, &m->arap_loss, "W", "weight of the ARAP term on the Jacobians (0 = off)",
-         .lo = 0, .hi = 1e6},
-        {"--code-scale", CLI_DBL, &m->code_scale, "G", "the code is z = G (Enc_D(Y) - Enc_D(X)) (1: the paper);\n"
-         "for sets whose motions are millimetres (faces) the learned codes stay\n"
-         "10-100x smaller than on hands, and G > 1 gives them their size from the start",
-         .lo = 1e-6, .hi = 1e6},
-        CLI_HEADING("Data and files:"),
-        {"--train", CLI_STR, &o.train_subjects, "IDS", "comma-separated subject ids overriding the\n"
-         "manifest's train split (e.g. --train h01,h02,h03 --test h04)", .flags = 0},
-        {"--val", CLI_STR, &o.val_subjects, "IDS", "the same for the val split", .flags = 0},
-        {"--test", CLI_STR, &o.test_subjects, "IDS", "the same for the test split", .flags = 0},
-        {"--val-every", CLI_INT, &o.val_every, "N", "validate every N epochs (0 = never); the best model\n"
-         "is kept as MODEL.best.safetensors", .lo = 0, .hi = 1000000},
-        {"--checkpoint-every", CLI_INT, &o.checkpoint_epochs, "N", "write MODEL and MODEL.state every N epochs",
-         .lo = 0, .hi = 1000000},
-        {"--checkpoint-steps", CLI_LONG, &o.checkpoint_steps, "N", "and every N steps (0 = off)",
-         .lo = 0, .hi = 1000000000},
-        {"--resume", CLI_FLAG, &o.resume, NULL, "continue exactly from MODEL.state (same options)", .set = 1},
-        {"--force", CLI_FLAG, &force, NULL, "replace an existing MODEL (without it, and without\n"
-         "--resume, an existing MODEL is refused)", .set = 1},
-        {"--cache", CLI_STR, &o.cache_dir, "DIR", "operator cache (\"\" = none)",
-         .def = "$PANDAS_CACHE, $XDG_CACHE_HOME/pandas/ops or ~/.cache/pandas/ops"},
-        {"--budget", CLI_LONG, &budget, "MB", "RAM for target meshes and operators; the rest is re-read",
-         .lo = 0, .hi = 1099511627776.0},
-        {0}};
+    cli_option t[96];
+    int n = train_options_second(t, train_options_first(t, 0, &o, &v), &o, &v);
+    PN_ASSERT(n < 96);
+    t[n] = (cli_option){0};
     const cli_command c = {"train",
         "train --data DIR --out MODEL.safetensors [--epochs N | --steps N | --time S]\n"
         "                    [options]", description, t, notes, outputs,
@@ -267,29 +289,29 @@ int pn_cmd_train(int argc, char **argv) {
         "      --latent 32 --epochs 20\n"};
     int rc;
     if (!cli_parse(&c, argc, argv, &rc)) return rc;
-    (void)recipe;   /* applied by apply_config */
-    o.lr_schedule = schedule;
-    o.batch_mix = mix;
+    (void)v.recipe;   /* applied by apply_config */
+    o.lr_schedule = v.schedule;
+    o.batch_mix = v.mix;
     struct stat st;
-    if (!o.resume && !force && stat(o.out, &st) == 0)
+    if (!o.resume && !v.force && stat(o.out, &st) == 0)
         return cli_usage_error("train", "--out %s exists: give --resume to continue its training "
                                "or --force to replace it", o.out);
-    if (o.resume && force)
+    if (o.resume && v.force)
         return cli_usage_error("train", "--resume and --force exclude each other");
     if (o.lr_schedule == PN_LR_STEP && o.lr_step_every <= 0)
         return cli_usage_error("train", "--schedule step needs --lr-step N");
     if (o.patience > 0 && o.val_every == 0)
         return cli_usage_error("train", "--patience needs validation (--val-every >= 1)");
-    m->aggregation = (pn_aggregation)agg;
-    m->loss = (pn_loss_kind)loss;
-    m->features = (pn_features_kind)features;
-    m->encoder = (pn_encoder_kind)encoder;
-    m->decoder = (pn_decoder_kind)decoder;
+    m->aggregation = (pn_aggregation)v.agg;
+    m->loss = (pn_loss_kind)v.loss;
+    m->features = (pn_features_kind)v.features;
+    m->encoder = (pn_encoder_kind)v.encoder;
+    m->decoder = (pn_decoder_kind)v.decoder;
     if (m->decoder == PN_DECODER_DISPLACEMENTS && !cli_peek(argc, argv, "--normal-loss"))
         m->normal_loss = 0;
-    o.seed = (uint64_t)seed;
-    o.budget_bytes = (size_t)budget << 20;
+    o.seed = (uint64_t)v.seed;
+    o.budget_bytes = (size_t)v.budget << 20;
     if (m->spectral_s > m->k_eig)
         return cli_usage_error("train", "--spectral-s %d exceeds --k-eig %d", m->spectral_s, m->k_eig);
-    return run_training(&o, threads);
+    return run_training(&o, v.threads);
 }

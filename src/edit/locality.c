@@ -128,6 +128,57 @@ static int cmp_half(const void *a, const void *b) {
     return x->face - y->face;
 }
 
+/* The normal-angle part of the report: per manifold edge, the change of the dihedral angle of
+ * V against X (and the error against Yref), summed on the border, inside and outside the region.
+ * Scratch: nX, nV (nf x 3), nY (nf x 3 when Yref), he (3 nf). */
+static void normal_angle_changes(const pn_mesh *X, const double *V, const double *Yref,
+                                 const double *region, double *nX, double *nV, double *nY,
+                                 half_edge *he, pn_edit_locality *out) {
+    const int nv = X->nv, nf = X->nf;
+    for (int t = 0; t < nf; t++) {
+        face_normal(X->V, X->F + 3 * t, nX + 3 * t);
+        face_normal(V, X->F + 3 * t, nV + 3 * t);
+        if (Yref) face_normal(Yref, X->F + 3 * t, nY + 3 * t);
+        for (int c = 0; c < 3; c++) {
+            long a = X->F[3 * t + c], b = X->F[3 * t + (c + 1) % 3];
+            he[3 * t + c].key = a < b ? a * nv + b : b * nv + a;
+            he[3 * t + c].face = t;
+        }
+    }
+    qsort(he, (size_t)nf * 3, sizeof *he, cmp_half);
+    double sj_b = 0, sj_i = 0, sj_o = 0, sa_b = 0, sa_i = 0, sa_o = 0, sy_b = 0;
+    long n_i = 0, n_o = 0;
+    for (long k = 0; k + 1 < 3L * nf; k++) {
+        if (he[k].key != he[k + 1].key) continue;
+        int t1 = he[k].face, t2 = he[k + 1].face;
+        double aV = angle_deg(nV + 3 * t1, nV + 3 * t2), aX = angle_deg(nX + 3 * t1, nX + 3 * t2);
+        double j = fabs(aV - aX), aY = Yref ? angle_deg(nY + 3 * t1, nY + 3 * t2) : 0;
+        double ae = fabs(aV - aY);
+        int i1 = region[t1] >= 0.5, i2 = region[t2] >= 0.5;
+        if (i1 != i2) {
+            sj_b += j;
+            sa_b += ae;
+            sy_b += fabs(aY - aX);
+            out->n_border_edges++;
+            if (j > out->jump_border_max_deg) out->jump_border_max_deg = j;
+            if (ae > out->angle_err_border_max_deg) out->angle_err_border_max_deg = ae;
+        } else if (i1) { sj_i += j; sa_i += ae; n_i++; }
+        else { sj_o += j; sa_o += ae; n_o++; }
+        k++;   /* a manifold edge has two half-edges; skip the partner */
+    }
+    out->jump_border_deg = out->n_border_edges ? sj_b / out->n_border_edges : NAN;
+    out->jump_inside_deg = n_i ? sj_i / (double)n_i : NAN;
+    out->jump_outside_deg = n_o ? sj_o / (double)n_o : NAN;
+    if (Yref) {
+        out->ref_jump_border_deg = out->n_border_edges ? sy_b / out->n_border_edges : NAN;
+        out->angle_err_border_deg = out->n_border_edges ? sa_b / out->n_border_edges : NAN;
+        out->angle_err_inside_deg = n_i ? sa_i / (double)n_i : NAN;
+        out->angle_err_outside_deg = n_o ? sa_o / (double)n_o : NAN;
+    } else {
+        out->angle_err_border_max_deg = 0;
+    }
+}
+
 pn_status pn_edit_locality_compute(const pn_mesh *X, const double *V, const double *Yref,
                                    const double *region,
                                    double bin_width, int n_side, pn_edit_locality *out) {
@@ -208,48 +259,7 @@ pn_status pn_edit_locality_compute(const pn_mesh *X, const double *V, const doub
         out->err_border = out->n_border ? e_b / out->n_border : NAN;
     }
 
-    for (int t = 0; t < nf; t++) {
-        face_normal(X->V, X->F + 3 * t, nX + 3 * t);
-        face_normal(V, X->F + 3 * t, nV + 3 * t);
-        if (Yref) face_normal(Yref, X->F + 3 * t, nY + 3 * t);
-        for (int c = 0; c < 3; c++) {
-            long a = X->F[3 * t + c], b = X->F[3 * t + (c + 1) % 3];
-            he[3 * t + c].key = a < b ? a * nv + b : b * nv + a;
-            he[3 * t + c].face = t;
-        }
-    }
-    qsort(he, (size_t)nf * 3, sizeof *he, cmp_half);
-    double sj_b = 0, sj_i = 0, sj_o = 0, sa_b = 0, sa_i = 0, sa_o = 0, sy_b = 0;
-    long n_i = 0, n_o = 0;
-    for (long k = 0; k + 1 < 3L * nf; k++) {
-        if (he[k].key != he[k + 1].key) continue;
-        int t1 = he[k].face, t2 = he[k + 1].face;
-        double aV = angle_deg(nV + 3 * t1, nV + 3 * t2), aX = angle_deg(nX + 3 * t1, nX + 3 * t2);
-        double j = fabs(aV - aX), aY = Yref ? angle_deg(nY + 3 * t1, nY + 3 * t2) : 0;
-        double ae = fabs(aV - aY);
-        int i1 = region[t1] >= 0.5, i2 = region[t2] >= 0.5;
-        if (i1 != i2) {
-            sj_b += j;
-            sa_b += ae;
-            sy_b += fabs(aY - aX);
-            out->n_border_edges++;
-            if (j > out->jump_border_max_deg) out->jump_border_max_deg = j;
-            if (ae > out->angle_err_border_max_deg) out->angle_err_border_max_deg = ae;
-        } else if (i1) { sj_i += j; sa_i += ae; n_i++; }
-        else { sj_o += j; sa_o += ae; n_o++; }
-        k++;   /* a manifold edge has two half-edges; skip the partner */
-    }
-    out->jump_border_deg = out->n_border_edges ? sj_b / out->n_border_edges : NAN;
-    out->jump_inside_deg = n_i ? sj_i / (double)n_i : NAN;
-    out->jump_outside_deg = n_o ? sj_o / (double)n_o : NAN;
-    if (Yref) {
-        out->ref_jump_border_deg = out->n_border_edges ? sy_b / out->n_border_edges : NAN;
-        out->angle_err_border_deg = out->n_border_edges ? sa_b / out->n_border_edges : NAN;
-        out->angle_err_inside_deg = n_i ? sa_i / (double)n_i : NAN;
-        out->angle_err_outside_deg = n_o ? sa_o / (double)n_o : NAN;
-    } else {
-        out->angle_err_border_max_deg = 0;
-    }
+    normal_angle_changes(X, V, Yref, region, nX, nV, nY, he, out);
 done:
     pn_free(cnt_in);
     pn_free(cnt_out);
