@@ -299,7 +299,7 @@ PN_TEST(edit_mask, file_rules) {
     snprintf(p, sizeof p, "%s", pn_test_tmp_path(t, "vert.npy"));
     CHECK_OK(t, pn_npy_write(p, PN_NPY_UINT8, u, 1, (int64_t[]){36}));
     CHECK_FAILS(t, pn_mask_read(p, &X, 0, PN_MASK_ALL, NULL, 0, w), PN_ERR_INVALID,
-                "one entry per vertex (36): pass --vertex-mask");
+                "one entry per vertex (36): pass vertex_mask");
     /* duplicate indices (npy and text) */
     snprintf(p, sizeof p, "%s", pn_test_tmp_path(t, "dup.npy"));
     const int64_t dup[4] = {7, 3, 9, 3};

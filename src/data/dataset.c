@@ -500,10 +500,10 @@ pn_status pn_dataset_override_splits(pn_dataset *d, const char *const lists[3], 
             for (int i = 0; n && i < d->n_subjects; i++)
                 if (strlen(d->subjects[i].id) == n && !strncmp(d->subjects[i].id, p, n)) found = i;
             if (n && found < 0)
-                s = PN_FAIL(PN_ERR_INVALID, "--%s: no subject '%.*s' in the dataset",
+                s = PN_FAIL(PN_ERR_INVALID, "\036%s\037: no subject '%.*s' in the dataset",
                             pn_split_name((pn_split)k), (int)n, p);
             else if (n && seen[found])
-                s = PN_FAIL(PN_ERR_INVALID, "--%s: subject '%.*s' is listed twice",
+                s = PN_FAIL(PN_ERR_INVALID, "\036%s\037: subject '%.*s' is listed twice",
                             pn_split_name((pn_split)k), (int)n, p);
             else if (n) {
                 seen[found] = 1;

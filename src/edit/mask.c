@@ -64,10 +64,10 @@ typedef enum { VALS_BOOL, VALS_INT, VALS_FLOAT, VALS_TEXT } vals_kind;
 static const char *length_hint(long n, int vertex, int nv, int nf, char *buf, size_t size) {
     buf[0] = 0;
     if (!vertex && n == nv && nv != nf)
-        snprintf(buf, size, "; it has one entry per vertex (%d): pass --vertex-mask to read it as "
+        snprintf(buf, size, "; it has one entry per vertex (%d): pass " PN_PARAM("vertex_mask") " to read it as "
                  "a vertex mask", nv);
     else if (vertex && n == nf && nv != nf)
-        snprintf(buf, size, "; it has one entry per face (%d): drop --vertex-mask", nf);
+        snprintf(buf, size, "; it has one entry per face (%d): drop " PN_PARAM("vertex_mask"), nf);
     return buf;
 }
 
