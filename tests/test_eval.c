@@ -13,6 +13,7 @@
 #include "model/model_io.h"
 #include "train/baselines.h"
 
+#include <cjson/cJSON.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -340,6 +341,24 @@ PN_TEST(eval, experiment_end_to_end) {
             for (; end && x < end; x++) nulls += !strncmp(x, "null", 4);
             CHECK(t, end && nulls == 0 && strchr(q, ',') < end, "every test pose has a value");
         }
+    }
+    if (js) {   /* placed (not centred) errors: never below the centred ones (centring is the
+                 * best translation), for the identity and for the model */
+        cJSON *root = cJSON_Parse((const char *)js), *m;
+        int checked = 0;
+        const cJSON *methods = root ? cJSON_GetObjectItem(root, "methods") : NULL;
+        cJSON_ArrayForEach(m, methods) {
+            const cJSON *mean = cJSON_GetObjectItem(m, "mean");
+            const cJSON *c = cJSON_GetObjectItem(mean, "recon_mse"),
+                        *pl = cJSON_GetObjectItem(mean, "recon_mse_placed");
+            if (!cJSON_IsNumber(c)) continue;
+            CHECK(t, cJSON_IsNumber(pl) && pl->valuedouble >= c->valuedouble * (1 - 1e-12),
+                  "%s: placed MSE %g, centred %g", cJSON_GetStringValue(cJSON_GetObjectItem(m, "name")),
+                  cJSON_IsNumber(pl) ? pl->valuedouble : -1, c->valuedouble);
+            checked++;
+        }
+        CHECK(t, checked >= 2, "placed errors of %d methods", checked);
+        cJSON_Delete(root);
     }
     pn_free(js);
     snprintf(p, sizeof p, "%s/rep/figures/interp_error.png", dir);

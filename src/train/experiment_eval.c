@@ -197,7 +197,7 @@ pn_status pn_exp_eval_sequences(int kind, const char *model, const pn_experiment
                                 const items *it, result *r) {
     pn_status s = PN_OK;
     int f0 = 0;
-    double sum_mse = 0, sum_cd = 0;
+    double sum_mse = 0, sum_cd = 0, sum_placed = 0;
     long n_mid = 0;
     for (int q = 0; q < it->n_seq; q++) {
         const seq_item *si = &it->seq[q];
@@ -240,12 +240,14 @@ pn_status pn_exp_eval_sequences(int kind, const char *model, const pn_experiment
                 memcpy(V, X.V, 3 * (size_t)X.nv * sizeof *V);
             }
             double mse = pn_mse_vertex(V, G.V, X.nv, 1), cd = chamfer_centred(V, G.V, X.nv, scr);
+            const double placed = pn_mse_vertex(V, G.V, X.nv, 0);
             r->frame_mse[f0 + k] = mse;
             r->frame_cd[f0 + k] = cd;
             if (si->t[k] > t0 && si->t[k] < tl) {
                 seq_sum += mse;
                 seq_n++;
                 sum_mse += mse;
+                sum_placed += placed;
                 sum_cd += cd;
                 n_mid++;
                 if (q == 0 && !r->fig_interp && 2 * seq_n >= si->n - 2)
@@ -263,6 +265,7 @@ pn_status pn_exp_eval_sequences(int kind, const char *model, const pn_experiment
     }
     r->m[M_INT_MSE] = n_mid ? sum_mse / n_mid : NAN;
     r->m[M_INT_CD] = n_mid ? sum_cd / n_mid : NAN;
+    r->m[M_INT_PLACED] = n_mid ? sum_placed / n_mid : NAN;
     return PN_OK;
 }
 
@@ -331,7 +334,7 @@ pn_status pn_exp_eval_partials(int kind, const char *model, const pn_experiment_
 }
 
 pn_status pn_exp_eval_recon_identity(const items *it, result *r) {
-    double s_mse = 0, s_cd = 0, s_hd = 0, s_sq = 0;
+    double s_mse = 0, s_cd = 0, s_hd = 0, s_sq = 0, s_placed = 0;
     int n = 0;
     for (int q = 0; q < it->n_rec; q++) {
         pn_mesh X = {0}, Y = {0};
@@ -345,6 +348,7 @@ pn_status pn_exp_eval_recon_identity(const items *it, result *r) {
             double mse = pn_mse_vertex(X.V, Y.V, X.nv, 1);
             r->rec_mse[q] = mse;
             s_mse += mse;
+            s_placed += pn_mse_vertex(X.V, Y.V, X.nv, 0);
             s_sq += mse * mse;
             s_cd += chamfer_centred(X.V, Y.V, X.nv, scr);
             double *a = scr, *b = scr + 3L * X.nv;   /* centred by chamfer_centred */
@@ -358,6 +362,7 @@ pn_status pn_exp_eval_recon_identity(const items *it, result *r) {
     }
     if (n) {
         r->m[M_REC_MSE] = s_mse / n;
+        r->m[M_REC_PLACED] = s_placed / n;
         r->m[M_REC_CD] = s_cd / n;
         r->m[M_REC_HD] = s_hd / n;
         double var = n > 1 ? (s_sq - s_mse * s_mse / n) / (n - 1) : 0;
@@ -383,6 +388,7 @@ pn_status pn_exp_eval_recon_model(const char *model, const pn_experiment_options
     if (s != PN_OK) return s;
     if (rep.n > 0) {
         r->m[M_REC_MSE] = rep.mean.mse_vertex;
+        r->m[M_REC_PLACED] = rep.mean.mse_vertex_placed;
         r->m[M_REC_CD] = rep.mean.chamfer;
         r->m[M_REC_HD] = rep.mean.hausdorff;
         double v = 0;

@@ -48,7 +48,9 @@ int pn_exp_file_exists(const char *p);
 
 /* The metrics of one run (their report.json keys: experiment_report.c). */
 enum { M_REC_MSE, M_REC_CD, M_REC_HD, M_REC_SD, M_INT_MSE, M_INT_CD, M_PART_IN, M_PART_OUT,
-       M_PART_EDGE, M_PART_AREA, M_PART_NORMAL, M_STEPS, M_SECONDS, M_N };
+       M_PART_EDGE, M_PART_AREA, M_PART_NORMAL, M_STEPS, M_SECONDS,
+       M_REC_PLACED, M_INT_PLACED,   /* the same MSEs not centred: placed as deform places them */
+       M_N };
 
 typedef struct {
     double  m[M_N];       /* NaN = not applicable */

@@ -16,7 +16,8 @@
 static const char *metric_key[M_N] = {
     "recon_mse", "recon_chamfer", "recon_hausdorff", "recon_pose_sd", "interp_mse",
     "interp_chamfer", "partial_mse_inside", "partial_mse_outside", "partial_edge",
-    "partial_area", "partial_normal_deg", "steps", "train_seconds"};
+    "partial_area", "partial_normal_deg", "steps", "train_seconds", "recon_mse_placed",
+    "interp_mse_placed"};
 
 /* mean and sample standard deviation of metric k over a method's runs (NaN-free runs only) */
 static void stat_of(const method *m, int k, double *mean, double *sd, int *n) {
@@ -110,8 +111,8 @@ pn_status pn_exp_write_report_md(const pn_experiment_options *o, const items *it
                "definitions in docs/metrics.md; values: mean ± sample sd over seeds\n\n");
 
     fprintf(f, "## Table 1 — reconstruction of the test poses\n\n");
-    fprintf(f, "| method | MSE per vertex | × identity | Chamfer | Hausdorff (m) | pose sd of MSE | steps | train s |\n");
-    fprintf(f, "|---|---|---|---|---|---|---|---|\n");
+    fprintf(f, "| method | MSE per vertex | × identity | placed MSE | Chamfer | Hausdorff (m) | pose sd of MSE | steps | train s |\n");
+    fprintf(f, "|---|---|---|---|---|---|---|---|---|\n");
     double id_rec = mean_of(&ms[0], M_REC_MSE), id_int = mean_of(&ms[0], M_INT_MSE);
     double id_part = mean_of(&ms[0], M_PART_IN);
     for (int i = 0; i < nm; i++) {
@@ -121,28 +122,31 @@ pn_status pn_exp_write_report_md(const pn_experiment_options *o, const items *it
         fmt_stat(c3, sizeof c3, &ms[i], M_REC_HD, "%.4f");
         fmt_stat(c4, sizeof c4, &ms[i], M_REC_SD, "%.2e");
         fmt_stat(c5, sizeof c5, &ms[i], M_STEPS, "%.0f");
-        char c6[160];
+        char c6[160], c7[160];
         fmt_stat(c6, sizeof c6, &ms[i], M_SECONDS, "%.0f");
-        fprintf(f, "| %s | %s | %s | %s | %s | %s | %s | %s |\n", ms[i].name, c1,
-                ratio(rb, sizeof rb, mean_of(&ms[i], M_REC_MSE), id_rec), c2, c3, c4, c5, c6);
+        fmt_stat(c7, sizeof c7, &ms[i], M_REC_PLACED, "%.3e");
+        fprintf(f, "| %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", ms[i].name, c1,
+                ratio(rb, sizeof rb, mean_of(&ms[i], M_REC_MSE), id_rec), c7, c2, c3, c4, c5, c6);
     }
     fprintf(f, "\n## Tables 2–3 — interpolation against the ground-truth frames\n\n");
     fprintf(f, "Latent interpolation from the first frame (the template: code 0, or a pose: its "
                "code) to the last frame, decoded at each frame's t (%s decoding); linear = "
-               "(1 - t) first + t last; errors (centred shapes) averaged over the intermediate "
+               "(1 - t) first + t last; errors (centred shapes; placed: not centred, the output "
+               "where the command puts it) averaged over the intermediate "
                "frames (strictly between the first and the last) of every sequence.\n\n",
             o->residual ? "residual: X + D(f, Z) - D(f, 0)" : "plain: D(f, Z), the paper's");
-    fprintf(f, "| method | MSE per vertex | × identity | Chamfer |");
+    fprintf(f, "| method | MSE per vertex | × identity | placed MSE | Chamfer |");
     for (int q = 0; q < it->n_seq; q++) fprintf(f, " %s |", it->seq[q].name);
-    fprintf(f, "\n|---|---|---|---|");
+    fprintf(f, "\n|---|---|---|---|---|");
     for (int q = 0; q < it->n_seq; q++) fprintf(f, "---|");
     fprintf(f, "\n");
     for (int i = 0; i < nm; i++) {
         if (ms[i].kind == METH_ARAP) continue;
         fmt_stat(c1, sizeof c1, &ms[i], M_INT_MSE, "%.3e");
         fmt_stat(c2, sizeof c2, &ms[i], M_INT_CD, "%.3e");
-        fprintf(f, "| %s | %s | %s | %s |", ms[i].name, c1,
-                ratio(rb, sizeof rb, mean_of(&ms[i], M_INT_MSE), id_int), c2);
+        fmt_stat(c4, sizeof c4, &ms[i], M_INT_PLACED, "%.3e");
+        fprintf(f, "| %s | %s | %s | %s | %s |", ms[i].name, c1,
+                ratio(rb, sizeof rb, mean_of(&ms[i], M_INT_MSE), id_int), c4, c2);
         for (int q = 0; q < it->n_seq; q++) {
             double s_ = 0;
             int c = 0;
