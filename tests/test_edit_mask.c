@@ -132,7 +132,7 @@ PN_TEST(edit_mask, files_and_errors) {
     CHECK(t, pn_mask_count(w, X.nf) == 10, "vertex mask, all rule: %d faces",
           pn_mask_count(w, X.nf));
     CHECK_FAILS(t, pn_mask_read(p_v, &X, 0, PN_MASK_ALL, NULL, 0, w), PN_ERR_INVALID,
-                "--vertex");
+                "pass vertex_mask");
     /* painted PLY: same vertices in red on grey */
     pn_mesh P;
     CHECK_OK(t, pn_mesh_copy(&P, &X));

@@ -3,6 +3,7 @@
  * Shape legend: n elements.
  */
 #include "nn/act.h"
+#include "core/simd.h"
 
 #include <math.h>
 
@@ -15,6 +16,7 @@ void pn_relu_backward(pn_real *dx, const pn_real *dy, const pn_real *y, long n) 
         if (y[i] > 0) dx[i] += dy[i];
 }
 
+PN_SIMD_CLONES
 void pn_tanh_forward(pn_real *y, const pn_real *x, long n) {
 #pragma omp simd
     for (long i = 0; i < n; i++) y[i] = pn_tanh_real(x[i]);
@@ -28,6 +30,7 @@ void pn_tanh_backward(pn_real *dx, const pn_real *dy, const pn_real *y, long n) 
     for (long i = 0; i < n; i++) dx[i] += dy[i] * (1 - y[i] * y[i]);
 }
 
+PN_SIMD_CLONES
 void pn_dropout_forward(pn_real *y, uint8_t *keep, const pn_real *x, long n, double p,
                         pn_rng *rng) {
     PN_ASSERT(p >= 0 && p < 1);

@@ -6,6 +6,7 @@
  * it differentiates.
  */
 #include "nn/diffnet.h"
+#include "core/simd.h"
 #include "nn/act.h"
 #include "nn/gemm.h"
 #include "nn/diffusion.h"
@@ -298,6 +299,7 @@ static void block_rebuild(pn_real *xd, pn_real *u, pn_real *v, pn_real *g, pn_re
 
 /* y (n x C) = relu(y + b) * keep / (1 - p), in place (b: C, broadcast over the rows), with the
  * mask keep drawn beforehand (pn_dropout_mask; p = 0 or keep NULL: keep everything). */
+PN_SIMD_CLONES
 static void bias_relu_dropout(pn_real *y, const pn_real *b, const uint8_t *keep, int n, int C,
                               double p) {
     const pn_real scale = keep && p != 0 ? (pn_real)(1.0 / (1.0 - p)) : 1;
@@ -323,6 +325,7 @@ static void bias_relu_dropout(pn_real *y, const pn_real *b, const uint8_t *keep,
 /* d (n values) = d * keep / (1 - p) * [drop > 0], in place, on the calling thread: back through
  * dropout and ReLU given the dropout output drop (drop > 0 exactly where the ReLU passed and the
  * unit was kept, so the mask itself is not needed: dropped units have drop = 0). */
+PN_SIMD_CLONES
 static void relu_dropout_backward_rows(pn_real *d, const pn_real *drop, long n, double p) {
     const pn_real scale = (pn_real)(1.0 / (1.0 - p));
 #pragma omp simd

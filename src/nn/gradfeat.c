@@ -4,11 +4,13 @@
  * eight backward.
  */
 #include "nn/gradfeat.h"
+#include "core/simd.h"
 #include "nn/act.h"
 #include "nn/gemm.h"
 
 #include <math.h>
 
+PN_SIMD_CLONES
 void pn_gradfeat_forward(pn_real *g, pn_real *bre, pn_real *bim, const pn_real *u, const pn_real *v,
                          const pn_real *Are, const pn_real *Aim, int n, int C) {
     pn_nn_gemm(0, 1, n, C, C, 1, u, C, Are, C, 0, bre, C); /* b_re = u Are^T */
@@ -55,6 +57,7 @@ void pn_gradfeat_backward(pn_real *du, pn_real *dv, pn_real *dAre, pn_real *dAim
     }
 }
 
+PN_SIMD_CLONES
 void pn_gradfeat_backward_rows(pn_real *du, pn_real *dv, pn_real *dbre, pn_real *dbim,
                                const pn_real *dg, const pn_real *g, const pn_real *bre,
                                const pn_real *bim, const pn_real *u, const pn_real *v,

@@ -3,6 +3,7 @@
  * Shapes: x n x in, W out x in, b out, y n x out (see linear.h).
  */
 #include "nn/linear.h"
+#include "core/simd.h"
 #include "nn/gemm.h"
 
 #include <string.h>
@@ -18,6 +19,7 @@ void pn_linear_forward(pn_real *y, const pn_real *x, const pn_real *W, const pn_
     pn_nn_gemm(0, 1, n, out, in, 1, x, in, W, in, beta, y, out); /* y (+)= x W^T */
 }
 
+PN_SIMD_CLONES
 void pn_linear_backward(pn_real *dx, pn_real *dW, pn_real *db, const pn_real *dy, const pn_real *x,
                         const pn_real *W, int n, int in, int out) {
     if (dx) pn_nn_gemm(0, 0, n, in, out, 1, dy, out, W, in, 1, dx, in); /* dx += dy W */

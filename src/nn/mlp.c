@@ -3,11 +3,13 @@
  * Shape legend: n rows, L layers, dims[i] widths (see mlp.h).
  */
 #include "nn/mlp.h"
+#include "core/simd.h"
 #include "nn/act.h"
 #include "nn/linear.h"
 
 #include <string.h>
 
+PN_SIMD_CLONES
 void pn_mlp_forward(pn_real *y, pn_mlp_cache *c, const pn_real *x, const pn_real *const *W,
                     const pn_real *const *b, const int *dims, int L, int n, double p, pn_rng *rng) {
     PN_ASSERT(L >= 1 && L <= PN_MLP_MAX_LAYERS);
@@ -35,6 +37,7 @@ void pn_mlp_forward(pn_real *y, pn_mlp_cache *c, const pn_real *x, const pn_real
     }
 }
 
+PN_SIMD_CLONES
 void pn_mlp_backward(pn_real *dx, pn_real *const *dW, pn_real *const *db, const pn_real *dy,
                      const pn_mlp_cache *c, const pn_real *x, const pn_real *const *W,
                      const int *dims, int L, int n, pn_real *scratch) {

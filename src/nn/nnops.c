@@ -3,6 +3,7 @@
  * Shape legend: nv vertices, nf faces, K eigenpairs, C channels (see nnops.h).
  */
 #include "nn/nnops.h"
+#include "core/simd.h"
 
 #include <math.h>
 #include <string.h>
@@ -266,6 +267,7 @@ void pn_nn_spmm(const pn_nn_sparse *A, const pn_real *X, pn_real *Y, int C, int 
     }
 }
 
+PN_SIMD_CLONES
 void pn_nn_spmm2_rows(const pn_nn_sparse2 *A, const pn_real *X, pn_real *U, pn_real *V, int C,
                       int r0, int r1) {
     for (int i = r0; i < r1; i++) {
