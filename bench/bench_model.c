@@ -182,20 +182,20 @@ static void run_set(pn_bench_ctx *c, const char *set, const char *tmpl, const ch
         b.B = B;
         if (profile_reps) { /* a warm-up step, then every profiled step's phases */
             step(&b);
-            memset(b.ws.phase_s, 0, sizeof b.ws.phase_s);
-            b.ws.phase_on = 1;
+            memset(b.ws.tune.phase_s, 0, sizeof b.ws.tune.phase_s);
+            b.ws.tune.phase_on = 1;
         }
         double ms = pn_bench_median_ms(step, &b, profile_reps ? profile_reps : B == 1 ? 7 : 5);
         if (profile_reps) { /* the reps + 1 steps pn_bench_median_ms ran (its warm-up too) */
             const int n = profile_reps + 1;
             double tot = 0;
-            for (int i = 0; i < PN_MODEL_NPHASE; i++) tot += b.ws.phase_s[i];
+            for (int i = 0; i < PN_MODEL_NPHASE; i++) tot += b.ws.tune.phase_s[i];
             printf("    where a step's time goes (wall clock, mean of %d steps: %.2f ms):\n", n,
                    1e3 * tot / n);
             for (int i = 0; i < PN_MODEL_NPHASE; i++)
                 printf("      %-28s %7.2f ms  %5.1f %%\n", pn_model_phase_names[i],
-                       1e3 * b.ws.phase_s[i] / n, 100 * b.ws.phase_s[i] / tot);
-            b.ws.phase_on = 0;
+                       1e3 * b.ws.tune.phase_s[i] / n, 100 * b.ws.tune.phase_s[i] / tot);
+            b.ws.tune.phase_on = 0;
         }
         if (b.s != PN_OK) { pn_bench_fail(c, "step"); break; }
         double gflop = (enc + encd + B * (encd + 3 * dec)) * 1e-9;
@@ -280,7 +280,7 @@ PN_BENCH(solo_profile_decode_hand) {
 
 /* For profiles (perf record build/pn_bench solo_profile_step_hand): PN_PROFILE_REPS batch-1
  * steps (default 40; at least 1), hand, with the wall-clock time of each phase of the step
- * (pn_model_ws.phase_on) printed after them. */
+ * (pn_model_ws.tune.phase_on) printed after them. */
 PN_BENCH(solo_profile_step_hand) {
     static const char *poses[1] = {"mh_hand/poses/h01_fist.ply"};
     const char *e = getenv("PN_PROFILE_REPS");

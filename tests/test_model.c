@@ -440,7 +440,7 @@ PN_TEST(model, source_networks_side_by_side_equal_one_after_the_other) {
     const pn_model_mesh *both[2] = {&fx.mY[0], &fx.mY[1]};
     for (int k = 0; k < 2; k++) {   /* 0: side by side, 1: one after the other */
         pn_model_ws ws = {0};
-        ws.no_pair = k;
+        ws.tune.no_pair = k;
         pn_rng d;
         pn_rng_init(&d, 23);
         pn_params_zero_grad(&M.P);

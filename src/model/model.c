@@ -30,14 +30,14 @@ const char *const pn_model_phase_names[PN_MODEL_NPHASE] = {
     "source encoders forward", "Enc_D(Y) forward", "decoder forward", "Poisson solve + losses",
     "adjoint solve", "decoder backward", "Enc_D(Y) backward", "source encoders backward"};
 
-/* Profile: the seconds since the last mark go to phase i (nothing unless ws->phase_on). */
+/* Profile: the seconds since the last mark go to phase i (nothing unless ws->tune.phase_on). */
 static void phase_mark(pn_model_ws *ws, int i) {
-    if (!ws->phase_on) return;
+    if (!ws->tune.phase_on) return;
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     const double t = ts.tv_sec + 1e-9 * ts.tv_nsec;
-    if (i >= 0) ws->phase_s[i] += t - ws->phase_t;
-    ws->phase_t = t;
+    if (i >= 0) ws->tune.phase_s[i] += t - ws->tune.phase_t;
+    ws->tune.phase_t = t;
 }
 
 /* Faces per partial column sum of layer 0's gradient (target_pass). */
@@ -184,7 +184,7 @@ int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src) {
 /* ---- workspace ------------------------------------------------------------------------------ */
 
 /* Frees the per-mesh arrays and the eval cache (pointers NULL, capacities 0); the networks'
- * workspaces and the settings (phase_on, no_pair) and profile stay. */
+ * workspaces and the settings (ws->tune) and profile stay. */
 static void ws_free_arrays(pn_model_ws *ws) {
 #define FREE(p) (pn_free(p), (p) = NULL)
     FREE(ws->dec_x); FREE(ws->dec_dx); FREE(ws->dec_do); FREE(ws->dec_vw);
@@ -224,7 +224,7 @@ pn_status pn_model_ws_reserve(pn_model_ws *ws, const pn_model *M, const pn_model
      * F(X) on small meshes (source_pair_concurrent) */
     const long pair_bytes =
         pn_diffnet_scratch_size(M->enc_def.cfg.C_width, o->nv, o->K) * (long)sizeof(pn_real);
-    ws->wsDX.scratch_from = M->cfg.features == PN_FEATURES_LEARNED && !ws->no_pair &&
+    ws->wsDX.scratch_from = M->cfg.features == PN_FEATURES_LEARNED && !ws->tune.no_pair &&
                                     pair_bytes <= PN_MODEL_PAIR_SCRATCH_MAX_BYTES
                                 ? NULL
                                 : &ws->wsF;

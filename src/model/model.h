@@ -162,7 +162,7 @@ int pn_model_mesh_align_signs(pn_model_mesh *tgt, const pn_model_mesh *src);
  * keeps, per hidden layer, only the normalised xhat (and rstd): its ReLU output is rebuilt by the
  * backward.  Its first layer is split into the source part P0 = f W0f^T + b0 (once per step) and
  * the code part (one vector per target), see model.c. */
-/* Phases of a training step, for profiles (pn_model_ws.phase_on). */
+/* Phases of a training step, for profiles (pn_model_ws.tune.phase_on). */
 enum {
     PN_PHASE_SOURCE_FWD,   /* step_begin: F(X), Enc_D(X), decoder layer 0 on f */
     PN_PHASE_TARGET_ENC_FWD, /* Enc_D(Y) forward */
@@ -211,13 +211,20 @@ typedef struct pn_model_ws {
     int      eval_valid;
     pn_real *eval_theta, *eval_x, *eval_evecs;
     long     eval_ntheta, eval_nx, eval_nevecs;
-    /* profile: with phase_on set, every step adds each phase's wall-clock seconds to phase_s
-     * (the caller zeroes it; growing the workspace keeps it, pn_model_ws_free does not) */
-    int      phase_on;
-    double   phase_s[PN_MODEL_NPHASE], phase_t;
-    /* set before the first step: 1 = F(X) and Enc_D(X) always one after the other (tests and
-     * benchmarks of PN_MODEL_PAIR_SCRATCH_MAX_BYTES; kept when the workspace grows) */
-    int      no_pair;
+    /* The performance knobs of a workspace, in one place (docs/model.md "Performance: how a step
+     * runs").  Set by the caller, kept when the workspace grows.  Their bounds are compile-time:
+     * PN_MODEL_PAIR_SCRATCH_MAX_BYTES (above: the largest scratch F(X) and Enc_D(X) share when
+     * they run side by side) and PN_DIFFNET_KEEP_MAX_BYTES (nn/diffnet.h: the activations a
+     * DiffusionNet keeps for its backward instead of rebuilding them). */
+    struct pn_model_ws_tuning {
+        /* profile: with phase_on set, every step adds each phase's wall-clock seconds to
+         * phase_s (the caller zeroes it; pn_model_ws_free does not) */
+        int    phase_on;
+        double phase_s[PN_MODEL_NPHASE], phase_t;
+        /* set before the first step: 1 = F(X) and Enc_D(X) always one after the other (tests
+         * and benchmarks of PN_MODEL_PAIR_SCRATCH_MAX_BYTES) */
+        int    no_pair;
+    } tune;
 } pn_model_ws;
 void pn_model_ws_free(pn_model_ws *ws);
 
