@@ -18,8 +18,8 @@ static const char description[] =
     "expressions/, optional dataset.json; see `pandas info dataset`).  Operators of every mesh are\n"
     "built once and cached (--cache), so a restart does not recompute them.  Stopping: the first\n"
     "of --epochs / --steps / --time reached (--epochs 100 when none is given).  --recipe sets the\n"
-    "optimisation (default: the measured best for new people in new poses; paper: the paper's\n"
-    "exact settings); the options after it refine it (docs/model.md \"Training recipe\").\n";
+    "optimisation (default: cosine from 3e-4; paper: the paper's exact settings, which the\n"
+    "shipped models use); the options after it refine it (docs/model.md \"Training recipe\").\n";
 
 static const char outputs[] =
     "  MODEL               safetensors: tensors named as the reference modules, configuration and\n"
@@ -143,9 +143,11 @@ static int train_options_first(cli_option *t, int n, pn_train_options *o, train_
     t[n++] = (cli_option){"--time", CLI_DBL, &o->time_limit, "S", "seconds of this run", .lo = 0.001, .hi = 1e9, .def = "no limit"};
     t[n++] = (cli_option)CLI_HEADING("Optimisation (--recipe first; the others refine it):");
     t[n++] = (cli_option){"--recipe", CLI_ENUM, &v->recipe, NULL, "default (the default): lr 3e-4, 200 warm-up\n"
-             "steps, cosine decay to 1 %, --batch 1, --clip 1 (the measured\n"
-             "best on held-out people, docs/model.md); paper: Adam, lr 1e-4\n"
-             "constant, --batch 1, no clipping", .choices = "default|paper", .flags = CLI_NODEF};
+             "steps, cosine decay to 1 %, --batch 1, --clip 1 (best in a 200-step\n"
+             "ablation); paper: Adam, lr 1e-4 constant, --batch 1, no clipping\n"
+             "(the shipped models' recipe: better on held-out people at real\n"
+             "budgets, docs/model.md).  Neither sets the length: 100 epochs\n"
+             "unless --epochs/--steps/--time (the paper trains 1000 epochs)", .choices = "default|paper", .flags = CLI_NODEF};
     t[n++] = (cli_option){"--lr", CLI_DBL, &o->lr, "X", "peak learning rate", .lo = 1e-12, .hi = 10};
     t[n++] = (cli_option){"--schedule", CLI_ENUM, &v->schedule, NULL, "learning rate after the warm-up: constant;\n"
              "cosine decay to --lr-min x --lr over --steps (or --epochs x\n"
