@@ -2,7 +2,6 @@
 #include "api/api.h"
 #include "edit/session.h"
 #include "model/model_io.h"
-#include "nn/diffusion.h"
 
 #include <stdio.h>
 #include <string.h>
@@ -12,16 +11,6 @@
 /* The file of a model named in pandas_model_open: returned as it is, since pn_model_load
  * resolves shipped model names ("hand", "body") itself (pn_model_resolve, model/model_io.h). */
 static const char *model_file(const char *path_or_name) { return path_or_name; }
-
-/* The forward pass clamps the learned diffusion times in place (nn/diffusion.h); doing it once
- * here makes every later forward read-only on the model, so sources sharing it may run on
- * several threads. */
-static void clamp_times(pn_model *M) {
-    const pn_diffnet *nets[2] = {&M->enc, &M->enc_def};
-    for (int i = 0; i < 2; i++)
-        for (int b = 0; b < nets[i]->cfg.n_block; b++)
-            pn_diffusion_clamp_times(M->P.data + nets[i]->blk[b].t, nets[i]->cfg.C_width);
-}
 
 pandas_status pandas_model_open(const char *path_or_name, pandas_model **out) {
     API_NEED(out, "pandas_model_open");
@@ -34,7 +23,6 @@ pandas_status pandas_model_open(const char *path_or_name, pandas_model **out) {
         pn_free(h);
         return api_status(s);
     }
-    clamp_times(&h->M);
     *out = h;
     return PANDAS_OK;
 }

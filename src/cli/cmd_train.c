@@ -34,7 +34,7 @@ static const char outputs[] =
 static const char notes[] =
     "Threads: on a machine busy with other jobs, OpenMP's default wait (spin, then sleep) makes\n"
     "  --threads 2 many times slower than one thread; run --threads 1, or set\n"
-    "  OMP_WAIT_POLICY=passive in the environment (docs/model.md, \"Measured after issue 14\").\n"
+    "  OMP_WAIT_POLICY=passive in the environment (docs/perf-log.md, \"Measured after issue 14\").\n"
     "Several processes (data-parallel, MPI; docs/train.md has a Slurm example):\n"
     "  mpirun -np N pandas train ... (or srun) runs N ranks of synchronous data-parallel\n"
     "  training: a step is N x --batch targets (--batch is per rank), each rank computes the\n"
@@ -64,7 +64,7 @@ static int run_training(pn_train_options *o, int threads) {
     pn_lock lock = {-1, NULL};   /* one training per --out at a time (core/fileio.h) */
     if (rank == 0 && pn_lock_acquire(&lock, o->out, "another `pandas train` writes this model") != PN_OK) {
         if (ranks > 1) {
-            fprintf(stderr, "pandas: rank 0 of %d: %s\n", ranks, pn_last_error());
+            fprintf(stderr, "pandas: rank 0 of %d: %s\n", ranks, cli_error_message());
             fflush(stderr);
             pn_dist_abort(1);
         }
@@ -77,7 +77,7 @@ static int run_training(pn_train_options *o, int threads) {
     if (ts != PN_OK) {
         if (ranks > 1) {   /* the other ranks may wait in a collective: end them all */
             fprintf(stderr, "pandas: rank %d of %d: %s\n", rank, ranks,
-                    pn_last_error()[0] ? pn_last_error() : "failed");
+                    cli_error_message()[0] ? cli_error_message() : "failed");
             fflush(stderr);
             /* a failure rank 0 shares (e.g. its --resume state, broadcast) has its reason on
              * rank 0: the others wait a moment so that their abort does not kill rank 0 before
