@@ -4,7 +4,7 @@
  * MARCH), so that an installed library runs on every CPU of it.  PN_SIMD_CLONES, written before
  * the definition of a function whose loops vectorise (`#pragma omp simd`, loops over arrays),
  * compiles that function three times, for AVX-512F, AVX2 and the baseline, and the dynamic
- * loader binds the best one the CPU has, once, at load time (GCC/clang function multi-versioning:
+ * loader binds the best one the CPU has, once, at load time (GCC function multi-versioning:
  * an ifunc).  oneDNN and OpenBLAS choose their kernels at run time themselves.
  *
  *   PN_SIMD_CLONES
@@ -15,7 +15,8 @@
  * PN_SIMD_CLONES is empty (one version, compiled by MARCH) where it does not apply: not x86-64,
  * a compiler without target_clones, a MARCH that already has AVX-512F (`make native` on such a
  * CPU), ThreadSanitizer builds (its runtime is not ready when ifunc resolvers run: they crash),
- * or PN_NO_SIMD_CLONES defined.
+ * clang (its 14 leaves the clones of an external function undefined in a static library: the
+ * fuzz harnesses did not link), or PN_NO_SIMD_CLONES defined.
  *
  * pn_simd_variant() names the variant these functions run on this CPU: "avx512f", "avx2",
  * "baseline", or "native" / "single" when PN_SIMD_CLONES is empty (native: MARCH has AVX-512F).
@@ -33,7 +34,7 @@
 #endif
 
 #if defined(__x86_64__) && defined(__has_attribute) && !defined(PN_NO_SIMD_CLONES) &&          \
-    !defined(__AVX512F__) && !defined(PN_SIMD_TSAN_)
+    !defined(__AVX512F__) && !defined(PN_SIMD_TSAN_) && !defined(__clang__)
 #if __has_attribute(target_clones)
 #define PN_SIMD_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #define PN_SIMD_HAVE_CLONES 1
