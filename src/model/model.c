@@ -394,11 +394,6 @@ pn_status pn_model_step_begin(pn_model *M, pn_model_ws *ws, const pn_model_mesh 
     return PN_OK;
 }
 
-/* z = g (zY - zX) in place of zY (g = the model's code gain; g = 1 subtracts only). */
-static void code_from_encodings(pn_real *zY, const pn_real *zX, int l, double g) {
-    for (int c = 0; c < l; c++) zY[c] = g == 1 ? zY[c] - zX[c] : (pn_real)g * (zY[c] - zX[c]);
-}
-
 /* Forward of one target and its losses; with backward = 1 also its backward (see step_target). */
 static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *Y, pn_rng *rng,
                              pn_model_losses *loss, int backward) {
@@ -419,7 +414,7 @@ static pn_status target_pass(pn_model *M, pn_model_ws *ws, const pn_model_mesh *
     pn_diffnet_forward(&M->enc_def, th, &ws->wsDY, Y->x, &Y->nn, rng, ws->zY);      /* zY */
     phase_mark(ws, PN_PHASE_TARGET_ENC_FWD);
     const int W1 = M->dims[1], dnet = M->cfg.decoder == PN_DECODER_DIFFUSIONNET;
-    code_from_encodings(ws->zY, ws->zX, l, M->cfg.code_scale);         /* zY now holds z */
+    pn_model_code_from_encodings(ws->zY, ws->zX, l, M->cfg.code_scale);         /* zY now holds z */
     if (dnet) {
         pn_model_decoder_diffnet_forward(M, ws, src, ws->f, ws->zY, 0, rng);    /* J = I + D(field) */
     } else {

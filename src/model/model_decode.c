@@ -70,8 +70,7 @@ pn_status pn_model_encode_code(const pn_model *M, pn_model_ws *ws, const pn_mode
                                          tgt->nn.K);
     if (st != PN_OK) return st;
     pn_diffnet_forward(&M->enc_def, M->P.data, &ws->wsDY, tgt->x, &tgt->nn, NULL, z);
-    const pn_real g = (pn_real)M->cfg.code_scale;   /* z = g (Enc_D(Y) - zX) */
-    for (int c = 0; c < s->r; c++) z[c] = g == 1 ? z[c] - s->zX[c] : g * (z[c] - s->zX[c]);
+    pn_model_code_from_encodings(z, s->zX, s->r, M->cfg.code_scale);   /* z = g (Enc_D(Y) - zX) */
     if (!pn_model_all_finite(z, s->r)) return PN_FAIL(PN_ERR_NUMERIC, "model: non-finite target code");
     return PN_OK;
 }

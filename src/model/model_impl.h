@@ -33,4 +33,10 @@ pn_real *pn_model_decoder_backward(pn_model *M, pn_model_ws *ws, int n);
 void pn_model_zero_pass_forward(const pn_model *M, pn_model_ws *ws, int nf);
 void pn_model_zero_pass_backward(pn_model *M, pn_model_ws *ws, int nf);
 
+/* z = g (zY - zX) in place of zY, l values (g = the model's code gain, config.code_scale; g = 1
+ * subtracts only): the code of training (model.c) and of decoding (model_decode.c). */
+static inline void pn_model_code_from_encodings(pn_real *zY, const pn_real *zX, int l, double g) {
+    for (int c = 0; c < l; c++) zY[c] = g == 1 ? zY[c] - zX[c] : (pn_real)g * (zY[c] - zX[c]);
+}
+
 #endif
